@@ -1,1 +1,6 @@
-"""The fluid S-space planner of the ACRA 2012 paper (flow, maps, obstacle models, planner)."""
+"""The fluid S-space planner of the ACRA 2012 paper: flow (S-space velocities), maps (C <-> S), obstacles (models of
+a scene), superposition (eq. 5 blend), integrate (the kernel loop) and planner (FluidPlanner)."""
+
+from fluidbench.fluid.planner import FluidOptions, FluidPlanner
+
+__all__ = ["FluidOptions", "FluidPlanner"]

@@ -1,0 +1,127 @@
+"""Unit-speed integration of the fluid field with an honest termination code (numba kernel, no FCL inside).
+
+Only the direction of q_dot is used (DESIGN §5): midpoint (RK2) steps of length h (rad) along q_dot / |q_dot|, the
+last step shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
+stall (the last `window` steps stayed within a ball of 0.1 * window * h: oscillation at a stagnation point), a
+vanishing speed, leaving the joint bounds, entering a model (d_i < 0) or running out of steps.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numba as nb
+import numpy as np
+
+from fluidbench.fluid.superposition import field
+
+
+class Termination(enum.IntEnum):
+    """Why the integration loop stopped."""
+
+    REACHED = 0
+    STALLED = 1
+    STAGNATION = 2
+    LEFT_BOUNDS = 3
+    ENTERED_MODEL = 4
+    MAX_STEPS = 5
+    NUMERICAL = 6
+
+
+MESSAGES = {
+    Termination.REACHED: "reached the goal tolerance",
+    Termination.STALLED: "stalled at a stagnation point (no progress over the stall window)",
+    Termination.STAGNATION: "stalled at a stagnation point (flow speed vanished)",
+    Termination.LEFT_BOUNDS: "left the joint bounds",
+    Termination.ENTERED_MODEL: "entered an obstacle model",
+    Termination.MAX_STEPS: "path-length limit reached without reaching the goal",
+    Termination.NUMERICAL: "non-finite flow velocity",
+}
+
+SPEED_FLOOR = 1e-14
+
+
+@nb.njit(cache=True)
+def integrate(
+    start: np.ndarray,
+    goal: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    kinds: np.ndarray,
+    rows: np.ndarray,
+    dims: np.ndarray,
+    sources: np.ndarray,
+    source_images: np.ndarray,
+    sinks: np.ndarray,
+    sink_images: np.ndarray,
+    q_source: float,
+    q_sink: float,
+    moving_offset: float,
+    band: float,
+    step: float,
+    tol: float,
+    max_steps: int,
+    window: int,
+    path: np.ndarray,
+) -> tuple[int, int, int]:
+    """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations)."""
+    n = start.shape[0]
+    m = kinds.shape[0]
+    dists = np.zeros(m)
+    terms = np.zeros((m, 3))
+    normals = np.zeros((m, 3))
+    f = np.zeros(n)
+    mid = np.zeros(n)
+    q = start.copy()
+    for k in range(n):
+        path[0, k] = q[k]
+    count = 1
+    evals = 0
+    for _ in range(max_steps):
+        gap = 0.0
+        for k in range(n):
+            gap += (goal[k] - q[k]) ** 2
+        gap = np.sqrt(gap)
+        field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+              moving_offset, band, f, dists, terms, normals)
+        evals += 1
+        for i in range(m):
+            if dists[i] < 0.0:
+                return count - 1 if count > 1 else count, 4, evals
+        if gap <= tol:
+            return count, 0, evals
+        speed = 0.0
+        for k in range(n):
+            speed += f[k] ** 2
+        speed = np.sqrt(speed)
+        if not np.isfinite(speed):
+            return count, 6, evals
+        if speed < SPEED_FLOOR:
+            return count, 2, evals
+        h = min(step, gap)
+        for k in range(n):
+            mid[k] = q[k] + 0.5 * h * f[k] / speed
+        field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+              moving_offset, band, f, dists, terms, normals)
+        evals += 1
+        speed = 0.0
+        for k in range(n):
+            speed += f[k] ** 2
+        speed = np.sqrt(speed)
+        if not np.isfinite(speed):
+            return count, 6, evals
+        if speed < SPEED_FLOOR:
+            return count, 2, evals
+        for k in range(n):
+            q[k] += h * f[k] / speed
+            if q[k] < lower[k] or q[k] > upper[k]:
+                return count, 3, evals
+            path[count, k] = q[k]
+        count += 1
+        if count > window:
+            moved = 0.0
+            for k in range(n):
+                moved += (path[count - 1, k] - path[count - 1 - window, k]) ** 2
+            if np.sqrt(moved) < 0.1 * window * step:
+                return count, 1, evals
+    return count, 5, evals

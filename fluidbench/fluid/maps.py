@@ -1,0 +1,269 @@
+"""C-space <-> S-space maps q = f(s): identity, scaling (the paper's ellipsoid, eq. 9) and the exact radial wall map.
+
+Every map sends the S-space ball |s - c| = R onto the boundary of one C-space obstacle model, is one-to-one outside it,
+and gives d = |q - c| - rho(u) (radians), the C-space distance to the model's surface along the ray from its centre.
+
+Model kinds (one row of `params` per model, numba-friendly):
+- FREE: the identity, no obstacle (used when a scene has no obstacle model at all).
+- ELLIPSOID: q = c + (r / R) * (s - c) elementwise (paper eq. 9), radii r (eq. 8/10), R = 1.
+  rho(u) = 1 / sqrt(sum u_i^2 / r_i^2), d rho / d u_i = -rho^3 u_i / r_i^2.
+- RADIAL_WALL: the exact set sum_i l_i cos(q_i - c_i) >= k of a joint crossing a wall, star-shaped about c.
+  rho(u) is the root in (0, pi) of g(rho) = sum_i l_i cos(rho u_i) - k (g is strictly decreasing there since
+  |rho u_i| <= pi); implicit function theorem: d rho / d u_i = -rho l_i sin(rho u_i) / sum_j l_j u_j sin(rho u_j).
+  Map (DESIGN §5, identity outside a shell [R, R_out]): r = |s - c|, u = (s - c) / r, t = clamp((r - R)/(R_out - R)),
+  beta(t) = 1 - (6t^5 - 15t^4 + 10t^3), q = c + h u with h = r + (rho(u) - R) beta; R = max rho so h' >= 1.
+  J v = h' (u.v) u + (h / r)(v - (u.v) u) + (beta / r)(g.v) u, g = tangential part of grad_u rho.
+
+Row layout of params: [0:3] centre c, [3:6] link lengths l (RADIAL_WALL) or radii r (ELLIPSOID), [6] k, [7] R,
+[8] R_out. Unused entries are 0.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+FREE = 0
+ELLIPSOID = 1
+RADIAL_WALL = 2
+
+ROW = 9
+RHO_TOL = 1e-13
+
+
+@nb.njit(cache=True)
+def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int) -> float:
+    """Root in (0, pi) of sum_i l_i cos(rho u_i) = k by safeguarded Newton; -1.0 if there is none."""
+    lo = 0.0
+    hi = np.pi
+    g_hi = -k
+    for i in range(dim):
+        g_hi += links[i] * np.cos(np.pi * u[i])
+    if g_hi >= 0.0:
+        return -1.0  # the set wraps around: no boundary along this ray within pi
+    rho = 0.5 * np.pi
+    for _ in range(100):
+        g = -k
+        dg = 0.0
+        for i in range(dim):
+            g += links[i] * np.cos(rho * u[i])
+            dg -= links[i] * u[i] * np.sin(rho * u[i])
+        if g > 0.0:
+            lo = rho
+        else:
+            hi = rho
+        step = g / dg if dg < 0.0 else 0.0
+        new = rho - step
+        if dg >= 0.0 or new <= lo or new >= hi:
+            new = 0.5 * (lo + hi)
+        if abs(new - rho) < RHO_TOL:
+            return new
+        rho = new
+    return rho
+
+
+@nb.njit(cache=True)
+def model_rho(kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray) -> float:
+    """rho(u) of a model and, in grad[:dim], the tangential part g of grad_u rho."""
+    for i in range(dim):
+        grad[i] = 0.0
+    if kind == FREE:
+        return 0.0
+    if kind == ELLIPSOID:
+        acc = 0.0
+        for i in range(dim):
+            acc += u[i] ** 2 / row[3 + i] ** 2
+        rho = 1.0 / np.sqrt(acc)
+        for i in range(dim):
+            grad[i] = -(rho**3) * u[i] / row[3 + i] ** 2
+    else:
+        rho = wall_rho(u, row[3:6], row[6], dim)
+        if rho < 0.0:
+            return rho
+        den = 0.0
+        for j in range(dim):
+            den += row[3 + j] * u[j] * np.sin(rho * u[j])
+        for i in range(dim):
+            grad[i] = -rho * row[3 + i] * np.sin(rho * u[i]) / den
+    radial = 0.0
+    for i in range(dim):
+        radial += grad[i] * u[i]
+    for i in range(dim):
+        grad[i] -= radial * u[i]
+    return rho
+
+
+@nb.njit(cache=True)
+def _blend(r: float, big_r: float, r_out: float) -> tuple[float, float]:
+    """beta(r) and beta'(r) of the smoothstep blend on the shell [R, R_out] (1 inside, 0 outside)."""
+    if r <= big_r:
+        return 1.0, 0.0
+    if r >= r_out:
+        return 0.0, 0.0
+    w = r_out - big_r
+    t = (r - big_r) / w
+    beta = 1.0 - t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+    dbeta = -30.0 * t * t * (1.0 - t) * (1.0 - t) / w
+    return beta, dbeta
+
+
+@nb.njit(cache=True)
+def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> float:
+    """Invert the map at q: s = f^-1(q) into s[:dim]; return d = |q - c| - rho(u) (rad, -inf if not applicable).
+
+    aux receives what J v needs: aux[0:3] = u, aux[3:6] = g, aux[6] = h', aux[7] = h / r, aux[8] = beta / r,
+    and aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space).
+    """
+    if kind == FREE:
+        for i in range(dim):
+            s[i] = q[i]
+        aux[6] = 1.0
+        aux[7] = 1.0
+        aux[8] = 0.0
+        for i in range(12):
+            if i < 6 or i >= 9:
+                aux[i] = 0.0
+        return np.inf
+    rq = 0.0
+    for i in range(dim):
+        rq += (q[i] - row[i]) ** 2
+    rq = np.sqrt(rq)
+    u = aux[0:3]
+    g = aux[3:6]
+    if rq == 0.0:
+        return -np.inf
+    for i in range(dim):
+        u[i] = (q[i] - row[i]) / rq
+    rho = model_rho(kind, row, dim, u, g)
+    if rho < 0.0:
+        return -np.inf
+    for i in range(dim):
+        aux[9 + i] = u[i] - g[i] / rq
+    d = rq - rho
+    big_r = row[7]
+    if kind == ELLIPSOID:
+        for i in range(dim):
+            s[i] = row[i] + big_r * (q[i] - row[i]) / row[3 + i]
+        return d
+    r_out = row[8]
+    # solve h(r) = rq for r, h(r) = r + (rho - R) beta(r), monotone with h' >= 1
+    if rq <= rho:
+        r = rq - rho + big_r
+    elif rq >= r_out:
+        r = rq
+    else:
+        lo = big_r
+        hi = r_out
+        r = big_r + (rq - rho) * (r_out - big_r) / (r_out - rho)
+        for _ in range(60):
+            beta, dbeta = _blend(r, big_r, r_out)
+            res = r + (rho - big_r) * beta - rq
+            if res > 0.0:
+                hi = r
+            else:
+                lo = r
+            new = r - res / (1.0 + (rho - big_r) * dbeta)
+            if new <= lo or new >= hi:
+                new = 0.5 * (lo + hi)
+            if abs(new - r) < 1e-14:
+                r = new
+                break
+            r = new
+    beta, dbeta = _blend(r, big_r, r_out)
+    for i in range(dim):
+        s[i] = row[i] + r * u[i]
+    aux[6] = 1.0 + (rho - big_r) * dbeta
+    aux[7] = rq / r if r > 0.0 else 1.0
+    aux[8] = beta / r if r > 0.0 else 0.0
+    return d
+
+
+@nb.njit(cache=True)
+def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """out[:dim] = J(s) v, J = dq/ds at the point model_state last inverted (its aux)."""
+    if kind == FREE:
+        for i in range(dim):
+            out[i] = v[i]
+        return
+    if kind == ELLIPSOID:
+        for i in range(dim):
+            out[i] = row[3 + i] / row[7] * v[i]
+        return
+    uv = 0.0
+    gv = 0.0
+    for i in range(dim):
+        uv += aux[i] * v[i]
+        gv += aux[3 + i] * v[i]
+    for i in range(dim):
+        out[i] = aux[6] * uv * aux[i] + aux[7] * (v[i] - uv * aux[i]) + aux[8] * gv * aux[i]
+
+
+@nb.njit(cache=True)
+def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray) -> None:
+    """q = f(s) into q[:dim]."""
+    if kind == FREE:
+        for i in range(dim):
+            q[i] = s[i]
+        return
+    if kind == ELLIPSOID:
+        for i in range(dim):
+            q[i] = row[i] + row[3 + i] / row[7] * (s[i] - row[i])
+        return
+    r = 0.0
+    for i in range(dim):
+        r += (s[i] - row[i]) ** 2
+    r = np.sqrt(r)
+    u = np.zeros(3)
+    g = np.zeros(3)
+    for i in range(dim):
+        u[i] = (s[i] - row[i]) / r
+    rho = model_rho(kind, row, dim, u, g)
+    beta, _ = _blend(r, row[7], row[8])
+    h = r + (rho - row[7]) * beta
+    for i in range(dim):
+        q[i] = row[i] + h * u[i]
+
+
+class ModelMap:
+    """Python view of one model's map (for tests, plots and setup code; the planner uses the kernels directly)."""
+
+    def __init__(self, kind: int, row: np.ndarray, dim: int) -> None:
+        self.kind, self.row, self.dim = int(kind), np.asarray(row, dtype=float), int(dim)
+
+    def _pad(self, x: np.ndarray) -> np.ndarray:
+        out = np.zeros(3)
+        out[: self.dim] = np.asarray(x, dtype=float)[: self.dim]
+        return out
+
+    def forward(self, s: np.ndarray) -> np.ndarray:
+        """q = f(s), radians."""
+        q = np.zeros(3)
+        forward(self.kind, self.row, self.dim, self._pad(s), q)
+        return q[: self.dim]
+
+    def inverse(self, q: np.ndarray) -> np.ndarray:
+        """s = f^-1(q), radians."""
+        s, aux = np.zeros(3), np.zeros(12)
+        model_state(self.kind, self.row, self.dim, self._pad(q), s, aux)
+        return s[: self.dim]
+
+    def distance(self, q: np.ndarray) -> float:
+        """d = |q - c| - rho(u), radians (negative inside the model)."""
+        s, aux = np.zeros(3), np.zeros(12)
+        return float(model_state(self.kind, self.row, self.dim, self._pad(q), s, aux))
+
+    def rho(self, u: np.ndarray) -> float:
+        """Radius of the model's surface along the unit direction u, radians (-1 if the ray never leaves it)."""
+        return float(model_rho(self.kind, self.row, self.dim, self._pad(u), np.zeros(3)))
+
+    def jacobian(self, s: np.ndarray) -> np.ndarray:
+        """dq/ds at s, shape (dim, dim)."""
+        s_back, aux = np.zeros(3), np.zeros(12)
+        model_state(self.kind, self.row, self.dim, self._pad(self.forward(s)), s_back, aux)
+        cols = []
+        for i in range(self.dim):
+            e, out = np.zeros(3), np.zeros(3)
+            e[i] = 1.0
+            apply_jacobian(self.kind, self.row, self.dim, aux, e, out)
+            cols.append(out[: self.dim])
+        return np.stack(cols, axis=1)

@@ -1,0 +1,149 @@
+"""Turning a Scene into S-space obstacle models: the paper's wall maps (eqs. 8-10) and the exact radial wall maps.
+
+A wall's C-obstacle is a union over joints (DESIGN §5): joint j (the end of link j) is beyond the wall when
+sum_{i<=j} l_i cos(theta_i - beta) >= k', beta = the direction from the base towards the wall and
+k' = k - width/2 - margin the wall's distance from the base, inflated so the FCL-checked link rectangles keep clear.
+Joint j's set lives in (theta_1..theta_j) and is extruded along the other angles: for a 3R arm the tip gives the 3-D
+set (the paper's "link 3" ellipsoid), joint 2 the column in (theta_1, theta_2). Each set is star-shaped about
+c = (beta, ..., beta) and repeats every 2 pi, so every periodic image whose ball meets the joint bounds gets a model.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from fluidbench.fluid import maps
+from fluidbench.problem import Problem
+from fluidbench.scene import Box, Wall
+
+MODEL_KINDS = ("exact", "paper")
+
+
+class ModelNotApplicable(ValueError):
+    """The scene has an obstacle the chosen S-space model cannot represent (reported as INFEASIBLE)."""
+
+
+@dataclass(frozen=True)
+class ObstacleModels:
+    """The S-space obstacle models of one problem, as arrays the integration kernel reads.
+
+    kinds: (m,) map kind per model (maps.FREE / ELLIPSOID / RADIAL_WALL); rows: (m, maps.ROW) map parameters;
+    dims: (m,) the number of leading joint angles the model lives in (2 or 3); names: what each model is.
+    """
+
+    kinds: np.ndarray
+    rows: np.ndarray
+    dims: np.ndarray
+    names: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def map(self, i: int) -> maps.ModelMap:
+        """The map of model i."""
+        return maps.ModelMap(int(self.kinds[i]), self.rows[i], int(self.dims[i]))
+
+
+def _unit_directions(dim: int, count: int) -> np.ndarray:
+    """Near-uniform unit vectors: a circle of `count` angles (2-D) or a Fibonacci sphere (3-D)."""
+    if dim == 2:
+        a = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
+        return np.stack([np.cos(a), np.sin(a)], axis=1)
+    i = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * i / count
+    phi = np.pi * (1.0 + 5.0**0.5) * i
+    r = np.sqrt(1.0 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
+    """Params row (without centre) of the exact radial map, and its largest radius R = max rho (rad)."""
+    row = np.zeros(maps.ROW)
+    row[3 : 3 + dim] = links
+    row[6] = k
+    rhos = np.array([maps.wall_rho(np.pad(u, (0, 3 - dim)), row[3:6], k, dim) for u in _unit_directions(dim, 2000)])
+    if np.any(rhos < 0.0):
+        raise ModelNotApplicable(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
+    big_r = float(rhos.max()) + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)
+    row[7] = big_r
+    row[8] = big_r + shell_rad
+    return row, big_r
+
+
+def _paper_row(links: np.ndarray, k: float, dim: int, label: str) -> tuple[np.ndarray, float]:
+    """Params row of the paper's ellipsoid / elliptic column (eqs. 8 and 10, scaling map eq. 9 with R = 1)."""
+    total = float(links.sum())
+    args = np.array([(k - (total - links[i])) / links[i] for i in range(dim)])
+    if np.any(np.abs(args) > 1.0):
+        raise ModelNotApplicable(f"{label}: the paper's acos argument {args.round(3).tolist()} leaves [-1, 1]")
+    row = np.zeros(maps.ROW)
+    radii = np.arccos(args)
+    row[3 : 3 + dim] = radii
+    row[7] = 1.0
+    return row, float(radii.max())
+
+
+def _images(center: float, radius: float, lower: np.ndarray, upper: np.ndarray) -> list[np.ndarray]:
+    """Periodic images c + 2 pi m of the centre (beta, ..., beta) whose ball of `radius` meets the bounds box."""
+    dim = len(lower)
+    base = np.full(dim, center)
+    out = []
+    for shift in itertools.product(range(-2, 3), repeat=dim):
+        c = base + 2.0 * np.pi * np.asarray(shift)
+        gap = np.maximum(0.0, np.maximum(lower - c, c - upper))
+        if np.linalg.norm(gap) < radius:
+            out.append(c)
+    return out
+
+
+def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005, shell_rad: float = 1.0) -> ObstacleModels:
+    """S-space models for every obstacle of the problem; raises ModelNotApplicable where none exists."""
+    if kind not in MODEL_KINDS:
+        raise ValueError(f"model must be one of {MODEL_KINDS}, not {kind!r}")
+    arm = problem.arm
+    dof = arm.dof
+    if dof not in (2, 3):
+        raise ModelNotApplicable(f"fluid flows exist in 2-D and 3-D only; this arm has {dof} joints")
+    if any(problem.bounds.wrap):
+        raise ModelNotApplicable("continuous (wrap) joints are not supported by the fluid planner's models")
+    links = np.asarray(arm.links)
+    kinds, rows, dims, names = [], [], [], []
+    for w_index, obstacle in enumerate(problem.obstacles):
+        if isinstance(obstacle, Box):
+            raise ModelNotApplicable(f"obstacles[{w_index}] is a box: boxes have no analytic S-space model")
+        assert isinstance(obstacle, Wall)
+        k = obstacle.offset - arm.width / 2.0 - margin_m
+        if k <= 0.0:
+            raise ModelNotApplicable(f"obstacles[{w_index}]: the base is within {arm.width / 2 + margin_m} m of the wall")
+        for joint in range(1, dof + 1):
+            reach = float(links[:joint].sum())
+            if reach <= k:
+                continue
+            label = f"wall[{w_index}] joint {joint}"
+            if joint == 1:
+                raise ModelNotApplicable(f"{label}: link 1 can reach the wall (an interval of theta_1, not a ball)")
+            if kind == "exact":
+                row, radius = _exact_row(links[:joint], k, joint, shell_rad, label)
+                code = maps.RADIAL_WALL
+            else:
+                row, radius = _paper_row(links[:joint], k, joint, label)
+                code = maps.ELLIPSOID
+            lower, upper = problem.bounds.lower[:joint], problem.bounds.upper[:joint]
+            for c in _images(obstacle.beta, radius, lower, upper):
+                image = row.copy()
+                image[:joint] = c
+                kinds.append(code)
+                rows.append(image)
+                dims.append(joint)
+                names.append(f"{label} {kind} model at {np.round(c, 3).tolist()}")
+    if not names:  # free space: the identity map, plain source-sink flow
+        kinds, rows, dims, names = [maps.FREE], [np.zeros(maps.ROW)], [dof], ["free space"]
+    return ObstacleModels(
+        kinds=np.asarray(kinds, dtype=np.int64),
+        rows=np.asarray(rows, dtype=float),
+        dims=np.asarray(dims, dtype=np.int64),
+        names=tuple(names),
+    )

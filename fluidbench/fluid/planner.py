@@ -1,0 +1,207 @@
+"""FluidPlanner: the paper's S-space fluid planner behind the fluidbench Planner contract.
+
+setup(problem) builds the S-space obstacle models (fluid.obstacles) and warms the numba kernels (timed as setup_s);
+solve(query) places a sink at the goal and a source behind the start in every model's S-space (DESIGN §5), integrates
+the blended field (fluid.superposition, fluid.integrate) without calling FCL, optionally recovers from a stall with a
+tangential perturbation, and ends with a collision-checked straight hop to the goal. The only FCL calls are the
+start/goal validity checks and that hop; the harness re-checks the whole path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fluidbench.fluid import maps
+from fluidbench.fluid.integrate import MESSAGES, Termination, integrate
+from fluidbench.fluid.obstacles import MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models
+from fluidbench.planner import PlanResult, Status
+from fluidbench.problem import Problem, Query
+
+RECOVERABLE = (Termination.STALLED, Termination.STAGNATION)
+
+
+@dataclass(frozen=True)
+class FluidOptions:
+    """Options of the fluid planner (angles in radians, lengths of the arm in metres).
+
+    model: "exact" (radial maps onto the true wall sets) or "paper" (ellipsoid + elliptic column, eqs. 8-10).
+    source_strength, sink_strength: Q_s, Q_d (eq. 2). source_offset_rad: Delta_d of eq. 1.
+    moving_source: place the source Delta_d behind the current point instead of behind the start.
+    symmetry_break_rad: deterministic offset of the integration start in theta_1 (DESIGN §5: the paper's own query
+    lies on the symmetry axis of its models and stalls at the front stagnation point without it).
+    guard_band_rad: no-penetration guard band (0 = off). margin_m: clearance added to every wall model.
+    shell_rad: width of the radial map's blending shell. recoveries: tangential kicks tried after a stall.
+    """
+
+    model: str = "exact"
+    step_rad: float = 0.01
+    goal_tolerance_rad: float = 0.02
+    source_strength: float = 1.0
+    sink_strength: float = 1.0
+    source_offset_rad: float = 0.1
+    moving_source: bool = False
+    symmetry_break_rad: float = 1e-3
+    guard_band_rad: float = 0.02
+    margin_m: float = 0.005
+    shell_rad: float = 1.0
+    max_path_rad: float = 60.0
+    stall_window: int = 100
+    recoveries: int = 3
+    recovery_rad: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.model not in MODEL_KINDS:
+            raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
+        for name in ("step_rad", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
+                     "shell_rad", "max_path_rad"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
+        for name in ("symmetry_break_rad", "guard_band_rad", "margin_m", "recovery_rad"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, not {value!r}")
+        for name in ("stall_window", "recoveries"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ValueError(f"{name}: must be an integer >= 0, not {value!r}")
+        if not isinstance(self.moving_source, bool):
+            raise ValueError(f"moving_source: must be true or false, not {self.moving_source!r}")
+
+
+class FluidPlanner:
+    """The fluid S-space planner (ACRA 2012) with the fixes measured in DESIGN §5."""
+
+    algorithm = "fluidbench.fluid:FluidPlanner"
+
+    def __init__(self, options: FluidOptions = FluidOptions(), name: str = "fluid") -> None:
+        self.options = options
+        self.name = name
+        self.problem: Problem | None = None
+        self.models: ObstacleModels | None = None
+        self.not_applicable = ""
+
+    @classmethod
+    def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
+        """Build from a preset's [params] table; unknown keys raise ValueError naming them."""
+        known = {f.name for f in dataclasses.fields(FluidOptions)}
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise ValueError(f"unknown param {unknown[0]!r} (known: {', '.join(sorted(known))})")
+        return cls(FluidOptions(**params), name=name)
+
+    def params(self) -> dict[str, Any]:
+        """The options as a plain dict (for the `params` column)."""
+        return dataclasses.asdict(self.options)
+
+    def setup(self, problem: Problem) -> None:
+        """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
+        self.problem = problem
+        opts = self.options
+        try:
+            self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad)
+            self.not_applicable = ""
+        except ModelNotApplicable as error:
+            self.models, self.not_applicable = None, str(error)
+            return
+        q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
+        self._integrate(q, q + 1e-3, max_steps=2)  # numba compile/cache load happens here, not in solve
+
+    def _integrate(self, q0: np.ndarray, goal: np.ndarray, max_steps: int) -> tuple[np.ndarray, Termination, int]:
+        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space."""
+        assert self.models is not None and self.problem is not None
+        opts, models = self.options, self.models
+        m = len(models)
+        sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
+        source_images, sink_images = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_)
+        for i in range(m):
+            view = models.map(i)
+            s0, sg = view.inverse(q0), view.inverse(goal)
+            direction = sg - s0
+            source = s0 - opts.source_offset_rad * direction / max(np.linalg.norm(direction), 1e-12)
+            centre, radius = models.rows[i, : view.dim], models.rows[i, 7]
+            sources[i, : view.dim], sinks[i, : view.dim] = source, sg
+            has_ball = models.kinds[i] != maps.FREE
+            source_images[i] = has_ball and np.linalg.norm(source - centre) > radius
+            sink_images[i] = has_ball
+        path = np.zeros((max_steps + 1, len(q0)))
+        moving = opts.source_offset_rad if opts.moving_source else 0.0
+        bounds = self.problem.bounds
+        count, code, evals = integrate(  # fresh writable arrays: numba compiles read-only ones separately
+            np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
+            models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
+            opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
+            opts.goal_tolerance_rad, max_steps, opts.stall_window, path,
+        )
+        return path[:count].copy(), Termination(code), evals
+
+    def _inside(self, q: np.ndarray) -> str:
+        """Name of the first model whose interior contains q, or ''."""
+        assert self.models is not None
+        for i, name in enumerate(self.models.names):
+            if self.models.map(i).distance(q) < 0.0:
+                return name
+        return ""
+
+    def solve(self, query: Query, budget_s: float, seed: int) -> PlanResult:
+        """Integrate the fluid field from query.start to query.goal within budget_s seconds."""
+        if self.problem is None:
+            raise RuntimeError("setup(problem) must be called before solve")
+        began = time.perf_counter()
+        opts, scene = self.options, self.problem.scene
+        start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
+        if not scene.is_valid(start):
+            return PlanResult(Status.INVALID_START, message="start is in collision")
+        if not scene.is_valid(goal):
+            return PlanResult(Status.INVALID_GOAL, message="goal is in collision")
+        if self.models is None:
+            return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {self.not_applicable}")
+        q0 = start.copy()
+        q0[0] += opts.symmetry_break_rad
+        for label, q in (("start", q0), ("goal", goal)):
+            inside = self._inside(q)
+            if inside:
+                return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {label} inside {inside}")
+        max_steps = int(math.ceil(opts.max_path_rad / opts.step_rad))
+        rng = np.random.default_rng(seed)
+        pieces = [start[None, :]] if opts.symmetry_break_rad > 0 else []
+        steps = evals = recoveries = 0
+        while True:
+            piece, why, used = self._integrate(q0, goal, max_steps - steps)
+            pieces.append(piece)
+            steps, evals = steps + len(piece), evals + used
+            if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
+                break
+            if why == Termination.STALLED:  # drop the oscillation, restart from where it began
+                pieces[-1] = piece[: max(1, len(piece) - opts.stall_window + 1)]
+            q0 = self._kick(pieces[-1][-1], goal, rng)
+            recoveries += 1
+        path = np.concatenate(pieces)
+        info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
+                "recoveries": float(recoveries)}
+        if time.perf_counter() - began > budget_s:
+            return PlanResult(Status.TIMEOUT, path, info=info, message="budget exhausted while integrating")
+        if why != Termination.REACHED:
+            return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message=MESSAGES[why])
+        if not scene.motion_valid(path[-1], goal):
+            return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message="final hop to the goal collides")
+        if np.any(path[-1] != goal):
+            path = np.vstack([path, goal])
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=time.perf_counter() - began, info=info)
+
+    def _kick(self, q: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A tangential perturbation of recovery_rad at q, perpendicular to the goal direction, outside all models."""
+        toward = (goal - q) / max(np.linalg.norm(goal - q), 1e-12)
+        for _ in range(20):
+            kick = rng.normal(size=len(q))
+            kick -= kick.dot(toward) * toward
+            candidate = q + self.options.recovery_rad * kick / np.linalg.norm(kick)
+            if not self._inside(candidate):
+                return candidate
+        return q

@@ -1,0 +1,114 @@
+"""The C-space velocity field: every model's S-space flow pushed through its map, blended by the paper's eq. 5.
+
+q_dot = sum_i alpha_i J_i(s_i) v_i(s_i), s_i = f_i^-1(q), alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4), with d_i the
+C-space distance to model i's surface (DESIGN §5: combine in C-space, since every model has its own map). A model
+living in the first `dim` < n angles (the paper's elliptic column) gets the remaining angles "linearly interpolated":
+v_k = (q_goal,k - q_k) |v_1..dim| / |q_goal,1..dim - q_1..dim| (the paper, after eq. 10).
+Optional no-penetration guard: within `band` of a model's surface the inward normal component is removed.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from fluidbench.fluid.flow import obstacle_flow
+from fluidbench.fluid.maps import apply_jacobian, model_state
+
+D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
+
+
+@nb.njit(cache=True)
+def field(
+    q: np.ndarray,
+    goal: np.ndarray,
+    kinds: np.ndarray,
+    rows: np.ndarray,
+    dims: np.ndarray,
+    sources: np.ndarray,
+    source_images: np.ndarray,
+    sinks: np.ndarray,
+    sink_images: np.ndarray,
+    q_source: float,
+    q_sink: float,
+    moving_offset: float,
+    band: float,
+    out: np.ndarray,
+    dists: np.ndarray,
+    terms: np.ndarray,
+    normals: np.ndarray,
+) -> None:
+    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) of every model.
+
+    sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
+    source that far behind the current point instead (the "moving source" variant).
+    """
+    n = q.shape[0]
+    m = kinds.shape[0]
+    s = np.zeros(3)
+    aux = np.zeros(12)
+    v = np.zeros(3)
+    w = np.zeros(3)
+    src = np.zeros(3)
+    qq = np.zeros(3)
+    for k in range(n):
+        qq[k] = q[k]
+    for i in range(m):
+        dim = dims[i]
+        row = rows[i]
+        d = model_state(kinds[i], row, dim, qq, s, aux)
+        dists[i] = d
+        for k in range(3):
+            normals[i, k] = aux[9 + k] if k < dim else 0.0
+        image = source_images[i]
+        if moving_offset > 0.0:
+            gap = 0.0
+            for k in range(dim):
+                gap += (sinks[i, k] - s[k]) ** 2
+            gap = np.sqrt(gap)
+            r2 = 0.0
+            for k in range(dim):
+                src[k] = s[k] - moving_offset * (sinks[i, k] - s[k]) / gap
+                r2 += (src[k] - row[k]) ** 2
+            image = kinds[i] != 0 and r2 > row[7] ** 2
+        else:
+            for k in range(dim):
+                src[k] = sources[i, k]
+        obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v)
+        apply_jacobian(kinds[i], row, dim, aux, v, w)
+        speed = 0.0
+        gap = 0.0
+        for k in range(dim):
+            terms[i, k] = w[k]
+            speed += w[k] ** 2
+            gap += (goal[k] - q[k]) ** 2
+        speed = np.sqrt(speed)
+        gap = max(np.sqrt(gap), D_FLOOR)
+        for k in range(dim, n):
+            terms[i, k] = (goal[k] - q[k]) * speed / gap
+    for k in range(n):
+        out[k] = 0.0
+    for i in range(m):
+        alpha = 1.0
+        di4 = max(dists[i], D_FLOOR) ** 4
+        for j in range(m):
+            if j != i:
+                dj4 = max(dists[j], D_FLOOR) ** 4
+                alpha *= dj4 / (di4 + dj4)
+        for k in range(n):
+            out[k] += alpha * terms[i, k]
+    if band > 0.0:
+        for i in range(m):
+            if 0.0 <= dists[i] < band:
+                nn = 0.0
+                dot = 0.0
+                for k in range(n):
+                    nn += normals[i, k] ** 2
+                nn = np.sqrt(nn)
+                if nn == 0.0:
+                    continue
+                for k in range(n):
+                    dot += out[k] * normals[i, k] / nn
+                if dot < 0.0:
+                    for k in range(n):
+                        out[k] -= dot * normals[i, k] / nn
