@@ -37,6 +37,8 @@ class FluidOptions:
     lies on the symmetry axis of its models and stalls at the front stagnation point without it).
     guard_band_rad: no-penetration guard band (0 = off). margin_m: clearance added to every wall model.
     shell_rad: width of the radial map's blending shell. recoveries: tangential kicks tried after a stall.
+    escape_rad: > 0 lets a valid start or goal that lies inside a (conservative) model leave it by a radial,
+    collision-checked hop to escape_rad outside the surface (0 = report it as "model not applicable").
     """
 
     model: str = "exact"
@@ -54,6 +56,7 @@ class FluidOptions:
     stall_window: int = 100
     recoveries: int = 3
     recovery_rad: float = 0.05
+    escape_rad: float = 0.01
 
     def __post_init__(self) -> None:
         if self.model not in MODEL_KINDS:
@@ -63,7 +66,7 @@ class FluidOptions:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
-        for name in ("symmetry_break_rad", "guard_band_rad", "margin_m", "recovery_rad"):
+        for name in ("symmetry_break_rad", "guard_band_rad", "margin_m", "recovery_rad", "escape_rad"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite number >= 0, not {value!r}")
@@ -141,6 +144,24 @@ class FluidPlanner:
         )
         return path[:count].copy(), Termination(code), evals
 
+    def _escape(self, q: np.ndarray) -> np.ndarray:
+        """q pushed radially out of every model that contains it, to escape_rad beyond the surface (or q)."""
+        assert self.models is not None
+        out = np.array(q, float)
+        for _ in range(4):
+            moved = False
+            for i in range(len(self.models)):
+                view = self.models.map(i)
+                d = view.distance(out)
+                if d < 0.0:
+                    dim = view.dim
+                    u = out[:dim] - self.models.rows[i, :dim]
+                    out[:dim] += (self.options.escape_rad - d) * u / np.linalg.norm(u)
+                    moved = True
+            if not moved:
+                break
+        return out
+
     def _inside(self, q: np.ndarray) -> str:
         """Name of the first model whose interior contains q, or ''."""
         assert self.models is not None
@@ -164,23 +185,28 @@ class FluidPlanner:
             return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {self.not_applicable}")
         q0 = start.copy()
         q0[0] += opts.symmetry_break_rad
-        for label, q in (("start", q0), ("goal", goal)):
+        approach = goal
+        if opts.escape_rad > 0:  # a valid start/goal inside a conservative model: collision-checked hop out/in
+            q0, approach = self._escape(q0), self._escape(goal)
+            if not (scene.motion_valid(start, q0) and scene.motion_valid(approach, goal)):
+                return PlanResult(Status.INFEASIBLE, message="model not applicable: no valid hop out of a model")
+        for label, q in (("start", q0), ("goal", approach)):
             inside = self._inside(q)
             if inside:
                 return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {label} inside {inside}")
         max_steps = int(math.ceil(opts.max_path_rad / opts.step_rad))
         rng = np.random.default_rng(seed)
-        pieces = [start[None, :]] if opts.symmetry_break_rad > 0 else []
+        pieces = [start[None, :]] if np.any(q0 != start) else []
         steps = evals = recoveries = 0
         while True:
-            piece, why, used = self._integrate(q0, goal, max_steps - steps)
+            piece, why, used = self._integrate(q0, approach, max_steps - steps)
             pieces.append(piece)
             steps, evals = steps + len(piece), evals + used
             if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
                 break
             if why == Termination.STALLED:  # drop the oscillation, restart from where it began
                 pieces[-1] = piece[: max(1, len(piece) - opts.stall_window + 1)]
-            q0 = self._kick(pieces[-1][-1], goal, rng)
+            q0 = self._kick(pieces[-1][-1], approach, rng)
             recoveries += 1
         path = np.concatenate(pieces)
         info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
@@ -189,10 +215,11 @@ class FluidPlanner:
             return PlanResult(Status.TIMEOUT, path, info=info, message="budget exhausted while integrating")
         if why != Termination.REACHED:
             return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message=MESSAGES[why])
-        if not scene.motion_valid(path[-1], goal):
+        if not scene.motion_valid(path[-1], approach):
             return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message="final hop to the goal collides")
-        if np.any(path[-1] != goal):
-            path = np.vstack([path, goal])
+        for q in (approach, goal):  # the hop approach -> goal was checked before integrating
+            if np.any(q != path[-1]):
+                path = np.vstack([path, q])
         return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=time.perf_counter() - began, info=info)
 
     def _kick(self, q: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:

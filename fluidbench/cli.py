@@ -1,0 +1,169 @@
+"""The `fluidbench` command: a thin argparse layer over the library (DESIGN §9).
+
+Exit status: 0 success, 2 bad input (one line on stderr naming file, field and reason), 1 anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from fluidbench.errors import InputError
+from fluidbench.harness import Job, SuiteConfig, evaluate, run_suite, solve_timed
+from fluidbench.problem import Problem, load_problems
+from fluidbench.provenance import provenance
+from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
+from fluidbench.results import summarize, summary_markdown, to_frame, write_results
+
+DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
+
+
+def _default_problem_paths() -> list[Path]:
+    """The default suite's problems, from the current directory if it has them, else from the project."""
+    local = [Path(p) for p in DEFAULT_PROBLEMS]
+    return local if all(p.is_file() for p in local) else [PROJECT_ROOT / p for p in DEFAULT_PROBLEMS]
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """fluidbench run: the suite, into --out."""
+    config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite)
+    problems = load_problems(args.problems or _default_problem_paths())
+    presets = resolve_presets(args.planners.split(",") if args.planners else None)
+    meta = provenance([p.source for p in problems if p.source] + [p.path for p in presets])
+    meta.update(started=_now(), suite=config.suite, runs=config.runs, budget_s=config.budget_s, seed=config.seed)
+    total = sum(len(p.queries) for p in problems) * len(presets) * config.runs
+    bar = tqdm(total=total, unit="run", disable=not sys.stderr.isatty(), file=sys.stderr)
+
+    def advance(row: dict) -> None:
+        bar.set_postfix_str(f"{row['problem']} / {row['preset']}", refresh=False)
+        bar.update()
+
+    runs = run_suite(problems, presets, config, on_row=advance)
+    bar.close()
+    meta["finished"] = _now()
+    out = Path(args.out)
+    text = write_results(runs, out, meta)
+    print(text)
+    print(f"\n{len(runs)} runs written to {out}/ (runs.parquet, runs.csv, summary.md, meta.json)")
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """fluidbench plan: one query with one preset, printed (and optionally plotted)."""
+    problem: Problem = load_problems([args.problem])[0]
+    preset = resolve_presets([args.planner])[0]
+    query = problem.query(args.query) if args.query else problem.queries[0]
+    config = SuiteConfig(runs=1, budget_s=args.budget, seed=args.seed, suite="plan")
+    planner = preset.build()
+    began = time.perf_counter()
+    planner.setup(problem)
+    setup_s = time.perf_counter() - began
+    job = Job(problem, query, preset, 0, args.seed)
+    result, timing = solve_timed(planner, job, config.budget_s)
+    row = evaluate(job, result, {**timing, "setup_s": setup_s}, config)
+    if args.plot and result.path is not None:
+        from fluidbench.plots import plot_arm_frames
+
+        plot_arm_frames(problem, result.path, Path(args.plot), title=f"{problem.name} / {query.name} / {preset.name}")
+    if args.json:
+        row["path"] = None if result.path is None else np.asarray(result.path).tolist()
+        print(json.dumps(row, default=lambda v: None if v is None else str(v)))
+    else:
+        frame = to_frame([row])
+        shown = ["status", "message", "valid", "time_s", "setup_s", "path_length", "path_length_simplified",
+                 "ee_path_length", "smoothness", "clearance_min", "checks", "waypoints"]
+        print(f"{problem.name} / {query.name} / {preset.name} ({preset.algorithm})")
+        for col in shown:
+            print(f"  {col:24s} {frame.at[0, col]}")
+        if args.plot and result.path is not None:
+            print(f"  plot written to {args.plot}")
+    return 0 if result.solved else 1
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """fluidbench list: presets and problems."""
+    print("presets (planners/*.toml):")
+    for name, path in available_presets().items():
+        preset = load_preset(path)
+        kind = "anytime" if preset.anytime else "first solution"
+        print(f"  {name:14s} {preset.algorithm:38s} {kind}")
+    print("problems:")
+    root = Path("problems") if Path("problems").is_dir() else PROJECT_ROOT / "problems"
+    for problem in load_problems([root]):
+        print(f"  {problem.name:20s} family={problem.family:10s} queries={len(problem.queries):<4d} "
+              f"obstacles={len(problem.obstacles)}  {problem.source}")
+    return 0
+
+
+def cmd_summary(args: argparse.Namespace) -> int:
+    """fluidbench summary DIR: the run summary of a result directory."""
+    import pandas as pd
+
+    runs = pd.read_parquet(Path(args.dir) / "runs.parquet")
+    print(summary_markdown(summarize(runs, by_query=args.by_query)))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (every subcommand has --help)."""
+    parser = argparse.ArgumentParser(prog="fluidbench", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a benchmark suite (default: the default suite)")
+    run.add_argument("--problems", nargs="+", metavar="FILE_OR_DIR", help="problem files or folders")
+    run.add_argument("--planners", metavar="a,b,...", help="comma-separated preset names (default: all)")
+    run.add_argument("--runs", type=int, default=10, help="runs per query and preset (default 10)")
+    run.add_argument("--budget", type=float, default=1.0, help="time budget per solve, seconds (default 1)")
+    run.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
+    run.add_argument("--suite", default="default", help="suite name (the `suite` column)")
+    run.add_argument("--out", default="results/default", help="output folder (default results/default)")
+    run.set_defaults(func=cmd_run)
+
+    plan = sub.add_parser("plan", help="plan one query with one preset")
+    plan.add_argument("problem", help="problem file")
+    plan.add_argument("--planner", required=True, help="preset name")
+    plan.add_argument("--query", help="query name (default: the first)")
+    plan.add_argument("--budget", type=float, default=1.0, help="seconds (default 1)")
+    plan.add_argument("--seed", type=int, default=1, help="seed (default 1)")
+    plan.add_argument("--plot", metavar="FILE", help="write a PNG of arm frames along the path")
+    plan.add_argument("--json", action="store_true", help="print the result row (and path) as JSON")
+    plan.set_defaults(func=cmd_plan)
+
+    lst = sub.add_parser("list", help="list planner presets and problems")
+    lst.set_defaults(func=cmd_list)
+
+    summary = sub.add_parser("summary", help="print the summary table of a result folder")
+    summary.add_argument("dir", help="a folder written by `fluidbench run`")
+    summary.add_argument("--by-query", action="store_true", help="one row per query")
+    summary.set_defaults(func=cmd_summary)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as error:
+        print(f"fluidbench: {error}", file=sys.stderr)
+        return 2
+    except (KeyError, ValueError) as error:
+        message = error.args[0] if error.args else str(error)
+        print(f"fluidbench: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""The fluid planner on the paper's scenario: both presets solve the paper query with paths valid on the strict FCL
+re-check, the documented stall without symmetry breaking, free space, and honest failure statuses."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fluidbench.fluid import FluidOptions, FluidPlanner
+from fluidbench.metrics import path_length
+from fluidbench.planner import Status
+from fluidbench.problem import Query, load_problem
+from fluidbench.registry import load_preset
+
+ROOT = Path(__file__).resolve().parents[2]
+STRICT = 0.001  # rad: 10x the planning resolution
+
+
+@pytest.fixture(scope="module")
+def walls():
+    return load_problem(ROOT / "problems" / "paper_walls.toml")
+
+
+def _plan(problem, options_or_preset, query="paper", budget=5.0):
+    planner = (load_preset(ROOT / "planners" / f"{options_or_preset}.toml").build()
+               if isinstance(options_or_preset, str) else FluidPlanner(options_or_preset))
+    planner.setup(problem)
+    return planner.solve(problem.query(query), budget, 1)
+
+
+@pytest.mark.parametrize("preset", ["fluid", "fluid_paper"])
+def test_presets_solve_the_paper_query_validly(walls, preset):
+    result = _plan(walls, preset)
+    assert result.status == Status.EXACT_SOLUTION, result.message
+    path = result.path
+    np.testing.assert_array_equal(path[0], walls.query("paper").start)
+    np.testing.assert_array_equal(path[-1], walls.query("paper").goal)
+    assert walls.scene.path_valid(path, STRICT)
+    # longer than the blocked straight line (5.44 rad), in the range DESIGN §5 measured (7.8-8.2 rad)
+    assert 5.5 < path_length(path) < 9.0
+
+
+@pytest.mark.parametrize("model", ["paper", "exact"])
+def test_without_symmetry_break_the_paper_query_stalls(walls, model):
+    """The paper's start, goal and tip-model centre are collinear: the flow meets the front stagnation point."""
+    result = _plan(walls, FluidOptions(model=model, symmetry_break_rad=0.0, recoveries=0, guard_band_rad=0.0))
+    assert result.status == Status.APPROXIMATE_SOLUTION
+    assert "stagnation" in result.message
+    assert walls.scene.path_valid(result.path, STRICT)  # the partial path is still collision-free
+    assert np.linalg.norm(result.path[-1] - walls.query("paper").goal) > 1.0
+
+
+def test_stall_recovery_solves_without_symmetry_break(walls):
+    result = _plan(walls, FluidOptions(symmetry_break_rad=0.0, recoveries=3))
+    assert result.status == Status.EXACT_SOLUTION
+    assert result.info["recoveries"] >= 1
+    assert walls.scene.path_valid(result.path, STRICT)
+
+
+def test_free_space_is_the_straight_line_with_links_extended():
+    """The paper's Fig. 8: without obstacles the arm moves along the C-space diagonal, all links aligned."""
+    free = load_problem(ROOT / "problems" / "free_space.toml")
+    result = _plan(free, "fluid")
+    assert result.solved
+    query = free.query("paper")
+    assert path_length(result.path) == pytest.approx(np.linalg.norm(query.goal - query.start), rel=1e-3)
+    assert np.max(np.ptp(result.path[2:], axis=1)) < 2e-3  # theta_1 = theta_2 = theta_3 up to the 1e-3 break
+
+
+def test_alt_goal_fluid_solves_and_paper_model_reports_it_is_inside(walls):
+    assert _plan(walls, "fluid", "alt_goal").solved
+    paper = _plan(walls, "fluid_paper", "alt_goal")
+    assert paper.status == Status.INFEASIBLE and "goal inside" in paper.message
+
+
+def test_invalid_start_and_goal_are_reported(walls):
+    planner = FluidPlanner()
+    planner.setup(walls)
+    stretched = np.zeros(3)  # all links along +x: the tip is beyond x = 1.25
+    ok = walls.query("paper").start
+    assert planner.solve(Query("bad", stretched, ok), 1.0, 1).status == Status.INVALID_START
+    assert planner.solve(Query("bad", ok, stretched), 1.0, 1).status == Status.INVALID_GOAL
+
+
+def test_random_queries_fluid_beats_the_paper_models():
+    """DESIGN §5: the paper's conservative models fail many random queries; the exact maps solve nearly all."""
+    problem = load_problem(ROOT / "problems" / "paper_walls_random.toml")
+    solved = {}
+    for preset in ("fluid", "fluid_paper"):
+        planner = load_preset(ROOT / "planners" / f"{preset}.toml").build()
+        planner.setup(problem)
+        results = [planner.solve(q, 2.0, 1) for q in problem.queries]
+        solved[preset] = sum(r.solved and problem.scene.path_valid(r.path, STRICT) for r in results)
+    assert solved["fluid"] >= 48
+    assert solved["fluid_paper"] <= solved["fluid"] - 10
