@@ -1,7 +1,8 @@
 """Unit-speed integration of the fluid field with an honest termination code (numba kernel, no FCL inside).
 
-Only the direction of q_dot is used (DESIGN §5): midpoint (RK2) steps of length h (rad) along q_dot / |q_dot|, the
-last step shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
+Only the direction of q_dot is used (DESIGN §5): midpoint (RK2) steps along q_dot / |q_dot| of adaptive length
+h = clamp(gain * d_min, step, max_step) rad, d_min the C-space distance to the nearest model surface or to the start
+(long steps far from every obstacle, `step` near one and near the source), the last step shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
 stall (the last `window` steps stayed within a ball of 0.1 * window * h: oscillation at a stagnation point), a
 vanishing speed, leaving the joint bounds, entering a model (d_i < 0) or running out of steps.
 """
@@ -13,6 +14,7 @@ import enum
 import numba as nb
 import numpy as np
 
+from fluidbench.fluid.maps import AUX
 from fluidbench.fluid.superposition import field
 
 
@@ -59,6 +61,8 @@ def integrate(
     moving_offset: float,
     band: float,
     step: float,
+    max_step: float,
+    gain: float,
     tol: float,
     max_steps: int,
     window: int,
@@ -68,8 +72,9 @@ def integrate(
     n = start.shape[0]
     m = kinds.shape[0]
     dists = np.zeros(m)
-    terms = np.zeros((m, 3))
-    normals = np.zeros((m, 3))
+    alphas = np.zeros(m)
+    svals = np.zeros((m, 3))
+    auxs = np.zeros((m, AUX))
     f = np.zeros(n)
     mid = np.zeros(n)
     q = start.copy()
@@ -83,7 +88,7 @@ def integrate(
             gap += (goal[k] - q[k]) ** 2
         gap = np.sqrt(gap)
         field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, terms, normals)
+              moving_offset, band, f, dists, alphas, svals, auxs)
         evals += 1
         for i in range(m):
             if dists[i] < 0.0:
@@ -98,11 +103,17 @@ def integrate(
             return count, 6, evals
         if speed < SPEED_FLOOR:
             return count, 2, evals
-        h = min(step, gap)
+        nearest = 0.0  # distance from the start, near which the source curves the streamlines
+        for k in range(n):
+            nearest += (q[k] - start[k]) ** 2
+        nearest = np.sqrt(nearest)
+        for i in range(m):
+            nearest = min(nearest, dists[i])
+        h = min(max(step, gain * nearest), max_step, gap)
         for k in range(n):
             mid[k] = q[k] + 0.5 * h * f[k] / speed
         field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, terms, normals)
+              moving_offset, band, f, dists, alphas, svals, auxs)
         evals += 1
         speed = 0.0
         for k in range(n):

@@ -28,12 +28,13 @@ ELLIPSOID = 1
 RADIAL_WALL = 2
 
 ROW = 9
+AUX = 13
 RHO_TOL = 1e-13
 
 
 @nb.njit(cache=True)
-def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int) -> float:
-    """Root in (0, pi) of sum_i l_i cos(rho u_i) = k by safeguarded Newton; -1.0 if there is none."""
+def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int, guess: float = 0.5 * np.pi) -> float:
+    """Root in (0, pi) of sum_i l_i cos(rho u_i) = k by safeguarded Newton from `guess`; -1.0 if there is none."""
     lo = 0.0
     hi = np.pi
     g_hi = -k
@@ -41,13 +42,15 @@ def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int) -> float:
         g_hi += links[i] * np.cos(np.pi * u[i])
     if g_hi >= 0.0:
         return -1.0  # the set wraps around: no boundary along this ray within pi
-    rho = 0.5 * np.pi
+    rho = guess if 0.0 < guess < np.pi else 0.5 * np.pi
     for _ in range(100):
         g = -k
         dg = 0.0
         for i in range(dim):
             g += links[i] * np.cos(rho * u[i])
             dg -= links[i] * u[i] * np.sin(rho * u[i])
+        if abs(g) < RHO_TOL:
+            return rho
         if g > 0.0:
             lo = rho
         else:
@@ -63,8 +66,8 @@ def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int) -> float:
 
 
 @nb.njit(cache=True)
-def model_rho(kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray) -> float:
-    """rho(u) of a model and, in grad[:dim], the tangential part g of grad_u rho."""
+def model_rho(kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, guess: float = 0.0) -> float:
+    """rho(u) of a model and, in grad[:dim], the tangential part g of grad_u rho (guess: a warm start, 0 = none)."""
     for i in range(dim):
         grad[i] = 0.0
     if kind == FREE:
@@ -77,7 +80,7 @@ def model_rho(kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndar
         for i in range(dim):
             grad[i] = -(rho**3) * u[i] / row[3 + i] ** 2
     else:
-        rho = wall_rho(u, row[3:6], row[6], dim)
+        rho = wall_rho(u, row[3:6], row[6], dim, guess if guess > 0.0 else 0.5 * np.pi)
         if rho < 0.0:
             return rho
         den = 0.0
@@ -112,7 +115,8 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
     """Invert the map at q: s = f^-1(q) into s[:dim]; return d = |q - c| - rho(u) (rad, -inf if not applicable).
 
     aux receives what J v needs: aux[0:3] = u, aux[3:6] = g, aux[6] = h', aux[7] = h / r, aux[8] = beta / r,
-    and aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space).
+    aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space), and aux[12] = rho,
+    which the next call on the same aux uses as a warm start (the integrator moves little between calls).
     """
     if kind == FREE:
         for i in range(dim):
@@ -134,9 +138,10 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
         return -np.inf
     for i in range(dim):
         u[i] = (q[i] - row[i]) / rq
-    rho = model_rho(kind, row, dim, u, g)
+    rho = model_rho(kind, row, dim, u, g, aux[12])
     if rho < 0.0:
         return -np.inf
+    aux[12] = rho
     for i in range(dim):
         aux[9 + i] = u[i] - g[i] / rq
     d = rq - rho
@@ -158,6 +163,8 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
         for _ in range(60):
             beta, dbeta = _blend(r, big_r, r_out)
             res = r + (rho - big_r) * beta - rq
+            if abs(res) < RHO_TOL:
+                break
             if res > 0.0:
                 hi = r
             else:
@@ -165,7 +172,7 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
             new = r - res / (1.0 + (rho - big_r) * dbeta)
             if new <= lo or new >= hi:
                 new = 0.5 * (lo + hi)
-            if abs(new - r) < 1e-14:
+            if abs(new - r) < RHO_TOL:
                 r = new
                 break
             r = new
@@ -243,13 +250,13 @@ class ModelMap:
 
     def inverse(self, q: np.ndarray) -> np.ndarray:
         """s = f^-1(q), radians."""
-        s, aux = np.zeros(3), np.zeros(12)
+        s, aux = np.zeros(3), np.zeros(AUX)
         model_state(self.kind, self.row, self.dim, self._pad(q), s, aux)
         return s[: self.dim]
 
     def distance(self, q: np.ndarray) -> float:
         """d = |q - c| - rho(u), radians (negative inside the model)."""
-        s, aux = np.zeros(3), np.zeros(12)
+        s, aux = np.zeros(3), np.zeros(AUX)
         return float(model_state(self.kind, self.row, self.dim, self._pad(q), s, aux))
 
     def rho(self, u: np.ndarray) -> float:
@@ -258,7 +265,7 @@ class ModelMap:
 
     def jacobian(self, s: np.ndarray) -> np.ndarray:
         """dq/ds at s, shape (dim, dim)."""
-        s_back, aux = np.zeros(3), np.zeros(12)
+        s_back, aux = np.zeros(3), np.zeros(AUX)
         model_state(self.kind, self.row, self.dim, self._pad(self.forward(s)), s_back, aux)
         cols = []
         for i in range(self.dim):

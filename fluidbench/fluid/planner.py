@@ -31,6 +31,7 @@ class FluidOptions:
     """Options of the fluid planner (angles in radians, lengths of the arm in metres).
 
     model: "exact" (radial maps onto the true wall sets) or "paper" (ellipsoid + elliptic column, eqs. 8-10).
+    step_rad, max_step_rad, step_gain: integration step h = clamp(step_gain * d_min, step_rad, max_step_rad).
     source_strength, sink_strength: Q_s, Q_d (eq. 2). source_offset_rad: Delta_d of eq. 1.
     moving_source: place the source Delta_d behind the current point instead of behind the start.
     symmetry_break_rad: deterministic offset of the integration start in theta_1 (DESIGN §5: the paper's own query
@@ -43,6 +44,8 @@ class FluidOptions:
 
     model: str = "exact"
     step_rad: float = 0.01
+    max_step_rad: float = 0.05
+    step_gain: float = 0.25
     goal_tolerance_rad: float = 0.02
     source_strength: float = 1.0
     sink_strength: float = 1.0
@@ -61,7 +64,7 @@ class FluidOptions:
     def __post_init__(self) -> None:
         if self.model not in MODEL_KINDS:
             raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
-        for name in ("step_rad", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
+        for name in ("step_rad", "max_step_rad", "step_gain", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
                      "shell_rad", "max_path_rad"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -140,7 +143,7 @@ class FluidPlanner:
             np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
             models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
             opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
-            opts.goal_tolerance_rad, max_steps, opts.stall_window, path,
+            max(opts.max_step_rad, opts.step_rad), opts.step_gain, opts.goal_tolerance_rad, max_steps, opts.stall_window, path,
         )
         return path[:count].copy(), Termination(code), evals
 

@@ -16,6 +16,7 @@ from fluidbench.fluid.flow import obstacle_flow
 from fluidbench.fluid.maps import apply_jacobian, model_state
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
+CULL = 1e-9  # relative weight below which a model's term is not evaluated
 
 
 @nb.njit(cache=True)
@@ -35,31 +36,44 @@ def field(
     band: float,
     out: np.ndarray,
     dists: np.ndarray,
-    terms: np.ndarray,
-    normals: np.ndarray,
+    alphas: np.ndarray,
+    svals: np.ndarray,
+    auxs: np.ndarray,
 ) -> None:
-    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) of every model.
+    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
 
     sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
-    source that far behind the current point instead (the "moving source" variant).
+    source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
+    (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho).
+    Models whose weight is below CULL times the largest are skipped: their term cannot change the direction.
     """
     n = q.shape[0]
     m = kinds.shape[0]
-    s = np.zeros(3)
-    aux = np.zeros(12)
     v = np.zeros(3)
     w = np.zeros(3)
     src = np.zeros(3)
     qq = np.zeros(3)
     for k in range(n):
         qq[k] = q[k]
+        out[k] = 0.0
     for i in range(m):
+        dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
+    top = 0.0
+    for i in range(m):  # eq. 5
+        alpha = 1.0
+        di4 = max(dists[i], D_FLOOR) ** 4
+        for j in range(m):
+            if j != i:
+                dj4 = max(dists[j], D_FLOOR) ** 4
+                alpha *= dj4 / (di4 + dj4)
+        alphas[i] = alpha
+        top = max(top, alpha)
+    for i in range(m):
+        if alphas[i] < CULL * top:
+            continue
         dim = dims[i]
         row = rows[i]
-        d = model_state(kinds[i], row, dim, qq, s, aux)
-        dists[i] = d
-        for k in range(3):
-            normals[i, k] = aux[9 + k] if k < dim else 0.0
+        s = svals[i]
         image = source_images[i]
         if moving_offset > 0.0:
             gap = 0.0
@@ -75,40 +89,29 @@ def field(
             for k in range(dim):
                 src[k] = sources[i, k]
         obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v)
-        apply_jacobian(kinds[i], row, dim, aux, v, w)
+        apply_jacobian(kinds[i], row, dim, auxs[i], v, w)
         speed = 0.0
         gap = 0.0
         for k in range(dim):
-            terms[i, k] = w[k]
+            out[k] += alphas[i] * w[k]
             speed += w[k] ** 2
             gap += (goal[k] - q[k]) ** 2
         speed = np.sqrt(speed)
         gap = max(np.sqrt(gap), D_FLOOR)
-        for k in range(dim, n):
-            terms[i, k] = (goal[k] - q[k]) * speed / gap
-    for k in range(n):
-        out[k] = 0.0
-    for i in range(m):
-        alpha = 1.0
-        di4 = max(dists[i], D_FLOOR) ** 4
-        for j in range(m):
-            if j != i:
-                dj4 = max(dists[j], D_FLOOR) ** 4
-                alpha *= dj4 / (di4 + dj4)
-        for k in range(n):
-            out[k] += alpha * terms[i, k]
-    if band > 0.0:
+        for k in range(dim, n):  # the paper's interpolated angles for a model of fewer dimensions
+            out[k] += alphas[i] * (goal[k] - q[k]) * speed / gap
+    if band > 0.0:  # no-penetration guard: drop the inward normal component near a surface
         for i in range(m):
             if 0.0 <= dists[i] < band:
                 nn = 0.0
-                dot = 0.0
-                for k in range(n):
-                    nn += normals[i, k] ** 2
+                for k in range(dims[i]):
+                    nn += auxs[i, 9 + k] ** 2
                 nn = np.sqrt(nn)
                 if nn == 0.0:
                     continue
-                for k in range(n):
-                    dot += out[k] * normals[i, k] / nn
+                dot = 0.0
+                for k in range(dims[i]):
+                    dot += out[k] * auxs[i, 9 + k] / nn
                 if dot < 0.0:
-                    for k in range(n):
-                        out[k] -= dot * normals[i, k] / nn
+                    for k in range(dims[i]):
+                        out[k] -= dot * auxs[i, 9 + k] / nn
