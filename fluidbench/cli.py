@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from fluidbench.errors import InputError
@@ -21,7 +20,9 @@ from fluidbench.harness import Job, SuiteConfig, evaluate, run_suite, solve_time
 from fluidbench.problem import Problem, load_problems
 from fluidbench.provenance import provenance
 from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
-from fluidbench.results import summarize, summary_markdown, to_frame, write_results
+from fluidbench.export import export_results
+from fluidbench.report import write_report
+from fluidbench.results import paths_frame, summarize, summary_markdown, to_frame, write_results
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
 
@@ -50,13 +51,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         bar.set_postfix_str(f"{row['problem']} / {row['preset']}", refresh=False)
         bar.update()
 
-    runs = run_suite(problems, presets, config, on_row=advance)
+    rows = run_suite(problems, presets, config, on_row=advance)
     bar.close()
     meta["finished"] = _now()
     out = Path(args.out)
-    text = write_results(runs, out, meta)
-    print(text)
-    print(f"\n{len(runs)} runs written to {out}/ (runs.parquet, runs.csv, summary.md, meta.json)")
+    runs = to_frame(rows)
+    write_results(runs, out, meta, paths_frame(rows))
+    write_report(out, "md")
+    print(summary_markdown(summarize(runs)))
+    print(f"\n{len(runs)} runs written to {out}/ (runs.parquet, runs.csv, paths.parquet, summary.md, meta.json)")
     return 0
 
 
@@ -78,7 +81,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         plot_arm_frames(problem, result.path, Path(args.plot), title=f"{problem.name} / {query.name} / {preset.name}")
     if args.json:
-        row["path"] = None if result.path is None else np.asarray(result.path).tolist()
         print(json.dumps(row, default=lambda v: None if v is None else str(v)))
     else:
         frame = to_frame([row])
@@ -107,13 +109,27 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_summary(args: argparse.Namespace) -> int:
-    """fluidbench summary DIR: the run summary of a result directory."""
-    import pandas as pd
-
-    runs = pd.read_parquet(Path(args.dir) / "runs.parquet")
-    print(summary_markdown(summarize(runs, by_query=args.by_query)))
+def cmd_report(args: argparse.Namespace) -> int:
+    """fluidbench report DIR: result tables with intervals (md also into DIR/summary.md)."""
+    print(write_report(_result_dir(args.dir), args.format, by_query=args.by_query))
     return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """fluidbench export DIR: OMPL benchmark .log and/or Planner Arena database."""
+    if not (args.ompl_log or args.arena_db):
+        raise InputError(args.dir, "export", "give --ompl-log FILE and/or --arena-db FILE")
+    for path in export_results(_result_dir(args.dir), args.ompl_log, args.arena_db):
+        print(path)
+    return 0
+
+
+def _result_dir(text: str) -> Path:
+    """A result folder written by `fluidbench run` (bad input if it has no runs.parquet)."""
+    path = Path(text)
+    if not (path / "runs.parquet").is_file():
+        raise InputError(path, "DIR", "not a result folder (no runs.parquet; run `fluidbench run --out DIR` first)")
+    return path
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,16 +160,26 @@ def build_parser() -> argparse.ArgumentParser:
     lst = sub.add_parser("list", help="list planner presets and problems")
     lst.set_defaults(func=cmd_list)
 
-    summary = sub.add_parser("summary", help="print the summary table of a result folder")
-    summary.add_argument("dir", help="a folder written by `fluidbench run`")
-    summary.add_argument("--by-query", action="store_true", help="one row per query")
-    summary.set_defaults(func=cmd_summary)
+    report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
+    report.add_argument("dir", help="a folder written by `fluidbench run`")
+    report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
+    report.add_argument("--by", choices=("query",), help="`--by query`: one row per query")
+    report.add_argument("--by-query", action="store_true", help=argparse.SUPPRESS)
+    report.set_defaults(func=cmd_report)
+
+    export = sub.add_parser("export", help="OMPL benchmark .log and Planner Arena database")
+    export.add_argument("dir", help="a folder written by `fluidbench run`")
+    export.add_argument("--ompl-log", type=Path, metavar="FILE", help="OMPL benchmark log (one per problem/query)")
+    export.add_argument("--arena-db", type=Path, metavar="FILE", help="Planner Arena SQLite database")
+    export.set_defaults(func=cmd_export)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
     args = build_parser().parse_args(argv)
+    if getattr(args, "by", None) == "query":
+        args.by_query = True
     try:
         return args.func(args)
     except InputError as error:

@@ -15,14 +15,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pandas as pd
-
 from fluidbench.metrics import path_metrics, path_length, smoothness
 from fluidbench.ompl_space import simplify_path
 from fluidbench.planner import Planner, PlanResult, Status
 from fluidbench.problem import Problem, Query
 from fluidbench.registry import Preset
-from fluidbench.results import to_frame
 
 ENDPOINT_TOL_RAD = 1e-6
 
@@ -95,7 +92,10 @@ def evaluate(job: Job, result: PlanResult, timing: dict[str, float], config: Sui
         "solved": result.solved, "message": result.message, "first_solution_s": result.first_solution_s,
         "resolution_rad": problem.resolution_rad, "budget_s": config.budget_s,
         "strict_resolution_rad": problem.resolution_rad / config.strict_factor,
-        "info": json.dumps(result.info, sort_keys=True), **timing,
+        "info": json.dumps(result.info, sort_keys=True),
+        "progress": json.dumps([[float(t), float(c)] for t, c in result.progress]),
+        "problem_file": str(problem.source) if problem.source else None, **timing,
+        "path": None if result.path is None else np.asarray(result.path, dtype=float).tolist(),
     }
     if not result.solved or result.path is None:
         return row
@@ -132,8 +132,8 @@ def run_suite(
     presets: Sequence[Preset],
     config: SuiteConfig = SuiteConfig(),
     on_row: Callable[[dict[str, Any]], None] | None = None,
-) -> pd.DataFrame:
-    """Run every job of the suite in this process, sequentially; returns the §8 table (one row per run)."""
+) -> list[dict[str, Any]]:
+    """Run every job of the suite in this process, sequentially; returns the rows (one per run, with its path)."""
     rows: list[dict[str, Any]] = []
     planners: dict[tuple[str, str], tuple[Planner | None, float, str]] = {}
     for job in jobs(problems, presets, config):
@@ -150,7 +150,7 @@ def run_suite(
         rows.append(row)
         if on_row is not None:
             on_row(row)
-    return to_frame(rows)
+    return rows
 
 
 def _set_up(preset: Preset, problem: Problem) -> tuple[Planner | None, float, str]:

@@ -20,8 +20,9 @@ COLUMNS: tuple[str, ...] = (
     "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
     "smoothness_simplified", "valid_simplified", "clearance_min", "checks", "waypoints", "resolution_rad",
     # extensions beyond DESIGN §8
-    "budget_s", "strict_resolution_rad", "recheck_message", "info",
+    "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file",
 )
+PATH_KEYS = ("suite", "problem", "query", "preset", "run")
 
 COLUMN_DOCS: dict[str, str] = {
     "path_length": "C-space length of the returned path, rad",
@@ -32,12 +33,14 @@ COLUMN_DOCS: dict[str, str] = {
     "clearance_min": "minimum FCL distance between arm and obstacles along the resampled path, m",
     "checks": "validity-checker calls made by the planner during solve",
     "valid": "the path passed the harness's strict FCL re-check (resolution_rad / 10 between waypoints)",
+    "info": "planner counters as JSON (iterations, graph states, integration steps)",
+    "progress": "JSON list of [time_s, best_cost_rad] samples recorded during solve (anytime planners)",
 }
 
 BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified")
 INT_COLUMNS = ("seed", "run", "checks", "waypoints")
 TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message",
-                "recheck_message", "info")
+                "recheck_message", "info", "progress", "problem_file")
 
 
 def to_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
@@ -92,18 +95,20 @@ def summary_markdown(summary: pd.DataFrame) -> str:
     return shown[order].to_markdown(index=False, floatfmt=".3g")
 
 
-def write_results(runs: pd.DataFrame, out_dir: Path, meta: dict[str, Any]) -> str:
-    """Write runs.parquet, runs.csv, summary.md and meta.json into out_dir; return the summary markdown."""
+def paths_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """The returned paths (waypoints in rad, as lists), keyed by PATH_KEYS; runs without a path are left out."""
+    kept = [{**{k: row[k] for k in PATH_KEYS}, "path": row["path"]} for row in rows if row.get("path") is not None]
+    return pd.DataFrame(kept, columns=[*PATH_KEYS, "path"])
+
+
+def write_results(runs: pd.DataFrame, out_dir: Path, meta: dict[str, Any], paths: pd.DataFrame | None = None) -> None:
+    """Write runs.parquet, runs.csv, meta.json (and paths.parquet) into out_dir; summary.md is report.write_report's."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    if paths is not None:
+        paths.to_parquet(out_dir / "paths.parquet", index=False)
     runs.to_parquet(out_dir / "runs.parquet", index=False)
     runs.to_csv(out_dir / "runs.csv", index=False)
-    text = summary_markdown(summarize(runs))
-    (out_dir / "summary.md").write_text(
-        "# fluidbench summary\n\nPer problem and preset over its queries; success on solvable queries, valid = "
-        "solved and passing the strict FCL re-check; times are medians over runs, path metrics medians over "
-        "solved runs.\n\n" + text + "\n", encoding="utf-8")
     (out_dir / "meta.json").write_text(json.dumps(meta, indent=2, default=_json_default) + "\n", encoding="utf-8")
-    return text
 
 
 def _json_default(value: Any) -> Any:

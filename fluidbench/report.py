@@ -1,0 +1,337 @@
+"""Reports over a run table (DESIGN §8, issue 5): rates with Wilson intervals, medians with bootstrap intervals.
+
+``report_table`` turns the one-row-per-run table (fluidbench.results) into a tidy summary, one row per
+(family, problem[, query], preset); ``best_marks`` finds the best preset per column; ``render`` prints it as
+markdown, LaTeX (booktabs) or CSV; ``write_report`` does all of it for a results directory.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+#: Metrics summarised by median, IQR and a bootstrap interval of the median, in table order.
+METRICS: tuple[str, ...] = (
+    "time_s", "path_length", "path_length_simplified", "ee_path_length", "smoothness", "clearance_min", "checks",
+)
+#: Metrics taken over every eligible run (a failed run still spent time and checks); the others over solved runs.
+ALL_RUN_METRICS: frozenset[str] = frozenset({"time_s", "checks"})
+#: Columns where larger is better; every other marked column is better when smaller.
+HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate", "clearance_min_median"})
+#: The columns ``best_marks`` compares.
+MARKED_COLUMNS: tuple[str, ...] = ("success_rate", "valid_rate") + tuple(f"{m}_median" for m in METRICS)
+
+#: Human headers (unit included) for the rendered tables; time is shown in ms.
+HEADERS: dict[str, str] = {
+    "success_rate": "success",
+    "valid_rate": "valid",
+    "time_s": "time (ms)",
+    "path_length": "path length (rad)",
+    "path_length_simplified": "simplified length (rad)",
+    "ee_path_length": "EE path length (m)",
+    "smoothness": "smoothness",
+    "clearance_min": "min clearance (m)",
+    "checks": "checks",
+}
+_SCALE = {"time_s": 1e3}
+
+
+# --------------------------------------------------------------------------------------------- statistics
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion successes / n; (nan, nan) when n == 0.
+
+    z = 1.96 is the 95 % two-sided normal quantile (scipy's binomtest uses the exact 1.959964...).
+    """
+    if n <= 0:
+        return (math.nan, math.nan)
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes={successes} outside [0, n={n}]")
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _finite(values) -> np.ndarray:
+    arr = pd.to_numeric(pd.Series(values, dtype=object) if not isinstance(values, pd.Series) else values,
+                        errors="coerce")
+    arr = np.asarray(arr.to_numpy(dtype=float, na_value=np.nan), dtype=float)
+    return arr[np.isfinite(arr)]
+
+
+def bootstrap_median_ci(values, n_boot: int = 2000, seed: int = 0, level: float = 0.95) -> tuple[float, float]:
+    """Percentile-bootstrap interval for the median of ``values`` (NaN/NA dropped); (nan, nan) when empty.
+
+    Resamples with a seeded ``numpy.random.default_rng(seed)``, so the same input gives the same interval.
+    Vectorised in chunks of at most ~4M drawn values.
+    """
+    x = _finite(values)
+    n = x.size
+    if n == 0:
+        return (math.nan, math.nan)
+    if n == 1:
+        return (float(x[0]), float(x[0]))
+    rng = np.random.default_rng(seed)
+    medians = np.empty(n_boot)
+    chunk = max(1, 4_000_000 // n)
+    for start in range(0, n_boot, chunk):
+        stop = min(n_boot, start + chunk)
+        idx = rng.integers(0, n, size=(stop - start, n))
+        medians[start:stop] = np.median(x[idx], axis=1)
+    alpha = (1.0 - level) / 2.0
+    lo, hi = np.percentile(medians, [100 * alpha, 100 * (1 - alpha)])
+    return (float(lo), float(hi))
+
+
+def _median_iqr(x: np.ndarray) -> tuple[float, float]:
+    if x.size == 0:
+        return (math.nan, math.nan)
+    q25, q50, q75 = np.percentile(x, [25, 50, 75])
+    return (float(q50), float(q75 - q25))
+
+
+# --------------------------------------------------------------------------------------------- the table
+
+
+def _key_columns(by_query: bool) -> list[str]:
+    return ["family", "problem"] + (["query"] if by_query else []) + ["preset"]
+
+
+def _bool(series: pd.Series, default: bool) -> np.ndarray:
+    return series.astype("boolean").fillna(default).to_numpy(dtype=bool)
+
+
+def _solved(frame: pd.DataFrame) -> np.ndarray:
+    """solved, or where it is NA, status == EXACT_SOLUTION."""
+    solved = frame["solved"].astype("boolean") if "solved" in frame else pd.Series(pd.NA, index=frame.index,
+                                                                                    dtype="boolean")
+    if "status" in frame:
+        exact = frame["status"].astype("string").eq("EXACT_SOLUTION").fillna(False).astype("boolean")
+        solved = solved.fillna(exact)
+    return solved.fillna(False).to_numpy(dtype=bool)
+
+
+def report_table(runs: pd.DataFrame, by_query: bool = False, n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """Tidy summary: one row per (family, problem, preset), or per (family, problem, query, preset) with by_query.
+
+    Eligible runs are those on queries labelled solvable or unlabelled (solvable NA counts as solvable); queries
+    labelled solvable=False are left out entirely, and a group with no eligible run gets no row.
+
+    Columns: the keys; ``runs`` (eligible runs); ``success_rate`` = solved runs / runs with its Wilson 95 % interval
+    ``success_lo``/``success_hi``; ``valid_rate`` = runs solved AND passing the strict FCL re-check / runs, with
+    ``valid_lo``/``valid_hi``; for each metric M in METRICS: ``M_median``, ``M_iqr`` (q75 - q25) and the bootstrap
+    95 % interval of the median ``M_lo``/``M_hi`` (seeded, so reproducible). ``time_s`` and ``checks`` are taken over
+    all eligible runs (a failed run still spent them); the path metrics (path_length, path_length_simplified,
+    ee_path_length, smoothness, clearance_min) over solved runs only. NaN values are dropped before every statistic;
+    a statistic over no value is NaN. Rows are sorted by the keys (query before preset, so the presets compared for
+    one query are adjacent).
+    """
+    keys = _key_columns(by_query)
+    missing = [k for k in keys if k not in runs]
+    if missing:
+        raise KeyError(f"run table lacks key columns {missing}")
+    solvable = _bool(runs["solvable"], True) if "solvable" in runs else np.ones(len(runs), dtype=bool)
+    eligible = runs[solvable]
+    rows = []
+    for key, group in eligible.groupby(keys, sort=True, dropna=False):
+        solved = _solved(group)
+        valid = solved & (_bool(group["valid"], False) if "valid" in group else np.zeros(len(group), dtype=bool))
+        n = len(group)
+        row: dict = dict(zip(keys, key))
+        row["runs"] = n
+        s_lo, s_hi = wilson_interval(int(solved.sum()), n)
+        v_lo, v_hi = wilson_interval(int(valid.sum()), n)
+        row.update(success_rate=solved.mean(), success_lo=s_lo, success_hi=s_hi,
+                   valid_rate=valid.mean(), valid_lo=v_lo, valid_hi=v_hi)
+        for metric in METRICS:
+            if metric not in group:
+                x = np.empty(0)
+            else:
+                col = group[metric] if metric in ALL_RUN_METRICS else group[metric][solved]
+                x = _finite(col)
+            med, iqr = _median_iqr(x)
+            lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
+            row.update({f"{metric}_median": med, f"{metric}_iqr": iqr, f"{metric}_lo": lo, f"{metric}_hi": hi})
+        rows.append(row)
+    columns = keys + ["runs", "success_rate", "success_lo", "success_hi", "valid_rate", "valid_lo", "valid_hi"] + [
+        f"{m}_{s}" for m in METRICS for s in ("median", "iqr", "lo", "hi")]
+    table = pd.DataFrame(rows, columns=columns)
+    for k in keys:
+        table[k] = table[k].astype("string")
+    table["runs"] = table["runs"].astype("int64")
+    for c in columns[len(keys) + 1:]:
+        table[c] = table[c].astype(float)
+    return table.reset_index(drop=True)
+
+
+def _group_keys(table: pd.DataFrame) -> list[str]:
+    return ["family", "problem"] + (["query"] if "query" in table.columns else [])
+
+
+def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
+    """Boolean frame (table's index x MARKED_COLUMNS): True where a row holds the best value of its group.
+
+    Groups are (family, problem), or (family, problem, query) when the table has a query column. Best = highest
+    success_rate / valid_rate / clearance_min_median, lowest of the other medians; ties (within rtol) are all
+    marked; NaN is never best; a group with a single preset has nothing to compare and gets no mark.
+    ``marks.loc[row, column]`` answers one cell (``marks.stack().to_dict()`` gives a {(row, column): bool} dict).
+    """
+    cols = [c for c in MARKED_COLUMNS if c in table.columns]
+    marks = pd.DataFrame(False, index=table.index, columns=cols)
+    if table.empty:
+        return marks
+    for _, group in table.groupby(_group_keys(table), sort=False, dropna=False):
+        if len(group) < 2:
+            continue
+        for col in cols:
+            v = group[col].to_numpy(dtype=float, na_value=np.nan)
+            ok = np.isfinite(v)
+            if not ok.any():
+                continue
+            best = v[ok].max() if col in HIGHER_IS_BETTER else v[ok].min()
+            hit = ok & np.isclose(v, best, rtol=rtol, atol=0.0)
+            marks.loc[group.index[hit], col] = True
+    return marks
+
+
+# --------------------------------------------------------------------------------------------- rendering
+
+
+def _decimals(v: float) -> int:
+    """Decimals that give v 3 significant digits (none from 100 up), at most 6."""
+    if not np.isfinite(v) or v == 0:
+        return 0
+    return int(min(6, max(0, 2 - math.floor(math.log10(abs(v))))))
+
+
+def _num(v: float, decimals: int | None = None) -> str:
+    """v with 3 significant digits (or the given decimals), no exponent; '' for NaN (the caller picks a placeholder)."""
+    if not np.isfinite(v):
+        return ""
+    d = _decimals(v) if decimals is None else decimals
+    text = f"{v:.{d}f}"
+    return "0" if float(text) == 0 and d == 0 else text
+
+
+def _rate(v: float) -> str:
+    return f"{v:.2f}" if np.isfinite(v) else ""
+
+
+def _cell(point: str, lo: str, hi: str, bold, missing: str) -> str:
+    if not point:
+        return missing
+    point = bold(point)
+    return f"{point} [{lo}, {hi}]" if lo and hi else point
+
+
+def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metrics: Sequence[str], iqr: bool,
+             escape=lambda s: s) -> pd.DataFrame:
+    keys = [c for c in ("family", "problem", "query", "preset") if c in table.columns]
+    out = pd.DataFrame(index=table.index)
+    for k in keys:
+        out[escape(k)] = [escape(str(v)) if not pd.isna(v) else missing for v in table[k]]
+    out[escape("runs")] = table["runs"].astype(str)
+    for rate, stem in (("success_rate", "success"), ("valid_rate", "valid")):
+        out[escape(HEADERS[rate])] = [
+            _cell(_rate(r[rate]), _rate(r[f"{stem}_lo"]), _rate(r[f"{stem}_hi"]),
+                  bold if marks.at[i, rate] else (lambda s: s), missing)
+            for i, r in table.iterrows()]
+    for m in metrics:
+        scale = _SCALE.get(m, 1.0)
+        col = f"{m}_median"
+        cells = []
+        for i, r in table.iterrows():
+            d = _decimals(r[col] * scale)  # the interval is printed to the median's precision
+            cells.append(_cell(_num(r[col] * scale, d), _num(r[f"{m}_lo"] * scale, d),
+                               _num(r[f"{m}_hi"] * scale, d), bold if marks.at[i, col] else (lambda s: s), missing))
+        out[escape(HEADERS[m])] = cells
+        if iqr:
+            out[escape(HEADERS[m].replace(" (", " IQR (", 1) if "(" in HEADERS[m] else HEADERS[m] + " IQR")] = [
+                _num(v * scale) or missing for v in table[f"{m}_iqr"]]
+    return out
+
+
+_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "_": r"\_", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                  "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}"}
+
+
+def latex_escape(text: str) -> str:
+    """Escape LaTeX's special characters (underscores included)."""
+    return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
+
+
+def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] = METRICS, iqr: bool = True) -> str:
+    """The report table as text.
+
+    md: a pipe table (DataFrame.to_markdown); cells are ``point [lo, hi]`` (rate with its Wilson interval, median
+    with its bootstrap interval), the best value per group in **bold**, IQR columns beside each metric (``iqr``),
+    time in ms, '-' where there is no value. latex: the same cells as a booktabs tabular (needs \\usepackage{booktabs}),
+    best in \\textbf{}, a \\midrule between (family, problem) groups. csv: the raw tidy table, full precision, seconds.
+    ``metrics`` picks the metric columns shown in md/latex (narrower tables for papers).
+    """
+    if fmt == "csv":
+        return table.to_csv(index=False)
+    unknown = [m for m in metrics if m not in METRICS]
+    if unknown:
+        raise ValueError(f"unknown metrics {unknown}; known: {list(METRICS)}")
+    marks = best_marks(table)
+    if fmt == "md":
+        shown = _display(table, marks, lambda s: f"**{s}**", "-", metrics, iqr)
+        n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
+        align = ["left"] * n_keys + ["right"] * (shown.shape[1] - n_keys)
+        return shown.to_markdown(index=False, disable_numparse=True, colalign=align)
+    if fmt == "latex":
+        shown = _display(table, marks, lambda s: rf"\textbf{{{s}}}", "--", metrics, iqr, escape=latex_escape)
+        n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
+        lines = [r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
+                 " & ".join(shown.columns) + r" \\", r"\midrule"]
+        groups = list(zip(table["family"], table["problem"])) if len(table) else []
+        for pos, (_, row) in enumerate(shown.iterrows()):
+            if pos and groups[pos] != groups[pos - 1]:
+                lines.append(r"\midrule")
+            lines.append(" & ".join(row) + r" \\")
+        lines += [r"\bottomrule", r"\end{tabular}"]
+        return "\n".join(lines) + "\n"
+    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+
+
+SUMMARY_HEADER = """\
+# fluidbench report
+
+One row per family, problem and preset{per_query}, over queries labelled solvable or unlabelled (queries labelled
+unsolvable are left out). `runs` = those runs. `success` = solved (EXACT_SOLUTION) / runs and `valid` = solved AND
+passing the harness's strict FCL re-check / runs, each with its Wilson 95 % interval `[lo, hi]`. Metric cells are
+`median [lo, hi]` with a seeded bootstrap 95 % interval of the median, and the IQR column beside it; time (ms) and
+checks over all those runs, the path metrics (lengths in rad, end-effector length and clearance in m, smoothness
+unitless, lower is smoother) over solved runs. **Bold** = best preset of its {group} (highest rates and clearance,
+lowest of the rest; ties all bold). '-' = no value.
+
+"""
+
+
+def write_report(dir: Path, fmt: str = "md", by_query: bool = False) -> str:
+    """Read DIR/runs.parquet, build the report table and render it in fmt; return the text.
+
+    For md the text (with a short header explaining the columns) is also written to DIR/summary.md, or to
+    DIR/summary_by_query.md with by_query so the per-query view does not replace the main summary.
+    """
+    dir = Path(dir)
+    path = dir / "runs.parquet"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no run table (run a suite first)")
+    table = report_table(pd.read_parquet(path), by_query=by_query)
+    text = render(table, fmt)
+    if fmt == "md":
+        header = SUMMARY_HEADER.format(per_query=" (and query)" if by_query else "",
+                                       group="query" if by_query else "problem")
+        name = "summary_by_query.md" if by_query else "summary.md"
+        (dir / name).write_text(header + text + "\n", encoding="utf-8")
+    return text
