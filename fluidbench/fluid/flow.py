@@ -10,6 +10,7 @@ planner's integration loop calls them without Python overhead.
 - Uniform line source of density lam on A -> B (L = |B - A|, r1 = |x - A|, r2 = |x - B|):
   v(x) = lam L (e1 + e2) / (2 pi ((r1 + r2)^2 - L^2)), e1 = (x - A) / r1, e2 = (x - B) / r2.
 - Circle theorem (Milne-Thomson), circle (c, R), source m at p: image +m at the inverse point and -m at c.
+- Plane (a joint limit): the mirror image of a source is a source of the same strength.
 A source or sink inside the obstacle's ball gets no image (its flow is then not tangent, and it is reported).
 """
 
@@ -105,6 +106,31 @@ def obstacle_flow(
         out[k] = 0.0
     add_source_with_image(x, source, q_source, c, radius, dim, source_image, out)
     add_source_with_image(x, sink, -q_sink, c, radius, dim, sink_image, out)
+
+
+@nb.njit(cache=True)
+def plane_flow(
+    x: np.ndarray,
+    axis: int,
+    value: float,
+    dim: int,
+    source: np.ndarray,
+    q_source: float,
+    sink: np.ndarray,
+    q_sink: float,
+    out: np.ndarray,
+) -> None:
+    """S-space velocity of a source and a sink beside the plane x[axis] = value: each with its mirror image of the
+    same strength (method of images), so the plane carries no normal velocity."""
+    for k in range(dim):
+        out[k] = 0.0
+    mirror = np.zeros(3)
+    for p, m in ((source, q_source), (sink, -q_sink)):
+        add_point_source(x, p, m, dim, out)
+        for k in range(dim):
+            mirror[k] = p[k]
+        mirror[axis] = 2.0 * value - p[axis]
+        add_point_source(x, mirror, m, dim, out)
 
 
 def flow_velocity(

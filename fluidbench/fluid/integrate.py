@@ -52,6 +52,7 @@ def integrate(
     kinds: np.ndarray,
     rows: np.ndarray,
     dims: np.ndarray,
+    table: np.ndarray,
     sources: np.ndarray,
     source_images: np.ndarray,
     sinks: np.ndarray,
@@ -88,7 +89,7 @@ def integrate(
             gap += (goal[k] - q[k]) ** 2
         gap = np.sqrt(gap)
         field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, alphas, svals, auxs)
+              moving_offset, band, f, dists, alphas, svals, auxs, table)
         evals += 1
         for i in range(m):
             if dists[i] < 0.0:
@@ -113,7 +114,7 @@ def integrate(
         for k in range(n):
             mid[k] = q[k] + 0.5 * h * f[k] / speed
         field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, alphas, svals, auxs)
+              moving_offset, band, f, dists, alphas, svals, auxs, table)
         evals += 1
         speed = 0.0
         for k in range(n):

@@ -14,8 +14,18 @@ Model kinds (one row of `params` per model, numba-friendly):
   beta(t) = 1 - (6t^5 - 15t^4 + 10t^3), q = c + h u with h = r + (rho(u) - R) beta; R = max rho so h' >= 1.
   J v = h' (u.v) u + (h / r)(v - (u.v) u) + (beta / r)(g.v) u, g = tangential part of grad_u rho.
 
+- STAR_TABLE: a synthesised star-shaped set (fluid.synthesis) with the same shell map as RADIAL_WALL. Its radius is
+  a smooth upper envelope of spherical caps over sampled hull radii (u_k, h_k) in a shared `table`:
+  rho(u) = (1/b) log sum_k exp(b a_k), a_k = h_k - kappa (1 - u . u_k)  (log-sum-exp >= max_k a_k, C-infinity),
+  d rho / d u = sum_k softmax_k kappa u_k.
+
+- PLANE: a joint limit theta_a = b seen from the side `sign` (+1: the lower limit, free where theta_a > b; -1:
+  the upper limit). The map is the identity and d = sign (q_a - b); the flow mirrors source and sink (flow.py).
+
 Row layout of params: [0:3] centre c, [3:6] link lengths l (RADIAL_WALL) or radii r (ELLIPSOID), [6] k, [7] R,
-[8] R_out. Unused entries are 0.
+[8] R_out. STAR_TABLE: [3] first table row, [4] table row count, [5] kappa, [6] b. PLANE: [3] axis a, [4] sign,
+[5] b. Unused entries are 0.
+The `table` argument is an (T, 4) array of rows (u_x, u_y, u_z, h); kinds other than STAR_TABLE ignore it.
 """
 
 from __future__ import annotations
@@ -26,6 +36,8 @@ import numpy as np
 FREE = 0
 ELLIPSOID = 1
 RADIAL_WALL = 2
+STAR_TABLE = 3
+PLANE = 4
 
 ROW = 9
 AUX = 13
@@ -66,13 +78,35 @@ def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int, guess: float 
 
 
 @nb.njit(cache=True)
-def model_rho(kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, guess: float = 0.0) -> float:
+def model_rho(
+    kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, guess: float = 0.0
+) -> float:
     """rho(u) of a model and, in grad[:dim], the tangential part g of grad_u rho (guess: a warm start, 0 = none)."""
     for i in range(dim):
         grad[i] = 0.0
     if kind == FREE:
         return 0.0
-    if kind == ELLIPSOID:
+    if kind == STAR_TABLE:
+        first, count, kappa, b = int(row[3]), int(row[4]), row[5], row[6]
+        top = -np.inf
+        for k in range(first, first + count):
+            a = table[k, 3] - kappa
+            for i in range(dim):
+                a += kappa * u[i] * table[k, i]
+            top = max(top, a)
+        total = 0.0
+        for k in range(first, first + count):
+            a = table[k, 3] - kappa
+            for i in range(dim):
+                a += kappa * u[i] * table[k, i]
+            e = np.exp(b * (a - top))
+            total += e
+            for i in range(dim):
+                grad[i] += e * kappa * table[k, i]
+        for i in range(dim):
+            grad[i] /= total
+        rho = top + np.log(total) / b
+    elif kind == ELLIPSOID:
         acc = 0.0
         for i in range(dim):
             acc += u[i] ** 2 / row[3 + i] ** 2
@@ -111,14 +145,16 @@ def _blend(r: float, big_r: float, r_out: float) -> tuple[float, float]:
 
 
 @nb.njit(cache=True)
-def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> float:
+def model_state(
+    kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray, table: np.ndarray
+) -> float:
     """Invert the map at q: s = f^-1(q) into s[:dim]; return d = |q - c| - rho(u) (rad, -inf if not applicable).
 
     aux receives what J v needs: aux[0:3] = u, aux[3:6] = g, aux[6] = h', aux[7] = h / r, aux[8] = beta / r,
     aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space), and aux[12] = rho,
     which the next call on the same aux uses as a warm start (the integrator moves little between calls).
     """
-    if kind == FREE:
+    if kind == FREE or kind == PLANE:
         for i in range(dim):
             s[i] = q[i]
         aux[6] = 1.0
@@ -127,7 +163,11 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
         for i in range(12):
             if i < 6 or i >= 9:
                 aux[i] = 0.0
-        return np.inf
+        if kind == FREE:
+            return np.inf
+        axis = int(row[3])
+        aux[9 + axis] = row[4]
+        return row[4] * (q[axis] - row[5])
     rq = 0.0
     for i in range(dim):
         rq += (q[i] - row[i]) ** 2
@@ -138,7 +178,7 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
         return -np.inf
     for i in range(dim):
         u[i] = (q[i] - row[i]) / rq
-    rho = model_rho(kind, row, dim, u, g, aux[12])
+    rho = model_rho(kind, row, dim, u, g, table, aux[12])
     if rho < 0.0:
         return -np.inf
     aux[12] = rho
@@ -188,7 +228,7 @@ def model_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
 @nb.njit(cache=True)
 def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
     """out[:dim] = J(s) v, J = dq/ds at the point model_state last inverted (its aux)."""
-    if kind == FREE:
+    if kind == FREE or kind == PLANE:
         for i in range(dim):
             out[i] = v[i]
         return
@@ -206,9 +246,9 @@ def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.
 
 
 @nb.njit(cache=True)
-def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray) -> None:
+def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray, table: np.ndarray) -> None:
     """q = f(s) into q[:dim]."""
-    if kind == FREE:
+    if kind == FREE or kind == PLANE:
         for i in range(dim):
             q[i] = s[i]
         return
@@ -224,7 +264,7 @@ def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray) 
     g = np.zeros(3)
     for i in range(dim):
         u[i] = (s[i] - row[i]) / r
-    rho = model_rho(kind, row, dim, u, g)
+    rho = model_rho(kind, row, dim, u, g, table)
     beta, _ = _blend(r, row[7], row[8])
     h = r + (rho - row[7]) * beta
     for i in range(dim):
@@ -234,8 +274,9 @@ def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray) 
 class ModelMap:
     """Python view of one model's map (for tests, plots and setup code; the planner uses the kernels directly)."""
 
-    def __init__(self, kind: int, row: np.ndarray, dim: int) -> None:
+    def __init__(self, kind: int, row: np.ndarray, dim: int, table: np.ndarray | None = None) -> None:
         self.kind, self.row, self.dim = int(kind), np.asarray(row, dtype=float), int(dim)
+        self.table = np.zeros((1, 4)) if table is None else np.ascontiguousarray(table, dtype=float)
 
     def _pad(self, x: np.ndarray) -> np.ndarray:
         out = np.zeros(3)
@@ -245,28 +286,34 @@ class ModelMap:
     def forward(self, s: np.ndarray) -> np.ndarray:
         """q = f(s), radians."""
         q = np.zeros(3)
-        forward(self.kind, self.row, self.dim, self._pad(s), q)
+        forward(self.kind, self.row, self.dim, self._pad(s), q, self.table)
         return q[: self.dim]
 
     def inverse(self, q: np.ndarray) -> np.ndarray:
         """s = f^-1(q), radians."""
         s, aux = np.zeros(3), np.zeros(AUX)
-        model_state(self.kind, self.row, self.dim, self._pad(q), s, aux)
+        model_state(self.kind, self.row, self.dim, self._pad(q), s, aux, self.table)
         return s[: self.dim]
 
     def distance(self, q: np.ndarray) -> float:
         """d = |q - c| - rho(u), radians (negative inside the model)."""
         s, aux = np.zeros(3), np.zeros(AUX)
-        return float(model_state(self.kind, self.row, self.dim, self._pad(q), s, aux))
+        return float(model_state(self.kind, self.row, self.dim, self._pad(q), s, aux, self.table))
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """grad_q d: the outward normal direction of the model's level sets at q (not unit length in general)."""
+        s, aux = np.zeros(3), np.zeros(AUX)
+        model_state(self.kind, self.row, self.dim, self._pad(q), s, aux, self.table)
+        return aux[9 : 9 + self.dim].copy()
 
     def rho(self, u: np.ndarray) -> float:
         """Radius of the model's surface along the unit direction u, radians (-1 if the ray never leaves it)."""
-        return float(model_rho(self.kind, self.row, self.dim, self._pad(u), np.zeros(3)))
+        return float(model_rho(self.kind, self.row, self.dim, self._pad(u), np.zeros(3), self.table))
 
     def jacobian(self, s: np.ndarray) -> np.ndarray:
         """dq/ds at s, shape (dim, dim)."""
         s_back, aux = np.zeros(3), np.zeros(AUX)
-        model_state(self.kind, self.row, self.dim, self._pad(self.forward(s)), s_back, aux)
+        model_state(self.kind, self.row, self.dim, self._pad(self.forward(s)), s_back, aux, self.table)
         cols = []
         for i in range(self.dim):
             e, out = np.zeros(3), np.zeros(3)

@@ -6,6 +6,7 @@ k' = k - width/2 - margin the wall's distance from the base, inflated so the FCL
 Joint j's set lives in (theta_1..theta_j) and is extruded along the other angles: for a 3R arm the tip gives the 3-D
 set (the paper's "link 3" ellipsoid), joint 2 the column in (theta_1, theta_2). Each set is star-shaped about
 c = (beta, ..., beta) and repeats every 2 pi, so every periodic image whose ball meets the joint bounds gets a model.
+Boxes are synthesised on a grid (fluid.synthesis). Joint limits can be modelled as planes (maps.PLANE).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fluidbench.fluid import maps
+from fluidbench.fluid.synthesis import SynthesisNotApplicable, box_models, unit_directions
 from fluidbench.problem import Problem
 from fluidbench.scene import Box, Wall
 
@@ -30,33 +32,23 @@ class ModelNotApplicable(ValueError):
 class ObstacleModels:
     """The S-space obstacle models of one problem, as arrays the integration kernel reads.
 
-    kinds: (m,) map kind per model (maps.FREE / ELLIPSOID / RADIAL_WALL); rows: (m, maps.ROW) map parameters;
-    dims: (m,) the number of leading joint angles the model lives in (2 or 3); names: what each model is.
+    kinds: (m,) map kind per model (maps.FREE / ELLIPSOID / RADIAL_WALL / STAR_TABLE); rows: (m, maps.ROW) map
+    parameters; dims: (m,) the number of leading joint angles the model lives in (2 or 3); names: what each model
+    is; table: the (T, 4) hull samples of the synthesised STAR_TABLE models (one dummy row if none).
     """
 
     kinds: np.ndarray
     rows: np.ndarray
     dims: np.ndarray
     names: tuple[str, ...]
+    table: np.ndarray
 
     def __len__(self) -> int:
         return len(self.names)
 
     def map(self, i: int) -> maps.ModelMap:
         """The map of model i."""
-        return maps.ModelMap(int(self.kinds[i]), self.rows[i], int(self.dims[i]))
-
-
-def _unit_directions(dim: int, count: int) -> np.ndarray:
-    """Near-uniform unit vectors: a circle of `count` angles (2-D) or a Fibonacci sphere (3-D)."""
-    if dim == 2:
-        a = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
-        return np.stack([np.cos(a), np.sin(a)], axis=1)
-    i = np.arange(count) + 0.5
-    z = 1.0 - 2.0 * i / count
-    phi = np.pi * (1.0 + 5.0**0.5) * i
-    r = np.sqrt(1.0 - z * z)
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+        return maps.ModelMap(int(self.kinds[i]), self.rows[i], int(self.dims[i]), self.table)
 
 
 def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
@@ -64,7 +56,7 @@ def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: s
     row = np.zeros(maps.ROW)
     row[3 : 3 + dim] = links
     row[6] = k
-    rhos = np.array([maps.wall_rho(np.pad(u, (0, 3 - dim)), row[3:6], k, dim) for u in _unit_directions(dim, 2000)])
+    rhos = np.array([maps.wall_rho(np.pad(u, (0, 3 - dim)), row[3:6], k, dim) for u in unit_directions(dim, 2000)])
     if np.any(rhos < 0.0):
         raise ModelNotApplicable(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
     big_r = float(rhos.max()) + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)
@@ -99,8 +91,10 @@ def _images(center: float, radius: float, lower: np.ndarray, upper: np.ndarray) 
     return out
 
 
-def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005, shell_rad: float = 1.0) -> ObstacleModels:
-    """S-space models for every obstacle of the problem; raises ModelNotApplicable where none exists."""
+def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005, shell_rad: float = 1.0,
+                 joint_limits: bool = False) -> ObstacleModels:
+    """S-space models for every obstacle of the problem (and, with joint_limits, a plane model per joint-limit
+    face); raises ModelNotApplicable where none exists."""
     if kind not in MODEL_KINDS:
         raise ValueError(f"model must be one of {MODEL_KINDS}, not {kind!r}")
     arm = problem.arm
@@ -110,10 +104,25 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
     if any(problem.bounds.wrap):
         raise ModelNotApplicable("continuous (wrap) joints are not supported by the fluid planner's models")
     links = np.asarray(arm.links)
-    kinds, rows, dims, names = [], [], [], []
+    kinds, rows, dims, names, tables = [], [], [], [], [np.zeros((1, 4))]
     for w_index, obstacle in enumerate(problem.obstacles):
         if isinstance(obstacle, Box):
-            raise ModelNotApplicable(f"obstacles[{w_index}] is a box: boxes have no analytic S-space model")
+            if kind == "paper":
+                raise ModelNotApplicable(f"obstacles[{w_index}] is a box: the paper has no box model")
+            try:
+                synthesised = box_models(arm, obstacle, w_index, problem.bounds.lower, problem.bounds.upper,
+                                         margin_m, shell_rad)
+            except SynthesisNotApplicable as error:
+                raise ModelNotApplicable(str(error)) from None
+            for model in synthesised:
+                row = model.row.copy()
+                row[3] = sum(len(t) for t in tables)  # first row of this model in the shared table
+                tables.append(model.table)
+                kinds.append(maps.STAR_TABLE)
+                rows.append(row)
+                dims.append(model.dim)
+                names.append(model.name)
+            continue
         assert isinstance(obstacle, Wall)
         k = obstacle.offset - arm.width / 2.0 - margin_m
         if k <= 0.0:
@@ -139,6 +148,15 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
                 rows.append(image)
                 dims.append(joint)
                 names.append(f"{label} {kind} model at {np.round(c, 3).tolist()}")
+    if joint_limits:
+        for axis in range(dof):
+            for sign, value in ((1.0, problem.bounds.lower[axis]), (-1.0, problem.bounds.upper[axis])):
+                row = np.zeros(maps.ROW)
+                row[3], row[4], row[5] = axis, sign, value
+                kinds.append(maps.PLANE)
+                rows.append(row)
+                dims.append(dof)
+                names.append(f"joint {axis + 1} {'lower' if sign > 0 else 'upper'} limit {value:.4g} rad")
     if not names:  # free space: the identity map, plain source-sink flow
         kinds, rows, dims, names = [maps.FREE], [np.zeros(maps.ROW)], [dof], ["free space"]
     return ObstacleModels(
@@ -146,4 +164,5 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
         rows=np.asarray(rows, dtype=float),
         dims=np.asarray(dims, dtype=np.int64),
         names=tuple(names),
+        table=np.ascontiguousarray(np.concatenate(tables), dtype=float),
     )

@@ -40,6 +40,7 @@ class FluidOptions:
     shell_rad: width of the radial map's blending shell. recoveries: tangential kicks tried after a stall.
     escape_rad: > 0 lets a valid start or goal that lies inside a (conservative) model leave it by a radial,
     collision-checked hop to escape_rad outside the surface (0 = report it as "model not applicable").
+    joint_limits: model every joint-limit face as a plane (mirrored flow), so the flow stays inside the bounds.
     """
 
     model: str = "exact"
@@ -60,6 +61,7 @@ class FluidOptions:
     recoveries: int = 3
     recovery_rad: float = 0.05
     escape_rad: float = 0.01
+    joint_limits: bool = True
 
     def __post_init__(self) -> None:
         if self.model not in MODEL_KINDS:
@@ -77,8 +79,9 @@ class FluidOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ValueError(f"{name}: must be an integer >= 0, not {value!r}")
-        if not isinstance(self.moving_source, bool):
-            raise ValueError(f"moving_source: must be true or false, not {self.moving_source!r}")
+        for name in ("moving_source", "joint_limits"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}: must be true or false, not {getattr(self, name)!r}")
 
 
 class FluidPlanner:
@@ -111,7 +114,7 @@ class FluidPlanner:
         self.problem = problem
         opts = self.options
         try:
-            self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad)
+            self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
             self.not_applicable = ""
         except ModelNotApplicable as error:
             self.models, self.not_applicable = None, str(error)
@@ -141,14 +144,14 @@ class FluidPlanner:
         bounds = self.problem.bounds
         count, code, evals = integrate(  # fresh writable arrays: numba compiles read-only ones separately
             np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
-            models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
+            models.kinds, models.rows, models.dims, models.table, sources, source_images, sinks, sink_images,
             opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
             max(opts.max_step_rad, opts.step_rad), opts.step_gain, opts.goal_tolerance_rad, max_steps, opts.stall_window, path,
         )
         return path[:count].copy(), Termination(code), evals
 
     def _escape(self, q: np.ndarray) -> np.ndarray:
-        """q pushed radially out of every model that contains it, to escape_rad beyond the surface (or q)."""
+        """q pushed along grad d out of every model that contains it, to escape_rad beyond the surface (or q)."""
         assert self.models is not None
         out = np.array(q, float)
         for _ in range(4):
@@ -157,9 +160,8 @@ class FluidPlanner:
                 view = self.models.map(i)
                 d = view.distance(out)
                 if d < 0.0:
-                    dim = view.dim
-                    u = out[:dim] - self.models.rows[i, :dim]
-                    out[:dim] += (self.options.escape_rad - d) * u / np.linalg.norm(u)
+                    grad = view.gradient(out)
+                    out[: view.dim] += (self.options.escape_rad - d) * grad / max(grad @ grad, 1e-12)
                     moved = True
             if not moved:
                 break
@@ -187,7 +189,8 @@ class FluidPlanner:
         if self.models is None:
             return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {self.not_applicable}")
         q0 = start.copy()
-        q0[0] += opts.symmetry_break_rad
+        inward = 1.0 if start[0] + opts.symmetry_break_rad <= self.problem.bounds.upper[0] else -1.0
+        q0[0] += inward * opts.symmetry_break_rad
         approach = goal
         if opts.escape_rad > 0:  # a valid start/goal inside a conservative model: collision-checked hop out/in
             q0, approach = self._escape(q0), self._escape(goal)

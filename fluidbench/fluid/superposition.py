@@ -4,6 +4,7 @@ q_dot = sum_i alpha_i J_i(s_i) v_i(s_i), s_i = f_i^-1(q), alpha_i = prod_{j != i
 C-space distance to model i's surface (DESIGN §5: combine in C-space, since every model has its own map). A model
 living in the first `dim` < n angles (the paper's elliptic column) gets the remaining angles "linearly interpolated":
 v_k = (q_goal,k - q_k) |v_1..dim| / |q_goal,1..dim - q_1..dim| (the paper, after eq. 10).
+Joint limits are models too (maps.PLANE, mirrored flow), so the blended flow stays inside the bounds.
 Optional no-penetration guard: within `band` of a model's surface the inward normal component is removed.
 """
 
@@ -12,11 +13,12 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from fluidbench.fluid.flow import obstacle_flow
-from fluidbench.fluid.maps import apply_jacobian, model_state
+from fluidbench.fluid.flow import obstacle_flow, plane_flow
+from fluidbench.fluid.maps import PLANE, apply_jacobian, model_state
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
-CULL = 1e-9  # relative weight below which a model's term is not evaluated
+D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
+CULL = 1e-4  # relative weight below which a model's term is not evaluated (direction error <= ~1e-4)
 
 
 @nb.njit(cache=True)
@@ -39,12 +41,14 @@ def field(
     alphas: np.ndarray,
     svals: np.ndarray,
     auxs: np.ndarray,
+    table: np.ndarray,
 ) -> None:
     """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
 
     sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
     source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
-    (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho).
+    (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho); table: the
+    STAR_TABLE rows (maps module docstring).
     Models whose weight is below CULL times the largest are skipped: their term cannot change the direction.
     """
     n = q.shape[0]
@@ -57,14 +61,14 @@ def field(
         qq[k] = q[k]
         out[k] = 0.0
     for i in range(m):
-        dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
+        dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
     top = 0.0
     for i in range(m):  # eq. 5
         alpha = 1.0
-        di4 = max(dists[i], D_FLOOR) ** 4
+        di4 = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
         for j in range(m):
             if j != i:
-                dj4 = max(dists[j], D_FLOOR) ** 4
+                dj4 = min(max(dists[j], D_FLOOR), D_CEIL) ** 4
                 alpha *= dj4 / (di4 + dj4)
         alphas[i] = alpha
         top = max(top, alpha)
@@ -88,7 +92,10 @@ def field(
         else:
             for k in range(dim):
                 src[k] = sources[i, k]
-        obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v)
+        if kinds[i] == PLANE:
+            plane_flow(s, int(row[3]), row[5], dim, src, q_source, sinks[i], q_sink, v)
+        else:
+            obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v)
         apply_jacobian(kinds[i], row, dim, auxs[i], v, w)
         speed = 0.0
         gap = 0.0

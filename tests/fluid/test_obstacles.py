@@ -57,10 +57,13 @@ def _problem(obstacles: str, links: str = "[1.0, 1.0, 1.0]") -> object:
     return parse_problem(tomllib.loads(text))
 
 
-def test_box_and_reachable_joint1_are_not_applicable():
+def test_box_in_paper_mode_and_reachable_joint1_are_not_applicable():
     box = _problem('[[obstacles]]\ntype = "box"\ncenter = [2.0, 1.5]\nsize = [0.3, 0.3]\n')
-    with pytest.raises(ModelNotApplicable, match="box"):
-        build_models(box)
+    with pytest.raises(ModelNotApplicable, match="paper has no box model"):
+        build_models(box, "paper")
+    base_box = _problem('[[obstacles]]\ntype = "box"\ncenter = [0.6, 0.0]\nsize = [0.2, 0.2]\n')
+    with pytest.raises(ModelNotApplicable, match="link 1 can reach the box"):
+        build_models(base_box, "exact")
     near = _problem('[[obstacles]]\ntype = "wall"\npoint = [0.8, 0.0]\nnormal = [-1.0, 0.0]\n')
     with pytest.raises(ModelNotApplicable, match="link 1 can reach"):
         build_models(near)
