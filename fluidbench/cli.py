@@ -124,6 +124,31 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
+    from fluidbench.plots import plot_all
+
+    for path in plot_all(_result_dir(args.dir)):
+        print(path)
+    return 0
+
+
+def cmd_problems_generate(args: argparse.Namespace) -> int:
+    """fluidbench problems generate FAMILY: seeded scene files with solvable-labelled queries."""
+    from fluidbench.families import generate_family
+
+    out = Path(args.out) if args.out else Path("problems") / args.family
+    bar = tqdm(total=args.count, unit="scene", disable=not sys.stderr.isatty(), file=sys.stderr)
+    paths = generate_family(args.family, args.count, args.seed, out, queries=args.queries,
+                            label_budget_s=args.label_budget, progress=lambda _: bar.update())
+    bar.close()
+    problems = load_problems(paths)
+    solvable = sum(bool(q.solvable) for p in problems for q in p.queries)
+    total = sum(len(p.queries) for p in problems)
+    print(f"{len(paths)} {args.family} scenes written to {out}/ ({solvable} of {total} queries solvable)")
+    return 0
+
+
 def _result_dir(text: str) -> Path:
     """A result folder written by `fluidbench run` (bad input if it has no runs.parquet)."""
     path = Path(text)
@@ -157,6 +182,18 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--json", action="store_true", help="print the result row (and path) as JSON")
     plan.set_defaults(func=cmd_plan)
 
+    problems = sub.add_parser("problems", help="problem families")
+    problems_sub = problems.add_subparsers(dest="problems_command", required=True)
+    generate = problems_sub.add_parser("generate", help="write N seeded scenes of a family with labelled queries")
+    generate.add_argument("family", choices=("walls", "boxes", "narrow"), help="problem family")
+    generate.add_argument("--count", type=int, default=50, help="number of scenes (default 50)")
+    generate.add_argument("--seed", type=int, default=1, help="scene i uses seed + i (default 1)")
+    generate.add_argument("--out", help="output folder (default problems/FAMILY)")
+    generate.add_argument("--queries", type=int, default=10, help="random queries per scene (default 10)")
+    generate.add_argument("--label-budget", type=float, default=10.0,
+                          help="reference planner (RRTConnect) budget per query for the solvable label, s")
+    generate.set_defaults(func=cmd_problems_generate)
+
     lst = sub.add_parser("list", help="list planner presets and problems")
     lst.set_defaults(func=cmd_list)
 
@@ -166,6 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--by", choices=("query",), help="`--by query`: one row per query")
     report.add_argument("--by-query", action="store_true", help=argparse.SUPPRESS)
     report.set_defaults(func=cmd_report)
+
+    plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
+    plot.add_argument("dir", help="a folder written by `fluidbench run`")
+    plot.set_defaults(func=cmd_plot)
 
     export = sub.add_parser("export", help="OMPL benchmark .log and Planner Arena database")
     export.add_argument("dir", help="a folder written by `fluidbench run`")

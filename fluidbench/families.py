@@ -1,0 +1,142 @@
+"""Seeded problem families (`fluidbench problems generate FAMILY`): walls, boxes, narrow.
+
+Each generated file is one scene with explicit queries labelled `solvable` by a long-budget reference planner
+(OMPL RRTConnect, 10 s by default: a query it cannot solve in that time is labelled unsolvable, so the success rates
+of the suite are measured on queries known to be solvable). Everything is drawn from numpy's default_rng(seed + i)
+for file i, so a (family, seed, count) triple always gives the same files. Lengths in metres, angles in radians.
+- walls: 3 random links in [0.6, 1.2] m; one or two walls on random lines, each at a distance from the base between
+  link 1's reach + 0.1 m and 90 % of the arm's reach (so link 1 never touches it).
+- boxes: the same random arms; 1-4 boxes (sides 0.2-0.6 m, random yaw) placed beyond link 1's reach.
+- narrow: the paper's arm between two boxes whose gap is the arm's width + 4-12 cm, across the arm's way up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from fluidbench.problem import Problem, load_problem, parse_problem
+
+FAMILIES = ("walls", "boxes", "narrow")
+WIDTH = 0.04
+
+
+def _arm(rng: np.random.Generator) -> list[float]:
+    return [round(float(x), 3) for x in rng.uniform(0.6, 1.2, size=3)]
+
+
+def _walls(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
+    links = _arm(rng)
+    obstacles = []
+    for _ in range(int(rng.integers(1, 3))):
+        angle = float(rng.uniform(-np.pi, np.pi))
+        offset = float(rng.uniform(links[0] + 0.1, 0.9 * sum(links)))
+        towards = np.array([np.cos(angle), np.sin(angle)])  # from the base towards the wall
+        point = offset * towards
+        obstacles.append({"type": "wall", "point": [round(float(v), 4) for v in point],
+                          "normal": [round(float(v), 6) for v in -towards]})
+    return links, obstacles
+
+
+def _boxes(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
+    links = _arm(rng)
+    obstacles = []
+    for _ in range(int(rng.integers(1, 5))):
+        size = rng.uniform(0.2, 0.6, size=2)
+        near = links[0] + 0.5 * float(np.hypot(*size)) + 0.05  # link 1 never reaches it
+        radius = float(rng.uniform(near, max(near + 0.1, 0.95 * sum(links))))
+        angle = float(rng.uniform(-np.pi, np.pi))
+        obstacles.append({"type": "box", "center": [round(radius * np.cos(angle), 4), round(radius * np.sin(angle), 4)],
+                          "size": [round(float(s), 4) for s in size], "yaw": round(float(rng.uniform(-np.pi, np.pi)), 4)})
+    return links, obstacles
+
+
+def _narrow(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
+    links = [1.0, 1.0, 1.0]
+    gap = WIDTH + float(rng.uniform(0.04, 0.12))
+    height = float(rng.uniform(1.2, 1.8))  # the passage lies across the way up, at this distance from the base
+    centre = float(rng.uniform(-0.4, 0.4))
+    angle = float(rng.uniform(-0.3, 0.3))
+    along = np.array([np.cos(angle), np.sin(angle)])
+    mid = height * np.array([-np.sin(angle), np.cos(angle)]) + centre * along
+    obstacles = []
+    for side in (-1.0, 1.0):
+        length = 1.5
+        c = mid + side * (gap / 2 + length / 2) * along
+        obstacles.append({"type": "box", "center": [round(float(v), 4) for v in c], "size": [length, 0.3],
+                          "yaw": round(angle, 4)})
+    return links, obstacles
+
+
+SCENES: dict[str, Callable[[np.random.Generator], tuple[list[float], list[dict[str, Any]]]]] = {
+    "walls": _walls, "boxes": _boxes, "narrow": _narrow,
+}
+
+
+def _random_queries(problem: Problem, count: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`count` valid (start, goal) pairs drawn uniformly in the bounds (bounded number of draws)."""
+    lower, upper = problem.bounds.lower, problem.bounds.upper
+    pairs = []
+    for _ in range(count):
+        pair = []
+        for _ in range(2):
+            for _ in range(10_000):
+                q = rng.uniform(lower, upper)
+                if problem.scene.is_valid(q):
+                    pair.append(q)
+                    break
+            else:
+                raise RuntimeError(f"{problem.name}: no valid state in 10000 draws")
+        pairs.append((pair[0], pair[1]))
+    return pairs
+
+
+def label_solvable(problem: Problem, start: np.ndarray, goal: np.ndarray, budget_s: float, seed: int) -> bool:
+    """Whether the reference planner (OMPL RRTConnect) solves the query within budget_s seconds."""
+    from fluidbench.ompl_planners import OmplPlanner
+    from fluidbench.problem import Query
+
+    planner = OmplPlanner(planner="og.RRTConnect", params={}, anytime=False, name="reference")
+    planner.setup(problem)
+    result = planner.solve(Query("label", start, goal), budget_s, seed)
+    return bool(result.solved and problem.scene.path_valid(result.path, problem.resolution_rad / 10))
+
+
+def generate_family(family: str, count: int, seed: int, out: Path, queries: int = 10,
+                    label_budget_s: float = 10.0, progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Write `count` problem files of a family into out/ (one scene each, `queries` labelled queries)."""
+    if family not in SCENES:
+        raise ValueError(f"unknown family {family!r} (known: {', '.join(FAMILIES)})")
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for i in range(count):
+        rng = np.random.default_rng(seed + i)
+        links, obstacles = SCENES[family](rng)
+        name = f"{family}-{seed}-{i:03d}"
+        path = out / f"{name}.toml"
+        data: dict[str, Any] = {
+            "name": name, "family": family,
+            "description": f"fluidbench {family} family, seed {seed}, scene {i}; queries labelled solvable by "
+                           f"og.RRTConnect within {label_budget_s:g} s",
+            "arm": {"links": links, "width": WIDTH}, "obstacles": obstacles,
+        }
+        # the scene validated by the loader (one throw-away random query, as the loader needs a query)
+        scene_only = parse_problem({**data, "random_queries": {"count": 1, "seed": seed + i}}, source=path)
+        labelled = []
+        for k, (start, goal) in enumerate(_random_queries(scene_only, queries, rng)):
+            solvable = label_solvable(scene_only, start, goal, label_budget_s, seed + i)
+            labelled.append({"name": f"random-{k:03d}", "start": [float(v) for v in start],
+                             "goal": [float(v) for v in goal], "solvable": solvable})
+        data["queries"] = labelled
+        path.write_text(
+            f"# generated by `fluidbench problems generate {family} --count {count} --seed {seed}`\n"
+            + tomli_w.dumps(data), encoding="utf-8")
+        load_problem(path)  # what we wrote must load
+        written.append(path)
+        if progress is not None:
+            progress(str(path))
+    return written
