@@ -51,13 +51,15 @@ from fluidbench.ompl_space import (
     make_space_information,
     path_length_objective,
     set_ompl_log_level,
+    state_to_array,
+    to_path_geometric,
 )
 from fluidbench.planner import PlanResult, Status
 
 if TYPE_CHECKING:
     from fluidbench.problem import Problem, Query
 
-__all__ = ["OmplPlanner", "available_planners", "planner_class", "settable_params"]
+__all__ = ["FluidOmplPlanner", "OmplPlanner", "available_planners", "planner_class", "settable_params"]
 
 COST_THRESHOLD = "cost_threshold"
 """The one param that is not a planner setter: the objective's cost threshold, rad of path length."""
@@ -332,3 +334,49 @@ class OmplPlanner:
         if status == Status.APPROXIMATE_SOLUTION:
             return f"OMPL: {text}; the path ends {pdef.getSolutionDifference():.3g} rad from the goal"
         return f"OMPL: {text}"
+
+
+class FluidOmplPlanner(ob.Planner):
+    """The fluid planner as a real ``ompl.base.Planner``: it runs inside ``ompl.tools.Benchmark`` next to og.RRTstar.
+
+    OMPL gives a planner only its SpaceInformation, but the fluid planner's S-space models come from the scene's
+    obstacles, so the Problem is passed in too (its SpaceInformation is the one from make_space_information).
+    solve(ptc) reads the start from the planner input states and the goal from the GoalState, runs the
+    FluidPlanner, and adds the path (exact, or approximate with its distance to the goal) to the problem definition.
+    The fluid planner needs no time budget of its own: it stops when it reaches the goal, stalls or leaves the
+    path-length limit; a termination condition that fires during solve turns the result into TIMEOUT.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, problem: Problem, options: Any = None, name: str = "FluidPlanner",
+                 seed: int = 1) -> None:
+        from fluidbench.fluid import FluidOptions, FluidPlanner
+
+        super().__init__(si, name)
+        self._si = si
+        self._fluid = FluidPlanner(options or FluidOptions(), name=name)
+        self._fluid.setup(problem)
+        self._seed = seed
+        self.last_result: PlanResult | None = None
+
+    def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
+        from fluidbench.problem import Query
+
+        pdef = self.getProblemDefinition()
+        start = self.getPlannerInputStates().nextStart()
+        goal = pdef.getGoal()
+        if start is None:
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        if not hasattr(goal, "getState"):
+            return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
+        query = Query("ompl", state_to_array(self._si, start), state_to_array(self._si, goal.getState()))
+        result = self._fluid.solve(query, math.inf, self._seed)
+        self.last_result = result
+        status = result.status
+        if status == Status.EXACT_SOLUTION and ptc():
+            status = Status.TIMEOUT
+        if result.path is not None and len(result.path) > 1 and status in (
+                Status.EXACT_SOLUTION, Status.APPROXIMATE_SOLUTION):
+            gap = float(np.linalg.norm(result.path[-1] - query.goal))
+            pdef.addSolutionPath(to_path_geometric(self._si, result.path), status != Status.EXACT_SOLUTION, gap,
+                                 self.getName())
+        return ob.PlannerStatus(getattr(ob.PlannerStatus, status.name))
