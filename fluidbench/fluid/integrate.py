@@ -4,7 +4,8 @@ Only the direction of q_dot is used (DESIGN §5): midpoint (RK2) steps along q_d
 h = clamp(gain * d_min, step, max_step) rad, d_min the C-space distance to the nearest model surface or to the start
 (long steps far from every obstacle, `step` near one and near the source), the last step shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
 stall (the last `window` steps stayed within a ball of 0.1 * window * h: oscillation at a stagnation point), a
-vanishing speed, leaving the joint bounds, entering a model (d_i < 0) or running out of steps.
+vanishing speed, leaving the joint bounds, entering a model (d_i < 0, after projection failed) or running out of
+steps.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ MESSAGES = {
 }
 
 SPEED_FLOOR = 1e-14
+PROJECT_RAD = 1e-3  # rad outside the surface a projected step lands
 
 
 @nb.njit(cache=True)
@@ -67,15 +69,23 @@ def integrate(
     tol: float,
     max_steps: int,
     window: int,
+    max_projections: int,
     path: np.ndarray,
 ) -> tuple[int, int, int]:
-    """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations)."""
+    """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations).
+
+    A step that ends inside a model (d_i < 0: the blend of several models is not tangent to their union) is
+    projected back along grad d_i to PROJECT_RAD outside, at most max_projections times per step; past that (or
+    with max_projections = 0) the run ends with ENTERED_MODEL and the inside point is dropped.
+    """
     n = start.shape[0]
     m = kinds.shape[0]
     dists = np.zeros(m)
     alphas = np.zeros(m)
     svals = np.zeros((m, 3))
     auxs = np.zeros((m, AUX))
+    bounds = np.zeros(m)
+    skipped = np.zeros(m, dtype=np.bool_)
     f = np.zeros(n)
     mid = np.zeros(n)
     q = start.copy()
@@ -83,17 +93,33 @@ def integrate(
         path[0, k] = q[k]
     count = 1
     evals = 0
+    projections = 0
     for _ in range(max_steps):
+        field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+              moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
+        evals += 1
+        inside = False
+        for i in range(m):
+            if dists[i] < 0.0:
+                inside = True
+                if projections < max_projections and count > 1:
+                    nn = 0.0
+                    for k in range(dims[i]):
+                        nn += auxs[i, 9 + k] ** 2
+                    for k in range(dims[i]):
+                        q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
+        if inside:
+            if projections >= max_projections or count == 1:
+                return count - 1 if count > 1 else count, 4, evals
+            projections += 1
+            for k in range(n):
+                path[count - 1, k] = q[k]
+            continue
+        projections = 0
         gap = 0.0
         for k in range(n):
             gap += (goal[k] - q[k]) ** 2
         gap = np.sqrt(gap)
-        field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, alphas, svals, auxs, table)
-        evals += 1
-        for i in range(m):
-            if dists[i] < 0.0:
-                return count - 1 if count > 1 else count, 4, evals
         if gap <= tol:
             return count, 0, evals
         speed = 0.0
@@ -114,7 +140,7 @@ def integrate(
         for k in range(n):
             mid[k] = q[k] + 0.5 * h * f[k] / speed
         field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, alphas, svals, auxs, table)
+              moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
         evals += 1
         speed = 0.0
         for k in range(n):

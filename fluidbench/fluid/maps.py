@@ -42,6 +42,7 @@ PLANE = 4
 ROW = 9
 AUX = 13
 RHO_TOL = 1e-13
+LSE_CUT = 30.0
 
 
 @nb.njit(cache=True)
@@ -99,6 +100,8 @@ def model_rho(
             a = table[k, 3] - kappa
             for i in range(dim):
                 a += kappa * u[i] * table[k, i]
+            if b * (top - a) > LSE_CUT:  # exp(-LSE_CUT) ~ 1e-13 of the largest term: skipped
+                continue
             e = np.exp(b * (a - top))
             total += e
             for i in range(dim):

@@ -17,15 +17,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from fluidbench.fluid import maps
-from fluidbench.fluid.synthesis import SynthesisNotApplicable, box_models, unit_directions
+from fluidbench.fluid.synthesis import SynthesisNotApplicable, obstacle_models, unit_directions
 from fluidbench.problem import Problem
-from fluidbench.scene import Box, Wall
+from fluidbench.scene import Box, Obstacle, Wall
 
 MODEL_KINDS = ("exact", "paper")
 
 
 class ModelNotApplicable(ValueError):
     """The scene has an obstacle the chosen S-space model cannot represent (reported as INFEASIBLE)."""
+
+
+class SetWrapsAround(ModelNotApplicable):
+    """A wall's joint set reaches around an axis (rho has no root in (0, pi)): not star-shaped about its centre."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +62,7 @@ def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: s
     row[6] = k
     rhos = np.array([maps.wall_rho(np.pad(u, (0, 3 - dim)), row[3:6], k, dim) for u in unit_directions(dim, 2000)])
     if np.any(rhos < 0.0):
-        raise ModelNotApplicable(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
+        raise SetWrapsAround(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
     big_r = float(rhos.max()) + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)
     row[7] = big_r
     row[8] = big_r + shell_rad
@@ -91,6 +95,36 @@ def _images(center: float, radius: float, lower: np.ndarray, upper: np.ndarray) 
     return out
 
 
+def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: float,
+                 shell_rad: float) -> list[tuple[int, np.ndarray, int, str]]:
+    """(map kind, params row, dim, name) of every joint set of one wall, with its periodic images."""
+    arm = problem.arm
+    links = np.asarray(arm.links)
+    out = []
+    k = wall.offset - arm.width / 2.0 - margin_m
+    if k <= 0.0:
+        raise ModelNotApplicable(f"obstacles[{index}]: the base is within {arm.width / 2 + margin_m} m of the wall")
+    for joint in range(1, arm.dof + 1):
+        reach = float(links[:joint].sum())
+        if reach <= k:
+            continue
+        label = f"wall[{index}] joint {joint}"
+        if joint == 1:
+            raise ModelNotApplicable(f"{label}: link 1 can reach the wall (an interval of theta_1, not a ball)")
+        if kind == "exact":
+            row, radius = _exact_row(links[:joint], k, joint, shell_rad, label)
+            code = maps.RADIAL_WALL
+        else:
+            row, radius = _paper_row(links[:joint], k, joint, label)
+            code = maps.ELLIPSOID
+        lower, upper = problem.bounds.lower[:joint], problem.bounds.upper[:joint]
+        for c in _images(wall.beta, radius, lower, upper):
+            image = row.copy()
+            image[:joint] = c
+            out.append((code, image, joint, f"{label} {kind} model at {np.round(c, 3).tolist()}"))
+    return out
+
+
 def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005, shell_rad: float = 1.0,
                  joint_limits: bool = False) -> ObstacleModels:
     """S-space models for every obstacle of the problem (and, with joint_limits, a plane model per joint-limit
@@ -103,51 +137,42 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
         raise ModelNotApplicable(f"fluid flows exist in 2-D and 3-D only; this arm has {dof} joints")
     if any(problem.bounds.wrap):
         raise ModelNotApplicable("continuous (wrap) joints are not supported by the fluid planner's models")
-    links = np.asarray(arm.links)
     kinds, rows, dims, names, tables = [], [], [], [], [np.zeros((1, 4))]
+
+    def synthesise(obstacle: Obstacle, index: int) -> None:
+        try:
+            synthesised = obstacle_models(arm, obstacle, index, problem.bounds.lower, problem.bounds.upper,
+                                          margin_m, shell_rad)
+        except SynthesisNotApplicable as error:
+            raise ModelNotApplicable(str(error)) from None
+        for model in synthesised:
+            row = model.row.copy()
+            row[3] = sum(len(t) for t in tables)  # first row of this model in the shared table
+            tables.append(model.table)
+            kinds.append(maps.STAR_TABLE)
+            rows.append(row)
+            dims.append(model.dim)
+            names.append(model.name)
+
     for w_index, obstacle in enumerate(problem.obstacles):
         if isinstance(obstacle, Box):
             if kind == "paper":
                 raise ModelNotApplicable(f"obstacles[{w_index}] is a box: the paper has no box model")
-            try:
-                synthesised = box_models(arm, obstacle, w_index, problem.bounds.lower, problem.bounds.upper,
-                                         margin_m, shell_rad)
-            except SynthesisNotApplicable as error:
-                raise ModelNotApplicable(str(error)) from None
-            for model in synthesised:
-                row = model.row.copy()
-                row[3] = sum(len(t) for t in tables)  # first row of this model in the shared table
-                tables.append(model.table)
-                kinds.append(maps.STAR_TABLE)
-                rows.append(row)
-                dims.append(model.dim)
-                names.append(model.name)
+            synthesise(obstacle, w_index)
             continue
         assert isinstance(obstacle, Wall)
-        k = obstacle.offset - arm.width / 2.0 - margin_m
-        if k <= 0.0:
-            raise ModelNotApplicable(f"obstacles[{w_index}]: the base is within {arm.width / 2 + margin_m} m of the wall")
-        for joint in range(1, dof + 1):
-            reach = float(links[:joint].sum())
-            if reach <= k:
-                continue
-            label = f"wall[{w_index}] joint {joint}"
-            if joint == 1:
-                raise ModelNotApplicable(f"{label}: link 1 can reach the wall (an interval of theta_1, not a ball)")
-            if kind == "exact":
-                row, radius = _exact_row(links[:joint], k, joint, shell_rad, label)
-                code = maps.RADIAL_WALL
-            else:
-                row, radius = _paper_row(links[:joint], k, joint, label)
-                code = maps.ELLIPSOID
-            lower, upper = problem.bounds.lower[:joint], problem.bounds.upper[:joint]
-            for c in _images(obstacle.beta, radius, lower, upper):
-                image = row.copy()
-                image[:joint] = c
-                kinds.append(code)
-                rows.append(image)
-                dims.append(joint)
-                names.append(f"{label} {kind} model at {np.round(c, 3).tolist()}")
+        try:
+            exact = _wall_models(problem, obstacle, w_index, kind, margin_m, shell_rad)
+        except SetWrapsAround:
+            if kind != "exact":
+                raise
+            synthesise(obstacle, w_index)  # no ball model: star-shaped pieces on a grid instead
+            continue
+        for code, image, joint, name in exact:
+            kinds.append(code)
+            rows.append(image)
+            dims.append(joint)
+            names.append(name)
     if joint_limits:
         for axis in range(dof):
             for sign, value in ((1.0, problem.bounds.lower[axis]), (-1.0, problem.bounds.upper[axis])):

@@ -23,7 +23,7 @@ from fluidbench.fluid.obstacles import MODEL_KINDS, ModelNotApplicable, Obstacle
 from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query
 
-RECOVERABLE = (Termination.STALLED, Termination.STAGNATION)
+RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,8 @@ class FluidOptions:
     escape_rad: > 0 lets a valid start or goal that lies inside a (conservative) model leave it by a radial,
     collision-checked hop to escape_rad outside the surface (0 = report it as "model not applicable").
     joint_limits: model every joint-limit face as a plane (mirrored flow), so the flow stays inside the bounds.
+    max_projections: a step that ends inside a model is projected back out along grad d, at most this many times
+    in a row (0 = entering a model ends the run, as in the paper's scheme).
     """
 
     model: str = "exact"
@@ -62,6 +64,7 @@ class FluidOptions:
     recovery_rad: float = 0.05
     escape_rad: float = 0.01
     joint_limits: bool = True
+    max_projections: int = 10
 
     def __post_init__(self) -> None:
         if self.model not in MODEL_KINDS:
@@ -75,7 +78,7 @@ class FluidOptions:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite number >= 0, not {value!r}")
-        for name in ("stall_window", "recoveries"):
+        for name in ("stall_window", "recoveries", "max_projections"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ValueError(f"{name}: must be an integer >= 0, not {value!r}")
@@ -146,7 +149,8 @@ class FluidPlanner:
             np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
             models.kinds, models.rows, models.dims, models.table, sources, source_images, sinks, sink_images,
             opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
-            max(opts.max_step_rad, opts.step_rad), opts.step_gain, opts.goal_tolerance_rad, max_steps, opts.stall_window, path,
+            max(opts.max_step_rad, opts.step_rad), opts.step_gain, opts.goal_tolerance_rad, max_steps,
+            opts.stall_window, opts.max_projections, path,
         )
         return path[:count].copy(), Termination(code), evals
 

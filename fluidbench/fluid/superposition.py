@@ -14,11 +14,12 @@ import numba as nb
 import numpy as np
 
 from fluidbench.fluid.flow import obstacle_flow, plane_flow
-from fluidbench.fluid.maps import PLANE, apply_jacobian, model_state
+from fluidbench.fluid.maps import PLANE, RADIAL_WALL, STAR_TABLE, apply_jacobian, model_state
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
 D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
 CULL = 1e-4  # relative weight below which a model's term is not evaluated (direction error <= ~1e-4)
+FAR = CULL ** -0.25  # a model this many times farther than the nearest has alpha <= CULL
 
 
 @nb.njit(cache=True)
@@ -42,13 +43,15 @@ def field(
     svals: np.ndarray,
     auxs: np.ndarray,
     table: np.ndarray,
+    bounds: np.ndarray,
+    skipped: np.ndarray,
 ) -> None:
     """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
 
     sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
     source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
     (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho); table: the
-    STAR_TABLE rows (maps module docstring).
+    STAR_TABLE rows (maps module docstring); bounds (m,) and skipped (m,) bool: work arrays of the far-model cull.
     Models whose weight is below CULL times the largest are skipped: their term cannot change the direction.
     """
     n = q.shape[0]
@@ -60,8 +63,36 @@ def field(
     for k in range(n):
         qq[k] = q[k]
         out[k] = 0.0
+    # d_i exactly only where it can matter: a ball model with |q - c| - R > FAR * d_ref (d_ref: an exact distance
+    # to the nearest candidate) has alpha_i <= FAR^-4 = CULL and is skipped, with the lower bound as its d_i
+    reference = np.inf
+    nearest = -1
     for i in range(m):
-        dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+        bound = -np.inf
+        if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE:
+            r2 = 0.0
+            for k in range(dims[i]):
+                r2 += (qq[k] - rows[i, k]) ** 2
+            bound = np.sqrt(r2) - rows[i, 7]
+        bounds[i] = bound
+        if bound == -np.inf:
+            dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            reference = min(reference, dists[i])
+        elif nearest < 0 or bound < bounds[nearest]:
+            nearest = i
+    if nearest >= 0:
+        dists[nearest] = model_state(kinds[nearest], rows[nearest], dims[nearest], qq, svals[nearest],
+                                     auxs[nearest], table)
+        reference = min(reference, dists[nearest])
+    for i in range(m):
+        if bounds[i] == -np.inf or i == nearest:
+            skipped[i] = False
+        elif bounds[i] > FAR * max(reference, 0.0) and bounds[i] > band:
+            skipped[i] = True
+            dists[i] = bounds[i]
+        else:
+            skipped[i] = False
+            dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
     top = 0.0
     for i in range(m):  # eq. 5
         alpha = 1.0
@@ -73,7 +104,7 @@ def field(
         alphas[i] = alpha
         top = max(top, alpha)
     for i in range(m):
-        if alphas[i] < CULL * top:
+        if skipped[i] or alphas[i] < CULL * top:
             continue
         dim = dims[i]
         row = rows[i]
@@ -109,7 +140,7 @@ def field(
             out[k] += alphas[i] * (goal[k] - q[k]) * speed / gap
     if band > 0.0:  # no-penetration guard: drop the inward normal component near a surface
         for i in range(m):
-            if 0.0 <= dists[i] < band:
+            if not skipped[i] and 0.0 <= dists[i] < band:
                 nn = 0.0
                 for k in range(dims[i]):
                     nn += auxs[i, 9 + k] ** 2

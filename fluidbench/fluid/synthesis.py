@@ -1,6 +1,7 @@
-"""S-space models synthesised from a scene's boxes (beyond the paper; DESIGN §5 "Boxes").
+"""S-space models synthesised on a C-space grid (beyond the paper; DESIGN §5 "Boxes").
 
-A link segment can cross a box with both of its ends outside, so a box's C-obstacle is computed on a grid. As for a
+A link segment can cross a box with both of its ends outside, so a box's C-obstacle is computed on a grid; so is a
+wall's when its exact radial model does not apply (a joint set that wraps around an axis). As for a
 wall, the set is a union over links: link j's set depends on theta_1..theta_j only, so it is computed on a j-D grid
 (j = 2: a column extruded along theta_3; j = 3: the part of link 3's set not already covered by link 2's).
 1. Occupancy, conservatively: a grid cell (max-norm half width D/2) is occupied when the exact clearance of link j at
@@ -25,10 +26,9 @@ from scipy import ndimage
 
 from fluidbench.arm import PlanarArm
 from fluidbench.fluid import maps
-from fluidbench.geometry import box_clearance
-from fluidbench.scene import Box
+from fluidbench.geometry import box_clearance, link_frames, wall_clearance
+from fluidbench.scene import Box, Obstacle, Wall
 
-RHO_SAMPLES = {2: 720, 3: 4000}
 
 
 class SynthesisNotApplicable(ValueError):
@@ -80,18 +80,27 @@ def _grid(lower: np.ndarray, upper: np.ndarray, cells: int) -> tuple[list[np.nda
     return [lower[i] + (np.arange(cells) + 0.5) * width[i] for i in range(len(lower))], width
 
 
-def occupancy(arm: PlanarArm, box: Box, link: int, lower: np.ndarray, upper: np.ndarray, cells: int,
+def occupancy(arm: PlanarArm, obstacle: Obstacle, link: int, lower: np.ndarray, upper: np.ndarray, cells: int,
               margin_m: float, certain: bool = False) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
     """Cells of link `link`'s (1-based) set on a grid over theta_1..theta_link: every cell that may hold a
-    configuration within margin_m of the box (step 1 above), or with certain=True only cells that lie wholly
-    within it."""
+    configuration within margin_m of the obstacle (step 1 above), or with certain=True only cells that lie wholly
+    within it. Boxes are pre-screened by bounding circles so the exact test runs only on candidate cells."""
     axes, width = _grid(lower[:link], upper[:link], cells)
-    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-    q = np.zeros(mesh.shape[:-1] + (arm.dof,))
-    q[..., :link] = mesh
+    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, link)
+    q = np.zeros((len(mesh), arm.dof))
+    q[:, :link] = mesh
     lipschitz = float(sum(arm.links[:link])) * float(width.max()) / 2.0
     slack = margin_m - lipschitz if certain else margin_m + lipschitz
-    return box_clearance(arm, box, q)[..., link - 1] < slack, axes, width
+    occupied = np.zeros(len(mesh), dtype=bool)
+    if isinstance(obstacle, Wall):
+        occupied[:] = wall_clearance(arm, obstacle, q)[:, link - 1] < slack
+    else:
+        centres, _, half = link_frames(arm, q)
+        reach = float(np.hypot(*half[link - 1])) + 0.5 * float(np.hypot(*obstacle.size))
+        gap = np.linalg.norm(centres[:, link - 1] - np.asarray(obstacle.center), axis=1) - reach
+        candidates = np.nonzero(gap < slack)[0]
+        occupied[candidates] = box_clearance(arm, obstacle, q[candidates])[:, link - 1] < slack
+    return occupied.reshape((cells,) * link), axes, width
 
 
 def star_hull(mask: np.ndarray, axes: list[np.ndarray], width: np.ndarray,
@@ -99,10 +108,13 @@ def star_hull(mask: np.ndarray, axes: list[np.ndarray], width: np.ndarray,
     """Steps 2-3 for one piece: reference point c, directions u_k, hull radii h_k (rad) and hull volume / piece
     volume (1 for a ball; large for a piece far from star-shaped about c)."""
     dim = mask.ndim
-    depth = ndimage.distance_transform_edt(mask)
+    box = ndimage.find_objects(mask.astype(np.int8))[0]  # work on the piece's bounding box, padded by a cell
+    box = tuple(slice(max(s.start - 1, 0), s.stop + 1) for s in box)
+    mask, axes = mask[box], [axes[i][box[i]] for i in range(dim)]
+    depth = ndimage.distance_transform_edt(np.pad(mask, 1))[(slice(1, -1),) * dim]
     deepest = np.unravel_index(int(np.argmax(depth)), mask.shape)
     c = np.array([axes[i][deepest[i]] for i in range(dim)])
-    boundary = mask & ~ndimage.binary_erosion(mask)
+    boundary = mask & ~ndimage.binary_erosion(mask, border_value=0)
     idx = np.nonzero(boundary)
     x = np.stack([axes[i][idx[i]] for i in range(dim)], axis=1) - c
     r = np.linalg.norm(x, axis=1)
@@ -110,11 +122,11 @@ def star_hull(mask: np.ndarray, axes: list[np.ndarray], width: np.ndarray,
     dirs = unit_directions(dim, opts.directions_2d if dim == 2 else opts.directions_3d)
     alpha0 = np.pi / len(dirs) if dim == 2 else 1.2 * np.sqrt(4.0 * np.pi / len(dirs))
     reach_angle = np.where(r > delta, np.arcsin(np.minimum(1.0, delta / np.maximum(r, 1e-12))), np.pi) + alpha0
+    cos_reach = np.cos(np.minimum(reach_angle, np.pi))
     hull = np.full(len(dirs), delta)
     for chunk in range(0, len(r), 4096):
         sl = slice(chunk, chunk + 4096)
-        cosang = (dirs @ (x[sl] / np.maximum(r[sl], 1e-12)[:, None]).T).clip(-1.0, 1.0)
-        hit = np.arccos(cosang) <= reach_angle[sl][None, :]
+        hit = dirs @ (x[sl] / np.maximum(r[sl], 1e-12)[:, None]).T >= cos_reach[sl][None, :]
         hull = np.maximum(hull, np.where(hit, (r[sl] + delta)[None, :], 0.0).max(axis=1))
     hull += opts.kappa * (1.0 - np.cos(alpha0))
     hull_volume = np.pi * np.mean(hull**2) if dim == 2 else 4.0 * np.pi / 3.0 * np.mean(hull**3)
@@ -128,23 +140,32 @@ def star_pieces(mask: np.ndarray, axes: list[np.ndarray], width: np.ndarray, opt
     c, dirs, hull, ratio = star_hull(mask, axes, width, opts)
     if ratio <= opts.max_hull_ratio or depth >= opts.max_depth or mask.sum() < 2 * opts.min_cells:
         return [(c, dirs, hull)]
-    idx = np.stack(np.nonzero(mask), axis=1).astype(float)
+    box = ndimage.find_objects(mask.astype(np.int8))[0]
+    sub, sub_axes = mask[box], [axes[i][box[i]] for i in range(mask.ndim)]
+    idx = np.stack(np.nonzero(sub), axis=1).astype(float)
     centred = idx - idx.mean(axis=0)
     axis = np.linalg.svd(centred, full_matrices=False)[2][0]
     side = centred @ axis <= np.median(centred @ axis)
     pieces = []
     for half in (side, ~side):
-        part = np.zeros_like(mask)
+        part = np.zeros_like(sub)
         part[tuple(idx[half].astype(int).T)] = True
         labels, count = ndimage.label(part, structure=np.ones((3,) * mask.ndim))
         for k in range(1, count + 1):
-            pieces.extend(star_pieces(labels == k, axes, width, opts, depth + 1))
+            pieces.extend(star_pieces(labels == k, sub_axes, width, opts, depth + 1))
     return pieces
+
+
+def envelope(u: np.ndarray, dirs: np.ndarray, hull: np.ndarray, opts: SynthesisOptions) -> np.ndarray:
+    """rho at many unit directions u (rows) at once: the log-sum-exp envelope of maps.STAR_TABLE, in numpy."""
+    a = hull[None, :] - opts.kappa * (1.0 - u @ dirs.T)
+    top = a.max(axis=1)
+    return top + np.log(np.exp(opts.sharpness * (a - top[:, None])).sum(axis=1)) / opts.sharpness
 
 
 def star_model(c: np.ndarray, dirs: np.ndarray, hull: np.ndarray, opts: SynthesisOptions, shell_rad: float,
                name: str) -> SynthesisedModel:
-    """Step 4: the STAR_TABLE row and table of one piece, with R = max rho over a dense direction sample."""
+    """Step 4: the STAR_TABLE row and table of one piece, with R >= max rho (the log-sum-exp bound)."""
     dim = len(c)
     table = np.zeros((len(dirs), 4))
     table[:, :dim] = dirs
@@ -152,32 +173,33 @@ def star_model(c: np.ndarray, dirs: np.ndarray, hull: np.ndarray, opts: Synthesi
     row = np.zeros(maps.ROW)
     row[:dim] = c
     row[3], row[4], row[5], row[6] = 0, len(dirs), opts.kappa, opts.sharpness
-    view = maps.ModelMap(maps.STAR_TABLE, row, dim, table)
-    big_r = max(view.rho(u) for u in unit_directions(dim, RHO_SAMPLES[dim])) + 1e-3
+    big_r = float(hull.max()) + np.log(len(dirs)) / opts.sharpness + 1e-3  # log-sum-exp <= max + log(n) / b
     row[7], row[8] = big_r, big_r + shell_rad
     return SynthesisedModel(row, dim, name, table)
 
 
-def box_models(arm: PlanarArm, box: Box, index: int, lower: np.ndarray, upper: np.ndarray, margin_m: float,
-               shell_rad: float, opts: SynthesisOptions = SynthesisOptions()) -> list[SynthesisedModel]:
-    """Every synthesised model of one box (obstacles[index]); raises SynthesisNotApplicable for link 1."""
+def obstacle_models(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.ndarray, upper: np.ndarray,
+                    margin_m: float, shell_rad: float, opts: SynthesisOptions = SynthesisOptions()
+                    ) -> list[SynthesisedModel]:
+    """Every synthesised model of one obstacle (obstacles[index]); raises SynthesisNotApplicable for link 1."""
     if arm.dof not in (2, 3):
-        raise SynthesisNotApplicable(f"box synthesis needs a 2- or 3-link arm, not {arm.dof}")
-    link1, _, _ = occupancy(arm, box, 1, lower, upper, opts.grid_2d, margin_m)
+        raise SynthesisNotApplicable(f"grid synthesis needs a 2- or 3-link arm, not {arm.dof}")
+    kind = "wall" if isinstance(obstacle, Wall) else "box"
+    link1, _, _ = occupancy(arm, obstacle, 1, lower, upper, opts.grid_2d, margin_m)
     if link1.any():
-        raise SynthesisNotApplicable(f"obstacles[{index}]: link 1 can reach the box (an interval of theta_1)")
+        raise SynthesisNotApplicable(f"obstacles[{index}]: link 1 can reach the {kind} (an interval of theta_1)")
     models: list[SynthesisedModel] = []
-    column, axes2, width2 = occupancy(arm, box, 2, lower, upper, opts.grid_2d, margin_m)
+    column, axes2, width2 = occupancy(arm, obstacle, 2, lower, upper, opts.grid_2d, margin_m)
     sets = [(2, column, axes2, width2)]
     if arm.dof == 3:
-        tip, axes3, width3 = occupancy(arm, box, 3, lower, upper, opts.grid_3d, margin_m)
-        covered, _, _ = occupancy(arm, box, 2, lower, upper, opts.grid_3d, margin_m, certain=True)
+        tip, axes3, width3 = occupancy(arm, obstacle, 3, lower, upper, opts.grid_3d, margin_m)
+        covered, _, _ = occupancy(arm, obstacle, 2, lower, upper, opts.grid_3d, margin_m, certain=True)
         sets.append((3, tip & ~covered[:, :, None], axes3, width3))  # cells wholly in link 2's set: its model
     for link, occupied, axes, width in sets:
         labels, count = ndimage.label(occupied, structure=np.ones((3,) * occupied.ndim))
         for component in range(1, count + 1):
             pieces = star_pieces(labels == component, axes, width, opts)
             for p, (c, dirs, hull) in enumerate(pieces):
-                name = f"box[{index}] link {link} component {component} piece {p + 1}/{len(pieces)}"
+                name = f"{kind}[{index}] link {link} component {component} piece {p + 1}/{len(pieces)} (grid)"
                 models.append(star_model(c, dirs, hull, opts, shell_rad, name))
     return models
