@@ -46,9 +46,9 @@ class FluidOptions:
     """
 
     model: str = "exact"
-    step_rad: float = 0.01
-    max_step_rad: float = 0.05
-    step_gain: float = 0.25
+    step_rad: float = 0.02
+    max_step_rad: float = 0.1
+    step_gain: float = 0.5
     goal_tolerance_rad: float = 0.02
     source_strength: float = 1.0
     sink_strength: float = 1.0
