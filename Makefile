@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 bench: $(STAMP)
-	$(VENV)/bin/fluidbench run
+	$(VENV)/bin/fluidbench run --out results/default --force
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

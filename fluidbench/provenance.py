@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata
+import os
 import platform
+import shlex
 import socket
 import subprocess
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-PACKAGES = ("fluidbench", "ompl", "python-fcl", "numpy", "scipy", "pandas", "pyarrow", "matplotlib", "numba")
+PACKAGES = ("fluidbench", "ompl", "python-fcl", "numpy", "scipy", "pandas", "pyarrow", "matplotlib", "numba", "tqdm",
+            "dask", "distributed")
 
 
 def file_sha256(path: Path) -> str:
@@ -20,12 +24,23 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _git(*args: str) -> str:
+def now() -> str:
+    """The current UTC time, ISO 8601 to the millisecond."""
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _git(*args: str) -> str | None:
+    """Output of a read-only git command in the project's folder, or None (no git, not a checkout).
+
+    --no-optional-locks: `git status` must not take the index lock (a commit running meanwhile would fail).
+    """
     root = Path(__file__).resolve().parents[1]
     try:
-        return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
+        done = subprocess.run(["git", "--no-optional-locks", *args], cwd=root, capture_output=True, text=True,
+                              timeout=10, env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"})
     except (OSError, subprocess.SubprocessError):
-        return ""
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
 
 
 def _cpu_model() -> str:
@@ -35,24 +50,48 @@ def _cpu_model() -> str:
                 return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor()
+    return platform.processor() or platform.machine()
 
 
-def provenance(files: Iterable[Path]) -> dict[str, Any]:
-    """What produced a result set; call at the start of a run and add `finished` at the end."""
-    versions = {}
+def versions() -> dict[str, str | None]:
+    """Installed versions of the packages that produce the numbers (None if absent)."""
+    out: dict[str, str | None] = {}
     for name in PACKAGES:
         try:
-            versions[name] = importlib.metadata.version(name)
+            out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
-            versions[name] = None
+            out[name] = None
+    return out
+
+
+def file_hashes(files: Iterable[str | Path]) -> dict[str, str]:
+    """{absolute path: SHA-256} for each distinct input file."""
+    return {p: file_sha256(Path(p)) for p in sorted({str(Path(f).resolve()) for f in files})}
+
+
+def provenance(files: Iterable[str | Path], command: Sequence[str] | str | None = None) -> dict[str, Any]:
+    """What produced a result set; call at the start of a run (``started`` is set) and add ``finished`` at the end.
+
+    command: the command that reproduces the run (default: this process's argv).
+    """
+    sha = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain") if sha else None
+    argv = list(sys.argv)
+    if command is None:
+        command = argv
     return {
-        "versions": versions,
+        "started": now(),
+        "finished": None,
+        "command": command if isinstance(command, str) else shlex.join(command),
+        "argv": argv,
+        "cwd": os.getcwd(),
+        "versions": versions(),
         "python": sys.version.split()[0],
-        "git_sha": _git("rev-parse", "HEAD") or None,
-        "git_dirty": bool(_git("status", "--porcelain")),
+        "platform": platform.platform(),
+        "git_sha": sha,
+        "git_dirty": None if status is None else bool(status),
         "host": socket.gethostname(),
         "cpu": _cpu_model(),
-        "command": sys.argv,
-        "files": {str(p): file_sha256(p) for p in sorted({Path(f) for f in files})},
+        "cpu_count": os.cpu_count(),
+        "files": file_hashes(files),
     }

@@ -51,7 +51,7 @@ class Preset:
             module_name, _, class_name = self.algorithm.partition(":")
             try:
                 cls = getattr(importlib.import_module(module_name), class_name)
-            except (ImportError, AttributeError) as error:
+            except Exception as error:  # noqa: BLE001 - any failure to import a user module is bad input
                 raise PresetError(self.path, "impl", f"cannot import {self.algorithm!r}: {error}") from None
             if not hasattr(cls, "from_params"):
                 raise PresetError(self.path, "impl", f"{self.algorithm!r} has no from_params(name, params)")

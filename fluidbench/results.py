@@ -20,7 +20,7 @@ COLUMNS: tuple[str, ...] = (
     "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
     "smoothness_simplified", "valid_simplified", "clearance_min", "checks", "waypoints", "resolution_rad",
     # extensions beyond DESIGN §8
-    "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file",
+    "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
 )
 PATH_KEYS = ("suite", "problem", "query", "preset", "run")
 
@@ -35,6 +35,7 @@ COLUMN_DOCS: dict[str, str] = {
     "valid": "the path passed the harness's strict FCL re-check (resolution_rad / 10 between waypoints)",
     "info": "planner counters as JSON (iterations, graph states, integration steps)",
     "progress": "JSON list of [time_s, best_cost_rad] samples recorded during solve (anytime planners)",
+    "process_s": "the run's own worker process: fork to first statement + last statement to reaped, s (not in time_s)",
 }
 
 BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified")

@@ -1,0 +1,106 @@
+"""Deliberately faulty planners for the harness's isolation tests (used by presets written to tmp dirs as
+``impl = "tests.faulty_planners:Class"``). Each follows the Planner contract except for its one fault."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+import time
+
+import numpy as np
+
+from fluidbench.planner import PlanResult, Status
+
+
+class _Base:
+    """Straight line from start to goal (valid on free space) unless a subclass misbehaves."""
+
+    def __init__(self, name: str, params: dict) -> None:
+        self.name = name
+        self.params = params
+        self.problem = None
+
+    @classmethod
+    def from_params(cls, name: str, params: dict):
+        unknown = sorted(set(params) - {"note"})
+        if unknown:
+            raise ValueError(f"unknown param {unknown[0]!r}")
+        return cls(name, params)
+
+    def setup(self, problem) -> None:
+        self.problem = problem
+
+    def solve(self, query, budget_s: float, seed: int) -> PlanResult:
+        path = np.vstack([query.start, query.goal])
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0, info={"seed": float(seed)})
+
+
+class Straight(_Base):
+    """Not faulty: the straight line."""
+
+
+class RaisesInSolve(_Base):
+    def solve(self, query, budget_s, seed):
+        raise RuntimeError("deliberate failure in solve")
+
+
+class RaisesInSetup(_Base):
+    def setup(self, problem):
+        raise ValueError("deliberate failure in setup")
+
+
+class Aborts(_Base):
+    def solve(self, query, budget_s, seed):
+        os.abort()
+
+
+class Segfaults(_Base):
+    def solve(self, query, budget_s, seed):
+        ctypes.string_at(0)  # reads address 0: SIGSEGV
+        return super().solve(query, budget_s, seed)
+
+
+class ExitsQuietly(_Base):
+    def solve(self, query, budget_s, seed):
+        os._exit(0)
+
+
+class SleepsForever(_Base):
+    def solve(self, query, budget_s, seed):
+        while True:
+            time.sleep(0.05)
+
+
+class SpinsIgnoringSignals(_Base):
+    """A busy loop that holds the GIL and ignores SIGTERM/SIGINT: only SIGKILL ends it."""
+
+    def solve(self, query, budget_s, seed):
+        import signal
+
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        x = 0
+        while True:
+            x += 1
+
+
+class Noisy(_Base):
+    """Prints to stdout and stderr (must not disturb the harness), then solves."""
+
+    def solve(self, query, budget_s, seed):
+        print("noise on stdout " * 100)
+        print("noise on stderr", file=sys.stderr)
+        sys.stdout.flush()
+        os.write(1, b"\x00\x00\x00\x00\x00\x00\x00\x10 raw bytes on fd 1\n")
+        return super().solve(query, budget_s, seed)
+
+
+class WrongReturn(_Base):
+    def solve(self, query, budget_s, seed):
+        return "not a PlanResult"
+
+
+class HangsInSetup(_Base):
+    def setup(self, problem):
+        while True:
+            time.sleep(0.05)

@@ -1,0 +1,110 @@
+"""Bad input through `fluidbench run`: one line on stderr naming the file, the field and the reason, exit status 2, no
+traceback, nothing run and no output folder (DESIGN §4, §9). Problems: the tests/bad_problems corpus (expected messages
+from tests/test_problem.py); presets: the tests/bad_presets corpus; plus bad command-line values."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fluidbench.cli import main
+from tests.test_problem import BAD as BAD_PROBLEMS
+from tests.test_problem import BAD_CASES as BAD_PROBLEM_CASES
+
+ROOT = Path(__file__).resolve().parents[1]
+BAD_PRESETS = Path(__file__).resolve().parent / "bad_presets"
+PAPER = ROOT / "problems" / "paper_walls.toml"
+
+BAD_PRESET_CASES = {
+    "unknown_og_planner": "planner: unknown OMPL planner 'og.RRTConect'; available: og.AORRTC,",
+    "unknown_param": "params: unknown param 'rnage' for og.RRTConnect; settable: cost_threshold,",
+    "mistyped_param": "params: param 'range' of og.RRTConnect: bad value 'far' for setRange()",
+    "unknown_fluid_param": "params: unknown param 'modle' (known: ",
+    "mistyped_fluid_param": "params: guard_band_rad: must be a finite number >= 0, not 'wide'",
+    "negative_cost_threshold": "params: param 'cost_threshold' of og.RRTstar: expected a positive number",
+    "params_not_table": "params: must be a table",
+    "impl_without_colon": "impl: must look like module:Class, not 'fluidbench.fluid.FluidPlanner'",
+    "impl_not_importable": "impl: cannot import 'no_such_module_xyz:Planner': No module named 'no_such_module_xyz'",
+    "impl_missing_class": "impl: cannot import 'fluidbench.fluid:NoSuchPlanner': module 'fluidbench.fluid' has no "
+                          "attribute 'NoSuchPlanner'",
+    "impl_import_raises": "impl: cannot import 'tests.broken_module:Planner': this module is broken on purpose",
+    "impl_without_from_params": "impl: 'fluidbench.scene:Scene' has no from_params(name, params)",
+    "unknown_top_field": "colour: unknown field (allowed: description, planner, impl, anytime, params)",
+    "syntax_error": "toml: Invalid value (at line 2, column 11)",
+    "encoding": "file: not UTF-8 text",
+    "planner_and_impl": "planner: give exactly one of `planner` (an og.* name) or `impl` (module:Class)",
+    "no_planner": "planner: give exactly one of `planner`",
+    "planner_not_string": "planner: must be a non-empty string",
+    "anytime_not_bool": "anytime: must be true or false",
+}
+
+
+def _run_fails(args: list[str], capsys, out: Path) -> str:
+    code = main(["run", *args, "--out", str(out), "--runs", "1", "--budget", "0.1"])
+    captured = capsys.readouterr()
+    assert code == 2, captured
+    err = captured.err
+    assert err.startswith("fluidbench: ") and err.endswith("\n") and err.count("\n") == 1, err
+    assert "Traceback" not in err and captured.out == ""
+    assert not out.exists()
+    return err[len("fluidbench: "):-1]
+
+
+def test_preset_corpus_is_complete_and_distinct():
+    files = sorted(BAD_PRESETS.glob("*.toml"))
+    assert {f.stem for f in files} == set(BAD_PRESET_CASES)
+    assert len({f.read_bytes() for f in files}) == len(files) >= 6
+
+
+@pytest.mark.parametrize("stem", sorted(BAD_PROBLEM_CASES))
+def test_bad_problem_file(stem, capsys, tmp_path):
+    path = BAD_PROBLEMS / f"{stem}.toml"
+    message = _run_fails(["--problems", str(path), "--planners", "rrtconnect"], capsys, tmp_path / "out")
+    assert message.startswith(f"{path}: ") and BAD_PROBLEM_CASES[stem] in message, message
+
+
+@pytest.mark.parametrize("stem", sorted(BAD_PRESET_CASES))
+def test_bad_preset_file(stem, capsys, tmp_path):
+    path = BAD_PRESETS / f"{stem}.toml"
+    message = _run_fails(["--problems", str(PAPER), "--planners", f"rrtconnect,{path}"], capsys, tmp_path / "out")
+    assert message.startswith(f"{path}: ") and BAD_PRESET_CASES[stem] in message, message
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--planners", "rrtconnect,nope"], "--planners: unknown preset 'nope' (known: "),
+    (["--problems", "no/such/file.toml"], "no/such/file.toml: file: no such file"),
+    (["--runs", "0"], "command line: --runs: must be an integer >= 1, got 0"),
+    (["--budget", "-1"], "command line: --budget: must be seconds > 0, got -1.0"),
+    (["--budget", "nan"], "command line: --budget: must be seconds > 0, got nan"),
+    (["--seed", "0"], "command line: --seed: must be an integer >= 1, got 0"),
+    (["--jobs", "0"], "command line: --jobs: must be an integer >= 1, got 0"),
+    (["--grace", "-2"], "command line: --grace: must be seconds >= 0, got -2.0"),
+    (["--executor", "inline", "--jobs", "2"], "command line: --jobs: the inline executor runs one run at a time"),
+    (["--executor", "inline", "--scheduler", "tcp://127.0.0.1:1"], "command line: --scheduler: needs --executor dask"),
+])
+def test_bad_command_line_values(args, expected, capsys, tmp_path):
+    out = tmp_path / "out"
+    code = main(["run", "--problems", str(PAPER), "--planners", "rrtconnect", "--out", str(out), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and expected in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+def test_empty_problem_folder(capsys, tmp_path):
+    (tmp_path / "empty").mkdir()
+    message = _run_fails(["--problems", str(tmp_path / "empty")], capsys, tmp_path / "out")
+    assert message == f"{tmp_path / 'empty'}: file: directory holds no *.toml problem files"
+
+
+def test_as_a_real_process(tmp_path):
+    """The console entry point itself: exit status 2, one stderr line, no traceback, no folder."""
+    out = tmp_path / "out"
+    bad = BAD_PROBLEMS / "nan_link.toml"
+    done = subprocess.run([sys.executable, "-m", "fluidbench.cli", "run", "--problems", str(bad), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr == f"fluidbench: {bad}: arm.links[1]: not a finite number (nan)\n"
+    assert done.stdout == "" and not out.exists()

@@ -1,0 +1,230 @@
+"""fluidbench.harness: the suite's jobs and seeds, the screened strict re-check (= the FCL-only one, also on paths
+grazing a wall or a box), rows of failed runs, reproducibility of a whole command, provenance, and the overhead
+measurement."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fluidbench.cli import main
+from fluidbench.geometry import clearance
+from fluidbench.harness import (TIMING_COLUMNS, Job, SuiteConfig, failed_row, jobs, recheck, recheck_fcl,
+                                screen_clearance, strict_states)
+from fluidbench.planner import Status
+from fluidbench.problem import Query, load_problem, load_problems
+from fluidbench.registry import resolve_presets
+from fluidbench.results import to_frame
+from fluidbench.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_FILE = ROOT / "problems" / "paper_walls.toml"
+PAPER = load_problem(PAPER_FILE)
+BOX = load_problem(ROOT / "problems" / "examples" / "box_above.toml")
+STRICT = 10.0
+
+
+def test_jobs_are_problem_major_and_seeded_from_the_base():
+    problems = load_problems([PAPER_FILE, ROOT / "problems" / "free_space.toml"])
+    presets = resolve_presets(["rrtconnect", "fluid"])
+    config = SuiteConfig(runs=3, seed=7)
+    all_jobs = list(jobs(problems, presets, config))
+    assert len(all_jobs) == (2 + 1) * 2 * 3
+    assert [j.seed for j in all_jobs[:3]] == [7, 8, 9] and [j.run for j in all_jobs[:3]] == [0, 1, 2]
+    assert [(j.problem.name, j.preset.name, j.query.name) for j in all_jobs[::3]] == [
+        ("paper_walls", "rrtconnect", "paper"), ("paper_walls", "rrtconnect", "alt_goal"),
+        ("paper_walls", "fluid", "paper"), ("paper_walls", "fluid", "alt_goal"),
+        ("free_space", "rrtconnect", "paper"), ("free_space", "fluid", "paper")]
+    assert all_jobs[4].key("s") == ("s", "paper_walls", "alt_goal", "rrtconnect", 1)
+
+
+@pytest.mark.parametrize("bad", [dict(runs=0), dict(runs=1.5), dict(budget_s=0), dict(budget_s=math.inf),
+                                 dict(seed=0), dict(grace_s=-1), dict(setup_timeout_s=0), dict(recheck_band_m=-1)])
+def test_suite_config_rejects(bad):
+    with pytest.raises(ValueError):
+        SuiteConfig(**bad)
+
+
+# --- the strict re-check ----------------------------------------------------------------------------------------
+
+def _random_states(rng, problem, n):
+    return rng.uniform(problem.bounds.lower, problem.bounds.upper, size=(n, problem.dof))
+
+
+def test_strict_states_are_the_scenes_states_bit_for_bit():
+    rng = np.random.default_rng(0)
+    res = PAPER.resolution_rad / STRICT
+    for _ in range(20):
+        path = _random_states(rng, PAPER, rng.integers(2, 6)) * rng.uniform(0.001, 1.0)
+        path[2 % len(path)] = path[1]  # a zero-length segment
+        states, segment = strict_states(path, res)
+        expected, seg = [path[0]], [0]
+        for i in range(len(path) - 1):
+            piece = Scene._segment(path[i], path[i + 1], res, include_start=False)
+            expected += piece
+            seg += [i] * len(piece)
+        assert np.array_equal(states, np.array(expected)) and np.array_equal(segment, seg)
+
+
+@pytest.mark.parametrize("problem", [PAPER, BOX], ids=["walls", "box"])
+def test_screen_clearance_is_geometry_clearance(problem):
+    rng = np.random.default_rng(1)
+    states = _random_states(rng, problem, 2000)
+    np.testing.assert_allclose(screen_clearance(problem, states), clearance(problem.arm, problem.obstacles, states),
+                               rtol=0, atol=1e-12)
+
+
+def _agree(problem, path):
+    path = np.asarray(path, dtype=float)
+    query = Query("q", path[0], path[-1])
+    fast, slow = recheck(problem, query, path, STRICT), recheck_fcl(problem, query, path, STRICT)
+    assert fast == slow, (path.tolist(), fast, slow)
+    return fast
+
+
+@pytest.mark.parametrize("problem, count", [(PAPER, 150), (BOX, 50)], ids=["walls", "box"])
+def test_screened_recheck_agrees_with_fcl_on_random_paths(problem, count):
+    rng = np.random.default_rng(2)
+    pool = _random_states(rng, problem, 4000)
+    near = pool[np.abs(screen_clearance(problem, pool)) < 0.05]  # states near contact
+    verdicts = []
+    for i in range(count):
+        centre = near[i] if i % 2 else _random_states(rng, problem, 1)[0]
+        path = centre + rng.normal(scale=rng.choice([0.05, 0.3, 1.0]), size=(rng.integers(2, 5), problem.dof))
+        path = np.clip(path, problem.bounds.lower, problem.bounds.upper)
+        verdicts.append(_agree(problem, path))
+    valid = sum(v[0] for v in verdicts)
+    assert 5 <= valid <= count - 5  # both valid and invalid paths were compared
+    assert len({v[1] for v in verdicts if not v[0]}) >= 2  # and several first-invalid segments
+
+
+def _graze(problem, q0, q1, target):
+    """A state on the segment q0 -> q1 whose exact clearance is `target` m (q0 clear, q1 colliding)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        if screen_clearance(problem, (q0 + mid * (q1 - q0))[None])[0] > target:
+            lo = mid
+        else:
+            hi = mid
+    return q0 + lo * (q1 - q0)
+
+
+def _near_pair(rng, problem, pool):
+    """(q0 clear by 1-5 cm, q1 colliding, q2 clear) within a few tenths of a radian of each other."""
+    c = screen_clearance(problem, pool)
+    for q0 in pool[(c > 0.01) & (c < 0.05)]:
+        tries = q0 + rng.normal(scale=0.3, size=(50, problem.dof))
+        ct = screen_clearance(problem, tries)
+        if (ct < -0.005).any() and (ct > 0.01).any():
+            return q0, tries[ct < -0.005][0], tries[ct > 0.01][0]
+    raise AssertionError("no pair found")
+
+
+@pytest.mark.parametrize("problem", [PAPER, BOX], ids=["walls", "box"])
+def test_screened_recheck_agrees_with_fcl_on_grazing_paths(problem):
+    rng = np.random.default_rng(3)
+    targets = [1e-3, 1e-4, 5e-5, 1e-5, 1e-6, 1e-7, 1e-9, 0.0, -1e-9, -1e-7, -1e-6, -1e-5]
+    valid_near = 0
+    pool = _random_states(rng, problem, 4000)
+    for _ in range(4):
+        q0, q1, q2 = _near_pair(rng, problem, pool)
+        for target in targets:
+            g = _graze(problem, q0, q1, target)
+            assert abs(screen_clearance(problem, g[None])[0] - target) < 1e-9
+            for path in ([q0, g, q2], [q0, g], [g, q2], [q0, g, q0]):
+                ok, _ = _agree(problem, path)
+                valid_near += ok and target < 1e-4
+    assert valid_near > 0  # paths passing within the band were judged valid by FCL itself
+
+
+def test_screened_recheck_calls_fcl_only_near_contact():
+    planner = resolve_presets(["rrtconnect"])[0].build()
+    planner.setup(PAPER)
+    query = PAPER.query("paper")
+    path = planner.solve(query, 1.0, 5).path
+    states = len(strict_states(path, PAPER.resolution_rad / STRICT)[0])
+    PAPER.scene.reset_checks()
+    assert recheck(PAPER, query, path, STRICT) == (True, "")
+    fast_checks = PAPER.scene.checks
+    PAPER.scene.reset_checks()
+    assert recheck_fcl(PAPER, query, path, STRICT) == (True, "")
+    assert PAPER.scene.checks == states > 1000 and fast_checks < 0.05 * states
+
+
+def test_recheck_preconditions():
+    q = PAPER.query("paper")
+    line = np.linspace(q.start, q.goal, 5)
+    for check in (recheck, recheck_fcl):
+        assert check(PAPER, q, None, STRICT) == (False, "no path")
+        assert check(PAPER, q, line[1:], STRICT) == (False, "path does not start at the start")
+        assert check(PAPER, q, line[:-1], STRICT) == (False, "path does not end at the goal")
+        outside = line.copy()
+        outside[2, 0] = 4.0
+        assert check(PAPER, q, outside, STRICT) == (False, "path leaves the joint bounds")
+        assert check(PAPER, q, line, STRICT) == (False, "collision on segment 0 at the strict resolution")
+        nan = line.copy()
+        nan[2, 1] = np.nan
+        assert check(PAPER, q, nan, STRICT)[0] is False
+    free = load_problem(ROOT / "problems" / "free_space.toml")
+    assert recheck(free, free.queries[0], line, STRICT) == (True, "")
+
+
+def test_failed_row_has_nan_metrics_and_na_booleans():
+    preset = resolve_presets(["rrtconnect"])[0]
+    job = Job(PAPER, PAPER.queries[0], preset, 3, 4)
+    row = failed_row(job, SuiteConfig(suite="x"), Status.CRASH, "boom", {"setup_s": 0.5})
+    frame = to_frame([row])
+    assert frame.at[0, "status"] == "CRASH" and frame.at[0, "message"] == "boom" and frame.at[0, "seed"] == 4
+    assert frame.at[0, "setup_s"] == 0.5 and frame.at[0, "solved"] is np.False_ or frame.at[0, "solved"] is False
+    assert math.isnan(frame.at[0, "path_length"]) and math.isnan(frame.at[0, "time_s"])
+    assert pd.isna(frame.at[0, "valid"]) and pd.isna(frame.at[0, "valid_simplified"])
+
+
+# --- a whole command, twice --------------------------------------------------------------------------------------
+
+def test_same_command_twice_gives_the_same_table(tmp_path, capsys):
+    frames, paths = [], []
+    for i in range(2):
+        out = tmp_path / f"out{i}"
+        assert main(["run", "--problems", str(PAPER_FILE), "--planners", "rrtconnect,fluid", "--runs", "2",
+                     "--budget", "0.5", "--out", str(out)]) == 0
+        frames.append(pd.read_parquet(out / "runs.parquet"))
+        paths.append(pd.read_parquet(out / "paths.parquet"))
+    capsys.readouterr()
+    a, b = frames
+    assert len(a) == 8 and (a["status"] == "EXACT_SOLUTION").all() and a["valid"].all()
+    assert a["process_s"].notna().all() and (a["process_s"] > 0).all()
+    assert (a["seed"] == 1 + a["run"]).all()
+    timing = [c for c in TIMING_COLUMNS if c in a.columns]
+    pd.testing.assert_frame_equal(a.drop(columns=timing), b.drop(columns=timing))
+    for col in ("path_length", "path_length_simplified", "checks", "clearance_min", "info", "message"):
+        assert a[col].tolist() == b[col].tolist()
+    assert [np.vstack(p).tolist() for p in paths[0]["path"]] == [np.vstack(p).tolist() for p in paths[1]["path"]]
+    assert a.loc[a["preset"] == "rrtconnect", "path_length"].nunique() > 1  # the seeds do differ
+
+    meta = json.loads((tmp_path / "out0" / "meta.json").read_text())
+    for key in ("versions", "git_sha", "git_dirty", "host", "cpu", "started", "finished", "command", "files",
+                "settings", "executor", "sessions"):
+        assert key in meta, key
+    assert meta["versions"]["ompl"] and meta["versions"]["python-fcl"] and meta["versions"]["numpy"]
+    assert meta["command"].startswith("fluidbench run --problems ") and "--planners rrtconnect,fluid" in meta["command"]
+    assert {Path(f).name for f in meta["files"]} == {"paper_walls.toml", "rrtconnect.toml", "fluid.toml"}
+    assert all(len(h) == 64 for h in meta["files"].values())
+    assert meta["started"] < meta["finished"] and meta["status_counts"] == {"EXACT_SOLUTION": 8}
+    assert meta["executor"]["worker_env"]["OMP_NUM_THREADS"] == "1"
+
+
+def test_overhead_measurement():
+    from fluidbench.executor import measure_overhead
+
+    m = measure_overhead(runs=2)
+    for key in ("bookkeeping_s", "timing_s", "row_s", "append_s", "metrics_s", "recheck_s", "recheck_fcl_s",
+                "simplify_s", "process_s", "round_trip_s", "server_start_s", "fresh_process_time_s"):
+        assert m[key] >= 0 and math.isfinite(m[key]), key
+    assert m["recheck_s"] < m["recheck_fcl_s"]
