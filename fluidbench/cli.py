@@ -10,19 +10,17 @@ import json
 import sys
 import time
 from collections.abc import Sequence
-from datetime import datetime, timezone
 from pathlib import Path
 
 from tqdm import tqdm
 
 from fluidbench.errors import InputError
-from fluidbench.harness import Job, SuiteConfig, evaluate, run_suite, solve_timed
+from fluidbench.harness import Job, SuiteConfig, evaluate, solve_timed
 from fluidbench.problem import Problem, load_problems
-from fluidbench.provenance import provenance
 from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.export import export_results
 from fluidbench.report import write_report
-from fluidbench.results import paths_frame, summarize, summary_markdown, to_frame, write_results
+from fluidbench.results import summarize, summary_markdown, to_frame
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
 
@@ -33,33 +31,70 @@ def _default_problem_paths() -> list[Path]:
     return local if all(p.is_file() for p in local) else [PROJECT_ROOT / p for p in DEFAULT_PROBLEMS]
 
 
-def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
 def cmd_run(args: argparse.Namespace) -> int:
-    """fluidbench run: the suite, into --out."""
-    config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite)
+    """fluidbench run: the suite into --out (runs.jsonl appended run by run; --resume completes a killed suite).
+
+    Everything is checked before anything is written: problems, presets, numbers, the folder (resume compatibility).
+    """
+    import shlex
+
+    from fluidbench.executor import make_executor
+    from fluidbench.harness import SuiteRun
+
+    where = "command line"
+    for flag, value, ok, need in (("--runs", args.runs, args.runs >= 1, "an integer >= 1"),
+                                  ("--budget", args.budget, 0 < args.budget < float("inf"), "seconds > 0"),
+                                  ("--seed", args.seed, args.seed >= 1, "an integer >= 1"),
+                                  ("--jobs", args.jobs, args.jobs >= 1, "an integer >= 1"),
+                                  ("--grace", args.grace, args.grace is None or 0 <= args.grace < float("inf"),
+                                   "seconds >= 0")):
+        if not ok:
+            raise InputError(where, flag, f"must be {need}, got {value!r}")
+    if args.executor == "inline" and args.jobs != 1:
+        raise InputError(where, "--jobs", "the inline executor runs one run at a time")
+    if args.scheduler and args.executor not in ("process", "dask"):
+        raise InputError(where, "--scheduler", f"needs --executor dask, not {args.executor}")
+    config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite, grace_s=args.grace)
     problems = load_problems(args.problems or _default_problem_paths())
     presets = resolve_presets(args.planners.split(",") if args.planners else None)
-    meta = provenance([p.source for p in problems if p.source] + [p.path for p in presets])
-    meta.update(started=_now(), suite=config.suite, runs=config.runs, budget_s=config.budget_s, seed=config.seed)
-    total = sum(len(p.queries) for p in problems) * len(presets) * config.runs
-    bar = tqdm(total=total, unit="run", disable=not sys.stderr.isatty(), file=sys.stderr)
+    command = ["fluidbench", "run", "--problems", *[str(p.source) for p in problems],
+               "--planners", args.planners or ",".join(p.name for p in presets),
+               "--runs", str(args.runs), "--budget", repr(args.budget), "--seed", str(args.seed),
+               "--suite", args.suite, "--out", args.out, "--executor", args.executor, "--jobs", str(args.jobs)]
+    command += (["--scheduler", args.scheduler] if args.scheduler else []) + (
+        ["--grace", repr(args.grace)] if args.grace is not None else [])
+    suite = SuiteRun.prepare(Path(args.out), problems, presets, config, resume=args.resume, force=args.force,
+                             command=shlex.join(command))
+    try:
+        executor = make_executor(args.executor, jobs=args.jobs, scheduler=args.scheduler)
+    except ImportError as error:
+        raise InputError(where, "--executor", str(error)) from None
+    except (OSError, TimeoutError) as error:
+        print(f"fluidbench: cannot reach the Dask scheduler {args.scheduler}: {error}", file=sys.stderr)
+        return 1
+    if suite.stored:
+        print(f"fluidbench: resuming {args.out}: {suite.stored} of {suite.total} runs stored, "
+              f"{suite.total - suite.stored} to run", file=sys.stderr)
+    bar = tqdm(total=suite.total, initial=suite.stored, unit="run", disable=not sys.stderr.isatty(),
+               file=sys.stderr, dynamic_ncols=True)
 
-    def advance(row: dict) -> None:
-        bar.set_postfix_str(f"{row['problem']} / {row['preset']}", refresh=False)
-        bar.update()
+    def started(job: Job) -> None:
+        bar.set_postfix_str(f"{job.problem.name} / {job.query.name} / {job.preset.name}")
 
-    rows = run_suite(problems, presets, config, on_row=advance)
-    bar.close()
-    meta["finished"] = _now()
+    try:
+        runs = suite.execute(executor, on_row=lambda row: bar.update(), on_start=started)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"\nfluidbench: interrupted; {len(suite.store)} runs are stored in {args.out}/runs.jsonl: "
+              f"the same command with --resume completes the suite", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+        executor.close()
     out = Path(args.out)
-    runs = to_frame(rows)
-    write_results(runs, out, meta, paths_frame(rows))
     write_report(out, "md")
     print(summary_markdown(summarize(runs)))
-    print(f"\n{len(runs)} runs written to {out}/ (runs.parquet, runs.csv, paths.parquet, summary.md, meta.json)")
+    print(f"\n{len(runs)} runs in {out}/ (runs.parquet, runs.csv, paths.parquet, runs.jsonl, summary.md, meta.json)")
     return 0
 
 
@@ -124,6 +159,16 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """fluidbench bench: fluid vs RRTConnect speed ratios on the paper query, measured in one run."""
+    from fluidbench.bench import render, speed_table, write_bench
+
+    speed, setup = speed_table(runs=args.runs, seed=args.seed, budget_s=args.budget)
+    write_bench(Path(args.out) if args.out else None, speed, setup)
+    print(render(speed, setup))
+    return 0
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
     """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
     from fluidbench.plots import plot_all
@@ -170,6 +215,22 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
     run.add_argument("--suite", default="default", help="suite name (the `suite` column)")
     run.add_argument("--out", default="results/default", help="output folder (default results/default)")
+    run.add_argument("--resume", action="store_true",
+                     help="complete the suite stored in --out (after a kill): only missing runs are run")
+    run.add_argument("--force", action="store_true",
+                     help="with --resume: mix results although inputs or settings changed; without: discard an "
+                          "unfinished suite in --out")
+    run.add_argument("--jobs", type=int, default=1, metavar="N",
+                     help="runs at a time (default 1: sequential, honest timings); with --executor dask and "
+                          "no --scheduler: the local cluster's worker processes")
+    run.add_argument("--executor", choices=("process", "dask", "inline"), default="process",
+                     help="process: each run in a fresh forked worker (default); dask: on a Dask cluster; "
+                          "inline: in this process, no isolation (debugging)")
+    run.add_argument("--scheduler", metavar="ADDRESS",
+                     help="Dask scheduler address, e.g. tcp://host:8786 (implies --executor dask; without it "
+                          "--executor dask starts a local cluster)")
+    run.add_argument("--grace", type=float, metavar="S",
+                     help="a solve still running at budget + S seconds is killed: TIMEOUT (default max(2, budget))")
     run.set_defaults(func=cmd_run)
 
     plan = sub.add_parser("plan", help="plan one query with one preset")
@@ -189,7 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--count", type=int, default=50, help="number of scenes (default 50)")
     generate.add_argument("--seed", type=int, default=1, help="scene i uses seed + i (default 1)")
     generate.add_argument("--out", help="output folder (default problems/FAMILY)")
-    generate.add_argument("--queries", type=int, default=10, help="random queries per scene (default 10)")
+    generate.add_argument("--queries", type=int, default=10, help="solvable random queries per scene (default 10)")
     generate.add_argument("--label-budget", type=float, default=10.0,
                           help="reference planner (RRTConnect) budget per query for the solvable label, s")
     generate.set_defaults(func=cmd_problems_generate)
@@ -203,6 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--by", choices=("query",), help="`--by query`: one row per query")
     report.add_argument("--by-query", action="store_true", help=argparse.SUPPRESS)
     report.set_defaults(func=cmd_report)
+
+    bench = sub.add_parser("bench", help="speed ratios: fluid vs RRTConnect on the paper query (one run)")
+    bench.add_argument("--runs", type=int, default=20, help="runs per planner (default 20)")
+    bench.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
+    bench.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
+    bench.add_argument("--out", help="also write speed.csv and setup.csv into this folder")
+    bench.set_defaults(func=cmd_bench)
 
     plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
     plot.add_argument("dir", help="a folder written by `fluidbench run`")

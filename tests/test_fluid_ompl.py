@@ -49,7 +49,8 @@ def test_fluid_solves_inside_simple_setup(walls):
     np.testing.assert_allclose(path, planner.last_result.path)
 
 
-def test_fluid_runs_in_ompl_benchmark_next_to_rrtstar(walls, tmp_path):
+def test_fluid_runs_in_ompl_benchmark_next_to_rrtstar(walls, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # ompl.tools.Benchmark writes its console log into the working directory
     si, ss = _setup(walls)
     bench = ot.Benchmark(ss, "paper_walls")
     bench.addPlanner(og.RRTstar(si))

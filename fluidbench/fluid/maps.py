@@ -79,6 +79,18 @@ def wall_rho(u: np.ndarray, links: np.ndarray, k: float, dim: int, guess: float 
 
 
 @nb.njit(cache=True)
+def wall_rho_many(directions: np.ndarray, links: np.ndarray, k: float, dim: int) -> np.ndarray:
+    """wall_rho for every row of a (count, 3) array of unit directions (zero-padded past dim)."""
+    out = np.empty(directions.shape[0])
+    guess = 0.5 * np.pi
+    for j in range(directions.shape[0]):
+        out[j] = wall_rho(directions[j], links, k, dim, guess)
+        if out[j] > 0.0:
+            guess = out[j]
+    return out
+
+
+@nb.njit(cache=True)
 def model_rho(
     kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, guess: float = 0.0
 ) -> float:

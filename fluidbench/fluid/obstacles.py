@@ -60,7 +60,9 @@ def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: s
     row = np.zeros(maps.ROW)
     row[3 : 3 + dim] = links
     row[6] = k
-    rhos = np.array([maps.wall_rho(np.pad(u, (0, 3 - dim)), row[3:6], k, dim) for u in unit_directions(dim, 2000)])
+    directions = np.zeros((2000, 3))
+    directions[:, :dim] = unit_directions(dim, 2000)
+    rhos = maps.wall_rho_many(directions, row[3:6], k, dim)
     if np.any(rhos < 0.0):
         raise SetWrapsAround(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
     big_r = float(rhos.max()) + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)

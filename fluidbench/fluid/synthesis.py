@@ -27,7 +27,7 @@ from scipy import ndimage
 from fluidbench.arm import PlanarArm
 from fluidbench.fluid import maps
 from fluidbench.geometry import box_clearance, link_frames, wall_clearance
-from fluidbench.scene import Box, Obstacle, Wall
+from fluidbench.scene import Obstacle, Wall
 
 
 
