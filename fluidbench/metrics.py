@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fluidbench.arm import PlanarArm
+from fluidbench.geometry import clearance
 
 if TYPE_CHECKING:
     from fluidbench.problem import Problem
@@ -126,14 +127,29 @@ def smoothness(path: np.ndarray, wrap: Sequence[bool] | None = None) -> float:
     return float(np.sum(np.where(ok, k * k, 0.0)))
 
 
+SCREEN_BAND_M = 2e-6  # planar-vs-FCL agreement is 1e-6 m: every state that can be FCL's minimum is within this band
+
+
 def clearance_min(
     scene: Scene, path: np.ndarray, step: float = DEFAULT_STEP_RAD, wrap: Sequence[bool] | None = None
 ) -> float:
     """Minimum FCL distance (``scene.distance``, m; <= 0 in collision) over the path resampled at ``step`` (rad).
 
-    +inf without obstacles. Not a validity check (clearance between samples can be lower); does not count checks.
+    The exact planar clearance (:func:`fluidbench.geometry.clearance`, equal to FCL's outside a 1e-6 m band) finds
+    the states within SCREEN_BAND_M of the minimum; FCL's distance at those states is the value (FCL stays the
+    judge, at a fraction of the cost of calling it on every state). +inf without obstacles. Not a validity check
+    (clearance between samples can be lower); does not count checks.
     """
-    return float(min(scene.distance(q) for q in resample(path, step, wrap)))
+    return states_clearance_min(scene, resample(path, step, wrap))
+
+
+def states_clearance_min(scene: Scene, states: np.ndarray) -> float:
+    """Minimum FCL distance over the given states (m), screened by the exact planar clearance (see clearance_min)."""
+    if not scene.obstacles:
+        return float("inf")
+    planar = clearance(scene.arm, scene.obstacles, states)
+    near = states[planar <= planar.min() + SCREEN_BAND_M]
+    return float(min(scene.distance(q) for q in near))
 
 
 def path_metrics(problem: Problem, path: np.ndarray, step: float = DEFAULT_STEP_RAD) -> dict[str, float | int]:
@@ -151,6 +167,6 @@ def path_metrics(problem: Problem, path: np.ndarray, step: float = DEFAULT_STEP_
         "ee_path_length": float(np.sum(np.linalg.norm(np.diff(tip, axis=0), axis=1))),
         "smoothness": smoothness(fine),
         "smoothness_raw": smoothness(p, wrap),
-        "clearance_min": float(min(problem.scene.distance(q) for q in fine)),
+        "clearance_min": states_clearance_min(problem.scene, fine),
         "waypoints": int(len(p)),
     }
