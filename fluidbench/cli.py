@@ -169,6 +169,38 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_paper(args: argparse.Namespace) -> int:
+    """fluidbench paper: the paper's cases (figures + one table) into --out (default results/reference)."""
+    from fluidbench.paper import reproduce_paper
+
+    out = reproduce_paper(Path(args.out), runs=args.runs, budget_s=args.budget, seed=args.seed,
+                          resume=args.resume, force=args.force)
+    print((out / "table.md").read_text(encoding="utf-8"))
+    print(f"written to {out}/")
+    return 0
+
+
+def cmd_claims(args: argparse.Namespace) -> int:
+    """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts."""
+    from fluidbench.claims import write_claims
+
+    scaling = Path(args.scaling) if args.scaling else None
+    print(write_claims(_result_dir(args.dir), scaling=scaling, fmt=args.format))
+    return 0
+
+
+def cmd_scaling(args: argparse.Namespace) -> int:
+    """fluidbench scaling: fluid and RRTConnect time against the number of obstacles (1..64), with log-log slopes."""
+    from fluidbench.scaling import run_scaling
+
+    counts = tuple(int(c) for c in args.counts.split(","))
+    table = run_scaling(Path(args.out), counts=counts, runs=args.runs, seed=args.seed, resume=args.resume,
+                        force=args.force)
+    print(table.to_markdown(index=False, floatfmt=".4g"))
+    print(f"written to {args.out}/")
+    return 0
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
     """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
     from fluidbench.plots import plot_all
@@ -271,6 +303,30 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
     bench.add_argument("--out", help="also write speed.csv and setup.csv into this folder")
     bench.set_defaults(func=cmd_bench)
+
+    paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table), default results/reference")
+    paper.add_argument("--out", default="results/reference", help="output folder (default results/reference)")
+    paper.add_argument("--runs", type=int, default=10, help="runs per case and planner (default 10)")
+    paper.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
+    paper.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
+    paper.add_argument("--resume", action="store_true", help="complete an interrupted reproduction")
+    paper.add_argument("--force", action="store_true", help="replace an unfinished reproduction in --out")
+    paper.set_defaults(func=cmd_paper)
+
+    claims = sub.add_parser("claims", help="the paper's claims: evidence and verdicts from a result folder")
+    claims.add_argument("dir", help="a folder written by `fluidbench run`")
+    claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
+    claims.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
+    claims.set_defaults(func=cmd_claims)
+
+    scaling = sub.add_parser("scaling", help="time against the number of obstacles (1..64), log-log slopes")
+    scaling.add_argument("--out", default="results/scaling", help="output folder (default results/scaling)")
+    scaling.add_argument("--counts", default="1,2,4,8,16,32,64", help="obstacle counts (default 1,2,4,...,64)")
+    scaling.add_argument("--runs", type=int, default=10, help="runs per count and planner (default 10)")
+    scaling.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
+    scaling.add_argument("--resume", action="store_true", help="complete an interrupted scaling run")
+    scaling.add_argument("--force", action="store_true", help="replace an unfinished scaling run in --out")
+    scaling.set_defaults(func=cmd_scaling)
 
     plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
     plot.add_argument("dir", help="a folder written by `fluidbench run`")
