@@ -316,7 +316,7 @@ def plot_cube_demo(demo: CubeDemo, out: str | Path, formats: Sequence[str] = FOR
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from fluidbench.plots import _save
+    from fluidbench.plots import save_figure
 
     polar, azim = np.meshgrid(np.linspace(0, np.pi, 25), np.linspace(0, 2 * np.pi, 49), indexing="ij")
     sphere = demo.radius * np.stack([np.sin(polar) * np.cos(azim), np.sin(polar) * np.sin(azim), np.cos(polar)], -1)
@@ -360,7 +360,7 @@ def plot_cube_demo(demo: CubeDemo, out: str | Path, formats: Sequence[str] = FOR
     fig.suptitle("Fig. 7 reproduced (C-space only, outside the FCL benchmark): eq. 7 maps the S-space sphere onto a "
                  "rounded cube", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out, formats)
+    return save_figure(fig, out, formats)
 
 
 # --------------------------------------------------------------------------------------------- the table
@@ -543,7 +543,7 @@ def reproduce_paper(out_dir: str | Path = "results/reference", runs: int = 10, b
     import shlex
 
     from fluidbench.harness import SuiteConfig, SuiteRun
-    from fluidbench.plots import _preset_colors, plot_cspace, plot_paths
+    from fluidbench.plots import preset_colors, plot_cspace, plot_paths
     from fluidbench.problem import load_problems
     from fluidbench.registry import resolve_presets
 
@@ -567,7 +567,7 @@ def reproduce_paper(out_dir: str | Path = "results/reference", runs: int = 10, b
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     by_name = {p.name: p for p in problems}
-    colors = _preset_colors(runs_frame["preset"].dropna())
+    colors = preset_colors(runs_frame["preset"].dropna())
     for case in CASES:
         sel = runs_frame[(runs_frame["problem"].astype(str) == case.problem)
                          & (runs_frame["query"].astype(str) == case.query)]

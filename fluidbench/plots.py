@@ -74,7 +74,7 @@ def _safe(name: object) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).strip("_") or "unnamed"
 
 
-def _save(fig: plt.Figure, stem: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
+def save_figure(fig: plt.Figure, stem: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Save fig as stem.<fmt> for each format (PDF without a creation date, so reruns are identical); close it."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -93,7 +93,7 @@ def _flag(series: pd.Series) -> np.ndarray:
     return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
 
 
-def _preset_colors(presets: Iterable[str]) -> dict[str, str]:
+def preset_colors(presets: Iterable[str]) -> dict[str, str]:
     names = sorted(set(str(p) for p in presets))
     cmap = plt.get_cmap("tab10")
     return {name: matplotlib.colors.to_hex(cmap(i % 10)) for i, name in enumerate(names)}
@@ -194,7 +194,7 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
     (a path failing the strict FCL re-check is a red x). Each box has its run count under the axis.
     """
     written: list[Path] = []
-    colors = _preset_colors(runs["preset"].dropna())
+    colors = preset_colors(runs["preset"].dropna())
     for problem, group in runs.groupby("problem", sort=True):
         presets = sorted(group["preset"].dropna().unique())
         solved = _flag(group["solved"])
@@ -246,7 +246,7 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
         fig.suptitle(f"{problem}: {queries} quer{'y' if queries == 1 else 'ies'} pooled, "
                      f"{len(group)} runs", fontsize=11)
         fig.tight_layout()
-        written += _save(fig, Path(out_dir) / f"metrics-{_safe(problem)}", formats)
+        written += save_figure(fig, Path(out_dir) / f"metrics-{_safe(problem)}", formats)
     return written
 
 
@@ -263,7 +263,7 @@ def plot_rates(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMA
     presets = sorted(eligible["preset"].dropna().unique())
     if not problems or not presets:
         return []
-    colors = _preset_colors(runs["preset"].dropna())
+    colors = preset_colors(runs["preset"].dropna())
     fig, axes = plt.subplots(1, 2, figsize=(max(4.5, 1.2 + len(problems) * (0.5 * len(presets) + 0.6)) * 2, 4.0),
                              squeeze=False)
     width = 0.8 / len(presets)
@@ -298,7 +298,7 @@ def plot_rates(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMA
     axes[0][1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="preset")
     fig.suptitle("Runs on queries not labelled unsolvable; bars: Wilson 95% interval", fontsize=10)
     fig.tight_layout()
-    return _save(fig, Path(out_dir) / "rates", formats)
+    return save_figure(fig, Path(out_dir) / "rates", formats)
 
 
 # ------------------------------------------------------------------------------------------------ cost v time
@@ -330,7 +330,7 @@ def plot_cost_vs_time(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] 
     if not anytime:
         log.info("no progress samples: no cost-vs-time figures")
         return []
-    colors = _preset_colors(runs["preset"].dropna())
+    colors = preset_colors(runs["preset"].dropna())
     written: list[Path] = []
     frame = runs.assign(_progress=progress)
     chosen = frame[frame["preset"].isin(anytime)]
@@ -369,7 +369,7 @@ def plot_cost_vs_time(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] 
         ax_n.set_xlim(0.0, t_end)
         ax_n.grid(alpha=0.3)
         fig.tight_layout()
-        written += _save(fig, Path(out_dir) / f"cost-vs-time-{_safe(problem)}-{_safe(query)}", formats)
+        written += save_figure(fig, Path(out_dir) / f"cost-vs-time-{_safe(problem)}-{_safe(query)}", formats)
     return written
 
 
@@ -467,7 +467,7 @@ def plot_paths(runs: pd.DataFrame, paths: pd.DataFrame, out_dir: Path, problems:
         fig.suptitle(f"{name} / {query}: arm frames along each preset's first solved path "
                      f"(light = start, dark = goal; orange: end effector)", fontsize=10)
         fig.tight_layout()
-        written += _save(fig, Path(out_dir) / f"paths-{_safe(name)}-{_safe(query)}", formats)
+        written += save_figure(fig, Path(out_dir) / f"paths-{_safe(name)}-{_safe(query)}", formats)
     return written
 
 
@@ -595,7 +595,7 @@ def plot_cspace(problem: Problem, paths_by_preset: Mapping[str, np.ndarray], out
         surfaces, note = _cached_surfaces(problem, models)
     else:
         surfaces, note = _model_surfaces(problem, models)
-    colors = dict(colors) if colors is not None else _preset_colors(paths_by_preset)
+    colors = dict(colors) if colors is not None else preset_colors(paths_by_preset)
     lower, upper = problem.bounds.lower, problem.bounds.upper
     fig = plt.figure(figsize=(13, 6.4))
     handles: list[Line2D] = []
@@ -654,7 +654,7 @@ def plot_cspace(problem: Problem, paths_by_preset: Mapping[str, np.ndarray], out
     fig.suptitle(title, fontsize=11)
     fig.legend(handles=handles, loc="lower center", ncol=min(4, max(1, len(handles))), fontsize=8, frameon=False)
     fig.subplots_adjust(left=0.0, right=0.97, top=0.9, bottom=0.1, wspace=0.02)
-    return _save(fig, out, formats)
+    return save_figure(fig, out, formats)
 
 
 # ------------------------------------------------------------------------------------------------------- all
@@ -684,7 +684,7 @@ def plot_all(result_dir: Path, formats: Sequence[str] = FORMATS, models: object 
     problems = _load_run_problems(runs, result_dir)
     written += plot_paths(per_query, paths, out_dir, problems=problems, formats=formats)
     first = _first_solved_paths(per_query, paths)
-    colors = _preset_colors(runs["preset"].dropna())
+    colors = preset_colors(runs["preset"].dropna())
     for name, problem in problems.items():
         if problem.dof != 3:
             continue

@@ -367,12 +367,12 @@ def plot_scaling(table: pd.DataFrame, out: str | Path, formats: Sequence[str] = 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from fluidbench.plots import _preset_colors, _save
+    from fluidbench.plots import preset_colors, save_figure
 
     out = Path(out)
     if out.suffix.lower() in (".png", ".pdf"):
         out = out.with_suffix("")
-    colors = _preset_colors(table["preset"]) if not table.empty else {}
+    colors = preset_colors(table["preset"]) if not table.empty else {}
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     panels = ((axes[0], "time per query (ms)", lambda p: "time_s", 1e3),
               (axes[1], "time per velocity evaluation / per FCL check (us)",
@@ -431,4 +431,4 @@ def plot_scaling(table: pd.DataFrame, out: str | Path, formats: Sequence[str] = 
     fig.suptitle("Cost against the number of obstacles: the same 3R query among N seeded walls "
                  "(medians, bootstrap 95 % intervals; dashed: log-log fit)", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out, formats)
+    return save_figure(fig, out, formats)
