@@ -47,8 +47,8 @@ class SynthesisOptions:
     directions_3d: int = 400
     kappa: float = 4.0
     sharpness: float = 40.0
-    max_hull_ratio: float = 2.5
-    max_depth: int = 4
+    max_hull_ratio: float = 1.6
+    max_depth: int = 6
     min_cells: int = 8
 
 
