@@ -234,6 +234,14 @@ def _result_dir(text: str) -> Path:
     return path
 
 
+def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:
+    """--runs, --seed, --resume, --force of the studies that run suites of their own (paper, scaling)."""
+    parser.add_argument("--runs", type=int, default=10, help=f"runs per {unit} and planner (default 10)")
+    parser.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
+    parser.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
+    parser.add_argument("--force", action="store_true", help="replace an unfinished study in --out")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (every subcommand has --help)."""
     parser = argparse.ArgumentParser(prog="fluidbench", description=__doc__.splitlines()[0])
@@ -306,11 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table), default results/reference")
     paper.add_argument("--out", default="results/reference", help="output folder (default results/reference)")
-    paper.add_argument("--runs", type=int, default=10, help="runs per case and planner (default 10)")
+    _add_study_flags(paper, "case")
     paper.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
-    paper.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
-    paper.add_argument("--resume", action="store_true", help="complete an interrupted reproduction")
-    paper.add_argument("--force", action="store_true", help="replace an unfinished reproduction in --out")
     paper.set_defaults(func=cmd_paper)
 
     claims = sub.add_parser("claims", help="the paper's claims: evidence and verdicts from a result folder")
@@ -322,10 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     scaling = sub.add_parser("scaling", help="time against the number of obstacles (1..64), log-log slopes")
     scaling.add_argument("--out", default="results/scaling", help="output folder (default results/scaling)")
     scaling.add_argument("--counts", default="1,2,4,8,16,32,64", help="obstacle counts (default 1,2,4,...,64)")
-    scaling.add_argument("--runs", type=int, default=10, help="runs per count and planner (default 10)")
-    scaling.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
-    scaling.add_argument("--resume", action="store_true", help="complete an interrupted scaling run")
-    scaling.add_argument("--force", action="store_true", help="replace an unfinished scaling run in --out")
+    _add_study_flags(scaling, "obstacle count")
     scaling.set_defaults(func=cmd_scaling)
 
     plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")

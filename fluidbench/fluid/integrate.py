@@ -19,16 +19,19 @@ from fluidbench.fluid.maps import AUX
 from fluidbench.fluid.superposition import field
 
 
-class Termination(enum.IntEnum):
-    """Why the integration loop stopped."""
+REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS, NUMERICAL = range(7)  # kernel codes
 
-    REACHED = 0
-    STALLED = 1
-    STAGNATION = 2
-    LEFT_BOUNDS = 3
-    ENTERED_MODEL = 4
-    MAX_STEPS = 5
-    NUMERICAL = 6
+
+class Termination(enum.IntEnum):
+    """Why the integration loop stopped (the kernel returns these codes as plain ints)."""
+
+    REACHED = REACHED
+    STALLED = STALLED
+    STAGNATION = STAGNATION
+    LEFT_BOUNDS = LEFT_BOUNDS
+    ENTERED_MODEL = ENTERED_MODEL
+    MAX_STEPS = MAX_STEPS
+    NUMERICAL = NUMERICAL
 
 
 MESSAGES = {
@@ -43,6 +46,20 @@ MESSAGES = {
 
 SPEED_FLOOR = 1e-14
 PROJECT_RAD = 1e-3  # rad outside the surface a projected step lands
+
+
+@nb.njit(cache=True)
+def _speed(f: np.ndarray, n: int) -> tuple[float, int]:
+    """|f| and -1, or the termination code when the speed is not finite or vanishes."""
+    speed = 0.0
+    for k in range(n):
+        speed += f[k] ** 2
+    speed = np.sqrt(speed)
+    if not np.isfinite(speed):
+        return speed, NUMERICAL
+    if speed < SPEED_FLOOR:
+        return speed, STAGNATION
+    return speed, -1
 
 
 @nb.njit(cache=True)
@@ -110,7 +127,7 @@ def integrate(
                         q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
         if inside:
             if projections >= max_projections or count == 1:
-                return count - 1 if count > 1 else count, 4, evals
+                return count - 1 if count > 1 else count, ENTERED_MODEL, evals
             projections += 1
             for k in range(n):
                 path[count - 1, k] = q[k]
@@ -121,15 +138,10 @@ def integrate(
             gap += (goal[k] - q[k]) ** 2
         gap = np.sqrt(gap)
         if gap <= tol:
-            return count, 0, evals
-        speed = 0.0
-        for k in range(n):
-            speed += f[k] ** 2
-        speed = np.sqrt(speed)
-        if not np.isfinite(speed):
-            return count, 6, evals
-        if speed < SPEED_FLOOR:
-            return count, 2, evals
+            return count, REACHED, evals
+        speed, code = _speed(f, n)
+        if code >= 0:
+            return count, code, evals
         nearest = 0.0  # distance from the start, near which the source curves the streamlines
         for k in range(n):
             nearest += (q[k] - start[k]) ** 2
@@ -142,18 +154,13 @@ def integrate(
         field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
               moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
         evals += 1
-        speed = 0.0
-        for k in range(n):
-            speed += f[k] ** 2
-        speed = np.sqrt(speed)
-        if not np.isfinite(speed):
-            return count, 6, evals
-        if speed < SPEED_FLOOR:
-            return count, 2, evals
+        speed, code = _speed(f, n)
+        if code >= 0:
+            return count, code, evals
         for k in range(n):
             q[k] += h * f[k] / speed
             if q[k] < lower[k] or q[k] > upper[k]:
-                return count, 3, evals
+                return count, LEFT_BOUNDS, evals
             path[count, k] = q[k]
         count += 1
         if count > window:
@@ -161,5 +168,5 @@ def integrate(
             for k in range(n):
                 moved += (path[count - 1, k] - path[count - 1 - window, k]) ** 2
             if np.sqrt(moved) < 0.1 * window * step:
-                return count, 1, evals
-    return count, 5, evals
+                return count, STALLED, evals
+    return count, MAX_STEPS, evals
