@@ -1,7 +1,9 @@
 """The C-space velocity field: every model's S-space flow pushed through its map, blended by the paper's eq. 5.
 
 q_dot = sum_i alpha_i J_i(s_i) v_i(s_i), s_i = f_i^-1(q), alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4), with d_i the
-C-space distance to model i's surface (DESIGN §5: combine in C-space, since every model has its own map). A model
+C-space distance to model i's surface (DESIGN §5: combine in C-space, since every model has its own map). Only the
+direction of q_dot is used, so the weights are scaled to a largest weight of 1: the nearest model's weight is at
+least 2^-(m-1), which with a hundred synthesised pieces would otherwise drive |q_dot| below any stagnation test. A model
 living in the first `dim` < n angles (the paper's elliptic column) gets the remaining angles "linearly interpolated":
 v_k = (q_goal,k - q_k) |v_1..dim| / |q_goal,1..dim - q_1..dim| (the paper, after eq. 10).
 Joint limits are models too (maps.PLANE, mirrored flow), so the blended flow stays inside the bounds.
@@ -103,8 +105,10 @@ def field(
                 alpha *= dj4 / (di4 + dj4)
         alphas[i] = alpha
         top = max(top, alpha)
+    for i in range(m):  # scale so the largest weight is 1: with m models every weight can be ~2^-(m-1)
+        alphas[i] /= top
     for i in range(m):
-        if skipped[i] or alphas[i] < CULL * top:
+        if skipped[i] or alphas[i] < CULL:
             continue
         dim = dims[i]
         row = rows[i]
