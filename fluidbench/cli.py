@@ -20,10 +20,11 @@ from fluidbench.harness import Job, SuiteConfig, evaluate, solve_timed
 from fluidbench.problem import Problem, load_problems
 from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.export import export_results
-from fluidbench.report import write_report
-from fluidbench.results import summarize, summary_markdown, to_frame
+from fluidbench.report import render, report_table, write_report, write_summary
+from fluidbench.results import to_frame
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
+SUMMARY_METRICS = ("time_s", "path_length", "path_length_simplified", "smoothness")  # what `run` prints
 
 
 def _default_problem_paths() -> list[Path]:
@@ -93,8 +94,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         bar.close()
         executor.close()
     out = Path(args.out)
-    write_report(out, "md")
-    print(summary_markdown(summarize(runs)))
+    table = report_table(runs)
+    write_summary(out, table)
+    print(render(table, "md", metrics=SUMMARY_METRICS, iqr=False))
     print(f"\n{len(runs)} runs in {out}/ (runs.parquet, runs.csv, paths.parquet, runs.jsonl, summary.md, meta.json)")
     return 0
 

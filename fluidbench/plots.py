@@ -254,7 +254,7 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
 def plot_rates(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """`rates`: success rate and valid rate (solved and passing the strict FCL re-check) per problem and preset.
 
-    Rates are over runs on queries not labelled unsolvable (as results.summarize), with Wilson 95% intervals.
+    Rates are over runs on queries not labelled unsolvable (as report.report_table), with Wilson 95% intervals.
     """
     if runs.empty:
         return []

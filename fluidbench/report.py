@@ -328,10 +328,16 @@ def write_report(dir: Path, fmt: str = "md", by_query: bool = False) -> str:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no run table (run a suite first)")
     table = report_table(pd.read_parquet(path), by_query=by_query)
-    text = render(table, fmt)
     if fmt == "md":
-        header = SUMMARY_HEADER.format(per_query=" (and query)" if by_query else "",
-                                       group="query" if by_query else "problem")
-        name = "summary_by_query.md" if by_query else "summary.md"
-        (dir / name).write_text(header + text + "\n", encoding="utf-8")
+        return write_summary(dir, table, by_query)
+    return render(table, fmt)
+
+
+def write_summary(dir: Path, table: pd.DataFrame, by_query: bool = False) -> str:
+    """Render a report table as markdown into DIR/summary.md (DIR/summary_by_query.md); return the table text."""
+    text = render(table, "md")
+    header = SUMMARY_HEADER.format(per_query=" (and query)" if by_query else "",
+                                   group="query" if by_query else "problem")
+    name = "summary_by_query.md" if by_query else "summary.md"
+    (Path(dir) / name).write_text(header + text + "\n", encoding="utf-8")
     return text

@@ -1,4 +1,4 @@
-"""Tidy result tables: the §8 run schema (one row per run), summaries, and the files a run writes.
+"""Tidy result tables: the §8 run schema (one row per run) and the files a run writes (summaries: report.py).
 
 Units are in the column names (_s seconds, _rad radians) or in COLUMN_DOCS; a value that does not exist is NaN (NA for
 the boolean columns), never 0.
@@ -56,44 +56,6 @@ def to_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
     for col in set(COLUMNS) - set(BOOL_COLUMNS) - set(INT_COLUMNS) - set(TEXT_COLUMNS):
         frame[col] = pd.to_numeric(frame[col]).astype(float)
     return frame
-
-
-def _rate(mask: pd.Series) -> float:
-    return float(mask.fillna(False).astype(bool).mean()) if len(mask) else float("nan")
-
-
-def summarize(runs: pd.DataFrame, by_query: bool = False) -> pd.DataFrame:
-    """Per (family, problem, preset) over its queries and runs (or per query): rates and medians.
-
-    success_rate = solved runs / runs on queries not labelled unsolvable; valid_rate = runs solved AND passing the
-    strict FCL re-check / the same runs; time_s_median over all those runs; path medians over solved runs.
-    """
-    keys = ["family", "problem", "preset"] + (["query"] if by_query else [])
-    eligible = runs[runs["solvable"].fillna(True).astype(bool)]
-    out = []
-    for key, group in eligible.groupby(keys, sort=True, dropna=False):
-        solved = group[group["solved"].fillna(False).astype(bool)]
-        out.append({
-            **dict(zip(keys, key)),
-            "runs": len(group),
-            "success_rate": _rate(group["solved"]),
-            "valid_rate": _rate(group["solved"].fillna(False) & group["valid"].fillna(False)),
-            "time_s_median": group["time_s"].median(),
-            "path_length_median": solved["path_length"].median(),
-            "path_length_simplified_median": solved["path_length_simplified"].median(),
-            "smoothness_median": solved["smoothness"].median(),
-            "ee_path_length_median": solved["ee_path_length"].median(),
-        })
-    return pd.DataFrame(out)
-
-
-def summary_markdown(summary: pd.DataFrame) -> str:
-    """The summary as a markdown table (times in ms for reading, the column says so)."""
-    shown = summary.copy()
-    shown["time_ms_median"] = shown.pop("time_s_median") * 1e3
-    order = [c for c in shown.columns if c not in ("time_ms_median",)]
-    order.insert(order.index("valid_rate") + 1, "time_ms_median")
-    return shown[order].to_markdown(index=False, floatfmt=".3g")
 
 
 def paths_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
