@@ -1,7 +1,9 @@
 """OmplPlanner: any ompl.geometric planner, by name, behind the fluidbench Planner contract (DESIGN §3).
 
 Every run gets a fresh og planner on the problem's shared SpaceInformation (:mod:`fluidbench.ompl_space`: validity =
-``problem.scene.is_valid``, motion checks at ``problem.resolution_rad``) and an explicit path-length objective.
+``problem.scene.is_valid`` or, with ``checker="exact"``, the compiled exact checker; motion checks at
+``resolution_rad``, default ``problem.resolution_rad``, "ompl" for OMPL's default) and an explicit path-length
+objective.
 
 Anytime or not (DESIGN §3, the preset's ``anytime``):
 - ``anytime=False`` (feasibility): the objective's cost threshold is +inf, so any solution satisfies it, and the
@@ -48,7 +50,9 @@ from ompl import util as ou
 from fluidbench.ompl_space import (
     from_path_geometric,
     make_problem_definition,
+    CHECKERS,
     make_space_information,
+    motion_resolution,
     path_length_objective,
     set_ompl_log_level,
     state_to_array,
@@ -80,6 +84,13 @@ _ALIASES: dict[str, tuple[str, ...]] = {
     "stop_on_each_solution_improvement": ("setStopOnSolnImprovement",),
     "find_approximate_solutions": ("setConsiderApproximateSolutions",),
 }
+# Planners that call MotionValidator::checkMotion(s1, s2, lastValid) in OMPL 2.0.1 (og.PRM via
+# SpaceInformation::randomBounceMotion in its roadmap expansion; PRMstar inherits it). The bindings' trampoline does
+# not pass that call to Python, so they keep OMPL's DiscreteMotionValidator (see ompl_space.ExactMotionValidator).
+_LAST_VALID_PLANNERS: tuple[type, ...] = tuple(
+    getattr(og, n) for n in ("PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PDST", "RLRT", "BiRLRT", "STRIDE")
+    if hasattr(og, n)
+)
 _NOT_PARAMS = {"setProblemDefinition", "setName", "setDefaultConnectionStrategy", "setProjectionEvaluator"}
 
 
@@ -160,11 +171,19 @@ class OmplPlanner:
     params: planner setters by name (``range``, ``goal_bias``, ``rewire_factor``, OMPL ParamSet names such as
     ``delay_collision_checking`` or camelCase) plus ``cost_threshold`` (rad); unknown -> ValueError naming it.
     anytime: run to the budget (True) or stop at the first exact solution (False). name: the preset name.
+    checker: "fcl" or "exact" (ValueError otherwise); resolution_rad: the motion resolution argument of
+    :func:`~fluidbench.ompl_space.make_space_information`. After ``setup``, ``resolution_rad`` is the effective
+    spacing, rad (:func:`~fluidbench.ompl_space.motion_resolution`).
     """
 
     def __init__(self, planner: str, params: Mapping[str, Any] | None = None, anytime: bool = False,
-                 name: str | None = None) -> None:
+                 name: str | None = None, checker: str = "fcl", resolution_rad: float | str | None = None) -> None:
         self._cls = planner_class(planner)
+        if checker not in CHECKERS:
+            raise ValueError(f"unknown checker {checker!r}; allowed: {', '.join(map(repr, CHECKERS))}")
+        self.checker = checker
+        self._resolution_arg = resolution_rad
+        self.resolution_rad: float | None = None  # the effective motion resolution (rad), known after setup
         self.algorithm = f"og.{self._cls.__name__}"
         self.params = dict(params or {})
         self.anytime = bool(anytime)
@@ -196,14 +215,16 @@ class OmplPlanner:
 
     def __repr__(self) -> str:
         return (f"OmplPlanner(planner={self.algorithm!r}, params={self.params!r}, anytime={self.anytime!r}, "
-                f"name={self.name!r})")
+                f"name={self.name!r}, checker={self.checker!r}, resolution_rad={self._resolution_arg!r})")
 
     # ------------------------------------------------------------------------------------------- contract
     def setup(self, problem: Problem) -> None:
-        """Build the problem's SpaceInformation and objective (once per problem)."""
+        """Build the problem's SpaceInformation (with the checker and resolution) and objective (once per problem)."""
         set_ompl_log_level()
         self._problem = problem
-        self._si = make_space_information(problem)
+        self._si = make_space_information(problem, self._resolution_arg, self.checker,
+                                          compiled_motions=not issubclass(self._cls, _LAST_VALID_PLANNERS))
+        self.resolution_rad = motion_resolution(problem, self._resolution_arg)
         self._objective = path_length_objective(self._si)
         if not self.anytime:
             threshold = math.inf  # any solution satisfies the objective: stop at the first one

@@ -34,12 +34,17 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from fluidbench.exact_checker import ExactChecker
+
 if TYPE_CHECKING:
     from fluidbench.problem import Problem, Query
 
 __all__ = [
     "set_ompl_log_level",
+    "CHECKERS",
+    "ExactMotionValidator",
     "make_space_information",
+    "motion_resolution",
     "wrap_flags",
     "array_to_state",
     "state_to_array",
@@ -68,16 +73,32 @@ def _wrap_angle(x: float) -> float:
     return x if -math.pi <= x <= math.pi else (x + math.pi) % TWO_PI - math.pi
 
 
-def make_space_information(problem: Problem, resolution_rad: float | None = None) -> ob.SpaceInformation:
-    """The SpaceInformation of a problem, set up: bounds, ``problem.scene.is_valid`` as validity checker and the
-    discrete motion validator at ``resolution_rad`` (default ``problem.resolution_rad``), see the module doc.
-    """
-    res = float(problem.resolution_rad if resolution_rad is None else resolution_rad)
-    if not (math.isfinite(res) and res > 0.0):
-        raise ValueError(f"resolution_rad must be finite and positive, got {resolution_rad!r}")
+CHECKERS = ("fcl", "exact")
+"""Validity checkers :func:`make_space_information` can install: the FCL Scene, or the compiled exact checker."""
+OMPL_DEFAULT = "ompl"
+"""``resolution_rad`` value that keeps OMPL's default longest valid segment (0.01 of each space's extent)."""
+
+
+def _resolution(problem: Problem, resolution_rad: float | str | None) -> float | None:
+    """The longest valid segment to set, rad, or None to keep OMPL's default ("ompl"); None -> the problem's."""
+    if resolution_rad == OMPL_DEFAULT:
+        return None
+    value = problem.resolution_rad if resolution_rad is None else resolution_rad
+    try:
+        res = float(value)
+    except (TypeError, ValueError):
+        res = math.nan
+    if isinstance(value, bool) or not (math.isfinite(res) and res > 0.0):
+        raise ValueError(f"resolution_rad must be finite and positive (rad), None or {OMPL_DEFAULT!r}, "
+                         f"got {resolution_rad!r}")
+    return res
+
+
+def _state_space(problem: Problem, res: float | None) -> tuple[ob.StateSpace, list[ob.StateSpace] | None]:
+    """The problem's state space (R^n, or a compound with SO2 wrapped joints) and its compound subspaces (or None),
+    with longest valid segment ``res`` (rad; None keeps OMPL's default), see the module doc."""
     bounds = problem.bounds
     dof = bounds.dof
-    scene = problem.scene
     if not any(bounds.wrap):
         space = ob.RealVectorStateSpace(dof)
         rv = ob.RealVectorBounds(dof)
@@ -85,35 +106,118 @@ def make_space_information(problem: Problem, resolution_rad: float | None = None
             rv.setLow(i, float(bounds.lower[i]))
             rv.setHigh(i, float(bounds.upper[i]))
         space.setBounds(rv)
-        si = ob.SpaceInformation(space)
-        # Scene.is_valid indexes q[0..dof-1]: an OMPL RealVectorStateType works as is (no conversion per check)
-        si.setStateValidityChecker(scene.is_valid)
-        space.setLongestValidSegmentFraction(res / space.getMaximumExtent())
-    else:
-        space = ob.CompoundStateSpace()
-        subspaces = []
-        for i in range(dof):
-            if bounds.wrap[i]:
-                sub = ob.SO2StateSpace()
-            else:
-                sub = ob.RealVectorStateSpace(1)
-                sub.setBounds(float(bounds.lower[i]), float(bounds.upper[i]))
-            space.addSubspace(sub, 1.0)
-            subspaces.append(sub)
-        si = ob.SpaceInformation(space)
-        wrap = bounds.wrap
-        is_valid = scene.is_valid
-
-        def valid(state: ob.State) -> bool:
-            return is_valid([state[i].value if wrap[i] else state[i][0] for i in range(dof)])
-
-        si.setStateValidityChecker(valid)
+        if res is not None:
+            space.setLongestValidSegmentFraction(res / space.getMaximumExtent())
+        return space, None
+    space = ob.CompoundStateSpace()
+    subspaces = []
+    for i in range(dof):
+        if bounds.wrap[i]:
+            sub = ob.SO2StateSpace()
+        else:
+            sub = ob.RealVectorStateSpace(1)
+            sub.setBounds(float(bounds.lower[i]), float(bounds.upper[i]))
+        space.addSubspace(sub, 1.0)
+        subspaces.append(sub)
+    if res is not None:
         # the compound's setter copies one fraction to every subspace; then give each subspace L = res
         space.setLongestValidSegmentFraction(min(0.5, res / space.getMaximumExtent()))
         for sub in subspaces:
             sub.setLongestValidSegmentFraction(res / sub.getMaximumExtent())
+    return space, subspaces
+
+
+class ExactMotionValidator(ob.MotionValidator):
+    """OMPL's 2-argument discrete motion check on R^n in one compiled call per segment (:mod:`fluidbench.exact_checker`).
+
+    Checks the states OMPL's DiscreteMotionValidator would, in its order, and adds their number to
+    ``problem.scene.checks``. Limits of the OMPL 2.0.1 bindings: the trampoline answers the 3-argument
+    ``checkMotion(s1, s2, lastValid)`` with this 2-argument check and never fills ``lastValid`` (Python never sees
+    that call), so planners that use it (og.PRM's roadmap expansion, KPIECE, STRIDE, PDST, RLRT) must keep OMPL's
+    own validator (``compiled_motions=False``); and the motion counters (``getValidMotionCount``...) stay 0.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, checker: ExactChecker) -> None:
+        super().__init__(si)
+        space = si.getStateSpace()
+        self._segment = checker.segment
+        self._state = checker.state
+        self._world = checker.world
+        self._scene = checker.scene
+        self._longest = float(space.getLongestValidSegmentLength())
+        self._factor = int(space.getValidSegmentCountFactor())
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 - OMPL's name
+        """Whether s1 -> s2 is valid (s1 assumed valid); counts the states checked."""
+        k = self._segment(self._state(s1), self._state(s2), self._longest, self._factor, self._world)
+        self._scene.checks += k if k > 0 else -k
+        return k > 0
+
+
+def make_space_information(
+    problem: Problem,
+    resolution_rad: float | str | None = None,
+    checker: str = "fcl",
+    *,
+    compiled_motions: bool = True,
+) -> ob.SpaceInformation:
+    """The SpaceInformation of a problem, set up: bounds, a validity checker and the motion validator.
+
+    resolution_rad: the longest valid segment, rad (None: ``problem.resolution_rad``; "ompl": OMPL's default,
+    0.01 of the space's extent; see :func:`motion_resolution`). checker: "fcl" (``problem.scene.is_valid``) or
+    "exact" (the compiled :class:`~fluidbench.exact_checker.ExactChecker`; same verdicts outside a ~1e-9 m band
+    of the boundary, counted in the same ``problem.scene.checks``). With "exact" on an R^n space, motions are
+    checked by :class:`ExactMotionValidator` unless ``compiled_motions`` is False; otherwise (and on compound
+    spaces) by OMPL's DiscreteMotionValidator calling the state checker. Verdicts and counts are the same.
+    """
+    if checker not in CHECKERS:
+        raise ValueError(f"unknown checker {checker!r}; allowed: {', '.join(map(repr, CHECKERS))}")
+    res = _resolution(problem, resolution_rad)
+    space, subspaces = _state_space(problem, res)
+    si = ob.SpaceInformation(space)
+    dof = problem.bounds.dof
+    scene = problem.scene
+    exact = ExactChecker(problem) if checker == "exact" else None
+    if subspaces is None:
+        if exact is None:
+            # Scene.is_valid indexes q[0..dof-1]: an OMPL RealVectorStateType works as is (no conversion per check)
+            si.setStateValidityChecker(scene.is_valid)
+        else:
+            free, world, state = exact.free, exact.world, exact.state
+
+            def valid(s: ob.State) -> bool:
+                scene.checks += 1
+                return free(state(s), world)
+
+            si.setStateValidityChecker(valid)
+    else:
+        wrap = problem.bounds.wrap
+        is_valid = scene.is_valid if exact is None else exact.is_valid
+
+        def valid(s: ob.State) -> bool:
+            return is_valid([s[i].value if wrap[i] else s[i][0] for i in range(dof)])
+
+        si.setStateValidityChecker(valid)
     si.setup()
+    if exact is not None and subspaces is None and compiled_motions:
+        validator = ExactMotionValidator(si, exact)  # reads the longest valid segment, known after setup
+        si.setMotionValidator(validator)
+        si.setup()
     return si
+
+
+def motion_resolution(problem: Problem, resolution_rad: float | str | None = None) -> float:
+    """The largest spacing (rad) of the states OMPL checks along a motion, as a result row should report it.
+
+    R^n: the longest valid segment L (Euclidean spacing <= L). Compound: each joint's subspace has its own L_i and
+    the count is the max over joints, so the spacing on joint i is <= L_i: the largest L_i. For a number that is
+    the number; for None, ``problem.resolution_rad``; for "ompl", OMPL's default: 0.01 * the space's maximum
+    extent (R^n [-pi, pi]^3: 0.01 * 2 pi sqrt(3) = 0.1088 rad).
+    """
+    space, subspaces = _state_space(problem, _resolution(problem, resolution_rad))
+    ob.SpaceInformation(space).setup()  # computes the longest valid segments
+    spaces = [space] if subspaces is None else subspaces
+    return max(float(s.getLongestValidSegmentLength()) for s in spaces)
 
 
 def wrap_flags(si: ob.SpaceInformation) -> tuple[bool, ...] | None:
