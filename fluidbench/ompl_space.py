@@ -19,7 +19,13 @@ valid segment = fraction * maximum extent. We set fraction = resolution / extent
 - compound: each joint's subspace gets L = resolution and the compound's count is the max over subspaces, so
   n = ceil(|dq|_inf / resolution): exactly the Scene's rule.
 
-Every validity check goes through ``problem.scene.is_valid`` (it counts the checks the harness reports).
+Resolution: ``resolution_rad`` (rad) sets L as above; None means ``problem.resolution_rad``; "ompl" keeps OMPL's
+default fraction 0.01 of each space's extent (R^n [-pi, pi]^3: L = 0.109 rad). :func:`motion_resolution` gives
+the effective spacing a result should report.
+
+Checkers: "fcl" (``problem.scene.is_valid``) or "exact" (:mod:`fluidbench.exact_checker`, compiled; on R^n its
+segments run in one compiled call, :class:`ExactMotionValidator`). Either way every state checked counts once in
+``problem.scene.checks`` (the counter the harness reports), and OMPL sees the same states in the same order.
 OMPL's console output is silenced on import (``ompl.util.setLogLevel(LOG_NONE)``); see :func:`set_ompl_log_level`.
 """
 
@@ -165,8 +171,8 @@ def make_space_information(
 
     resolution_rad: the longest valid segment, rad (None: ``problem.resolution_rad``; "ompl": OMPL's default,
     0.01 of the space's extent; see :func:`motion_resolution`). checker: "fcl" (``problem.scene.is_valid``) or
-    "exact" (the compiled :class:`~fluidbench.exact_checker.ExactChecker`; same verdicts outside a ~1e-9 m band
-    of the boundary, counted in the same ``problem.scene.checks``). With "exact" on an R^n space, motions are
+    "exact" (the compiled :class:`~fluidbench.exact_checker.ExactChecker`: FCL's verdicts except within ~2e-15 m
+    of the boundary, tests/test_exact_checker.py; counted in the same ``problem.scene.checks``). With "exact" on an R^n space, motions are
     checked by :class:`ExactMotionValidator` unless ``compiled_motions`` is False; otherwise (and on compound
     spaces) by OMPL's DiscreteMotionValidator calling the state checker. Verdicts and counts are the same.
     """
