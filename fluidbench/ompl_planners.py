@@ -156,6 +156,18 @@ def _dummy_si() -> ob.SpaceInformation:
     return _DUMMY["si"]
 
 
+def _scratch_planner(cls: type) -> ob.Planner:
+    """A planner of class cls on the tiny all-valid space, set up (to validate params on).
+
+    Set up because og.AORRTC (OMPL 2.0) crashes in its destructor when setup() never ran (it frees members that
+    setup() allocates): every planner this module creates is set up before it can be dropped.
+    """
+    planner = cls(_dummy_si())
+    planner.setProblemDefinition(ob.ProblemDefinition(_dummy_si()))
+    planner.setup()
+    return planner
+
+
 def _apply_params(planner: ob.Planner, name: str, setters: Mapping[str, tuple[str, Any]]) -> None:
     for key, (setter, value) in setters.items():
         try:
@@ -206,7 +218,7 @@ class OmplPlanner:
                 raise ValueError(f"unknown param {key!r} for {self.algorithm}; settable: "
                                  f"{', '.join(settable_params(self.algorithm))}")
             self._setters[key] = (setter, value)
-        _apply_params(self._cls(_dummy_si()), self.algorithm, self._setters)  # bad values fail now, not mid-suite
+        _apply_params(_scratch_planner(self._cls), self.algorithm, self._setters)  # bad values fail now, not mid-suite
         # polled progress (Python termination condition) only for single-threaded planners with bestCost()
         self._polls = hasattr(self._cls, "bestCost") and not issubclass(self._cls, og.PRM)
         self._problem: Problem | None = None
