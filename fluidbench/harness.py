@@ -265,7 +265,7 @@ def base_row(job: Job, config: SuiteConfig) -> Row:
         "suite": config.suite, "family": problem.family, "problem": problem.name, "query": query.name,
         "solvable": query.solvable, "preset": preset.name, "planner": preset.algorithm,
         "params": preset.params_json(), "seed": job.seed, "run": job.run,
-        "resolution_rad": problem.resolution_rad, "budget_s": config.budget_s,
+        "resolution_rad": preset.motion_resolution(problem), "checker": preset.checker, "budget_s": config.budget_s,
         "strict_resolution_rad": problem.resolution_rad / config.strict_factor,
         "problem_file": str(problem.source) if problem.source else None,
     }
@@ -277,6 +277,7 @@ def evaluate(job: Job, result: PlanResult, timing: dict[str, float], config: Sui
         **base_row(job, config), "status": result.status.name, "solved": result.solved, "message": result.message,
         "first_solution_s": result.first_solution_s,
         "info": json.dumps(result.info, sort_keys=True, default=float),
+        "field_evals": result.info.get("field_evals"), "models": result.info.get("models"),
         "progress": json.dumps([[float(t), float(c)] for t, c in result.progress]),
         **timing,
         "path": None if result.path is None else np.asarray(result.path, dtype=float).tolist(),
@@ -463,11 +464,12 @@ class SuiteRun:
     def execute(self, executor: Executor | None = None, on_row: Callable[[Row], None] | None = None,
                 on_start: Callable[[Job], None] | None = None) -> Any:
         """Run the missing jobs into the folder; returns the final runs DataFrame (every stored run once)."""
-        from fluidbench.provenance import now
+        from fluidbench.provenance import load_average, now
         from fluidbench.store import merged_files
 
         meta, old = self.meta, self.store.old_meta if self.store.resume else None
-        session = {k: meta.get(k) for k in ("started", "command", "git_sha", "git_dirty", "host")}
+        session = {k: meta.get(k) for k in ("started", "command", "git_sha", "git_dirty", "host", "cpu",
+                                            "load_average")}
         if executor is not None and hasattr(executor, "describe"):
             meta["executor"] = session["executor"] = executor.describe()
         if old is not None:
@@ -483,6 +485,7 @@ class SuiteRun:
                       on_start=on_start)
         finally:
             session["finished"] = now()
+            session["load_average_after"] = load_average()
             session["runs_stored"] = len(self.store)
             self.store.write_meta(meta)  # "finished" stays null: the suite may be incomplete
         meta["finished"] = session["finished"]

@@ -5,14 +5,23 @@ A preset names either an OMPL geometric planner or a Python class:
     planner = "og.RRTstar"            # any ompl.geometric planner by name   -- or --
     impl = "fluidbench.fluid:FluidPlanner"   # module:Class with from_params(name, params)
     anytime = true                    # OMPL only: run to the budget (unless params.cost_threshold)
+    checker = "exact"                 # OMPL: "fcl" (python-fcl through the Scene, default) or "exact" (compiled
+                                      # planar geometry); impl: a label, "none" (default), "fcl" or "exact"
+    resolution_rad = 0.03             # OMPL only: motion-check resolution, rad, or "ompl" (OMPL's default: 1 % of
+                                      # the space's extent); default: the problem's resolution_rad
     [params]                          # planner parameters; an unknown one is an error naming it
 Every preset is built (and so validated) before anything runs.
+
+A *resolution variant* ``NAME@RES`` (``rrtconnect_exact@0.03``, ``rrtconnect_exact@ompl``) is preset NAME with its
+resolution_rad replaced by RES; it is accepted wherever a preset name is (``--planners``) and is its own ``preset``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
+import math
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -23,7 +32,18 @@ from fluidbench.errors import InputError
 from fluidbench.planner import Planner
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
-PRESET_FIELDS = ("description", "planner", "impl", "anytime", "params")
+PRESET_FIELDS = ("description", "planner", "impl", "anytime", "checker", "resolution_rad", "params")
+OMPL_CHECKERS = ("fcl", "exact")
+CHECKERS = ("fcl", "exact", "none")
+OMPL_DEFAULT_RESOLUTION = "ompl"
+"""resolution_rad value that keeps OMPL's own default longest valid segment (1 % of the space's maximum extent)."""
+DEFAULT_VARIANTS: tuple[tuple[str, float | str], ...] = (
+    ("rrtconnect", 0.03), ("rrtconnect", OMPL_DEFAULT_RESOLUTION),
+    ("rrtconnect_exact", 0.03), ("rrtconnect_exact", OMPL_DEFAULT_RESOLUTION),
+    ("prm_exact", 0.03), ("prm_exact", OMPL_DEFAULT_RESOLUTION),
+)
+"""Resolution variants the default suite runs beside every preset file: first-solution planners are cheap to run,
+and the strongest baseline of a speed verdict is taken over checkers *and* resolutions (docs/design.md)."""
 
 
 class PresetError(InputError):
@@ -40,6 +60,29 @@ class Preset:
     algorithm: str
     anytime: bool
     params: dict[str, Any] = field(default_factory=dict)
+    checker: str = "fcl"
+    resolution_rad: float | str | None = None
+
+    @property
+    def is_ompl(self) -> bool:
+        """True for an og.* planner (planner = ...), False for a Python class (impl = ...)."""
+        return ":" not in self.algorithm
+
+    def with_resolution(self, resolution: float | str) -> Preset:
+        """The resolution variant NAME@RES of an OMPL preset (PresetError for a Python-class preset)."""
+        value = _resolution_value(self.path, "resolution_rad", resolution)
+        if not self.is_ompl:
+            raise PresetError(self.path, "resolution_rad", "a resolution variant needs an OMPL preset (planner = ...)")
+        return dataclasses.replace(self, name=f"{split_variant(self.name)[0]}@{_resolution_text(value)}",
+                                   resolution_rad=value)
+
+    def motion_resolution(self, problem: Any) -> float:
+        """The motion-check resolution this preset plans with on ``problem``, rad (the ``resolution_rad`` column)."""
+        if not self.is_ompl or self.resolution_rad is None:
+            return float(problem.resolution_rad)
+        from fluidbench.ompl_space import motion_resolution
+
+        return motion_resolution(problem, self.resolution_rad)
 
     def params_json(self) -> str:
         """The params as canonical JSON (the `params` column)."""
@@ -62,7 +105,8 @@ class Preset:
         from fluidbench.ompl_planners import OmplPlanner
 
         try:
-            return OmplPlanner(planner=self.algorithm, params=dict(self.params), anytime=self.anytime, name=self.name)
+            return OmplPlanner(planner=self.algorithm, params=dict(self.params), anytime=self.anytime, name=self.name,
+                               checker=self.checker, resolution_rad=self.resolution_rad)
         except (TypeError, ValueError) as error:
             where = "params" if "param" in str(error) else "planner"
             raise PresetError(self.path, where, str(error)) from None
@@ -107,9 +151,42 @@ def load_preset(path: str | Path) -> Preset:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise PresetError(path, "description", "must be a string")
-    preset = Preset(path.stem, path, description, algorithm, anytime, params)
+    allowed = OMPL_CHECKERS if key == "planner" else CHECKERS
+    checker = data.get("checker", "fcl" if key == "planner" else "none")
+    if checker not in allowed:
+        raise PresetError(path, "checker", f"must be one of {', '.join(allowed)}, not {checker!r}")
+    resolution = data.get("resolution_rad")
+    if resolution is not None:
+        if key != "planner":
+            raise PresetError(path, "resolution_rad", "only OMPL presets (planner = ...) take a motion resolution")
+        resolution = _resolution_value(path, "resolution_rad", resolution)
+    preset = Preset(path.stem, path, description, algorithm, anytime, params, checker, resolution)
     preset.build()
     return preset
+
+
+def _resolution_value(path: Path, field_name: str, value: Any) -> float | str:
+    """A motion resolution: a finite number of rad > 0, or "ompl" (OMPL's default); PresetError otherwise."""
+    if isinstance(value, str) and value.strip().lower() == OMPL_DEFAULT_RESOLUTION:
+        return OMPL_DEFAULT_RESOLUTION
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if isinstance(value, bool) or not (math.isfinite(number) and number > 0):
+        raise PresetError(path, field_name, f"must be a positive number of rad or \"{OMPL_DEFAULT_RESOLUTION}\", "
+                                            f"not {value!r}")
+    return number
+
+
+def _resolution_text(value: float | str) -> str:
+    return value if isinstance(value, str) else f"{value:g}"
+
+
+def split_variant(name: str) -> tuple[str, str | None]:
+    """"rrtconnect_exact@0.03" -> ("rrtconnect_exact", "0.03"); a plain name -> (name, None)."""
+    base, sep, resolution = str(name).partition("@")
+    return base, (resolution if sep else None)
 
 
 def available_presets(directory: Path | None = None) -> dict[str, Path]:
@@ -122,14 +199,23 @@ def resolve_presets(names: Sequence[str] | None, directory: Path | None = None) 
     """Presets by name (or path to a .toml); None = every preset. Unknown names raise PresetError listing them."""
     known = available_presets(directory)
     if not names:
-        return [load_preset(p) for p in known.values()]
+        presets = [load_preset(p) for p in known.values()]
+        by_name = {p.name: p for p in presets}
+        return presets + [by_name[base].with_resolution(res) for base, res in DEFAULT_VARIANTS if base in by_name]
     presets = []
+    where = directory or default_preset_dir()
     for name in names:
-        if name.endswith(".toml"):
-            presets.append(load_preset(name))
-        elif name in known:
-            presets.append(load_preset(known[name]))
+        base, resolution = split_variant(name)
+        if base.endswith(".toml"):
+            preset = load_preset(base)
+        elif base in known:
+            preset = load_preset(known[base])
         else:
-            where = directory or default_preset_dir()
-            raise PresetError(where, "--planners", f"unknown preset {name!r} (known: {', '.join(known) or 'none'})")
+            raise PresetError(where, "--planners", f"unknown preset {base!r} (known: {', '.join(known) or 'none'})")
+        if resolution is not None:
+            try:
+                preset = preset.with_resolution(resolution)
+            except PresetError as error:
+                raise PresetError(where, "--planners", f"{name!r}: {error.reason}") from None
+        presets.append(preset)
     return presets

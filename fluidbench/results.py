@@ -19,6 +19,7 @@ COLUMNS: tuple[str, ...] = (
     "solved", "valid", "message", "time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s", "first_solution_s",
     "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
     "smoothness_simplified", "valid_simplified", "clearance_min", "checks", "waypoints", "resolution_rad",
+    "checker", "field_evals", "models",
     # extensions beyond DESIGN §8
     "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
 )
@@ -31,7 +32,11 @@ COLUMN_DOCS: dict[str, str] = {
     "smoothness": "OMPL's PathGeometric::smoothness formula on the resampled path (lower is smoother)",
     "smoothness_raw": "the same formula on the returned waypoints, as OMPL reports it",
     "clearance_min": "minimum FCL distance between arm and obstacles along the resampled path, m",
-    "checks": "validity-checker calls made by the planner during solve",
+    "checks": "validity-checker calls made by the planner during solve (compare only within one checker kind)",
+    "checker": "the validity checker the planner used while planning: fcl, exact (compiled planar geometry) or none",
+    "field_evals": "fluid planner: velocity-field evaluations during solve (NaN for OMPL planners)",
+    "models": "fluid planner: obstacle models in the field (NaN for OMPL planners)",
+    "resolution_rad": "motion-check resolution the planner used, rad (the strict re-check: strict_resolution_rad)",
     "valid": "the path passed the harness's strict FCL re-check (resolution_rad / 10 between waypoints)",
     "info": "planner counters as JSON (iterations, graph states, integration steps)",
     "progress": "JSON list of [time_s, best_cost_rad] samples recorded during solve (anytime planners)",
@@ -40,7 +45,7 @@ COLUMN_DOCS: dict[str, str] = {
 
 BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified")
 INT_COLUMNS = ("seed", "run", "checks", "waypoints")
-TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message",
+TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message", "checker",
                 "recheck_message", "info", "progress", "problem_file")
 
 

@@ -32,7 +32,12 @@ BAD_PRESET_CASES = {
                           "attribute 'NoSuchPlanner'",
     "impl_import_raises": "impl: cannot import 'tests.broken_module:Planner': this module is broken on purpose",
     "impl_without_from_params": "impl: 'fluidbench.scene:Scene' has no from_params(name, params)",
-    "unknown_top_field": "colour: unknown field (allowed: description, planner, impl, anytime, params)",
+    "unknown_top_field": "colour: unknown field (allowed: description, planner, impl, anytime, checker, "
+                         "resolution_rad, params)",
+    "unknown_checker": "checker: must be one of fcl, exact, not 'fast'",
+    "impl_with_resolution": "resolution_rad: only OMPL presets (planner = ...) take a motion resolution",
+    "negative_resolution": "resolution_rad: must be a positive number of rad or \"ompl\", not -0.01",
+    "resolution_not_a_number": "resolution_rad: must be a positive number of rad or \"ompl\", not 'coarse'",
     "syntax_error": "toml: Invalid value (at line 2, column 11)",
     "encoding": "file: not UTF-8 text",
     "planner_and_impl": "planner: give exactly one of `planner` (an og.* name) or `impl` (module:Class)",
@@ -75,6 +80,10 @@ def test_bad_preset_file(stem, capsys, tmp_path):
 
 @pytest.mark.parametrize("args, expected", [
     (["--planners", "rrtconnect,nope"], "--planners: unknown preset 'nope' (known: "),
+    (["--planners", ""], "command line: --planners: expected comma-separated names, got ''"),
+    (["--planners", "rrtconnect,,prm"], "command line: --planners: expected comma-separated names"),
+    (["--planners", "rrtconnect@-1"], "--planners: 'rrtconnect@-1': must be a positive number of rad or \"ompl\""),
+    (["--planners", "fluid@0.03"], "--planners: 'fluid@0.03': a resolution variant needs an OMPL preset"),
     (["--problems", "no/such/file.toml"], "no/such/file.toml: file: no such file"),
     (["--runs", "0"], "command line: --runs: must be an integer >= 1, got 0"),
     (["--budget", "-1"], "command line: --budget: must be seconds > 0, got -1.0"),

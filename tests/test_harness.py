@@ -228,3 +228,22 @@ def test_overhead_measurement():
                 "simplify_s", "process_s", "round_trip_s", "server_start_s", "fresh_process_time_s"):
         assert m[key] >= 0 and math.isfinite(m[key]), key
     assert m["recheck_s"] < m["recheck_fcl_s"]
+
+
+def test_rows_say_which_checker_and_resolution_planned_and_what_the_fluid_planner_did():
+    from fluidbench.harness import execute
+
+    config = SuiteConfig(runs=1, budget_s=1.0, simplify_time_s=0.05)
+    query = PAPER.query("paper")
+    rows = {}
+    for preset in resolve_presets(["rrtconnect_exact@ompl", "rrtconnect", "fluid"]):
+        rows[preset.name] = execute(Job(PAPER, query, preset, 0, 1), config)
+    coarse, fcl, fluid = rows["rrtconnect_exact@ompl"], rows["rrtconnect"], rows["fluid"]
+    assert coarse["checker"] == "exact" and coarse["resolution_rad"] == pytest.approx(0.02 * math.pi * math.sqrt(3))
+    assert fcl["checker"] == "fcl" and fcl["resolution_rad"] == PAPER.resolution_rad
+    assert coarse["strict_resolution_rad"] == fcl["strict_resolution_rad"] == PAPER.resolution_rad / 10  # one judge
+    assert coarse["checks"] < fcl["checks"]  # fewer states per edge at the coarse resolution
+    assert fluid["checker"] == "none" and fluid["field_evals"] > 0 and fluid["models"] >= 4
+    assert coarse["field_evals"] is None and coarse["models"] is None
+    frame = to_frame(list(rows.values()))
+    assert frame["field_evals"].isna().sum() == 2 and list(frame["checker"]) == ["exact", "fcl", "none"]
