@@ -1,49 +1,51 @@
-"""The paper's claims, checked against a run (issue 5): ``fluidbench claims DIR``.
+"""The paper's claims, checked against a run (issue 5, verdict rules of issue 8): ``fluidbench claims DIR``.
 
-:func:`claims_table` turns a run table (DESIGN §8) — and, for the last claim, a scaling run
+:func:`claims_table` turns a run table (docs/results.md columns) — and, for the last claim, a scaling run
 (:mod:`fluidbench.scaling`) — into one row per (claim, fluid preset) with the measured evidence (medians with
-seeded bootstrap 95 % intervals, rates with Wilson 95 % intervals, the planners and problems compared), the rule
+seeded bootstrap 95 % intervals, rates with Wilson 95 % intervals, the baseline it was judged against), the rule
 applied and a verdict: ``holds``, ``holds with caveats``, ``does not hold`` or ``not measured`` (a needed input is
 missing: no scaling run, no anytime planner in the run, too few runs). :func:`render_claims` prints it.
 
-The claims (ACRA 2012, quoted in CLAIMS) and the rules, all in code below:
+The rules, all in code below, the same in both directions:
 
-- **A difference counts only where the intervals separate**: planner A is faster / smoother than B on a query only
-  when the 95 % bootstrap interval of A's median lies entirely below B's (:func:`compare`); overlapping intervals
-  are "indistinguishable". A comparison needs at least ``min_runs`` (MIN_RUNS = 5) values on each side; fewer is
-  "too few runs" and does not count.
-- Comparisons are per (problem, query), the fluid preset against every sampling planner (``og.*``) of the run,
-  split into first-solution planners (RRTConnect, PRM) and anytime planners (RRT*, PRM*, BIT*), since an anytime
-  planner's time_s is its budget by construction: against anytime planners the time compared is their
-  ``first_solution_s`` (planner-reported time to their first solution; PRM* does not report it, so it drops out).
-- A comparison claim **holds** when the fluid preset is better in every comparison; **does not hold** when it is
-  better in none, or worse in at least as many comparisons as it is better in; **holds with caveats** otherwise
-  (better more often than worse, the rest indistinguishable). A query the fluid preset did not solve validly
-  counts as a comparison it lost ("no fluid value"); one where the other planner has no value does not count.
-- **Collision-free** (an absolute property, not a comparison): does not hold if one solved fluid path fails the
-  harness's strict FCL re-check; holds with caveats if every solved path passes but some runs were not solved
-  (the trajectories that exist are collision-free, but the planner does not always produce one); holds if
-  every run solved and every path passed. The Wilson interval of the valid share is shown.
-- **Computationally efficient**: speed is time_s over runs whose path is valid (DESIGN §7); the verdict is
-  computed on time_s and again on time_s + recheck_s (the fluid planner validates nothing while it plans, the
-  sampling planners check every edge: the strict re-check is the fluid path's price of certainty). Holding on
-  time_s but not on time_s + recheck_s makes it "holds with caveats".
-- **Natural, smooth motion**: "natural" is operationalised as smoothness — OMPL's PathGeometric::smoothness formula
-  on the path resampled every 0.05 rad (the ``smoothness`` column; lower is smoother), over solved runs.
-- **Real time**: REAL_TIME_S = 10 ms: a plan is real-time when it fits one cycle of a 100 Hz loop, the rate at
-  which manipulator servo / reactive replanning loops typically run (e.g. MoveIt Servo's default 100 Hz); the paper
-  gives no number. A query passes when the 95 % upper bound of the median of time_s + recheck_s (valid runs: a path
-  that has been verified) is below it, and fails when the lower bound of the median of time_s alone is above it or
-  there is no valid path. Holds when every query passes and no single run exceeded 10 ms; does not hold when no
-  query passes on time_s alone, or some query fails and at least as many fail as pass; holds with caveats
-  otherwise (e.g. below 10 ms only without the re-check, or single runs above it).
+- **A difference needs separated intervals and an effect** (:func:`compare`): A is lower than B on a query only when
+  the 95 % bootstrap interval of A's median lies entirely below B's *and* B's median is at least MIN_RATIO (1.1)
+  times A's *and* the medians differ by more than the metric's absolute floor (smoothness: SMOOTHNESS_FLOOR = 1,
+  less than one 2.9 degree kink: two straight lines are the same); otherwise "indistinguishable". Swapping A and B
+  swaps "lower" and "higher". A comparison needs at least MIN_RUNS (5) values on each side.
+- **The strongest baseline** (:func:`strongest_baseline`): every comparison claim judges the fluid preset against
+  ONE sampling configuration per kind — first-solution planners (RRTConnect, PRM) or anytime planners (RRT*, PRM*,
+  BIT*, AO-RRTC), over every checker (fcl, exact) and motion resolution in the run — namely the best one on the
+  claim's metric (geometric mean over queries of its per-query medians) among those whose strict-re-check valid
+  rate on the same queries is at least the fluid preset's. A configuration that solved nothing is never chosen;
+  if none is as valid as the fluid preset, the most valid one is used and the evidence says so. The evidence
+  names the baseline, its checker and resolution, and lists the other candidates.
+- Per (problem, query) the comparison is "better", "worse", "same" or, when the fluid preset has no valid value,
+  "worse" ("no fluid value"). A claim **holds** when the fluid preset is better on every query; **does not hold**
+  when it is better on none, or worse on at least as many as it is better on; **holds with caveats** otherwise.
+- **Setup counted**: each efficiency claim is stated three times: on time_s (planning only), on
+  time_s + setup_s / 10 (setup shared by 10 queries per scene) and on time_s + setup_s (setup per query, as in a
+  scene that changes between queries). setup_s is the per-problem setup the harness timed for that run (fluid:
+  obstacle models, synthesis, kernel warm-up; OMPL: the space, checker and objective).
+- **Collision-free** (an absolute property): does not hold if one solved fluid path fails the strict FCL re-check;
+  holds with caveats if every solved path passes but some runs were not solved; holds if every run solved and
+  every path passed.
+- **Computationally efficient**: time_s over runs whose path is valid (against anytime planners: their
+  first_solution_s); on planning time alone, holding on time_s but not on time_s + recheck_s makes it "holds with
+  caveats" (the strict re-check is the fluid path's price of certainty: the fluid planner validates nothing while
+  it plans, sampling planners check every edge).
+- **Natural, smooth motion**: the ``smoothness`` column (OMPL's formula on the path resampled every 0.05 rad; lower
+  is smoother), solved runs; the baseline is the smoothest eligible configuration of its kind.
+- **Real time**: REAL_TIME_S = 10 ms, one cycle of a 100 Hz loop (the paper gives no number). Holds when on every
+  query the 95 % upper bound of the median of time_s + recheck_s (a verified plan) is below it, also with setup_s
+  added (the scene re-modelled per query); does not hold when no query's upper bound of time_s alone is below it,
+  or the queries above it (lower bound of the median of time_s, or no valid path) are at least as many; holds with
+  caveats otherwise. Medians only: the slowest single run moves between identical runs and is evidence,
+  not a rule.
 - **Cost proportional to the number of obstacles**: from the scaling run, the log-log slopes (bootstrap 95 %
-  intervals) of the fluid preset's median time per query (solved runs) and per velocity evaluation
-  (time_s / info.field_evals) against the number of obstacles N. Slope 1 = the paper's "proportional". Does not
-  hold when either interval lies above 1 (super-linear); holds when the per-query interval contains 1 (the
-  algorithm's cost is linear; a per-evaluation slope below 1 then means part of each evaluation's cost does not
-  grow with N, e.g. the joint-limit models); holds with caveats otherwise (per-query slope below 1, or not measured because the preset
-  solved too few scaling runs, with a per-evaluation slope not above 1).
+  intervals) of the fluid preset's median time per query and per velocity evaluation against N, over all N and over
+  the tail N >= 8. Does not hold when any of these intervals lies above 1 (super-linear); holds when the per-query
+  interval over the tail (or, without a tail fit, over all N) contains 1; holds with caveats otherwise.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fluidbench.metrics import SMOOTHNESS_FLOOR
 from fluidbench.report import bootstrap_median_ci, wilson_interval
 
 __all__ = [
@@ -85,46 +88,62 @@ REAL_TIME_S = 0.010
 """Real-time threshold, s: one cycle of a 100 Hz loop (see the module docstring)."""
 MIN_RUNS = 5
 """Values needed on each side of a comparison (fewer: the bootstrap interval of a median means little)."""
+MIN_RATIO = 1.1
+"""Effect size: a difference counts only when the larger median is at least this many times the smaller one."""
+SETUP_QUERIES = (10, 1)
+"""Queries per scene over which setup_s is shared in the setup-counted efficiency claims."""
 LINEAR_SLOPE = 1.0
 """The log-log slope of 'proportional to the number of obstacles'."""
 MAX_DETAILS = 6
 """Per-query evidence is listed for at most this many (problem, query) groups; beyond, counts only."""
 
+_EFFICIENT = "\"preserves the high computational efficiency of fluid motion planning\" (Sec. 5)"
+_NATURAL = "\"a natural and continuous trajectory in C-space\" (Sec. 5)"
 CLAIMS: dict[str, tuple[str, str]] = {
     # key: (claim as tested, the paper's words)
     "collision_free": ("collision-free paths",
                        "\"generating collision free trajectories for rigid link manipulators\" (Sec. 5)"),
-    "smooth_first": ("natural, smooth motion: vs first-solution planners",
-                     "\"a natural and continuous trajectory in C-space\" (Sec. 5)"),
-    "smooth_anytime": ("natural, smooth motion: vs anytime planners",
-                       "\"a natural and continuous trajectory in C-space\" (Sec. 5)"),
-    "efficient_first": ("computationally efficient: vs first-solution planners",
-                        "\"preserves the high computational efficiency of fluid motion planning\" (Sec. 5)"),
+    "smooth_first": ("natural, smooth motion: vs first-solution planners", _NATURAL),
+    "smooth_anytime": ("natural, smooth motion: vs anytime planners", _NATURAL),
+    "efficient_first": ("computationally efficient: vs first-solution planners (planning time)", _EFFICIENT),
+    "efficient_first_setup10": ("computationally efficient: vs first-solution planners, setup shared by 10 queries",
+                                _EFFICIENT),
+    "efficient_first_setup1": ("computationally efficient: vs first-solution planners, setup per query", _EFFICIENT),
     "efficient_anytime": ("computationally efficient: vs anytime planners (their time to first solution)",
-                          "\"preserves the high computational efficiency of fluid motion planning\" (Sec. 5)"),
+                          _EFFICIENT),
+    "efficient_anytime_setup10": ("computationally efficient: vs anytime planners, setup shared by 10 queries",
+                                  _EFFICIENT),
+    "efficient_anytime_setup1": ("computationally efficient: vs anytime planners, setup per query", _EFFICIENT),
     "real_time": ("suitable for real time",
                   "\"designed to be computationally efficient for real-time implementation\" (Abstract)"),
     "scaling": ("cost proportional to the number of obstacles",
                 "\"the computational cost of the algorithm is proportional to the number of obstacles\" (Sec. 5)"),
 }
 
+_AGAINST = ("against the strongest baseline of its kind (best on the metric among the configurations, over "
+            "checkers and resolutions, whose valid rate is >= the fluid preset's); per query a difference needs "
+            "separated 95 % bootstrap intervals of the medians and a >= 10 % ratio of medians; holds if better on "
+            "every query, does not hold if better on none or worse at least as often")
 RULES: dict[str, str] = {
     "collision_free": "does not hold if any solved path fails the strict FCL re-check; caveats if some runs are "
                       "unsolved; holds if all runs solved and all paths pass",
     "smooth_first": "smoothness (OMPL's formula on the path resampled every 0.05 rad, lower = smoother; solved "
-                    "runs) per query; smoother = the 95 % bootstrap intervals of the medians separate; holds if "
-                    "smoother in every comparison, does not hold if in none or rougher at least as often",
-    "smooth_anytime": "as above, against RRT*/PRM*/BIT*-like planners that run to the budget",
-    "efficient_first": "median time_s of valid runs per query, intervals must separate; holds if faster in every "
-                       "comparison, does not hold if in none or slower at least as often; caveat if it holds on "
-                       "time_s but not on time_s + recheck_s",
-    "efficient_anytime": "fluid time_s vs the anytime planner's first_solution_s (valid runs), and both "
-                         "+ recheck_s; intervals must separate",
-    "real_time": "per query: passes if the 95 % upper bound of median(time_s + recheck_s) < 10 ms (100 Hz), fails "
-                 "if the lower bound of median(time_s) > 10 ms or no valid path; holds if every query passes and no "
-                 "run exceeds 10 ms; does not hold if none passes on time_s alone, or some fail and fails >= passes",
-    "scaling": "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation: either above 1 "
-               "= super-linear (does not hold); per query containing 1 = linear (holds); otherwise caveats",
+                    f"runs; differences <= {SMOOTHNESS_FLOOR:g} do not count) " + _AGAINST,
+    "smooth_anytime": "as above, against planners that run to the budget",
+    "efficient_first": "median time_s of valid runs " + _AGAINST + "; caveat if it holds on time_s but not on "
+                       "time_s + recheck_s",
+    "efficient_first_setup10": "time_s + setup_s / 10 of valid runs, on both sides, " + _AGAINST,
+    "efficient_first_setup1": "time_s + setup_s of valid runs, on both sides, " + _AGAINST,
+    "efficient_anytime": "fluid time_s vs the anytime planner's first_solution_s (valid runs) " + _AGAINST,
+    "efficient_anytime_setup10": "as above, + setup_s / 10 on both sides",
+    "efficient_anytime_setup1": "as above, + setup_s on both sides",
+    "real_time": "per query, on the 95 % bootstrap interval of the median vs 10 ms (100 Hz): holds if every query's "
+                 "upper bound of time_s + recheck_s, and of time_s + recheck_s + setup_s, is below; does not hold if "
+                 "no query's upper bound of time_s is below, or queries above (lower bound of time_s, or no valid "
+                 "path) are at least as many; caveats otherwise; medians only, never a single run",
+    "scaling": "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and "
+               "over N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over "
+               "N >= 8 (else over all N) containing 1 = linear (holds); otherwise caveats",
 }
 
 COLUMNS = ("claim", "preset", "verdict", "evidence", "compared", "problems", "rule", "paper", "key")
@@ -170,16 +189,27 @@ def _fmt(v: float) -> str:
     return f"{v:.2e}"
 
 
-def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS) -> str:
-    """'lower' if a's interval lies entirely below b's, 'higher' if entirely above, 'same' if they overlap,
-    'few' if either side has fewer than min_runs values."""
+def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS, min_ratio: float = MIN_RATIO, floor: float = 0.0) -> str:
+    """'lower' / 'higher' if a's median is below / above b's by separated intervals, a ratio of medians of at
+    least min_ratio and a difference above floor; 'same' otherwise; 'few' if either side has fewer than min_runs
+    values. Symmetric: compare(b, a) swaps 'lower' and 'higher'. Values are non-negative (times, smoothness)."""
     if a.n < min_runs or b.n < min_runs:
         return "few"
-    if a.hi < b.lo:
+    if abs(a.median - b.median) <= floor:
+        return "same"
+    if a.hi < b.lo and b.median >= min_ratio * a.median:
         return "lower"
-    if a.lo > b.hi:
+    if b.hi < a.lo and a.median >= min_ratio * b.median:
         return "higher"
     return "same"
+
+
+def _ratio_text(mine: Stat, theirs: Stat) -> str:
+    """'3.2x faster'-style words for two medians (mine first): how many times the larger is the smaller."""
+    if not (mine.n and theirs.n) or mine.median <= 0 or theirs.median <= 0:
+        return ""
+    r = theirs.median / mine.median
+    return f"{r:.2f}x lower" if r >= 1 else f"{1 / r:.2f}x higher"
 
 
 # --------------------------------------------------------------------------------------------- inputs
@@ -201,10 +231,11 @@ def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
     """preset -> 'fluid' (planner fluidbench.fluid:*), 'first' (an og.* planner that stops at its first solution),
     'anytime' (an og.* planner that runs to the budget) or 'other'.
 
-    Anytime-ness comes from the preset file (planners/NAME.toml, ``anytime``) when one with the same algorithm
-    exists; otherwise from the runs: solved runs whose median time_s is >= 90 % of budget_s ran to the budget.
+    Anytime-ness comes from the preset file (planners/NAME.toml, ``anytime``; a resolution variant NAME@RES is its
+    preset's) when one with the same algorithm exists; otherwise from the runs: solved runs whose median time_s is
+    >= 90 % of budget_s ran to the budget.
     """
-    from fluidbench.registry import available_presets, load_preset
+    from fluidbench.registry import available_presets, load_preset, split_variant
 
     try:
         files = available_presets()
@@ -220,9 +251,10 @@ def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
             out[str(preset)] = "other"
             continue
         anytime = None
-        if str(preset) in files:
+        base = split_variant(str(preset))[0]
+        if base in files:
             try:
-                p = load_preset(files[str(preset)])
+                p = load_preset(files[base])
                 if p.algorithm == planner:
                     anytime = p.anytime
             except Exception:  # noqa: BLE001 - a broken preset file must not hide the run's own evidence
@@ -246,13 +278,31 @@ class _Ctx:
     def stat(self, values: Any) -> Stat:
         return Stat.of(values, self.n_boot, self.seed)
 
-    def groups(self) -> list[tuple[str, str]]:
-        keys = self.runs[["problem", "query"]].drop_duplicates().astype(str)
+    def groups(self, preset: str | None = None) -> list[tuple[str, str]]:
+        """The (problem, query) pairs of the run, or those the preset ran."""
+        r = self.runs if preset is None else self.runs[self.runs["preset"] == preset]
+        keys = r[["problem", "query"]].drop_duplicates().astype(str)
         return sorted(map(tuple, keys.to_numpy().tolist()))
 
     def of(self, preset: str, problem: str, query: str) -> pd.DataFrame:
         r = self.runs
         return r[(r["preset"] == preset) & (r["problem"] == problem) & (r["query"] == query)]
+
+    def on(self, preset: str, groups: Sequence[tuple[str, str]]) -> pd.DataFrame:
+        """The preset's runs on the given (problem, query) pairs."""
+        r = self.runs[self.runs["preset"] == preset]
+        pairs = set(groups)
+        return r[[(p, q) in pairs for p, q in zip(r["problem"], r["query"])]]
+
+    def describe(self, preset: str) -> str:
+        """'og.RRTConnect, exact checker, 0.109 rad' from the run's planner, checker and resolution_rad columns."""
+        r = self.runs[self.runs["preset"] == preset]
+        parts = [str(r["planner"].dropna().iloc[0])] if r["planner"].notna().any() else []
+        if "checker" in r and r["checker"].notna().any():
+            parts.append(f"{r['checker'].dropna().iloc[0]} checker")
+        if "resolution_rad" in r and r["resolution_rad"].notna().any():
+            parts.append(f"{float(r['resolution_rad'].dropna().iloc[0]):.3g} rad")
+        return ", ".join(parts)
 
 
 def _valid(frame: pd.DataFrame) -> pd.DataFrame:
@@ -261,6 +311,58 @@ def _valid(frame: pd.DataFrame) -> pd.DataFrame:
 
 def _solved(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[_flag(frame["solved"])]
+
+
+def _valid_rate(frame: pd.DataFrame) -> tuple[int, int]:
+    """(solved and valid runs, runs)."""
+    return int((_flag(frame["solved"]) & _flag(frame["valid"])).sum()), len(frame)
+
+
+# --------------------------------------------------------------------------------------------- baselines
+@dataclass(frozen=True)
+class Baseline:
+    """The configuration a comparison claim was judged against, and why it was chosen."""
+
+    preset: str | None
+    note: str
+
+
+def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
+                       value: Callable[[pd.DataFrame], Any]) -> Baseline:
+    """The candidate with the lowest geometric mean, over the fluid preset's queries, of its per-query median of
+    ``value`` (lower is better), among candidates whose valid rate on those queries is >= the fluid preset's.
+
+    A candidate with no value on a query the fluid preset ran is not eligible (it solved nothing there). When no
+    candidate is as valid as the fluid preset, the most valid one with values is taken and the note says so.
+    """
+    groups = ctx.groups(preset)
+    mine_ok, mine_n = _valid_rate(ctx.on(preset, groups))
+    mine_rate = mine_ok / mine_n if mine_n else 0.0
+    scored = []  # (eligible, -valid rate, score, name, valid, runs)
+    for name in candidates:
+        ok, n = _valid_rate(ctx.on(name, groups))
+        medians = []
+        for problem, query in groups:
+            x = pd.to_numeric(pd.Series(value(ctx.of(name, problem, query))), errors="coerce").dropna()
+            medians.append(float(np.median(x)) if len(x) else math.nan)
+        medians = np.asarray(medians, dtype=float)
+        if not n or not np.isfinite(medians).all() or np.any(medians < 0):
+            continue
+        score = float(np.exp(np.mean(np.log(np.maximum(medians, 1e-300)))))
+        rate = ok / n
+        scored.append((rate >= mine_rate - 1e-12, -rate, score, name, ok, n))
+    if not scored:
+        return Baseline(None, "no sampling configuration with a value on every query")
+    eligible = sorted(s for s in scored if s[0])
+    pick = min(eligible, key=lambda s: (s[2], s[3])) if eligible else min(scored, key=lambda s: (s[1], s[2], s[3]))
+    _, _, score, name, ok, n = pick
+    others = ", ".join(f"{s[3]} {_fmt(s[2])}" + ("" if s[0] else " (less valid)")
+                       for s in sorted(scored, key=lambda s: s[2]) if s[3] != name)
+    how = (f"the best of {len(eligible)} configurations at least as valid as {preset} ({mine_ok}/{mine_n})"
+           if eligible else f"no configuration is as valid as {preset} ({mine_ok}/{mine_n}): the most valid one")
+    note = (f"baseline {name} ({ctx.describe(name)}; valid {ok}/{n}; geometric mean of medians {_fmt(score)}): "
+            f"{how}" + (f"; others: {others}" if others else ""))
+    return Baseline(name, note)
 
 
 # --------------------------------------------------------------------------------------------- rows
@@ -319,13 +421,10 @@ class _Cmp:
 
 
 def _comparisons(ctx: _Ctx, preset: str, others: Sequence[str], mine: Callable[[pd.DataFrame], Any],
-                 theirs: Callable[[pd.DataFrame], Any]) -> list[_Cmp]:
+                 theirs: Callable[[pd.DataFrame], Any], floor: float = 0.0) -> list[_Cmp]:
     out = []
-    for problem, query in ctx.groups():
-        m_runs = ctx.of(preset, problem, query)
-        if m_runs.empty:
-            continue
-        m = ctx.stat(mine(m_runs))
+    for problem, query in ctx.groups(preset):
+        m = ctx.stat(mine(ctx.of(preset, problem, query)))
         for other in others:
             o_runs = ctx.of(other, problem, query)
             if o_runs.empty:
@@ -337,7 +436,7 @@ def _comparisons(ctx: _Ctx, preset: str, others: Sequence[str], mine: Callable[[
                 outcome = "no_mine"
             else:
                 outcome = {"lower": "better", "higher": "worse", "same": "same", "few": "few"}[
-                    compare(m, o, ctx.min_runs)]
+                    compare(m, o, ctx.min_runs, floor=floor)]
             out.append(_Cmp(problem, query, other, m, o, outcome))
     return out
 
@@ -358,8 +457,10 @@ def _verdict(cmps: Sequence[_Cmp]) -> str:
 
 
 _COMMON = {"no_mine": "no fluid value", "no_theirs": "no value", "few": "too few runs"}
-_WORDS = {"smooth": {"better": "smoother", "worse": "rougher", "same": "indistinguishable", **_COMMON},
-          "time": {"better": "faster", "worse": "slower", "same": "indistinguishable", **_COMMON}}
+_WORDS = {"smooth": {"better": "smoother", "worse": "rougher", "same": "indistinguishable", **_COMMON,
+                     "lower": "smoother", "higher": "rougher"},
+          "time": {"better": "faster", "worse": "slower", "same": "indistinguishable", **_COMMON,
+                   "lower": "faster", "higher": "slower"}}
 
 
 def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: float, unit: str,
@@ -382,58 +483,91 @@ def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: fl
     if details and len(groups) <= MAX_DETAILS:
         for problem, query in groups:
             here = [c for c in cmps if (c.problem, c.query) == (problem, query)]
-            inner = ", ".join(f"{c.other} {c.theirs.text(scale)} ({words[c.outcome]})" for c in here)
+            inner = ", ".join(f"{c.other} {c.theirs.text(scale)} ({words[c.outcome]}"
+                              + (f", {_ratio_words(c, words)}" if _ratio_words(c, words) else "") + ")"
+                              for c in here)
             mine = f"{here[0].mine.text(scale)}{unit}" if here[0].mine.n else "no valid path"
             parts.append(f"{problem}/{query}: {preset} {mine} vs {inner}")
     return parts
 
 
+def _ratio_words(c: _Cmp, words: dict[str, str]) -> str:
+    """'4.1x slower' for a comparison that found a difference, else ''."""
+    text = _ratio_text(c.mine, c.theirs)
+    if not text or c.outcome not in ("better", "worse"):
+        return ""
+    ratio, direction = text.split(" ")
+    return f"{ratio} {words[direction]}"
+
+
+def _kind_label(kind: str) -> str:
+    return "first-solution" if kind == "first" else "anytime"
+
+
 def _smooth(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
     key = "smooth_first" if kind == "first" else "smooth_anytime"
     others = sorted(p for p, k in ctx.kinds.items() if k == kind)
-    label = "first-solution" if kind == "first" else "anytime"
     if not others:
-        return _row(key, preset, NOT_MEASURED, f"no {label} sampling planner in the run")
+        return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
     pick = lambda f: _solved(f)["smoothness"]
-    cmps = _comparisons(ctx, preset, others, pick, pick)
+    baseline = strongest_baseline(ctx, preset, others, pick)
+    if baseline.preset is None:
+        return _row(key, preset, NOT_MEASURED, baseline.note, others)
+    cmps = _comparisons(ctx, preset, [baseline.preset], pick, pick, floor=SMOOTHNESS_FLOOR)
     verdict = _verdict(cmps)
-    parts = _summary(cmps, preset, _WORDS["smooth"], 1.0, "")
+    parts = [baseline.note] + _summary(cmps, preset, _WORDS["smooth"], 1.0, "")
     if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} solved runs on both sides")
-    return _row(key, preset, verdict, "; ".join(parts), others, sorted({f"{c.problem}/{c.query}" for c in cmps}))
+    return _row(key, preset, verdict, "; ".join(parts), [baseline.preset],
+                sorted({f"{c.problem}/{c.query}" for c in cmps}))
 
 
-def _efficient(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
-    key = "efficient_first" if kind == "first" else "efficient_anytime"
+def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Series:
+    """column of the valid runs, plus setup_s / queries (None: planning time only), s."""
+    v = _valid(frame)
+    if queries is None:
+        return v[column]
+    setup = v["setup_s"] if "setup_s" in v else pd.Series(math.nan, index=v.index)
+    return v[column] + setup / queries
+
+
+def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[str, Any]:
+    key = ("efficient_first" if kind == "first" else "efficient_anytime") + (f"_setup{queries}" if queries else "")
     others = sorted(p for p, k in ctx.kinds.items() if k == kind)
-    label = "first-solution" if kind == "first" else "anytime"
     if not others:
-        return _row(key, preset, NOT_MEASURED, f"no {label} sampling planner in the run")
+        return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
     theirs_col = "time_s" if kind == "first" else "first_solution_s"
-    mine = lambda f: _valid(f)["time_s"]
-    theirs = lambda f: _valid(f)[theirs_col]
-    mine_v = lambda f: _valid(f)["time_s"] + _valid(f)["recheck_s"]
-    theirs_v = lambda f: _valid(f)[theirs_col] + _valid(f)["recheck_s"]
-    plain = _comparisons(ctx, preset, others, mine, theirs)
-    verified = _comparisons(ctx, preset, others, mine_v, theirs_v)
-    v_plain, v_verified = _verdict(plain), _verdict(verified)
-    if v_plain == HOLDS and v_verified != HOLDS:
-        verdict = CAVEATS
-    else:
-        verdict = v_plain
-    what = "time_s" if kind == "first" else f"{preset} time_s vs their first_solution_s"
-    parts = [f"on {what}: {v_plain}: " + "; ".join(_summary(plain, preset, _WORDS["time"], 1e3, " ms")),
-             f"on + recheck_s: {v_verified}: "
-             + "; ".join(_summary(verified, preset, _WORDS["time"], 1e3, " ms", details=False))]
-    if v_plain == NOT_MEASURED:
+    mine = lambda f: _with_setup(f, "time_s", queries)
+    theirs = lambda f: _with_setup(f, theirs_col, queries)
+    baseline = strongest_baseline(ctx, preset, others, theirs)
+    if baseline.preset is None:
+        return _row(key, preset, NOT_MEASURED, baseline.note, others)
+    plain = _comparisons(ctx, preset, [baseline.preset], mine, theirs)
+    verdict = _verdict(plain)
+    what = {None: "time_s", 10: "time_s + setup_s / 10", 1: "time_s + setup_s"}.get(queries, f"setup / {queries}")
+    if kind == "anytime":
+        what = f"{preset} {what} vs their {what.replace('time_s', 'first_solution_s')}"
+    parts = [baseline.note, f"on {what}: " + "; ".join(_summary(plain, preset, _WORDS["time"], 1e3, " ms"))]
+    if queries is None:
+        mine_v = lambda f: _valid(f)["time_s"] + _valid(f)["recheck_s"]
+        theirs_v = lambda f: _valid(f)[theirs_col] + _valid(f)["recheck_s"]
+        verified = _comparisons(ctx, preset, [baseline.preset], mine_v, theirs_v)
+        v_verified = _verdict(verified)
+        if verdict == HOLDS and v_verified != HOLDS:
+            verdict = CAVEATS
+        parts.append(f"on + recheck_s: {v_verified}: "
+                     + "; ".join(_summary(verified, preset, _WORDS["time"], 1e3, " ms", details=False)))
+    if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} valid runs on both sides")
-    return _row(key, preset, verdict, " | ".join(parts), others, sorted({f"{c.problem}/{c.query}" for c in plain}))
+    return _row(key, preset, verdict, " | ".join(parts), [baseline.preset],
+                sorted({f"{c.problem}/{c.query}" for c in plain}))
 
 
 def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
     runs = ctx.runs[ctx.runs["preset"] == preset]
-    details, plan_pass, verified_pass, measured, total, over, failed = [], 0, 0, 0, 0, 0, 0
-    worst = math.nan
+    details, plan_pass, verified_pass, setup_pass, measured, total, over, failed = [], 0, 0, 0, 0, 0, 0, 0
+    worst, setup_known = math.nan, False
+    none = Stat(math.nan, math.nan, math.nan, 0)
     for (problem, query), g in runs.groupby(["problem", "query"], sort=True):
         total += 1
         v = _valid(g)
@@ -442,28 +576,34 @@ def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
             failed += 1
             continue
         measured += 1
+        verified_s = v["time_s"] + v["recheck_s"]
         plan = ctx.stat(v["time_s"])
-        verified = ctx.stat(v["time_s"] + v["recheck_s"])
-        top = float(np.nanmax((v["time_s"] + v["recheck_s"]).to_numpy(dtype=float)))
+        verified = ctx.stat(verified_s)
+        with_setup = ctx.stat(verified_s + v["setup_s"]) if "setup_s" in v else none
+        setup_known |= with_setup.n > 0
+        top = float(np.nanmax(verified_s.to_numpy(dtype=float)))
         worst = top if not np.isfinite(worst) else max(worst, top)
-        over += int(((v["time_s"] + v["recheck_s"]) > threshold_s).sum())
+        over += int((verified_s > threshold_s).sum())
         plan_pass += int(plan.n >= 1 and plan.hi < threshold_s)
         verified_pass += int(verified.n >= 1 and verified.hi < threshold_s)
+        setup_pass += int(with_setup.n >= 1 and with_setup.hi < threshold_s)
         failed += int(plan.n >= 1 and plan.lo > threshold_s)
-        details.append(f"{problem}/{query}: time_s {plan.text(1e3)} ms, + recheck_s {verified.text(1e3)} ms "
-                       f"(max {_fmt(top * 1e3)} ms)")
+        details.append(f"{problem}/{query}: time_s {plan.text(1e3)} ms, + recheck_s {verified.text(1e3)} ms, "
+                       f"+ setup_s {with_setup.text(1e3)} ms (slowest run {_fmt(top * 1e3)} ms)")
     if measured == 0:
         return _row("real_time", preset, NOT_MEASURED, "no valid path to time" if total else "preset not in the run")
-    if verified_pass == total and over == 0:
+    if verified_pass == total and (setup_pass == total or not setup_known):
         verdict = HOLDS
-    elif plan_pass == 0 or (failed > 0 and failed >= verified_pass):
+    elif plan_pass == 0 or failed >= plan_pass:
         verdict = FAILS
     else:
         verdict = CAVEATS
     ms = threshold_s * 1e3
-    head = [f"{verified_pass}/{total} queries below {ms:g} ms with the re-check, {plan_pass}/{total} without "
-            f"(95 % upper bound of the median), {failed}/{total} above it or without a valid path; {over} valid "
-            f"runs above {ms:g} ms; worst {_fmt(worst * 1e3)} ms"]
+    head = [f"95 % upper bound of the median below {ms:g} ms on {plan_pass}/{total} queries on time_s, "
+            f"{verified_pass}/{total} with the re-check, "
+            + (f"{setup_pass}/{total} also with setup_s" if setup_known else "setup_s not recorded")
+            + f"; {failed}/{total} above it on time_s alone or without a valid path; for reference: {over} valid "
+            f"runs above {ms:g} ms with the re-check, slowest {_fmt(worst * 1e3)} ms"]
     shown = details if len(details) <= MAX_DETAILS else details[:MAX_DETAILS] + ["..."]
     problems = sorted(f"{p}/{q}" for p, q in runs[["problem", "query"]].drop_duplicates().astype(str).to_numpy())
     return _row("real_time", preset, verdict, "; ".join(head + shown), problems=problems)
@@ -500,11 +640,13 @@ def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
              f"{_fmt(last['eval_s_median'] * 1e6)} us at N = {counts[-1]}; models {_fmt(first['models_median'])} -> "
              f"{_fmt(last['models_median'])})"]
     per_query = np.isfinite(t)
+    tails: dict[str, tuple[float, float, float]] = {}
     for metric, what in (("eval_s", "per evaluation"), ("time_s", "per query")):
         col = f"{metric}_tail_slope"
         if col in mine and np.isfinite(mine[col].iloc[0]):
-            parts.append(f"{what} over N >= 8 only: slope {mine[col].iloc[0]:.2f} [{mine[col + '_lo'].iloc[0]:.2f}, "
-                         f"{mine[col + '_hi'].iloc[0]:.2f}]")
+            tails[metric] = tuple(float(mine[c].iloc[0]) for c in (col, col + "_lo", col + "_hi"))
+            parts.append(f"{what} over N >= 8 only: slope {tails[metric][0]:.2f} [{tails[metric][1]:.2f}, "
+                         f"{tails[metric][2]:.2f}]")
     if per_query:
         parts.insert(1, f"per query (solved runs): slope {t:.2f} [{t_lo:.2f}, {t_hi:.2f}]")
     else:
@@ -521,17 +663,24 @@ def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
     evals = mine["field_evals_median"].to_numpy(dtype=float)
     if np.isfinite(evals[[0, -1]]).all():
         parts.append(f"field evaluations per query {_fmt(evals[0])} -> {_fmt(evals[-1])}")
-    if e_lo > LINEAR_SLOPE or (per_query and t_lo > LINEAR_SLOPE):
+    fits = {"per evaluation": (e, e_lo, e_hi)}
+    if per_query:
+        fits["per query"] = (t, t_lo, t_hi)
+    fits.update({f"{'per evaluation' if m == 'eval_s' else 'per query'} over N >= 8": v for m, v in tails.items()})
+    super_linear = [what for what, (_, lo, _) in fits.items() if lo > LINEAR_SLOPE]
+    linear_fit = tails.get("time_s") or ((t, t_lo, t_hi) if per_query else None)
+    if super_linear:
         verdict = FAILS
-        parts.insert(0, "grows faster than linearly" + (" per evaluation" if e_lo > LINEAR_SLOPE else " per query"))
-    elif per_query and _contains(t_lo, t_hi, LINEAR_SLOPE):
+        parts.insert(0, "grows faster than linearly " + ", ".join(super_linear))
+    elif linear_fit is not None and _contains(linear_fit[1], linear_fit[2], LINEAR_SLOPE):
         verdict = HOLDS
-        if e_hi < LINEAR_SLOPE:
-            parts.insert(0, "linear per query; per evaluation sub-linear in N (part of the cost does not grow with N: "
-                            "joint-limit models, per-solve overhead; the number of evaluations grows instead)")
+        parts.insert(0, "linear per query" + (" over N >= 8" if "time_s" in tails else "")
+                     + ("; per evaluation sub-linear in N (part of the cost does not grow with N: joint-limit "
+                        "models, per-solve overhead; the number of evaluations grows instead)"
+                        if e_hi < LINEAR_SLOPE else ""))
     else:
         verdict = CAVEATS
-        if not per_query:
+        if linear_fit is None:
             parts.insert(0, "per query not measured; per evaluation "
                          + ("sub-linear (fixed costs per solve dominate)" if e_hi < LINEAR_SLOPE else "linear"))
         else:
@@ -572,9 +721,10 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
                     rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
             rows.append(_scaling(table, preset))
             continue
-        rows += [_collision_free(ctx, preset), _smooth(ctx, preset, "first"), _smooth(ctx, preset, "anytime"),
-                 _efficient(ctx, preset, "first"), _efficient(ctx, preset, "anytime"),
-                 _real_time(ctx, preset, real_time_s), _scaling(table, preset)]
+        rows += [_collision_free(ctx, preset), _smooth(ctx, preset, "first"), _smooth(ctx, preset, "anytime")]
+        rows += [_efficient(ctx, preset, kind, queries) for kind in ("first", "anytime")
+                 for queries in (None, *SETUP_QUERIES)]
+        rows += [_real_time(ctx, preset, real_time_s), _scaling(table, preset)]
     order = {k: i for i, k in enumerate(CLAIMS)}
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["_o"] = frame["key"].map(order)
@@ -597,7 +747,8 @@ def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
         for _, r in table.iterrows():
             verdict = f"**{r['verdict']}**"
             lines.append(f"| {_md_cell(r['claim'])} | {_md_cell(r['preset'])} | {verdict} | {_md_cell(r['evidence'])} |")
-        lines += ["", "Rules (fluidbench/claims.py; a difference counts only where the 95 % intervals separate):", ""]
+        lines += ["", "Rules (fluidbench/claims.py; a difference needs separated 95 % intervals and a >= 10 % ratio of "
+                  "medians; each comparison is against the strongest baseline named in the evidence):", ""]
         seen = set()
         for _, r in table.iterrows():
             if r["key"] in seen:

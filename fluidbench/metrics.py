@@ -26,6 +26,9 @@ __all__ = ["DEFAULT_STEP_RAD", "steps", "resample", "path_length", "ee_path_leng
            "path_metrics"]
 
 DEFAULT_STEP_RAD = 0.05
+SMOOTHNESS_FLOOR = 1.0
+"""Smoothness differences at or below this mean nothing: on a path resampled every DEFAULT_STEP_RAD a single kink
+of 0.05 rad (2.9 degrees) scores (2 * 0.05 / (2 * 0.05))^2 = 1, so two paths below it are both straight to the eye."""
 """Arc-length step of the resampled path, rad (C-space, Euclidean)."""
 
 

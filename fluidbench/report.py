@@ -14,30 +14,41 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from fluidbench.metrics import SMOOTHNESS_FLOOR
+
 #: Metrics summarised by median, IQR and a bootstrap interval of the median, in table order.
 METRICS: tuple[str, ...] = (
-    "time_s", "path_length", "path_length_simplified", "ee_path_length", "smoothness", "clearance_min", "checks",
+    "time_s", "setup_s", "path_length", "path_length_simplified", "ee_path_length", "smoothness", "clearance_min",
+    "checks", "field_evals", "models",
 )
 #: Metrics taken over every eligible run (a failed run still spent time and checks); the others over solved runs.
-ALL_RUN_METRICS: frozenset[str] = frozenset({"time_s", "checks"})
+ALL_RUN_METRICS: frozenset[str] = frozenset({"time_s", "setup_s", "checks", "field_evals", "models"})
 #: Columns where larger is better; every other marked column is better when smaller.
 HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate", "clearance_min_median"})
-#: The columns ``best_marks`` compares.
-MARKED_COLUMNS: tuple[str, ...] = ("success_rate", "valid_rate") + tuple(f"{m}_median" for m in METRICS)
+#: The columns ``best_marks`` compares (field_evals and models describe the fluid planner's work: not compared).
+MARKED_COLUMNS: tuple[str, ...] = ("success_rate", "valid_rate") + tuple(
+    f"{m}_median" for m in METRICS if m not in ("field_evals", "models"))
+#: Marked columns compared only between presets with the same checker (a check costs what its checker costs).
+PER_CHECKER: frozenset[str] = frozenset({"checks_median"})
+#: Absolute tolerances of marked columns: values this close to the best are tied with it.
+ABS_TOL: dict[str, float] = {"smoothness_median": SMOOTHNESS_FLOOR}
 
 #: Human headers (unit included) for the rendered tables; time is shown in ms.
 HEADERS: dict[str, str] = {
     "success_rate": "success",
     "valid_rate": "valid",
     "time_s": "time (ms)",
+    "setup_s": "setup (ms)",
     "path_length": "path length (rad)",
     "path_length_simplified": "simplified length (rad)",
     "ee_path_length": "EE path length (m)",
     "smoothness": "smoothness",
     "clearance_min": "min clearance (m)",
     "checks": "checks",
+    "field_evals": "field evals",
+    "models": "models",
 }
-_SCALE = {"time_s": 1e3}
+_SCALE = {"time_s": 1e3, "setup_s": 1e3}
 
 
 # --------------------------------------------------------------------------------------------- statistics
@@ -147,6 +158,8 @@ def report_table(runs: pd.DataFrame, by_query: bool = False, n_boot: int = 2000,
         n = len(group)
         row: dict = dict(zip(keys, key))
         row["runs"] = n
+        checkers = group["checker"].dropna().astype(str).unique() if "checker" in group else []
+        row["checker"] = ",".join(sorted(checkers)) if len(checkers) else pd.NA
         s_lo, s_hi = wilson_interval(int(solved.sum()), n)
         v_lo, v_hi = wilson_interval(int(valid.sum()), n)
         row.update(success_rate=solved.mean(), success_lo=s_lo, success_hi=s_hi,
@@ -161,13 +174,14 @@ def report_table(runs: pd.DataFrame, by_query: bool = False, n_boot: int = 2000,
             lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
             row.update({f"{metric}_median": med, f"{metric}_iqr": iqr, f"{metric}_lo": lo, f"{metric}_hi": hi})
         rows.append(row)
-    columns = keys + ["runs", "success_rate", "success_lo", "success_hi", "valid_rate", "valid_lo", "valid_hi"] + [
+    columns = keys + ["runs", "checker", "success_rate", "success_lo", "success_hi", "valid_rate", "valid_lo", "valid_hi"] + [
         f"{m}_{s}" for m in METRICS for s in ("median", "iqr", "lo", "hi")]
     table = pd.DataFrame(rows, columns=columns)
     for k in keys:
         table[k] = table[k].astype("string")
     table["runs"] = table["runs"].astype("int64")
-    for c in columns[len(keys) + 1:]:
+    table["checker"] = table["checker"].astype("string")
+    for c in columns[len(keys) + 2:]:
         table[c] = table[c].astype(float)
     return table.reset_index(drop=True)
 
@@ -180,8 +194,10 @@ def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
     """Boolean frame (table's index x MARKED_COLUMNS): True where a row holds the best value of its group.
 
     Groups are (family, problem), or (family, problem, query) when the table has a query column. Best = highest
-    success_rate / valid_rate / clearance_min_median, lowest of the other medians; ties (within rtol) are all
-    marked; NaN is never best; a group with a single preset has nothing to compare and gets no mark.
+    success_rate / valid_rate / clearance_min_median, lowest of the other medians; ties (within rtol, or within
+    ABS_TOL for smoothness) are all marked; NaN is never best; a preset that solved nothing is never best (its
+    time is not the time of a solution); checks are compared only among presets with the same checker; a group
+    with a single candidate has nothing to compare and gets no mark.
     ``marks.loc[row, column]`` answers one cell (``marks.stack().to_dict()`` gives a {(row, column): bool} dict).
     """
     cols = [c for c in MARKED_COLUMNS if c in table.columns]
@@ -189,16 +205,21 @@ def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
     if table.empty:
         return marks
     for _, group in table.groupby(_group_keys(table), sort=False, dropna=False):
-        if len(group) < 2:
-            continue
+        solved = group["success_rate"].to_numpy(dtype=float, na_value=np.nan) > 0 if "success_rate" in group \
+            else np.ones(len(group), dtype=bool)
+        checker = group["checker"].astype("string").fillna("") if "checker" in group else pd.Series("", group.index)
         for col in cols:
-            v = group[col].to_numpy(dtype=float, na_value=np.nan)
-            ok = np.isfinite(v)
-            if not ok.any():
-                continue
-            best = v[ok].max() if col in HIGHER_IS_BETTER else v[ok].min()
-            hit = ok & np.isclose(v, best, rtol=rtol, atol=0.0)
-            marks.loc[group.index[hit], col] = True
+            rates = col in ("success_rate", "valid_rate")
+            subsets = checker.groupby(checker).groups.values() if col in PER_CHECKER else [group.index]
+            for subset in subsets:
+                sub = group.loc[subset]
+                v = sub[col].to_numpy(dtype=float, na_value=np.nan)
+                ok = np.isfinite(v) & (True if rates else solved[group.index.get_indexer(subset)])
+                if len(sub) < 2 or not ok.any():
+                    continue
+                best = v[ok].max() if col in HIGHER_IS_BETTER else v[ok].min()
+                hit = ok & np.isclose(v, best, rtol=rtol, atol=ABS_TOL.get(col, 0.0))
+                marks.loc[sub.index[hit], col] = True
     return marks
 
 
@@ -239,6 +260,8 @@ def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metri
     for k in keys:
         out[escape(k)] = [escape(str(v)) if not pd.isna(v) else missing for v in table[k]]
     out[escape("runs")] = table["runs"].astype(str)
+    if "checker" in table.columns:
+        out[escape("checker")] = [escape(str(v)) if not pd.isna(v) else missing for v in table["checker"]]
     for rate, stem in (("success_rate", "success"), ("valid_rate", "valid")):
         out[escape(HEADERS[rate])] = [
             _cell(_rate(r[rate]), _rate(r[f"{stem}_lo"]), _rate(r[f"{stem}_hi"]),
@@ -251,7 +274,7 @@ def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metri
         for i, r in table.iterrows():
             d = _decimals(r[col] * scale)  # the interval is printed to the median's precision
             cells.append(_cell(_num(r[col] * scale, d), _num(r[f"{m}_lo"] * scale, d),
-                               _num(r[f"{m}_hi"] * scale, d), bold if marks.at[i, col] else (lambda s: s), missing))
+                               _num(r[f"{m}_hi"] * scale, d), bold if col in marks.columns and marks.at[i, col] else (lambda s: s), missing))
         out[escape(HEADERS[m])] = cells
         if iqr:
             out[escape(HEADERS[m].replace(" (", " IQR (", 1) if "(" in HEADERS[m] else HEADERS[m] + " IQR")] = [
@@ -309,10 +332,13 @@ SUMMARY_HEADER = """\
 One row per family, problem and preset{per_query}, over queries labelled solvable or unlabelled (queries labelled
 unsolvable are left out). `runs` = those runs. `success` = solved (EXACT_SOLUTION) / runs and `valid` = solved AND
 passing the harness's strict FCL re-check / runs, each with its Wilson 95 % interval `[lo, hi]`. Metric cells are
-`median [lo, hi]` with a seeded bootstrap 95 % interval of the median, and the IQR column beside it; time (ms) and
-checks over all those runs, the path metrics (lengths in rad, end-effector length and clearance in m, smoothness
-unitless, lower is smoother) over solved runs. **Bold** = best preset of its {group} (highest rates and clearance,
-lowest of the rest; ties all bold). '-' = no value.
+`median [lo, hi]` with a seeded bootstrap 95 % interval of the median, and the IQR column beside it; time, setup
+(ms), checks, field evals and models over all those runs, the path metrics (lengths in rad, end-effector length and
+clearance in m, smoothness unitless, lower is smoother) over solved runs. `checker` = the validity checker used
+while planning (fcl, exact, none). **Bold** = best preset of its {group} (highest rates and clearance, lowest of the
+rest; ties all bold; smoothness within 1 counts as a tie; checks only among presets with the same checker; a preset
+that solved nothing is never bold; field evals and models describe the fluid planner's work and are not marked).
+'-' = no value.
 
 """
 

@@ -7,7 +7,8 @@ import pytest
 from fluidbench import claims as C
 
 PLANNERS = {"fluid": "fluidbench.fluid:FluidPlanner", "rrtconnect": "og.RRTConnect", "rrtstar": "og.RRTstar",
-            "prm": "og.PRM"}
+            "prm": "og.PRM", "rrtconnect_exact": "og.RRTConnect", "rrtconnect_x@ompl": "og.RRTConnect",
+            "rrtconnect_dead": "og.RRTConnect"}
 
 
 def _runs(spec, n=10, seed=0, problems=(("p", "q"),)):
@@ -21,7 +22,8 @@ def _runs(spec, n=10, seed=0, problems=(("p", "q"),)):
                        "preset": preset, "planner": PLANNERS[preset], "run": run, "seed": run + 1,
                        "status": "EXACT_SOLUTION", "solved": True, "valid": True, "message": "",
                        "budget_s": 1.0, "strict_resolution_rad": 0.001, "recheck_message": "",
-                       "time_s": 0.005, "recheck_s": 0.001, "first_solution_s": np.nan, "smoothness": 100.0}
+                       "time_s": 0.005, "recheck_s": 0.001, "setup_s": 0.0005, "first_solution_s": np.nan,
+                       "smoothness": 100.0}
                 for col, value in cols.items():
                     if isinstance(value, tuple):
                         centre, spread = value
@@ -173,3 +175,82 @@ def test_render_and_write(tmp_path):
     assert text == md and (tmp_path / "claims.md").is_file() and (tmp_path / "claims.csv").is_file()
     # deterministic: the same input gives the same table
     pd.testing.assert_frame_equal(C.claims_table(tmp_path), table)
+
+
+def test_compare_needs_an_effect_and_is_symmetric():
+    a = C.Stat(1.0, 0.99, 1.01, 10)
+    near = C.Stat(1.05, 1.04, 1.06, 10)  # separated intervals, 5 % apart: no difference
+    far = C.Stat(1.2, 1.15, 1.25, 10)
+    assert C.compare(a, near) == "same" and C.compare(near, a) == "same"
+    assert C.compare(a, far) == "lower" and C.compare(far, a) == "higher"
+    assert C.compare(a, C.Stat(1.1, 1.09, 1.11, 10)) == "lower"  # exactly MIN_RATIO counts
+    straight = C.Stat(8e-12, 7e-12, 9e-12, 10)
+    almost = C.Stat(0.11, 0.10, 0.12, 10)
+    assert C.compare(straight, almost, floor=C.SMOOTHNESS_FLOOR) == "same"
+    assert C.compare(straight, almost) == "lower"  # without the floor: 0.11 is "rougher"
+
+
+def test_free_space_straight_lines_are_equally_smooth():
+    runs = _runs({"fluid": {"smoothness": (0.11, 0.1)}, "rrtconnect": {"smoothness": (8e-12, 0.1)}})
+    assert _verdict(C.claims_table(runs), "smooth_first") == C.FAILS  # never smoother ...
+    evidence = C.claims_table(runs).set_index("key").loc["smooth_first", "evidence"]
+    assert "indistinguishable on 1" in evidence and "rougher" not in evidence  # ... but not rougher either
+
+
+def test_the_strongest_baseline_is_the_fastest_at_least_as_valid():
+    runs = _runs({"fluid": {"time_s": (0.003, 0.05)}, "rrtconnect": {"time_s": (0.01, 0.05)},
+                  "rrtconnect_exact": {"time_s": (0.0007, 0.05)}, "rrtconnect_x@ompl": {"time_s": (0.0002, 0.05)},
+                  "rrtconnect_dead": {"time_s": (1e-5, 0.05)}})
+    coarse = runs.index[runs["preset"] == "rrtconnect_x@ompl"][:3]
+    runs.loc[coarse, "valid"] = False  # faster, but 3/10 paths fail the strict re-check
+    dead = runs["preset"] == "rrtconnect_dead"
+    runs.loc[dead, ["solved", "valid", "status"]] = [False, pd.NA, "TIMEOUT"]  # fastest, solved nothing
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["efficient_first", "verdict"] == C.FAILS  # 3 ms vs 0.7 ms: slower
+    assert table.loc["efficient_first", "compared"] == "rrtconnect_exact"
+    evidence = table.loc["efficient_first", "evidence"]
+    assert evidence.startswith("baseline rrtconnect_exact") and "rrtconnect_x@ompl" in evidence
+    assert "(less valid)" in evidence and "slower" in evidence
+    # all valid: the coarse configuration becomes the baseline
+    runs.loc[coarse, "valid"] = True
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrtconnect_x@ompl"
+
+
+def test_setup_is_counted():
+    runs = _runs({"fluid": {"time_s": (0.001, 0.05), "setup_s": (0.010, 0.05)},
+                  "rrtconnect": {"time_s": (0.005, 0.05), "setup_s": (0.0005, 0.05)}})
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["efficient_first", "verdict"] == C.HOLDS  # 1 ms vs 5 ms
+    assert table.loc["efficient_first_setup10", "verdict"] == C.HOLDS  # 2 ms vs 5.05 ms
+    assert table.loc["efficient_first_setup1", "verdict"] == C.FAILS  # 11 ms vs 5.5 ms
+    assert "time_s + setup_s" in table.loc["efficient_first_setup1", "evidence"]
+
+
+def test_real_time_rests_on_medians_not_on_the_slowest_run():
+    runs = _runs({"fluid": {"time_s": (0.002, 0.05)}, "rrtconnect": {}})
+    runs.loc[runs.index[runs["preset"] == "fluid"][0], "time_s"] = 0.050  # one slow run
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["real_time", "verdict"] == C.HOLDS
+    assert "1 valid runs above 10 ms" in table.loc["real_time", "evidence"]
+    heavy = _runs({"fluid": {"time_s": (0.002, 0.05), "setup_s": (0.02, 0.05)}, "rrtconnect": {}})
+    assert C.claims_table(heavy).set_index("key").loc["real_time", "verdict"] == C.CAVEATS  # not with setup
+
+
+def test_identical_inputs_give_identical_verdicts():
+    spec = {"fluid": {"time_s": (0.002, 0.3)}, "rrtconnect": {"time_s": (0.0021, 0.3)}}
+    first = C.claims_table(_runs(spec, seed=1))["verdict"].tolist()
+    # the same population drawn again: a near-tie stays a near-tie (the 10 % effect size rule)
+    for seed in range(2, 8):
+        assert C.claims_table(_runs(spec, seed=seed))["verdict"].tolist() == first
+
+
+@pytest.mark.parametrize("tail_query,tail_eval,expected", [
+    ((1.48, 1.3, 1.7), (0.9, 0.8, 1.0), C.FAILS), ((0.98, 0.9, 1.06), (0.9, 0.85, 0.95), C.HOLDS),
+    ((0.6, 0.5, 0.7), (0.6, 0.5, 0.7), C.CAVEATS)])
+def test_scaling_looks_at_the_tail(tail_query, tail_eval, expected):
+    scaling = _scaling_table(0.5, 0.6)  # sub-linear over all N
+    for metric, (s, lo, hi) in (("time_s", tail_query), ("eval_s", tail_eval)):
+        scaling[f"{metric}_tail_slope"], scaling[f"{metric}_tail_slope_lo"] = s, lo
+        scaling[f"{metric}_tail_slope_hi"] = hi
+    table = C.claims_table(_runs({"fluid": {}, "rrtconnect": {}}), scaling=scaling)
+    assert _verdict(table, "scaling") == expected

@@ -303,3 +303,30 @@ def test_write_report(tmp_path, runs):
     assert csv.startswith("family,problem,preset,runs,")
     with pytest.raises(FileNotFoundError):
         R.write_report(tmp_path / "nowhere")
+
+
+def test_best_marks_never_a_preset_that_solved_nothing_and_checks_per_checker():
+    t = pd.DataFrame({
+        "family": ["f"] * 4, "problem": ["a"] * 4, "preset": ["dead", "fcl1", "fcl2", "exact"],
+        "checker": ["fcl", "fcl", "fcl", "exact"], "success_rate": [0.0, 1.0, 1.0, 1.0],
+        "valid_rate": [0.0, 1.0, 1.0, 1.0], "time_s_median": [1e-4, 2e-3, 3e-3, 1e-3],
+        "checks_median": [5.0, 1600.0, 1700.0, 900.0], "smoothness_median": [np.nan, 0.11, 8e-12, 2.0],
+    })
+    m = R.best_marks(t)
+    assert not m.loc[0, "time_s_median"] and not m.loc[0, "checks_median"]  # solved nothing: never best
+    assert m.loc[3, "time_s_median"] and not m.loc[1, "time_s_median"]
+    assert m.loc[1, "checks_median"] and not m.loc[2, "checks_median"]  # among the fcl presets
+    assert not m.loc[3, "checks_median"]  # alone in its checker kind: nothing to compare
+    # two straight lines (0.11 vs 8e-12) tie within SMOOTHNESS_FLOOR; 2.0 is rougher than both
+    assert m.loc[1, "smoothness_median"] and m.loc[2, "smoothness_median"] and not m.loc[3, "smoothness_median"]
+
+
+def test_report_table_carries_the_checker_and_fluid_work(runs):
+    runs = runs.copy()
+    runs["checker"] = np.where(runs["preset"] == "fast", "exact", "fcl")
+    runs["field_evals"] = np.where(runs["preset"] == "fast", 700.0, np.nan)
+    t = R.report_table(runs)
+    assert dict(zip(t["preset"], t["checker"])) == {"fast": "exact", "slow": "fcl"}
+    assert t.loc[t["preset"] == "fast", "field_evals_median"].iloc[0] == 700.0
+    assert np.isnan(t.loc[t["preset"] == "slow", "field_evals_median"].iloc[0])
+    assert "field_evals_median" not in R.best_marks(t).columns
