@@ -49,6 +49,6 @@ def test_reproduce_paper_reduced(tmp_path):
     text = (out / "table.md").read_text()
     assert "not run" in text and "rounded cube" in text
     alt = table[(table["case"] == "paper_walls / alt_goal") & (table["preset"] == "fluid_paper")].iloc[0]
-    assert alt["solved"] == 0 and "model not applicable" in alt["note"]  # the paper's model, the alternative goal
+    assert alt["solved"] == 1  # Fig. 11 (our reading) lies outside the paper's own models, as the paper's success needs
     eq7 = json.loads((out / "eq7.json").read_text())
     assert eq7["demo"]["reached_s_streamline"] and "workspace_bounds" not in eq7

@@ -73,8 +73,8 @@ def test_paper_walls_values():
     assert paper.solvable is None
     alt = p.query("alt_goal")
     np.testing.assert_array_equal(alt.start, [-HALF_PI] * 3)
-    np.testing.assert_array_equal(alt.goal, [HALF_PI, HALF_PI, 0.0])
-    np.testing.assert_allclose(p.arm.end_effector(alt.goal), [1.0, 2.0], atol=1e-12)  # our reading of Fig. 11
+    np.testing.assert_array_equal(alt.goal, [3 * math.pi / 4, math.pi / 4, HALF_PI])
+    np.testing.assert_allclose(p.arm.end_effector(alt.goal), [0.0, 1.0 + math.sqrt(2)], atol=1e-12)  # Fig. 11, ours
     for q in (paper.start, paper.goal, alt.goal):
         assert clear_of_paper_walls(q) and p.scene.is_valid(q)
     # the straight-out arm crosses the wall at x = 1.25: the scene must see the walls

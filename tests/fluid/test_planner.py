@@ -67,10 +67,27 @@ def test_free_space_is_the_straight_line_with_links_extended():
     assert np.max(np.ptp(result.path[2:], axis=1)) < 2e-3  # theta_1 = theta_2 = theta_3 up to the 1e-3 break
 
 
-def test_alt_goal_fluid_solves_and_paper_model_reports_it_is_inside(walls):
-    assert _plan(walls, "fluid", "alt_goal").solved
-    paper = _plan(walls, "fluid_paper", "alt_goal")
-    assert paper.status == Status.INFEASIBLE and "goal inside" in paper.message
+@pytest.mark.parametrize("preset", ["fluid", "fluid_paper"])
+def test_alt_goal_is_outside_the_paper_models_and_both_presets_solve_it(walls, preset):
+    """Fig. 11 (our reading, docs/design.md): the paper reports success there, so its own models must allow it."""
+    result = _plan(walls, preset, "alt_goal")
+    assert result.status == Status.EXACT_SOLUTION
+    assert walls.scene.path_valid(result.path, STRICT)
+
+
+def test_a_goal_inside_the_paper_tip_model_is_reported(walls):
+    """(pi/2, pi/2, 0) is valid but 0.24 rad inside the paper's tip ellipsoid (radius acos(k' - 2) = 2.4575 rad about
+    the origin, |q| = pi / sqrt(2) = 2.2214 rad): the paper's method cannot start its flow there; `fluid` can."""
+    goal = np.array([np.pi / 2, np.pi / 2, 0.0])
+    assert walls.scene.is_valid(goal)
+    query = Query("inside", walls.query("paper").start, goal)
+    paper = load_preset(ROOT / "planners" / "fluid_paper.toml").build()
+    paper.setup(walls)
+    result = paper.solve(query, 5.0, 1)
+    assert result.status == Status.INFEASIBLE and "goal inside" in result.message
+    exact = load_preset(ROOT / "planners" / "fluid.toml").build()
+    exact.setup(walls)
+    assert exact.solve(query, 5.0, 1).status == Status.EXACT_SOLUTION
 
 
 def test_invalid_start_and_goal_are_reported(walls):
