@@ -15,6 +15,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from fluidbench.bench import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
+from fluidbench.bench import SPEED_PROBLEM
 from fluidbench.errors import InputError
 from fluidbench.harness import Job, SuiteConfig, evaluate, solve_timed
 from fluidbench.problem import Problem, load_problems
@@ -25,6 +27,14 @@ from fluidbench.results import to_frame
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
 SUMMARY_METRICS = ("time_s", "path_length", "path_length_simplified", "smoothness")  # what `run` prints
+
+
+def _names(text: str, flag: str) -> list[str]:
+    """A comma-separated list of names; an empty list or an empty name is bad input naming the flag."""
+    names = [n.strip() for n in str(text).split(",")]
+    if not any(names) or not all(names):
+        raise InputError("command line", flag, f"expected comma-separated names, got {text!r}")
+    return names
 
 
 def _default_problem_paths() -> list[Path]:
@@ -58,7 +68,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError(where, "--scheduler", f"needs --executor dask, not {args.executor}")
     config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite, grace_s=args.grace)
     problems = load_problems(args.problems or _default_problem_paths())
-    presets = resolve_presets(args.planners.split(",") if args.planners else None)
+    presets = resolve_presets(_names(args.planners, "--planners") if args.planners is not None else None)
     command = ["fluidbench", "run", "--problems", *[str(p.source) for p in problems],
                "--planners", args.planners or ",".join(p.name for p in presets),
                "--runs", str(args.runs), "--budget", repr(args.budget), "--seed", str(args.seed),
@@ -163,12 +173,36 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """fluidbench bench: fluid vs RRTConnect speed ratios on the paper query, measured in one run."""
-    from fluidbench.bench import render, speed_table, write_bench
+    """fluidbench bench: fluid vs the strongest OMPL configurations, speed ratios measured interleaved in one process."""
+    from fluidbench.bench import render, speed_bench, write_bench
 
-    speed, setup = speed_table(runs=args.runs, seed=args.seed, budget_s=args.budget)
-    write_bench(Path(args.out) if args.out else None, speed, setup)
-    print(render(speed, setup))
+    presets = _names(args.planners, "--planners") if args.planners is not None else DEFAULT_BENCH_PRESETS
+    result = speed_bench(args.problem, query=args.query, presets=presets, fluid=args.fluid, runs=args.runs,
+                         seed=args.seed, budget_s=args.budget)
+    write_bench(Path(args.out) if args.out else None, result)
+    print(render(result))
+    return 0
+
+
+def cmd_resolution(args: argparse.Namespace) -> int:
+    """fluidbench resolution: OMPL presets at several motion resolutions, strict-re-check valid rates and times."""
+    import shlex
+
+    from fluidbench.resolution import DEFAULT_PRESETS, render_resolution, run_resolution
+
+    config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite="resolution")
+    problems = load_problems(args.problems or _default_problem_paths())
+    presets = resolve_presets(_names(args.planners, "--planners") if args.planners is not None
+                              else list(DEFAULT_PRESETS))
+    resolutions = [r if r == "ompl" else float(r) for r in _names(args.resolutions, "--resolutions")]
+    command = shlex.join(["fluidbench", "resolution", "--problems", *[str(p.source) for p in problems],
+                          "--planners", ",".join(p.name for p in presets), "--resolutions", args.resolutions,
+                          "--runs", str(args.runs), "--budget", repr(args.budget), "--seed", str(args.seed),
+                          "--out", args.out])
+    table = run_resolution(Path(args.out), problems, presets, resolutions, config, resume=args.resume,
+                           force=args.force, command=command)
+    print(render_resolution(table))
+    print(f"written to {args.out}/ (resolution.md, resolution.csv, runs.parquet)")
     return 0
 
 
@@ -308,12 +342,30 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--by-query", action="store_true", help=argparse.SUPPRESS)
     report.set_defaults(func=cmd_report)
 
-    bench = sub.add_parser("bench", help="speed ratios: fluid vs RRTConnect on the paper query (one run)")
-    bench.add_argument("--runs", type=int, default=20, help="runs per planner (default 20)")
+    bench = sub.add_parser("bench", help="speed ratios: fluid vs the strongest OMPL configurations, interleaved")
+    bench.add_argument("--problem", type=Path, default=SPEED_PROBLEM, help="problem file (default the paper's walls)")
+    bench.add_argument("--query", default="paper", help="query name (default paper)")
+    bench.add_argument("--fluid", default="fluid", help="the preset whose ratios are reported (default fluid)")
+    bench.add_argument("--planners", help="baselines, comma-separated; NAME@RES for a resolution variant "
+                                          f"(default {','.join(DEFAULT_BENCH_PRESETS[1:])})")
+    bench.add_argument("--runs", type=int, default=30, help="interleaved rounds (default 30)")
     bench.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
     bench.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
-    bench.add_argument("--out", help="also write speed.csv and setup.csv into this folder")
+    bench.add_argument("--out", help="also write runs.csv, speed.csv, ratios.csv and meta.json into this folder")
     bench.set_defaults(func=cmd_bench)
+
+    resolution = sub.add_parser("resolution", help="OMPL presets at several motion resolutions: valid rates, times")
+    resolution.add_argument("--problems", nargs="+", metavar="FILE_OR_DIR", help="problem files or folders "
+                                                                              "(default: the default suite's)")
+    resolution.add_argument("--planners", metavar="a,b,...", help="OMPL presets (default rrtconnect,rrtconnect_exact,"
+                                                                  "prm,prm_exact)")
+    resolution.add_argument("--resolutions", default="0.01,0.03,ompl",
+                            help="rad, comma-separated; ompl = OMPL's default, 1%% of the space's extent "
+                                 "(default 0.01,0.03,ompl)")
+    resolution.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
+    resolution.add_argument("--out", default="results/resolution", help="output folder (default results/resolution)")
+    _add_study_flags(resolution, "query, configuration")
+    resolution.set_defaults(func=cmd_resolution)
 
     paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table), default results/reference")
     paper.add_argument("--out", default="results/reference", help="output folder (default results/reference)")

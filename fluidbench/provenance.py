@@ -53,6 +53,15 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def load_average() -> list[float] | None:
+    """The 1, 5 and 15 minute load averages (os.getloadavg), or None where the OS has none: timings taken on a
+    loaded machine are slower, so every result records the load it was measured under."""
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return None
+
+
 def versions() -> dict[str, str | None]:
     """Installed versions of the packages that produce the numbers (None if absent)."""
     out: dict[str, str | None] = {}
@@ -93,5 +102,6 @@ def provenance(files: Iterable[str | Path], command: Sequence[str] | str | None 
         "host": socket.gethostname(),
         "cpu": _cpu_model(),
         "cpu_count": os.cpu_count(),
+        "load_average": load_average(),
         "files": file_hashes(files),
     }
