@@ -136,8 +136,11 @@ def row_key(row: Row) -> Key:
 
 # ------------------------------------------------------------------------------------------------ re-check
 def _preconditions(problem: Problem, query: Query, path: np.ndarray | None) -> str:
+    """Why the path fails the checks before collision (present, finite, endpoints, joint bounds), or ''."""
     if path is None or len(path) == 0:
         return "no path"
+    if not np.all(np.isfinite(path)):  # before any comparison: NaN compares False with every tolerance
+        return "path has a non-finite waypoint"
     if np.max(np.abs(path[0] - query.start)) > ENDPOINT_TOL_RAD:
         return "path does not start at the start"
     if np.max(np.abs(path[-1] - query.goal)) > ENDPOINT_TOL_RAD:
@@ -189,14 +192,12 @@ def recheck(
 
     Same states, same verdicts and messages as :func:`recheck_fcl`; states whose exact planar clearance
     (:func:`screen_clearance` = :func:`fluidbench.geometry.clearance`) is >= band_m are not handed to FCL (geometry and FCL are tested to agree
-    outside a 1e-6 m band). Non-finite paths go to :func:`recheck_fcl`.
+    outside a 1e-6 m band). Non-finite paths are rejected by the preconditions.
     """
     path = None if path is None else np.asarray(path, dtype=float)
     reason = _preconditions(problem, query, path)
     if reason:
         return False, reason
-    if not np.all(np.isfinite(path)):
-        return recheck_fcl(problem, query, path, strict_factor)
     if not problem.obstacles:
         return True, ""
     states, segment = strict_states(path, problem.resolution_rad / strict_factor)
@@ -290,6 +291,8 @@ def evaluate(job: Job, result: PlanResult, timing: dict[str, float], config: Sui
     began = time.perf_counter()
     row["valid"], row["recheck_message"] = recheck(problem, query, path, config.strict_factor, config.recheck_band_m)
     row["recheck_s"] = time.perf_counter() - began
+    if not np.all(np.isfinite(path)):  # graded invalid; nothing to measure or simplify (metrics stay NaN)
+        return row
     row.update(path_metrics(problem, path, step=config.metric_step_rad))
     began = time.perf_counter()
     simplified = simplify_path(problem, path, config.simplify_time_s, seed=job.seed)

@@ -104,3 +104,54 @@ class HangsInSetup(_Base):
     def setup(self, problem):
         while True:
             time.sleep(0.05)
+
+
+# --- wrong paths claimed as EXACT_SOLUTION: the harness must grade them invalid (tests/test_grading.py) ---------
+class WrongStart(_Base):
+    """Starts 1e-3 rad off the query's start on the last joint."""
+
+    def solve(self, query, budget_s, seed):
+        start = np.array(query.start, dtype=float)
+        start[-1] += 1e-3
+        return PlanResult(Status.EXACT_SOLUTION, np.vstack([start, query.goal]), first_solution_s=0.0)
+
+
+class StopsShort(_Base):
+    """Stops halfway along the straight line."""
+
+    def solve(self, query, budget_s, seed):
+        path = np.vstack([query.start, 0.5 * (query.start + query.goal)])
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)
+
+
+class NanWaypoint(_Base):
+    """The straight line with a NaN in its middle waypoint."""
+
+    def solve(self, query, budget_s, seed):
+        middle = 0.5 * (query.start + query.goal)
+        middle[0] = np.nan
+        return PlanResult(Status.EXACT_SOLUTION, np.vstack([query.start, middle, query.goal]), first_solution_s=0.0)
+
+
+class LeavesBounds(_Base):
+    """Swings the last joint 0.1 rad below its lower bound on the way to the goal."""
+
+    def solve(self, query, budget_s, seed):
+        low = np.array(query.start, dtype=float)
+        low[-1] = self.problem.bounds.lower[-1] - 0.1
+        return PlanResult(Status.EXACT_SOLUTION, np.vstack([query.start, low, query.goal]), first_solution_s=0.0)
+
+
+class CountsChecks(_Base):
+    """Calls the validity checker CHECKS times in solve (and once in setup, which must not count)."""
+
+    CHECKS = 7
+
+    def setup(self, problem):
+        super().setup(problem)
+        problem.scene.is_valid(np.asarray(problem.queries[0].start))
+
+    def solve(self, query, budget_s, seed):
+        for _ in range(self.CHECKS):
+            self.problem.scene.is_valid(query.start)
+        return super().solve(query, budget_s, seed)

@@ -1,0 +1,220 @@
+"""The harness grades what planners return: deliberately wrong paths, all claimed as EXACT_SOLUTION, run through
+harness.execute and graded invalid with the reason; a valid path graded valid; the check counter per solve; the
+fluid planner's collision-checked final hop. Truth comes from FCL (Scene at the stated resolutions) and from
+analytic geometry, never from the code under test."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fluidbench.geometry import clearance, collides
+from fluidbench.harness import ENDPOINT_TOL_RAD, Job, SuiteConfig, execute, recheck, recheck_fcl
+from fluidbench.planner import Status
+from fluidbench.problem import Problem, Query, load_problem, parse_problem
+from fluidbench.registry import Preset, load_preset
+from fluidbench.results import to_frame
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = load_problem(ROOT / "problems" / "paper_walls.toml")
+FREE = load_problem(ROOT / "problems" / "free_space.toml")
+CONFIG = SuiteConfig(suite="grading", runs=1, budget_s=1.0, simplify_time_s=0.1)
+STRICT_RES = 0.001  # rad: the default planning resolution 0.01 over the default strict factor 10
+
+# The corner scene: the 3R arm (links 1 m, width 0.04 m) with theta_1 = theta_2 = 0, so joint 3 sits at (2, 0) and
+# only link 3 moves. A square box turned 45 degrees points one corner at joint 3 from straight above, RHO m away.
+# In link 3's frame the corner is at RHO (cos phi, sin phi), phi = pi/2 - theta_3; it is inside the link rectangle
+# [0, 1] x [-w/2, w/2] iff RHO cos phi <= 1 and RHO |sin phi| <= w/2, i.e. |phi| in [acos(1/RHO), asin(w/(2 RHO))] =
+# [0.01732, 0.01999] rad: two windows 0.0027 rad wide, narrower than the 0.01 rad planning resolution.
+RHO = 1.00015
+HALF_SWING = 0.024  # theta_3 = pi/2 -+ 0.024: the 0.048 rad segment has 5 planning steps of 0.0096 rad at
+# phi = 0, +-0.0048, +-0.0144, +-0.024, all outside both windows; the strict steps (<= 0.001 rad) fall inside them
+UP = math.pi / 2
+SIDE = 0.2
+
+
+def corner_problem() -> Problem:
+    """The corner scene with a query that clips the corner ("clip") and one that turns away from it ("clear")."""
+    data = {
+        "name": "corner", "arm": {"links": [1.0, 1.0, 1.0], "width": 0.04},
+        "obstacles": [{"type": "box", "center": [2.0, RHO + SIDE / math.sqrt(2.0)], "size": [SIDE, SIDE],
+                       "yaw": math.pi / 4}],
+        "queries": [{"name": "clip", "start": [0.0, 0.0, UP - HALF_SWING], "goal": [0.0, 0.0, UP + HALF_SWING]},
+                    {"name": "clear", "start": [0.0, 0.0, UP - HALF_SWING], "goal": [0.0, 0.0, UP - 0.5]}],
+    }
+    return parse_problem(data)
+
+
+CORNER = corner_problem()
+
+
+def preset(directory: Path, cls: str, params: dict[str, Any] | None = None, impl: str | None = None) -> Preset:
+    """A preset file for tests.faulty_planners.<cls> (or ``impl``) in directory, loaded."""
+    lines = [f'description = "grading test planner {cls}"', f'impl = "{impl or "tests.faulty_planners:" + cls}"']
+    if params:
+        lines.append("[params]")
+        lines += [f"{key} = {value!r}" for key, value in params.items()]
+    path = directory / f"{cls.lower()}.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return load_preset(path)
+
+
+def run(problem: Problem, query: str, planner: Preset, config: SuiteConfig = CONFIG) -> dict[str, Any]:
+    """One run through the real harness (seed, setup, timed solve, grading) in this process: its row."""
+    return execute(Job(problem, problem.query(query), planner, 0, 1), config)
+
+
+def assert_invalid(row: dict[str, Any], message: str) -> None:
+    """The planner claimed an exact solution; the harness graded it invalid, saying why."""
+    assert row["status"] == "EXACT_SOLUTION" and row["solved"] is True, row["message"]
+    assert row["valid"] is False
+    assert row["recheck_message"] == message
+
+
+# --- wrong paths ------------------------------------------------------------------------------------------------
+
+def test_path_straight_through_a_wall_is_invalid(tmp_path: Path) -> None:
+    row = run(PAPER, "paper", preset(tmp_path, "Straight"))
+    assert_invalid(row, "collision on segment 0 at the strict resolution")
+    # truth: halfway all links point along +x, the tip at x = 3 m is beyond the wall at x = 1.25 m
+    middle = 0.5 * (PAPER.query("paper").start + PAPER.query("paper").goal)
+    assert np.allclose(middle, 0.0) and collides(PAPER.arm, PAPER.obstacles, middle[None])[0]
+    assert row["valid_simplified"] is False  # a two-waypoint path is simplified to itself
+
+
+def test_corner_scene_is_the_documented_geometry() -> None:
+    """The windows of the corner scene, from the analytic formula and from the exact planar clearance."""
+    lo, hi = math.acos(1.0 / RHO), math.asin(0.02 / RHO)
+    assert 0.0144 < lo < hi < 0.024 and hi - lo > 2 * STRICT_RES
+    for phi in (-0.5 * (lo + hi), 0.5 * (lo + hi)):
+        assert clearance(CORNER.arm, CORNER.obstacles, np.array([[0.0, 0.0, UP - phi]]))[0] < 0.0
+    for phi in (0.0, 0.0048, 0.0144, 0.024, -0.0048, -0.0144, -0.024):
+        assert clearance(CORNER.arm, CORNER.obstacles, np.array([[0.0, 0.0, UP - phi]]))[0] > 0.0
+
+
+def test_crossing_thinner_than_the_planning_resolution_is_caught_only_by_the_strict_recheck(tmp_path: Path) -> None:
+    query = CORNER.query("clip")
+    path = np.vstack([query.start, query.goal])
+    assert CORNER.resolution_rad == 0.01
+    assert CORNER.scene.path_valid(path, CORNER.resolution_rad)  # FCL at the planning resolution: valid
+    assert CORNER.scene.first_invalid(path, STRICT_RES) == 0  # FCL at the strict resolution: it clips the corner
+    assert recheck(CORNER, query, path, 1.0) == (True, "")  # a strict factor of 1 would miss it
+    row = run(CORNER, "clip", preset(tmp_path, "Straight"))
+    assert row["strict_resolution_rad"] == pytest.approx(STRICT_RES)
+    assert_invalid(row, "collision on segment 0 at the strict resolution")
+
+
+def test_path_not_starting_at_the_start_is_invalid(tmp_path: Path) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, "WrongStart"))
+    assert_invalid(row, "path does not start at the start")
+    path = np.asarray(row["path"])
+    assert abs(path[0, -1] - CORNER.query("clear").start[-1]) == pytest.approx(1e-3)
+    assert CORNER.scene.path_valid(path, STRICT_RES)  # collision-free: the start is its only fault
+
+
+def test_path_stopping_short_of_the_goal_is_invalid(tmp_path: Path) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, "StopsShort"))
+    assert_invalid(row, "path does not end at the goal")
+    path = np.asarray(row["path"])
+    assert np.linalg.norm(path[-1] - CORNER.query("clear").goal) == pytest.approx(0.238)
+    assert CORNER.scene.path_valid(path, STRICT_RES)
+
+
+def test_path_leaving_the_joint_bounds_is_invalid(tmp_path: Path) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, "LeavesBounds"))
+    assert_invalid(row, "path leaves the joint bounds")
+    path = np.asarray(row["path"])
+    assert path[:, -1].min() == pytest.approx(-math.pi - 0.1)
+    assert CORNER.scene.path_valid(path, STRICT_RES)
+
+
+def test_nan_waypoint_is_graded_invalid_not_aborted(tmp_path: Path) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, "NanWaypoint"))
+    assert_invalid(row, "path has a non-finite waypoint")
+    assert np.isnan(np.asarray(row["path"], dtype=float)).sum() == 1
+    frame = to_frame([row])  # the row fits the table: no metrics of a non-finite path, NA for its simplification
+    assert frame.at[0, "status"] == "EXACT_SOLUTION" and not frame.at[0, "valid"]
+    assert math.isnan(frame.at[0, "path_length"]) and math.isnan(frame.at[0, "clearance_min"])
+    assert frame.at[0, "recheck_s"] >= 0.0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("where", [0, 1, 2])
+@pytest.mark.parametrize("check", [recheck, recheck_fcl])
+def test_non_finite_waypoint_anywhere(check, where: int, bad: float) -> None:
+    query = FREE.query("paper")
+    path = np.linspace(query.start, query.goal, 3)
+    assert check(FREE, query, path, 10.0) == (True, "")
+    path[where, 1] = bad
+    assert check(FREE, query, path, 10.0) == (False, "path has a non-finite waypoint")
+
+
+@pytest.mark.parametrize("check", [recheck, recheck_fcl])
+def test_endpoint_and_bounds_tolerances(check) -> None:
+    """Within ENDPOINT_TOL_RAD (inclusive) of the start, goal and bounds is accepted; 1.5x beyond it is not."""
+    query = Query("zero", np.zeros(3), np.full(3, 0.5))
+    line = np.linspace(query.start, query.goal, 3)
+    lower, upper = FREE.bounds.lower, FREE.bounds.upper
+
+    def graded(index: int, joint: int, value: float) -> tuple[bool, str]:
+        path = line.copy()
+        path[index, joint] = value
+        return check(FREE, query, path, 10.0)
+
+    assert graded(0, 2, ENDPOINT_TOL_RAD) == (True, "")  # start 0 + tol: exactly at the tolerance
+    assert graded(0, 2, -1.5 * ENDPOINT_TOL_RAD) == (False, "path does not start at the start")
+    assert graded(2, 0, 0.5 + 0.5 * ENDPOINT_TOL_RAD) == (True, "")
+    assert graded(2, 0, 0.5 + 1.5 * ENDPOINT_TOL_RAD) == (False, "path does not end at the goal")
+    assert graded(1, 1, lower[1] - ENDPOINT_TOL_RAD) == (True, "")
+    assert graded(1, 1, lower[1] - 1.5 * ENDPOINT_TOL_RAD) == (False, "path leaves the joint bounds")
+    assert graded(1, 0, upper[0] + ENDPOINT_TOL_RAD) == (True, "")
+    assert graded(1, 0, upper[0] + 1.5 * ENDPOINT_TOL_RAD) == (False, "path leaves the joint bounds")
+    assert check(FREE, query, line[:0], 10.0) == (False, "no path")
+
+
+# --- right paths and the harness's own counters -----------------------------------------------------------------
+
+def test_valid_path_is_graded_valid_with_its_metrics(tmp_path: Path) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, "Straight"))
+    query = CORNER.query("clear")
+    path = np.vstack([query.start, query.goal])
+    assert CORNER.scene.path_valid(path, STRICT_RES)  # truth: FCL at the strict resolution
+    assert row["status"] == "EXACT_SOLUTION" and row["valid"] is True and row["recheck_message"] == ""
+    assert row["valid_simplified"] is True
+    swing = 0.5 - HALF_SWING  # only theta_3 moves
+    assert row["path_length"] == pytest.approx(swing) and row["path_length_simplified"] == pytest.approx(swing)
+    assert row["ee_path_length"] == pytest.approx(swing, rel=1e-3)  # link 3's 1 m tip sweeps an arc of `swing`
+    assert row["waypoints"] == 2 and row["smoothness"] == 0.0 and row["smoothness_simplified"] == 0.0
+    # the nearest state is the start (link 3 turns away from the corner): FCL's distance there = the planar one
+    assert row["clearance_min"] == pytest.approx(clearance(CORNER.arm, CORNER.obstacles, query.start[None])[0],
+                                                 abs=1e-6)
+    assert 0.0 < row["clearance_min"] < 0.004  # below the corner's 0.004 m offset from link 3's long side
+    assert 0.0 <= row["recheck_s"] < 10.0 and 0.0 <= row["simplify_s"] < 10.0
+
+
+def test_check_counter_is_reset_for_every_solve(tmp_path: Path) -> None:
+    from tests.faulty_planners import CountsChecks
+
+    counting = preset(tmp_path, "CountsChecks")
+    first, second = run(CORNER, "clear", counting), run(CORNER, "clear", counting)
+    assert first["checks"] == second["checks"] == CountsChecks.CHECKS  # not the setup's check, not the first's
+
+
+def test_fluid_final_hop_to_the_goal_is_collision_checked(tmp_path: Path) -> None:
+    """With a 1.5 rad goal tolerance the integration stops where the straight hop to alt_goal crosses a wall: the
+    planner must not return that hop as an exact solution."""
+    fluid = preset(tmp_path, "fluid_wide_tolerance", {"goal_tolerance_rad": 1.5},
+                   impl="fluidbench.fluid:FluidPlanner")
+    row = run(PAPER, "alt_goal", fluid, SuiteConfig(budget_s=5.0, simplify_time_s=0.1))
+    goal = PAPER.query("alt_goal").goal
+    last = np.asarray(row["path"])[-1]
+    assert 0.02 < np.linalg.norm(last - goal) <= 1.5  # stopped within the tolerance, short of the goal
+    hop = np.linspace(last, goal, 200)
+    assert collides(PAPER.arm, PAPER.obstacles, hop).any()  # truth: the hop crosses a wall
+    assert not PAPER.scene.motion_valid(last, goal)
+    assert row["status"] == "APPROXIMATE_SOLUTION" and row["message"] == "final hop to the goal collides"
+    assert row["solved"] is False and "valid" not in row
