@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fluidbench.geometry import clearance, collides
-from fluidbench.harness import ENDPOINT_TOL_RAD, Job, SuiteConfig, execute, recheck, recheck_fcl
+from fluidbench.harness import ENDPOINT_TOL_RAD, Job, SuiteConfig, execute, recheck, recheck_fcl, strict_states
 from fluidbench.planner import Status
 from fluidbench.problem import Problem, Query, load_problem, parse_problem
 from fluidbench.registry import Preset, load_preset
@@ -156,7 +156,7 @@ def test_non_finite_waypoint_anywhere(check, where: int, bad: float) -> None:
 @pytest.mark.parametrize("check", [recheck, recheck_fcl])
 def test_endpoint_and_bounds_tolerances(check) -> None:
     """Within ENDPOINT_TOL_RAD (inclusive) of the start, goal and bounds is accepted; 1.5x beyond it is not."""
-    query = Query("zero", np.zeros(3), np.full(3, 0.5))
+    query = Query("zero", np.zeros(3), np.array([0.5, 0.5, 0.0]))
     line = np.linspace(query.start, query.goal, 3)
     lower, upper = FREE.bounds.lower, FREE.bounds.upper
 
@@ -167,8 +167,8 @@ def test_endpoint_and_bounds_tolerances(check) -> None:
 
     assert graded(0, 2, ENDPOINT_TOL_RAD) == (True, "")  # start 0 + tol: exactly at the tolerance
     assert graded(0, 2, -1.5 * ENDPOINT_TOL_RAD) == (False, "path does not start at the start")
-    assert graded(2, 0, 0.5 + 0.5 * ENDPOINT_TOL_RAD) == (True, "")
-    assert graded(2, 0, 0.5 + 1.5 * ENDPOINT_TOL_RAD) == (False, "path does not end at the goal")
+    assert graded(2, 2, ENDPOINT_TOL_RAD) == (True, "")  # goal 0 + tol
+    assert graded(2, 2, 1.5 * ENDPOINT_TOL_RAD) == (False, "path does not end at the goal")
     assert graded(1, 1, lower[1] - ENDPOINT_TOL_RAD) == (True, "")
     assert graded(1, 1, lower[1] - 1.5 * ENDPOINT_TOL_RAD) == (False, "path leaves the joint bounds")
     assert graded(1, 0, upper[0] + ENDPOINT_TOL_RAD) == (True, "")
@@ -218,3 +218,13 @@ def test_fluid_final_hop_to_the_goal_is_collision_checked(tmp_path: Path) -> Non
     assert not PAPER.scene.motion_valid(last, goal)
     assert row["status"] == "APPROXIMATE_SOLUTION" and row["message"] == "final hop to the goal collides"
     assert row["solved"] is False and "valid" not in row
+
+
+def test_one_waypoint_path_is_checked_as_one_state() -> None:
+    """A query whose start is its goal: the one-waypoint path is that state, valid here, and FCL agrees."""
+    start = CORNER.query("clip").start
+    query = Query("stay", start, start)
+    states, segment = strict_states(start[None], STRICT_RES)
+    assert states.tolist() == [start.tolist()] and segment.tolist() == [0]
+    assert CORNER.scene.path_valid(start[None], STRICT_RES)
+    assert recheck(CORNER, query, start[None], 10.0) == recheck_fcl(CORNER, query, start[None], 10.0) == (True, "")
