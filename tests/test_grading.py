@@ -5,6 +5,7 @@ analytic geometry, never from the code under test."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -205,12 +206,13 @@ def test_check_counter_is_reset_for_every_solve(tmp_path: Path) -> None:
 
 
 def test_fluid_final_hop_to_the_goal_is_collision_checked(tmp_path: Path) -> None:
-    """With a 1.5 rad goal tolerance the integration stops where the straight hop to alt_goal crosses a wall: the
-    planner must not return that hop as an exact solution."""
+    """With a 1.5 rad goal tolerance the integration stops where the straight hop to the goal (pi/2, pi/2, 0: links 1
+    and 2 up, link 3 to the right) crosses a wall: the planner must not return that hop as an exact solution."""
     fluid = preset(tmp_path, "fluid_wide_tolerance", {"goal_tolerance_rad": 1.5},
                    impl="fluidbench.fluid:FluidPlanner")
-    row = run(PAPER, "alt_goal", fluid, SuiteConfig(budget_s=5.0, simplify_time_s=0.1))
-    goal = PAPER.query("alt_goal").goal
+    goal = np.array([math.pi / 2, math.pi / 2, 0.0])
+    problem = dataclasses.replace(PAPER, queries=(Query("hop", PAPER.query("paper").start, goal),))
+    row = run(problem, "hop", fluid, SuiteConfig(budget_s=5.0, simplify_time_s=0.1))
     last = np.asarray(row["path"])[-1]
     assert 0.02 < np.linalg.norm(last - goal) <= 1.5  # stopped within the tolerance, short of the goal
     hop = np.linspace(last, goal, 200)
