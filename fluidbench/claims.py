@@ -16,10 +16,10 @@ The rules, all in code below, the same in both directions:
 - **The strongest baseline** (:func:`strongest_baseline`): every comparison claim judges the fluid preset against
   ONE sampling configuration per kind — first-solution planners (RRTConnect, PRM) or anytime planners (RRT*, PRM*,
   BIT*, AO-RRTC), over every checker (fcl, exact) and motion resolution in the run — namely the best one on the
-  claim's metric (geometric mean over queries of its per-query medians) among those whose strict-re-check valid
-  rate on the same queries is at least the fluid preset's. A configuration that solved nothing is never chosen;
-  if none is as valid as the fluid preset, the most valid one is used and the evidence says so. The evidence
-  names the baseline, its checker and resolution, and lists the other candidates.
+  claim's metric (geometric mean over queries of its per-query medians, each at least the metric's floor) among
+  those with a value on every query and a strict-re-check valid rate on those queries at least the fluid
+  preset's. A configuration that solved nothing is never chosen; if none is eligible, the most valid one is used
+  and the evidence says so. The evidence names the baseline, its checker and resolution, and the other candidates.
 - Per (problem, query) the comparison is "better", "worse", "same" or, when the fluid preset has no valid value,
   "worse" ("no fluid value"). A claim **holds** when the fluid preset is better on every query; **does not hold**
   when it is better on none, or worse on at least as many as it is better on; **holds with caveats** otherwise.
@@ -35,7 +35,7 @@ The rules, all in code below, the same in both directions:
   caveats" (the strict re-check is the fluid path's price of certainty: the fluid planner validates nothing while
   it plans, sampling planners check every edge).
 - **Natural, smooth motion**: the ``smoothness`` column (OMPL's formula on the path resampled every 0.05 rad; lower
-  is smoother), solved runs; the baseline is the smoothest eligible configuration of its kind.
+  is smoother), runs whose path passed the strict re-check; the baseline is the smoothest eligible configuration of its kind.
 - **Real time**: REAL_TIME_S = 10 ms, one cycle of a 100 Hz loop (the paper gives no number). Holds when on every
   query the 95 % upper bound of the median of time_s + recheck_s (a verified plan) is below it, also with setup_s
   added (the scene re-modelled per query); does not hold when no query's upper bound of time_s alone is below it,
@@ -90,6 +90,8 @@ MIN_RUNS = 5
 """Values needed on each side of a comparison (fewer: the bootstrap interval of a median means little)."""
 MIN_RATIO = 1.1
 """Effect size: a difference counts only when the larger median is at least this many times the smaller one."""
+TIME_FLOOR_S = 1e-6
+"""Times below 1 us are not told apart when a baseline is scored (perf_counter around a Python call)."""
 SETUP_QUERIES = (10, 1)
 """Queries per scene over which setup_s is shared in the setup-counted efficiency claims."""
 LINEAR_SLOPE = 1.0
@@ -127,7 +129,7 @@ _AGAINST = ("against the strongest baseline of its kind (best on the metric amon
 RULES: dict[str, str] = {
     "collision_free": "does not hold if any solved path fails the strict FCL re-check; caveats if some runs are "
                       "unsolved; holds if all runs solved and all paths pass",
-    "smooth_first": "smoothness (OMPL's formula on the path resampled every 0.05 rad, lower = smoother; solved "
+    "smooth_first": "smoothness (OMPL's formula on the path resampled every 0.05 rad, lower = smoother; valid "
                     f"runs; differences <= {SMOOTHNESS_FLOOR:g} do not count) " + _AGAINST,
     "smooth_anytime": "as above, against planners that run to the budget",
     "efficient_first": "median time_s of valid runs " + _AGAINST + "; caveat if it holds on time_s but not on "
@@ -309,10 +311,6 @@ def _valid(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[_flag(frame["solved"]) & _flag(frame["valid"])]
 
 
-def _solved(frame: pd.DataFrame) -> pd.DataFrame:
-    return frame[_flag(frame["solved"])]
-
-
 def _valid_rate(frame: pd.DataFrame) -> tuple[int, int]:
     """(solved and valid runs, runs)."""
     return int((_flag(frame["solved"]) & _flag(frame["valid"])).sum()), len(frame)
@@ -328,17 +326,19 @@ class Baseline:
 
 
 def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
-                       value: Callable[[pd.DataFrame], Any]) -> Baseline:
-    """The candidate with the lowest geometric mean, over the fluid preset's queries, of its per-query median of
-    ``value`` (lower is better), among candidates whose valid rate on those queries is >= the fluid preset's.
+                       value: Callable[[pd.DataFrame], Any], floor: float = TIME_FLOOR_S) -> Baseline:
+    """The candidate with the lowest score — the geometric mean, over the fluid preset's queries, of its per-query
+    medians of ``value`` (lower is better; each median raised to at least ``floor``, so that values below what the
+    metric can tell apart, such as the smoothness 1e-12 of a straight line, cannot dominate the mean) — among the
+    candidates with a value on every one of those queries whose valid rate there is >= the fluid preset's.
 
-    A candidate with no value on a query the fluid preset ran is not eligible (it solved nothing there). When no
-    candidate is as valid as the fluid preset, the most valid one with values is taken and the note says so.
+    When no candidate is eligible, the most valid candidate with any value is taken (scored over the queries where
+    it has values) and the note says so; a candidate that solved nothing validly is never chosen.
     """
     groups = ctx.groups(preset)
     mine_ok, mine_n = _valid_rate(ctx.on(preset, groups))
     mine_rate = mine_ok / mine_n if mine_n else 0.0
-    scored = []  # (eligible, -valid rate, score, name, valid, runs)
+    scored = []  # (eligible, valid rate, score, name, valid, runs, queries with a value)
     for name in candidates:
         ok, n = _valid_rate(ctx.on(name, groups))
         medians = []
@@ -346,21 +346,24 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
             x = pd.to_numeric(pd.Series(value(ctx.of(name, problem, query))), errors="coerce").dropna()
             medians.append(float(np.median(x)) if len(x) else math.nan)
         medians = np.asarray(medians, dtype=float)
-        if not n or not np.isfinite(medians).all() or np.any(medians < 0):
+        have = np.isfinite(medians)
+        if not n or not have.any():
             continue
-        score = float(np.exp(np.mean(np.log(np.maximum(medians, 1e-300)))))
+        score = float(np.exp(np.mean(np.log(np.maximum(medians[have], floor)))))
         rate = ok / n
-        scored.append((rate >= mine_rate - 1e-12, -rate, score, name, ok, n))
+        scored.append((bool(have.all()) and rate >= mine_rate - 1e-12, rate, score, name, ok, n, int(have.sum())))
     if not scored:
-        return Baseline(None, "no sampling configuration with a value on every query")
-    eligible = sorted(s for s in scored if s[0])
-    pick = min(eligible, key=lambda s: (s[2], s[3])) if eligible else min(scored, key=lambda s: (s[1], s[2], s[3]))
-    _, _, score, name, ok, n = pick
-    others = ", ".join(f"{s[3]} {_fmt(s[2])}" + ("" if s[0] else " (less valid)")
+        return Baseline(None, "no sampling configuration has a value on any query")
+    eligible = [s for s in scored if s[0]]
+    pick = (min(eligible, key=lambda s: (s[2], s[3])) if eligible
+            else min(scored, key=lambda s: (-s[1], -s[6], s[2], s[3])))
+    _, _, score, name, ok, n, have = pick
+    others = ", ".join(f"{s[3]} {_fmt(s[2])}" + ("" if s[0] else " (less valid or incomplete)")
                        for s in sorted(scored, key=lambda s: s[2]) if s[3] != name)
     how = (f"the best of {len(eligible)} configurations at least as valid as {preset} ({mine_ok}/{mine_n})"
-           if eligible else f"no configuration is as valid as {preset} ({mine_ok}/{mine_n}): the most valid one")
-    note = (f"baseline {name} ({ctx.describe(name)}; valid {ok}/{n}; geometric mean of medians {_fmt(score)}): "
+           if eligible else f"no configuration is as valid as {preset} ({mine_ok}/{mine_n}) with a value on all "
+                            f"{len(groups)} queries: the most valid one ({have} queries with a value)")
+    note = (f"baseline {name} ({ctx.describe(name)}; valid {ok}/{n}; score {_fmt(score)}): "
             f"{how}" + (f"; others: {others}" if others else ""))
     return Baseline(name, note)
 
@@ -509,8 +512,8 @@ def _smooth(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
     others = sorted(p for p, k in ctx.kinds.items() if k == kind)
     if not others:
         return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
-    pick = lambda f: _solved(f)["smoothness"]
-    baseline = strongest_baseline(ctx, preset, others, pick)
+    pick = lambda f: _valid(f)["smoothness"]  # metrics of paths that passed the strict re-check
+    baseline = strongest_baseline(ctx, preset, others, pick, floor=SMOOTHNESS_FLOOR)
     if baseline.preset is None:
         return _row(key, preset, NOT_MEASURED, baseline.note, others)
     cmps = _comparisons(ctx, preset, [baseline.preset], pick, pick, floor=SMOOTHNESS_FLOOR)

@@ -166,7 +166,8 @@ def _job(spec: RunSpec, problem: Any) -> Job:
 
 # ----------------------------------------------------------------------------------------------- the server
 def _warm_kernels() -> None:
-    """Load the compiled numba kernels (fluid planner, re-check screen) into this process; never uses OMPL's RNG."""
+    """Load the compiled numba kernels (fluid planner, exact checker for 3-link arms, re-check screen) into this
+    process, so that no run pays a one-time kernel load in its setup_s; never uses OMPL's RNG."""
     import numpy as np
 
     from fluidbench.fluid import FluidPlanner
@@ -180,7 +181,11 @@ def _warm_kernels() -> None:
         "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}],
     }, source="<warm-up>", family="warm-up")
     FluidPlanner.from_params("warm-up", {"model": "paper"}).setup(problem)
+    from fluidbench.exact_checker import ExactChecker
     from fluidbench.harness import screen_clearance
+
+    exact = ExactChecker(problem)
+    exact.motion_valid([-half_pi] * 3, [half_pi] * 3, 0.01)
 
     screen_clearance(problem, np.zeros((2, 3)))
 

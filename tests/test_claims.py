@@ -210,7 +210,7 @@ def test_the_strongest_baseline_is_the_fastest_at_least_as_valid():
     assert table.loc["efficient_first", "compared"] == "rrtconnect_exact"
     evidence = table.loc["efficient_first", "evidence"]
     assert evidence.startswith("baseline rrtconnect_exact") and "rrtconnect_x@ompl" in evidence
-    assert "(less valid)" in evidence and "slower" in evidence
+    assert "(less valid or incomplete)" in evidence and "slower" in evidence
     # all valid: the coarse configuration becomes the baseline
     runs.loc[coarse, "valid"] = True
     assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrtconnect_x@ompl"
