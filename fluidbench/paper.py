@@ -1,8 +1,9 @@
 """The paper (ACRA 2012), reproduced: ``fluidbench paper`` -> results/reference/ (figures and one table).
 
 The paper's cases, each planned by its method as published (``fluid_paper``), by the improved fluid planner
-(``fluid``) and by OMPL's RRT*, PRM, RRTConnect and BIT* (PAPER_PRESETS), through the benchmark harness (every
-run in a fresh worker process, the strict FCL re-check, the shared metrics; :class:`fluidbench.harness.SuiteRun`):
+(``fluid``) and by OMPL's RRT*, PRM, RRTConnect (FCL and exact checker) and BIT* (PAPER_PRESETS), through the
+benchmark harness (every run in a fresh worker process, the strict FCL re-check, the shared metrics;
+:class:`fluidbench.harness.SuiteRun`):
 
 - Fig. 8: free space (problems/free_space.toml, query ``paper``: straight down to straight up).
 - Figs. 9-10: walls at x = +-1.25 m (problems/paper_walls.toml, query ``paper``): arm frames and the C-space path.
@@ -59,7 +60,7 @@ __all__ = [
     "reproduce_paper",
 ]
 
-PAPER_PRESETS: tuple[str, ...] = ("fluid_paper", "fluid", "rrtstar", "prm", "rrtconnect", "bitstar")
+PAPER_PRESETS: tuple[str, ...] = ("fluid_paper", "fluid", "rrtstar", "prm", "rrtconnect", "rrtconnect_exact", "bitstar")
 FORMATS = ("png", "pdf")
 
 

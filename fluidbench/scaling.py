@@ -16,8 +16,9 @@ computational cost of the algorithm is proportional to the number of obstacles".
   point (the paper's own query has the same degeneracy, DESIGN §5), which fluid_paper does not survive at any N.
   Walls rather than boxes: a box's model is synthesised on a C-space grid (~8 s per box), 64 boxes would cost
   ~8 min of setup per run.
-- The suite: every scene x presets (default fluid, fluid_paper, rrtconnect) x ``runs``, run by the harness
-  (:class:`fluidbench.harness.SuiteRun`, each run in a fresh worker process), so the numbers are the benchmark's.
+- The suite: every scene x presets (default fluid, fluid_paper, rrtconnect, rrtconnect_exact) x ``runs``, run by
+  the harness (:class:`fluidbench.harness.SuiteRun`, each run in a fresh worker process), so the numbers are the
+  benchmark's.
 - Per (preset, N) (:func:`scaling_table`): time per query = median time_s over solved runs (a failed run's time
   is not the cost of a plan); time per velocity evaluation = time_s / info.field_evals over every run that
   evaluated the field (fluid presets; a failed integration still evaluated the field). Both with seeded bootstrap
@@ -66,7 +67,7 @@ __all__ = [
 ]
 
 SCALING_COUNTS: tuple[int, ...] = (1, 2, 4, 8, 16, 32, 64)
-SCALING_PRESETS: tuple[str, ...] = ("fluid", "fluid_paper", "rrtconnect")
+SCALING_PRESETS: tuple[str, ...] = ("fluid", "fluid_paper", "rrtconnect", "rrtconnect_exact")
 SCALING_START = (-1.2, 0.6, -1.0)
 SCALING_GOAL = (1.0, -0.8, 1.1)
 LINKS = (1.0, 1.0, 1.0)
