@@ -191,8 +191,8 @@ def render(result: BenchResult) -> str:
     ratios = result.ratios.copy()
     ratios["ratio [95 %]"] = [f"{r:.3g} [{lo:.3g}, {hi:.3g}]" for r, lo, hi in
                               zip(ratios.pop("ratio"), ratios.pop("ratio_lo"), ratios.pop("ratio_hi"))]
-    machine = (f"{meta.get('cpu')} ({meta.get('cpu_count')} CPUs), load average before {meta.get('load_average_before')}"
-               f", after {meta.get('load_average_after')}")
+    machine = (f"{meta.get('cpu')} ({meta.get('cpu_count')} CPUs), load average before "
+               f"{meta.get('load_average_before')}, after {meta.get('load_average_after')}")
     return (f"query {meta['query']}, {meta['runs']} interleaved rounds, seed {meta['seed']}; {machine}\n\n"
             + presets.to_markdown(index=False, floatfmt=".4g")
             + f"\n\nratio = baseline median / {meta['fluid']} median (> 1: {meta['fluid']} faster), paired bootstrap "

@@ -35,7 +35,8 @@ The rules, all in code below, the same in both directions:
   caveats" (the strict re-check is the fluid path's price of certainty: the fluid planner validates nothing while
   it plans, sampling planners check every edge).
 - **Natural, smooth motion**: the ``smoothness`` column (OMPL's formula on the path resampled every 0.05 rad; lower
-  is smoother), runs whose path passed the strict re-check; the baseline is the smoothest eligible configuration of its kind.
+  is smoother), runs whose path passed the strict re-check; the baseline is the smoothest eligible configuration
+  of its kind.
 - **Real time**: REAL_TIME_S = 10 ms, one cycle of a 100 Hz loop (the paper gives no number). Holds when on every
   query the 95 % upper bound of the median of time_s + recheck_s (a verified plan) is below it, also with setup_s
   added (the scene re-modelled per query); does not hold when no query's upper bound of time_s alone is below it,

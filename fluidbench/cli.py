@@ -173,7 +173,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """fluidbench bench: fluid vs the strongest OMPL configurations, speed ratios measured interleaved in one process."""
+    """fluidbench bench: fluid vs the strongest OMPL configurations, ratios measured interleaved in one process."""
     from fluidbench.bench import render, speed_bench, write_bench
 
     presets = _names(args.planners, "--planners") if args.planners is not None else DEFAULT_BENCH_PRESETS
