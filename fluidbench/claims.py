@@ -75,6 +75,7 @@ __all__ = [
     "claims_table",
     "classify_presets",
     "compare",
+    "compare_verdicts",
     "render_claims",
     "write_claims",
 ]
@@ -771,6 +772,17 @@ def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
         lines += [r"\bottomrule", r"\end{tabular}"]
         return "\n".join(lines) + "\n"
     raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+
+
+def compare_verdicts(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:
+    """Two claims tables side by side: claim, preset, verdict_first, verdict_second, same (bool), and the baselines
+    each was judged against. A verdict that differs between two identical runs is not a verdict."""
+    cols = ["key", "claim", "preset", "verdict", "compared"]
+    both = first[cols].assign(_order=range(len(first))).merge(
+        second[cols], on=["key", "claim", "preset"], how="outer", suffixes=("_first", "_second"))
+    both = both.sort_values("_order", kind="stable", na_position="last").reset_index(drop=True)
+    both["same"] = both["verdict_first"] == both["verdict_second"]
+    return both[["claim", "preset", "verdict_first", "verdict_second", "same", "compared_first", "compared_second"]]
 
 
 def write_claims(result_dir: str | Path, scaling: str | Path | pd.DataFrame | None = None, fmt: str = "md",

@@ -218,10 +218,18 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_claims(args: argparse.Namespace) -> int:
-    """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts."""
-    from fluidbench.claims import write_claims
+    """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts; with --compare DIR2,
+    the verdicts of two runs side by side (exit 1 if any differs)."""
+    from fluidbench.claims import claims_table, compare_verdicts, write_claims
 
     scaling = Path(args.scaling) if args.scaling else None
+    if args.compare:
+        both = compare_verdicts(claims_table(_result_dir(args.dir), scaling),
+                                claims_table(_result_dir(args.compare), scaling))
+        print(both.to_markdown(index=False))
+        differ = int((~both["same"]).sum())
+        print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
+        return 1 if differ else 0
     print(write_claims(_result_dir(args.dir), scaling=scaling, fmt=args.format))
     return 0
 
@@ -377,6 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
     claims.add_argument("dir", help="a folder written by `fluidbench run`")
     claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
     claims.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
+    claims.add_argument("--compare", metavar="DIR2", help="print the verdicts of DIR and DIR2 side by side (a second "
+                                                         "run of the same command); exit 1 if any differs")
     claims.set_defaults(func=cmd_claims)
 
     scaling = sub.add_parser("scaling", help="time against the number of obstacles (1..64), log-log slopes")

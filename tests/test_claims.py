@@ -254,3 +254,22 @@ def test_scaling_looks_at_the_tail(tail_query, tail_eval, expected):
         scaling[f"{metric}_tail_slope_hi"] = hi
     table = C.claims_table(_runs({"fluid": {}, "rrtconnect": {}}), scaling=scaling)
     assert _verdict(table, "scaling") == expected
+
+
+def test_compare_verdicts_and_the_cli(tmp_path, capsys):
+    from fluidbench.cli import main
+
+    fast = _runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.01, 0.1)}})
+    slow = _runs({"fluid": {"time_s": (0.1, 0.1)}, "rrtconnect": {"time_s": (0.01, 0.1)}})
+    both = C.compare_verdicts(C.claims_table(fast), C.claims_table(fast))
+    assert both["same"].all() and list(both["claim"]) == list(C.claims_table(fast)["claim"])
+    differ = C.compare_verdicts(C.claims_table(fast), C.claims_table(slow))
+    row = differ[differ["claim"] == C.CLAIMS["efficient_first"][0]].iloc[0]
+    assert (row["verdict_first"], row["verdict_second"], row["same"]) == (C.HOLDS, C.FAILS, False)
+    for name, runs in (("a", fast), ("b", fast), ("c", slow)):
+        (tmp_path / name).mkdir()
+        runs.to_parquet(tmp_path / name / "runs.parquet")
+    assert main(["claims", str(tmp_path / "a"), "--compare", str(tmp_path / "b")]) == 0
+    assert f"{len(C.CLAIMS)} of {len(C.CLAIMS)} verdicts identical" in capsys.readouterr().out
+    assert main(["claims", str(tmp_path / "a"), "--compare", str(tmp_path / "c")]) == 1
+    assert "differ" in capsys.readouterr().out
