@@ -180,7 +180,10 @@ def _warm_kernels() -> None:
                       {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}],
         "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}],
     }, source="<warm-up>", family="warm-up")
-    FluidPlanner.from_params("warm-up", {"model": "paper"}).setup(problem)
+    for model in ("paper", "exact"):  # both presets' kernels (the exact radial maps, joint-limit planes, guard)
+        planner = FluidPlanner.from_params("warm-up", {"model": model})
+        planner.setup(problem)
+        planner.solve(problem.queries[0], 1.0, 1)
     from fluidbench.exact_checker import ExactChecker
     from fluidbench.harness import screen_clearance
 
