@@ -196,7 +196,8 @@ def available_presets(directory: Path | None = None) -> dict[str, Path]:
 
 
 def resolve_presets(names: Sequence[str] | None, directory: Path | None = None) -> list[Preset]:
-    """Presets by name (or path to a .toml); None = every preset. Unknown names raise PresetError listing them."""
+    """Presets by name, NAME@RES resolution variant or path to a .toml; None = the default suite: every preset file
+    plus DEFAULT_VARIANTS. Unknown names raise PresetError listing the known ones."""
     known = available_presets(directory)
     if not names:
         presets = [load_preset(p) for p in known.values()]
