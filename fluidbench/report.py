@@ -1,7 +1,7 @@
 """Reports over a run table (DESIGN §8, issue 5): rates with Wilson intervals, medians with bootstrap intervals.
 
 ``report_table`` turns the one-row-per-run table (fluidbench.results) into a tidy summary, one row per
-(family, problem[, query], preset); ``best_marks`` finds the best preset per column; ``render`` prints it as
+(family[, problem[, query]], preset) (``by``: GROUPINGS); ``best_marks`` finds the best preset per column; ``render`` prints it as
 markdown, LaTeX (booktabs) or CSV; ``write_report`` does all of it for a results directory.
 """
 
@@ -49,6 +49,9 @@ HEADERS: dict[str, str] = {
     "models": "models",
 }
 _SCALE = {"time_s": 1e3, "setup_s": 1e3}
+#: ``by`` of report_table -> the key columns of a row before ``preset`` (a query is keyed by its problem too).
+GROUPINGS: dict[str, tuple[str, ...]] = {
+    "family": ("family",), "problem": ("family", "problem"), "query": ("family", "problem", "query")}
 
 
 # --------------------------------------------------------------------------------------------- statistics
@@ -112,8 +115,10 @@ def _median_iqr(x: np.ndarray) -> tuple[float, float]:
 # --------------------------------------------------------------------------------------------- the table
 
 
-def _key_columns(by_query: bool) -> list[str]:
-    return ["family", "problem"] + (["query"] if by_query else []) + ["preset"]
+def _key_columns(by: str) -> list[str]:
+    if by not in GROUPINGS:
+        raise ValueError(f"unknown grouping {by!r}; use {', '.join(GROUPINGS)}")
+    return [*GROUPINGS[by], "preset"]
 
 
 def _bool(series: pd.Series, default: bool) -> np.ndarray:
@@ -130,8 +135,9 @@ def _solved(frame: pd.DataFrame) -> np.ndarray:
     return solved.fillna(False).to_numpy(dtype=bool)
 
 
-def report_table(runs: pd.DataFrame, by_query: bool = False, n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
-    """Tidy summary: one row per (family, problem, preset), or per (family, problem, query, preset) with by_query.
+def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """Tidy summary: one row per (family, problem, preset) (by="problem"), per (family, problem, query, preset)
+    (by="query") or per (family, preset) (by="family", pooling the family's problems and queries).
 
     Eligible runs are those on queries labelled solvable or unlabelled (solvable NA counts as solvable); queries
     labelled solvable=False are left out entirely, and a group with no eligible run gets no row.
@@ -145,7 +151,7 @@ def report_table(runs: pd.DataFrame, by_query: bool = False, n_boot: int = 2000,
     a statistic over no value is NaN. Rows are sorted by the keys (query before preset, so the presets compared for
     one query are adjacent).
     """
-    keys = _key_columns(by_query)
+    keys = _key_columns(by)
     missing = [k for k in keys if k not in runs]
     if missing:
         raise KeyError(f"run table lacks key columns {missing}")
@@ -187,13 +193,14 @@ def report_table(runs: pd.DataFrame, by_query: bool = False, n_boot: int = 2000,
 
 
 def _group_keys(table: pd.DataFrame) -> list[str]:
-    return ["family", "problem"] + (["query"] if "query" in table.columns else [])
+    """The columns whose values form one comparison group of a report table (its keys without preset)."""
+    return [c for c in ("family", "problem", "query") if c in table.columns]
 
 
 def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
     """Boolean frame (table's index x MARKED_COLUMNS): True where a row holds the best value of its group.
 
-    Groups are (family, problem), or (family, problem, query) when the table has a query column. Best = highest
+    Groups are the table's keys without preset: (family, problem), (family, problem, query) or (family). Best = highest
     success_rate / valid_rate / clearance_min_median, lowest of the other medians; ties (within rtol, or within
     ABS_TOL for smoothness) are all marked; NaN is never best; a preset that solved nothing is never best (its
     time is not the time of a solution); checks are compared only among presets with the same checker; a group
@@ -297,7 +304,7 @@ def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] = METRIC
     md: a pipe table (DataFrame.to_markdown); cells are ``point [lo, hi]`` (rate with its Wilson interval, median
     with its bootstrap interval), the best value per group in **bold**, IQR columns beside each metric (``iqr``),
     time in ms, '-' where there is no value. latex: the same cells as a booktabs tabular (needs \\usepackage{booktabs}),
-    best in \\textbf{}, a \\midrule between (family, problem) groups. csv: the raw tidy table, full precision, seconds.
+    best in \\textbf{}, a \\midrule between comparison groups. csv: the raw tidy table, full precision, seconds.
     ``metrics`` picks the metric columns shown in md/latex (narrower tables for papers).
     """
     if fmt == "csv":
@@ -316,7 +323,7 @@ def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] = METRIC
         n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
         lines = [r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
                  " & ".join(shown.columns) + r" \\", r"\midrule"]
-        groups = list(zip(table["family"], table["problem"])) if len(table) else []
+        groups = list(table[_group_keys(table)].itertuples(index=False, name=None))
         for pos, (_, row) in enumerate(shown.iterrows()):
             if pos and groups[pos] != groups[pos - 1]:
                 lines.append(r"\midrule")
@@ -329,7 +336,7 @@ def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] = METRIC
 SUMMARY_HEADER = """\
 # fluidbench report
 
-One row per family, problem and preset{per_query}, over queries labelled solvable or unlabelled (queries labelled
+One row per {rows} and preset, over queries labelled solvable or unlabelled (queries labelled
 unsolvable are left out). `runs` = those runs. `success` = solved (EXACT_SOLUTION) / runs and `valid` = solved AND
 passing the harness's strict FCL re-check / runs, each with its Wilson 95 % interval `[lo, hi]`. Metric cells are
 `median [lo, hi]` with a seeded bootstrap 95 % interval of the median, and the IQR column beside it; time, setup
@@ -338,32 +345,36 @@ clearance in m, smoothness unitless, lower is smoother) over solved runs. `check
 while planning (fcl, exact, none). **Bold** = best preset of its {group} (highest rates and clearance, lowest of the
 rest; ties all bold; smoothness within 1 counts as a tie; checks only among presets with the same checker; a preset
 that solved nothing is never bold; field evals and models describe the fluid planner's work and are not marked).
-'-' = no value.
+'-' = no value. Columns: docs/results.md.
 
 """
+SUMMARY_FILES: dict[str, str] = {
+    "problem": "summary.md", "query": "summary_by_query.md", "family": "summary_by_family.md"}
+"""The markdown summary each grouping writes into a result folder."""
+_SUMMARY_ROWS = {"problem": "family, problem", "query": "family, problem, query", "family": "family"}
 
 
-def write_report(dir: Path, fmt: str = "md", by_query: bool = False) -> str:
-    """Read DIR/runs.parquet, build the report table and render it in fmt; return the text.
+def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Sequence[str] = METRICS) -> str:
+    """Read DIR/runs.parquet, build the report table (grouped ``by``) and render it in fmt; return the text.
 
-    For md the text (with a short header explaining the columns) is also written to DIR/summary.md, or to
-    DIR/summary_by_query.md with by_query so the per-query view does not replace the main summary.
+    ``metrics`` picks the metric columns of md and LaTeX (narrow tables). For md the full table (every metric,
+    with a short header explaining the columns) is also written to DIR/SUMMARY_FILES[by], so that the per-query and
+    per-family views do not replace the main summary.md.
     """
     dir = Path(dir)
     path = dir / "runs.parquet"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no run table (run a suite first)")
-    table = report_table(pd.read_parquet(path), by_query=by_query)
+    table = report_table(pd.read_parquet(path), by=by)
     if fmt == "md":
-        return write_summary(dir, table, by_query)
-    return render(table, fmt)
+        full = write_summary(dir, table, by)
+        return full if tuple(metrics) == METRICS else render(table, "md", metrics=metrics)
+    return render(table, fmt, metrics=metrics)
 
 
-def write_summary(dir: Path, table: pd.DataFrame, by_query: bool = False) -> str:
-    """Render a report table as markdown into DIR/summary.md (DIR/summary_by_query.md); return the table text."""
+def write_summary(dir: Path, table: pd.DataFrame, by: str = "problem") -> str:
+    """Render a report table as markdown into DIR/SUMMARY_FILES[by]; return the table text."""
     text = render(table, "md")
-    header = SUMMARY_HEADER.format(per_query=" (and query)" if by_query else "",
-                                   group="query" if by_query else "problem")
-    name = "summary_by_query.md" if by_query else "summary.md"
-    (Path(dir) / name).write_text(header + text + "\n", encoding="utf-8")
+    header = SUMMARY_HEADER.format(rows=_SUMMARY_ROWS[by], group=GROUPINGS[by][-1])
+    (Path(dir) / SUMMARY_FILES[by]).write_text(header + text + "\n", encoding="utf-8")
     return text

@@ -153,7 +153,7 @@ def test_report_table_rates_and_medians(runs):
 
 
 def test_report_table_by_query(runs):
-    t = R.report_table(runs, by_query=True)
+    t = R.report_table(runs, by="query")
     assert list(t.columns[:5]) == ["family", "problem", "query", "preset", "runs"]
     assert list(zip(t["query"], t["preset"])) == [("q1", "fast"), ("q1", "slow"), ("q2", "fast"), ("q2", "slow")]
     q2_fast = t.iloc[2]
@@ -243,7 +243,7 @@ def test_render_md_missing_values(runs):
 
 
 def test_render_latex(runs):
-    tex = R.render(R.report_table(runs, by_query=True), "latex")
+    tex = R.render(R.report_table(runs, by="query"), "latex")
     assert tex.startswith(r"\begin{tabular}{llll")
     assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex and tex.rstrip().endswith(
         r"\end{tabular}")
@@ -281,6 +281,43 @@ def test_render_bad_format(runs):
         R.render(R.report_table(runs), "md", metrics=("bogus",))
 
 
+def test_report_table_by_family_pools_the_problems_of_a_family(runs):
+    other = to_frame([_row("fast", "q1", i, i < 2, problem="p2") for i in range(4)])
+    both = pd.concat([runs, other], ignore_index=True)
+    t = R.report_table(both, by="family")
+    assert list(t.columns[:3]) == ["family", "preset", "runs"] and "problem" not in t.columns
+    fast = t[t["preset"] == "fast"].iloc[0]
+    assert fast["runs"] == 11 + 4 and fast["success_rate"] == pytest.approx((11 + 2) / 15)
+    by_problem = R.report_table(both)
+    assert sorted(by_problem[by_problem["preset"] == "fast"]["problem"]) == ["p1", "p2"]
+    md = R.render(t, "md")
+    assert "| family" in md.splitlines()[0] and "problem" not in md.splitlines()[0]
+    assert "**0.87**" in md  # fast's pooled 13/15 beats slow's 7/11, compared within the family
+    with pytest.raises(ValueError, match="unknown grouping 'preset'"):
+        R.report_table(both, by="preset")
+
+
+def test_query_key_includes_its_problem(runs):
+    """The same query name in two problems is two rows, not one pooled row."""
+    other = to_frame([_row("fast", "q1", i, False, problem="p2") for i in range(3)])
+    t = R.report_table(pd.concat([runs, other], ignore_index=True), by="query")
+    q1_fast = t[(t["query"] == "q1") & (t["preset"] == "fast")]
+    assert sorted(q1_fast["problem"]) == ["p1", "p2"]
+    assert list(q1_fast.sort_values("problem")["success_rate"]) == [1.0, 0.0]
+
+
+def test_write_report_metrics_narrow_the_text_not_the_summary(tmp_path, runs):
+    runs.to_parquet(tmp_path / "runs.parquet", index=False)
+    narrow = R.write_report(tmp_path, metrics=("time_s",))
+    header = narrow.splitlines()[0]
+    assert "time (ms)" in header and "path length" not in header
+    assert "path length (rad)" in (tmp_path / "summary.md").read_text(encoding="utf-8")
+    tex = R.write_report(tmp_path, fmt="latex", metrics=("path_length",))
+    assert "path length" in tex and "time (ms)" not in tex
+    R.write_report(tmp_path, by="family")
+    assert (tmp_path / "summary_by_family.md").read_text(encoding="utf-8").startswith("# fluidbench report")
+
+
 def test_render_subset_of_metrics(runs):
     md = R.render(R.report_table(runs), "md", metrics=("time_s", "path_length"), iqr=False)
     header = md.splitlines()[0]
@@ -294,7 +331,7 @@ def test_write_report(tmp_path, runs):
     summary = (tmp_path / "summary.md").read_text(encoding="utf-8")
     assert summary.startswith("# fluidbench report")
     assert text in summary and "**1.00**" in text
-    by_q = R.write_report(tmp_path, by_query=True)
+    by_q = R.write_report(tmp_path, by="query")
     assert "q2" in by_q and (tmp_path / "summary_by_query.md").is_file()
     assert (tmp_path / "summary.md").read_text(encoding="utf-8") == summary  # not overwritten
     tex = R.write_report(tmp_path, fmt="latex")
