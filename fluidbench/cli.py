@@ -1,4 +1,4 @@
-"""The `fluidbench` command: a thin argparse layer over the library (DESIGN §9).
+"""The `fluidbench` command: a thin argparse layer over the library (every subcommand and flag: docs/cli.md).
 
 Exit status: 0 success, 2 bad input (one line on stderr naming file, field and reason), 1 anything else.
 """
@@ -15,6 +15,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from fluidbench import __version__
 from fluidbench.bench import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
 from fluidbench.bench import SPEED_PROBLEM
 from fluidbench.errors import InputError
@@ -22,7 +23,7 @@ from fluidbench.harness import Job, SuiteConfig, evaluate, solve_timed
 from fluidbench.problem import Problem, load_problems
 from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.export import export_results
-from fluidbench.report import render, report_table, write_report, write_summary
+from fluidbench.report import GROUPINGS, METRICS, render, report_table, write_report, write_summary
 from fluidbench.results import to_frame
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
@@ -104,9 +105,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         bar.close()
         executor.close()
     out = Path(args.out)
-    table = report_table(runs)
-    write_summary(out, table)
-    print(render(table, "md", metrics=SUMMARY_METRICS, iqr=False))
+    write_summary(out, report_table(runs))
+    print(render(report_table(runs, by="query"), "md", metrics=SUMMARY_METRICS, iqr=False))
     print(f"\n{len(runs)} runs in {out}/ (runs.parquet, runs.csv, paths.parquet, runs.jsonl, summary.md, meta.json)")
     return 0
 
@@ -114,7 +114,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_plan(args: argparse.Namespace) -> int:
     """fluidbench plan: one query with one preset, printed (and optionally plotted)."""
     problem: Problem = load_problems([args.problem])[0]
-    preset = resolve_presets([args.planner])[0]
+    names = _names(args.planner, "--planner")
+    if len(names) != 1:
+        raise InputError("command line", "--planner", f"plan runs one preset, got {len(names)}: {args.planner!r}")
+    preset = resolve_presets(names)[0]
     query = problem.query(args.query) if args.query else problem.queries[0]
     config = SuiteConfig(runs=1, budget_s=args.budget, seed=args.seed, suite="plan")
     planner = preset.build()
@@ -143,23 +146,47 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    """fluidbench list: presets and problems."""
+    """fluidbench list: presets, and problems grouped by family (--problems: one line per problem)."""
     print("presets (planners/*.toml):")
     for name, path in available_presets().items():
         preset = load_preset(path)
         kind = "anytime" if preset.anytime else "first solution"
-        print(f"  {name:14s} {preset.algorithm:38s} {kind}")
-    print("problems:")
+        print(f"  {name:16s} {preset.algorithm:32s} {kind:15s} checker={preset.checker}")
     root = Path("problems") if Path("problems").is_dir() else PROJECT_ROOT / "problems"
-    for problem in load_problems([root]):
-        print(f"  {problem.name:20s} family={problem.family:10s} queries={len(problem.queries):<4d} "
-              f"obstacles={len(problem.obstacles)}  {problem.source}")
+    problems = load_problems([root])
+    if args.problems:
+        print("problems:")
+        for problem in problems:
+            print(f"  {problem.name:20s} family={problem.family:10s} queries={len(problem.queries):<4d} "
+                  f"obstacles={len(problem.obstacles)}  {problem.source}")
+        return 0
+    print(f"problems ({root}/, by family; `fluidbench list --problems` lists each):")
+    for family, members in group_by_family(problems).items():
+        queries = sum(len(p.queries) for p in members)
+        folders = sorted({str(Path(p.source).parent) for p in members if p.source})
+        shown = ", ".join(p.name for p in members[:3]) + (", ..." if len(members) > 3 else "")
+        print(f"  {family or '(none)':10s} {len(members):4d} problems {queries:5d} queries  {', '.join(folders)}  "
+              f"({shown})")
     return 0
 
 
+def group_by_family(problems: Sequence[Problem]) -> dict[str, list[Problem]]:
+    """Problems by family, families in order of first appearance."""
+    groups: dict[str, list[Problem]] = {}
+    for problem in problems:
+        groups.setdefault(problem.family, []).append(problem)
+    return groups
+
+
 def cmd_report(args: argparse.Namespace) -> int:
-    """fluidbench report DIR: result tables with intervals (md also into DIR/summary.md)."""
-    print(write_report(_result_dir(args.dir), args.format, by_query=args.by_query))
+    """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md)."""
+    metrics = METRICS
+    if args.metrics is not None:
+        metrics = tuple(_names(args.metrics, "--metrics"))
+        unknown = [m for m in metrics if m not in METRICS]
+        if unknown:
+            raise InputError("command line", "--metrics", f"unknown metric {unknown[0]!r} (known: {', '.join(METRICS)})")
+    print(write_report(_result_dir(args.dir), args.format, by=args.by, metrics=metrics))
     return 0
 
 
@@ -282,11 +309,14 @@ def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (every subcommand has --help)."""
     parser = argparse.ArgumentParser(prog="fluidbench", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"fluidbench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a benchmark suite (default: the default suite)")
     run.add_argument("--problems", nargs="+", metavar="FILE_OR_DIR", help="problem files or folders")
-    run.add_argument("--planners", metavar="a,b,...", help="comma-separated preset names (default: all)")
+    run.add_argument("--planners", "--planner", dest="planners", metavar="a,b,...",
+                     help="comma-separated preset names or NAME@RES variants (default: every preset and the default "
+                          "variants; docs/planners.md)")
     run.add_argument("--runs", type=int, default=10, help="runs per query and preset (default 10)")
     run.add_argument("--budget", type=float, default=1.0, help="time budget per solve, seconds (default 1)")
     run.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
@@ -312,7 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     plan = sub.add_parser("plan", help="plan one query with one preset")
     plan.add_argument("problem", help="problem file")
-    plan.add_argument("--planner", required=True, help="preset name")
+    plan.add_argument("--planner", "--planners", dest="planner", required=True, metavar="NAME",
+                      help="one preset name or NAME@RES variant (docs/planners.md)")
     plan.add_argument("--query", help="query name (default: the first)")
     plan.add_argument("--budget", type=float, default=1.0, help="seconds (default 1)")
     plan.add_argument("--seed", type=int, default=1, help="seed (default 1)")
@@ -332,14 +363,17 @@ def build_parser() -> argparse.ArgumentParser:
                           help="reference planner (RRTConnect) budget per query for the solvable label, s")
     generate.set_defaults(func=cmd_problems_generate)
 
-    lst = sub.add_parser("list", help="list planner presets and problems")
+    lst = sub.add_parser("list", help="list planner presets and problems (grouped by family)")
+    lst.add_argument("--problems", action="store_true", help="one line per problem instead of one per family")
     lst.set_defaults(func=cmd_list)
 
     report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
     report.add_argument("dir", help="a folder written by `fluidbench run`")
     report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
-    report.add_argument("--by", choices=("query",), help="`--by query`: one row per query")
-    report.add_argument("--by-query", action="store_true", help=argparse.SUPPRESS)
+    report.add_argument("--by", choices=tuple(GROUPINGS), default="problem",
+                        help="one row per family, problem (default) or query, and preset")
+    report.add_argument("--metrics", metavar="a,b,...",
+                        help=f"metric columns to show, comma-separated (default all: {','.join(METRICS)})")
     report.set_defaults(func=cmd_report)
 
     bench = sub.add_parser("bench", help="speed ratios: fluid vs the strongest OMPL configurations, interleaved")
@@ -400,8 +434,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
     args = build_parser().parse_args(argv)
-    if getattr(args, "by", None) == "query":
-        args.by_query = True
     try:
         return args.func(args)
     except InputError as error:

@@ -1,0 +1,90 @@
+"""The `fluidbench` command's behaviour beyond bad input (tests/test_cli_errors.py): version, list, both spellings
+of the preset flag, report groupings and metrics, the printed run summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from fluidbench import __version__
+from fluidbench.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "problems" / "paper_walls.toml"
+
+
+def _quick_run(out: Path, *extra: str) -> list[str]:
+    return ["run", "--problems", str(PAPER), "--runs", "1", "--budget", "0.5", "--executor", "inline",
+            "--out", str(out), *extra]
+
+
+@pytest.fixture(scope="module")
+def result_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("cli") / "res"
+    assert main(_quick_run(out, "--planner", "rrtconnect,fluid_paper")) == 0
+    return out
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out == f"fluidbench {__version__}\n"
+
+
+def test_list_groups_problems_by_family(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    problems = out[out.index(next(line for line in out if line.startswith("problems"))) + 1:]
+    families = {line.split()[0]: int(line.split()[1]) for line in problems}
+    assert families["paper"] == 3 and families["walls"] == 50 and len(problems) == len(families) < 10
+    assert main(["list", "--problems"]) == 0
+    assert sum("family=walls" in line for line in capsys.readouterr().out.splitlines()) == 50
+
+
+def test_run_takes_planner_and_keeps_summary_per_problem(result_dir):
+    runs = pd.read_parquet(result_dir / "runs.parquet")
+    assert sorted(runs["preset"].unique()) == ["fluid_paper", "rrtconnect"]
+    assert set(runs["query"]) == {"paper", "alt_goal"}
+    # the per-query view is printed (next test); summary.md keeps one row per problem and preset
+    summary = (result_dir / "summary.md").read_text(encoding="utf-8")
+    assert "| query" not in summary
+
+
+def test_run_summary_is_per_query(tmp_path, capsys):
+    assert main(_quick_run(tmp_path / "r", "--planners", "rrtconnect")) == 0
+    out = capsys.readouterr().out
+    header = out.splitlines()[0]
+    assert "query" in header
+    rows = [line for line in out.splitlines() if line.startswith("| paper")]
+    assert {row.split("|")[3].strip() for row in rows} == {"paper", "alt_goal"}
+
+
+def test_plan_takes_planners_too(capsys):
+    assert main(["plan", str(PAPER), "--planners", "rrtconnect", "--query", "paper"]) == 0
+    assert "paper_walls / paper / rrtconnect" in capsys.readouterr().out
+
+
+def test_plan_refuses_two_presets(capsys):
+    assert main(["plan", str(PAPER), "--planner", "rrtconnect,prm"]) == 2
+    err = capsys.readouterr().err
+    assert err == "fluidbench: command line: --planner: plan runs one preset, got 2: 'rrtconnect,prm'\n"
+
+
+@pytest.mark.parametrize("by, keys", [("family", ["family", "preset"]),
+                                      ("problem", ["family", "problem", "preset"]),
+                                      ("query", ["family", "problem", "query", "preset"])])
+def test_report_by(result_dir, capsys, by, keys):
+    assert main(["report", str(result_dir), "--by", by, "--format", "csv"]) == 0
+    header = capsys.readouterr().out.splitlines()[0].split(",")
+    assert header[:len(keys) + 1] == [*keys, "runs"]
+
+
+def test_report_metrics_narrow_the_table(result_dir, capsys):
+    assert main(["report", str(result_dir), "--metrics", "time_s,path_length"]) == 0
+    header = capsys.readouterr().out.splitlines()[0]
+    assert "time (ms)" in header and "path length (rad)" in header and "checks" not in header
+    assert main(["report", str(result_dir), "--metrics", "speed"]) == 2
+    assert "--metrics: unknown metric 'speed' (known: time_s," in capsys.readouterr().err
