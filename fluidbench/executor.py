@@ -1,6 +1,6 @@
 """Where runs execute: each run in a fresh forked worker process, sequentially, on ``--jobs N`` or on a Dask cluster.
 
-Isolation (DESIGN §7). A *worker server* is a Python process started with ``subprocess.Popen`` (so it can be started
+Isolation (docs/design.md). A *worker server* is a Python process started with ``subprocess.Popen`` (so it can be started
 from anywhere, including a daemonic Dask worker, where multiprocessing may not have children) with BLAS, OpenMP and
 numba pinned to one thread and PYTHONHASHSEED fixed, set in its environment before anything is imported. It imports
 the heavy modules once (numpy, FCL, OMPL, every fluidbench module) and loads the fluid planner's compiled numba kernels,

@@ -2,7 +2,7 @@
 
 The harness, never the planner, measures: time_s (perf_counter around solve), cpu_s (process time), setup_s (the
 preset's per-problem setup, timed in the process that solves), checks (the shared Scene's counter during solve), then
-re-checks every returned path at resolution_rad / strict_factor (recheck_s; :func:`recheck`), computes the DESIGN §6
+re-checks every returned path at resolution_rad / strict_factor (recheck_s; :func:`recheck`), computes the path
 metrics with metrics.path_metrics, and applies the same OMPL PathSimplifier stage to every solved path (simplify_s).
 
 One run = :func:`execute`: seed OMPL's RNG with the run's seed (run i of a preset uses ``seed + i``), build the preset's

@@ -1,4 +1,4 @@
-"""Path metrics, one implementation for every planner (DESIGN §6): C-space and end-effector length, smoothness,
+"""Path metrics, one implementation for every planner (docs/results.md): C-space and end-effector length, smoothness,
 clearance, and the fixed-arc-length resampling they are measured on.
 
 Paths are (n, dof) arrays of absolute link angles, rad. Continuous joints: pass ``wrap`` (per-joint flags, as
@@ -156,7 +156,7 @@ def states_clearance_min(scene: Scene, states: np.ndarray) -> float:
 
 
 def path_metrics(problem: Problem, path: np.ndarray, step: float = DEFAULT_STEP_RAD) -> dict[str, float | int]:
-    """The DESIGN §6 path metrics of one path of a problem (wrapped joints as ``problem.bounds.wrap``).
+    """The docs/results.md path metrics of one path of a problem (wrapped joints as ``problem.bounds.wrap``).
 
     path_length (rad, on the waypoints), ee_path_length (m, resampled), smoothness (resampled),
     smoothness_raw (waypoints, as OMPL reports it), clearance_min (m, resampled), waypoints (count).

@@ -1,11 +1,11 @@
-"""OmplPlanner: any ompl.geometric planner, by name, behind the fluidbench Planner contract (DESIGN §3).
+"""OmplPlanner: any ompl.geometric planner, by name, behind the fluidbench Planner contract (docs/planners.md).
 
 Every run gets a fresh og planner on the problem's shared SpaceInformation (:mod:`fluidbench.ompl_space`: validity =
 ``problem.scene.is_valid`` or, with ``checker="exact"``, the compiled exact checker; motion checks at
 ``resolution_rad``, default ``problem.resolution_rad``, "ompl" for OMPL's default) and an explicit path-length
 objective.
 
-Anytime or not (DESIGN §3, the preset's ``anytime``):
+Anytime or not (docs/planners.md, the preset's ``anytime``):
 - ``anytime=False`` (feasibility): the objective's cost threshold is +inf, so any solution satisfies it, and the
   termination condition also fires on the first exact solution in the problem definition. That is how OMPL
   itself runs og.PRM without an objective. (With an explicit objective and OMPL's default threshold 0, og.PRM

@@ -3,7 +3,7 @@
 Owns the one place where a Problem becomes an ``ompl.base.SpaceInformation`` (so every OMPL planner, and the harness's
 simplification stage, sees the same space, validity checker and motion resolution).
 
-State space (DESIGN §4):
+State space (docs/problems.md):
 - no continuous joint: ``RealVectorStateSpace(dof)`` with the problem's bounds; OMPL's distance is the Euclidean norm
   in radians, the same as :func:`fluidbench.metrics.path_length`.
 - any continuous joint (``bounds.wrap``): a compound with one subspace per joint, ``SO2StateSpace`` for a wrapped
@@ -371,7 +371,7 @@ def simplify_path(
     shortcuts from an OMPL RNG seeded when it is created: pass ``seed`` (>= 1) to re-seed OMPL's seed generator
     first (the same seed and path then give the same result whenever the loop converges within time_s).
     Motion checks use the problem's resolution and count in ``problem.scene.checks``. B-spline smoothing can
-    leave sub-resolution penetrations (DESIGN §10): re-check the result.
+    leave sub-resolution penetrations (docs/design.md): re-check the result.
     """
     p = np.asarray(path, dtype=float)
     if len(p) < 3:

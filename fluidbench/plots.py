@@ -1,4 +1,4 @@
-"""Figures of a result set (DESIGN §9 `fluidbench plot DIR`): metrics, rates, anytime curves, arm frames, C-space.
+"""Figures of a result set (docs/cli.md `fluidbench plot DIR`): metrics, rates, anytime curves, arm frames, C-space.
 
 Every function writes PNG and PDF (``formats``) with deterministic names and returns the files it wrote:
 

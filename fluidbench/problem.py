@@ -1,6 +1,6 @@
 """Problems: an arm, its obstacles (one shared Scene), joint bounds and queries; TOML loading and validation.
 
-The TOML schema is DESIGN §4. Every bad input raises `ProblemError`, whose one-line message is
+The TOML schema is docs/problems.md. Every bad input raises `ProblemError`, whose one-line message is
 "FILE: FIELD: REASON", FIELD being a dotted path such as `obstacles[1].normal` or `queries[0].start[2]`.
 Angles are radians (absolute link angles from +x), lengths metres.
 """
@@ -21,7 +21,7 @@ from fluidbench.errors import InputError
 from fluidbench.scene import Box, Obstacle, Scene, Wall
 
 DEFAULT_RESOLUTION_RAD = 0.01
-"""Default motion-check resolution, rad (DESIGN §4)."""
+"""Default motion-check resolution, rad (docs/problems.md)."""
 DEFAULT_WIDTH = 0.04
 """Default link width, m."""
 MAX_RANDOM_QUERIES = 10_000
@@ -390,7 +390,7 @@ def parse_problem(data: Mapping[str, Any], source: str | Path = "<problem>", fam
 
 
 def load_problem(path: str | Path) -> Problem:
-    """Load and validate one problem file (TOML, DESIGN §4); ProblemError on any bad input."""
+    """Load and validate one problem file (TOML, docs/problems.md); ProblemError on any bad input."""
     path = Path(path)
     if not path.exists():
         raise ProblemError(path, "file", "no such file")

@@ -1,4 +1,4 @@
-"""Reports over a run table (DESIGN §8, issue 5): rates with Wilson intervals, medians with bootstrap intervals.
+"""Reports over a run table (docs/results.md, issue 5): rates with Wilson intervals, medians with bootstrap intervals.
 
 ``report_table`` turns the one-row-per-run table (fluidbench.results) into a tidy summary, one row per
 (family[, problem[, query]], preset) (``by``: GROUPINGS); ``best_marks`` finds the best preset per column; ``render`` prints it as

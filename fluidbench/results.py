@@ -20,7 +20,7 @@ COLUMNS: tuple[str, ...] = (
     "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
     "smoothness_simplified", "valid_simplified", "clearance_min", "checks", "waypoints", "resolution_rad",
     "checker", "field_evals", "models",
-    # extensions beyond DESIGN §8
+    # beyond the original run schema (all documented in docs/results.md)
     "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
 )
 PATH_KEYS = ("suite", "problem", "query", "preset", "run")

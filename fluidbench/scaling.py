@@ -13,7 +13,7 @@ computational cost of the algorithm is proportional to the number of obstacles".
   columns, and the paper's ellipsoid model applies (its acos argument stays in [-1, 1]).
   Query: start (-1.2, 0.6, -1.0) rad, goal (1.0, -0.8, 1.1) rad (tip 2.11 m and 1.97 m from the base). Not
   goal = -start: start, goal and wall 0's model centre (0, 0, 0) on one line put the flow on the front stagnation
-  point (the paper's own query has the same degeneracy, DESIGN §5), which fluid_paper does not survive at any N.
+  point (the paper's own query has the same degeneracy, docs/design.md), which fluid_paper does not survive at any N.
   Walls rather than boxes: a box's model is synthesised on a C-space grid (~8 s per box), 64 boxes would cost
   ~8 min of setup per run.
 - The suite: every scene x presets (default fluid, fluid_paper, rrtconnect) x ``runs``, run by the harness
@@ -107,7 +107,7 @@ def scaling_walls(count: int, scene_seed: int = 1) -> list[tuple[float, float]]:
 
 
 def scaling_problem(count: int, scene_seed: int = 1) -> dict[str, Any]:
-    """The problem table (TOML contents, DESIGN §4 schema) of the scene with `count` walls."""
+    """The problem table (TOML contents, docs/problems.md schema) of the scene with `count` walls."""
     walls = scaling_walls(count, scene_seed)
     return {
         "name": NAME.format(count),

@@ -1,5 +1,5 @@
 """Bad input through `fluidbench run`: one line on stderr naming the file, the field and the reason, exit status 2, no
-traceback, nothing run and no output folder (DESIGN §4, §9). Problems: the tests/bad_problems corpus (expected messages
+traceback, nothing run and no output folder (docs/problems.md, docs/cli.md). Problems: the tests/bad_problems corpus (expected messages
 from tests/test_problem.py); presets: the tests/bad_presets corpus; plus bad command-line values."""
 
 from __future__ import annotations

@@ -66,7 +66,7 @@ def test_preset_solves_the_paper_query(paper_results, name: str) -> None:
         assert PAPER.bounds.contains(path.min(axis=0)) and PAPER.bounds.contains(path.max(axis=0))
         # valid at the resolution OMPL planned with (Euclidean spacing there, max-norm here)
         assert PAPER.scene.path_valid(path, PAPER.resolution_rad)
-        # a 10x stricter re-check may find sub-resolution penetrations (DESIGN §10): counted, not asserted
+        # a 10x stricter re-check may find sub-resolution penetrations (docs/design.md): counted, not asserted
         strict_failures += not PAPER.scene.path_valid(path, PAPER.resolution_rad / STRICT_FACTOR)
         assert elapsed < BUDGET_S + 0.25
         assert result.first_solution_s is None or 0.0 < result.first_solution_s <= elapsed

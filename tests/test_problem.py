@@ -1,4 +1,4 @@
-"""Tests for fluidbench.problem: the shipped problem files, random queries, and a corpus of bad files (DESIGN §4)."""
+"""Tests for fluidbench.problem: the shipped problem files, random queries, and a corpus of bad files (docs/problems.md)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,142 @@
+"""The documentation in docs/ and README.md against the code: every column, flag, preset and problem field is
+documented, the worked example loads, plans and equals the copy in the text, and no link leaves the repository."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fluidbench.problem import load_problem
+from fluidbench.registry import available_presets
+from fluidbench.results import COLUMNS
+from fluidbench.scene import Box, Wall
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+EXAMPLE = DOCS / "examples" / "wall_and_box.toml"
+
+
+def _text(name: str) -> str:
+    return (DOCS / name).read_text(encoding="utf-8")
+
+
+def _table_names(text: str) -> set[str]:
+    """The `name` cells that start the rows of markdown tables."""
+    return set(re.findall(r"^\| `([^`]+)` \|", text, flags=re.MULTILINE))
+
+
+@pytest.mark.parametrize("column", COLUMNS)
+def test_every_run_column_is_documented(column):
+    assert column in _table_names(_text("results.md")), f"{column} has no row in docs/results.md"
+
+
+def test_results_doc_has_no_column_the_table_lacks():
+    documented = {name for name in _table_names(_text("results.md")) if "." not in name and "/" not in name}
+    files = {"runs.jsonl", "meta.json", "runs.parquet, runs.csv", "paths.parquet", "summary.md",
+             "summary_by_query.md", "figures/", "claims.md", "runs", "checker", "success", "valid"}
+    assert documented - set(COLUMNS) - files == set()
+
+
+def test_every_preset_is_documented():
+    names = _table_names(_text("planners.md"))
+    assert set(available_presets()) <= names
+
+
+def test_every_problem_field_is_documented():
+    from fluidbench import problem
+
+    names = _table_names(_text("problems.md"))
+    for fields in (problem._TOP_FIELDS, problem._ARM_FIELDS, problem._BOUNDS_FIELDS, problem._WALL_FIELDS,
+                   problem._BOX_FIELDS, problem._QUERY_FIELDS, problem._RANDOM_FIELDS):
+        for field in fields:
+            assert field in names or f"[{field}]" in names or f"[[{field}]]" in names, field
+
+
+def test_the_worked_example_loads_as_documented():
+    problem = load_problem(EXAMPLE)
+    assert problem.name == "docs-example" and problem.family == "examples" and problem.dof == 3
+    wall, box = problem.obstacles
+    assert isinstance(wall, Wall) and wall.offset == pytest.approx(2.2)
+    assert isinstance(box, Box) and box.size == (0.4, 0.6) and box.yaw == 0.2
+    names = [q.name for q in problem.queries]
+    assert names == ["up", "fold_left", "random-000", "random-001", "random-002", "random-003", "random-004"]
+    assert problem.query("up").solvable is True and problem.query("fold_left").solvable is None
+    # size is the FULL side length: a tip 0.15 m from the centre along the box's x axis is inside (half side 0.2 m),
+    # one at 0.25 m is outside (it would be inside if size were half lengths)
+    axis = np.array([np.cos(box.yaw), np.sin(box.yaw)])
+    assert not problem.scene.is_valid(_tip_at(np.array(box.center) + 0.15 * axis))
+    assert problem.scene.is_valid(_tip_at(np.array(box.center) + 0.25 * axis))
+
+
+def _tip_at(point: np.ndarray) -> np.ndarray:
+    """A configuration of the 1 m 3R arm with its tip at point: (phi - a, phi, phi + a), 1 + 2 cos a = |point|."""
+    phi = float(np.arctan2(point[1], point[0]))
+    a = float(np.arccos((np.hypot(*point) - 1.0) / 2.0))
+    return np.array([phi - a, phi, phi + a])
+
+
+def test_the_documented_toml_is_the_example_file():
+    text = _text("problems.md")
+    block = text.split("## A worked example", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
+    file_lines = [line for line in EXAMPLE.read_text(encoding="utf-8").splitlines() if not line.startswith("#")]
+    assert block.strip().splitlines() == file_lines
+    assert tomllib.loads(block)["name"] == "docs-example"
+
+
+def test_the_worked_example_plans(capsys):
+    from fluidbench.cli import main
+
+    assert main(["plan", str(EXAMPLE), "--planner", "rrtconnect", "--budget", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "docs-example / up / rrtconnect" in out and "EXACT_SOLUTION" in out
+
+
+def _links(path: Path) -> list[str]:
+    return re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("doc", ["README.md", *sorted(f"docs/{p.name}" for p in DOCS.glob("*.md"))])
+def test_links_stay_in_the_repository(doc):
+    path = ROOT / doc
+    text = path.read_text(encoding="utf-8")
+    assert "../shared" not in text and "DESIGN.md" not in text
+    for link in _links(path):
+        if re.match(r"[a-z]+://", link):
+            continue
+        target = (path.parent / link).resolve()
+        assert target.is_relative_to(ROOT) and target.exists(), f"{doc}: broken link {link}"
+
+
+def _subcommands(parser) -> dict[str, object]:
+    """'run' -> its parser, 'problems generate' -> its parser, ... for every leaf subcommand."""
+    import argparse
+
+    out: dict[str, object] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                nested = _subcommands(sub)
+                out.update({f"{name} {k}": v for k, v in nested.items()} if nested else {name: sub})
+    return out
+
+
+def test_every_subcommand_and_flag_is_in_the_cli_doc():
+    from fluidbench.cli import build_parser
+
+    text = _text("cli.md")
+    sections = {m.group(1): m.end() for m in re.finditer(r"^## `fluidbench ([a-z ]+)`$", text, flags=re.MULTILINE)}
+    commands = _subcommands(build_parser())
+    assert set(commands) <= set(sections), set(commands) - set(sections)
+    ends = sorted(sections.values()) + [len(text)]
+    for name, sub in commands.items():
+        start = sections[name]
+        section = text[start:next(e for e in ends if e > start)]
+        for action in sub._actions:
+            if action.dest == "help":
+                continue
+            for flag in action.option_strings or [action.dest.upper()]:
+                assert f"`{flag}" in section, f"fluidbench {name}: {flag} is not in its section of docs/cli.md"
