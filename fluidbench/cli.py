@@ -291,11 +291,10 @@ def cmd_problems_generate(args: argparse.Namespace) -> int:
 
 
 def _result_dir(text: str) -> Path:
-    """A result folder written by `fluidbench run` (bad input if it has no runs.parquet)."""
-    path = Path(text)
-    if not (path / "runs.parquet").is_file():
-        raise InputError(path, "DIR", "not a result folder (no runs.parquet; run `fluidbench run --out DIR` first)")
-    return path
+    """A finished result folder written by `fluidbench run` (bad input otherwise; an interrupted one says so)."""
+    from fluidbench.store import finished_result_dir
+
+    return finished_result_dir(text)
 
 
 def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:

@@ -240,6 +240,28 @@ class RunStore:
         return runs, paths
 
 
+def finished_result_dir(directory: str | Path) -> Path:
+    """A result folder whose suite has finished (it has runs.parquet); InputError (exit 2) otherwise.
+
+    An interrupted folder (runs.jsonl but no runs.parquet) is named as such, with the command that completes it.
+    """
+    directory = Path(directory)
+    if (directory / "runs.parquet").is_file():
+        return directory
+    if (directory / RUNS).is_file():
+        rows, _ = read_rows(directory / RUNS)
+        command = None
+        try:
+            command = json.loads((directory / META).read_text(encoding="utf-8")).get("command")
+        except (OSError, ValueError, AttributeError):
+            pass
+        how = (f"`{command} --resume`" if isinstance(command, str) and command.startswith("fluidbench ")
+               else f"`fluidbench run ... --out {directory} --resume` (Python: resume=True)")
+        raise InputError(directory, "DIR", f"interrupted: {len(rows)} runs stored, no final table; run {how} to "
+                                           "complete it")
+    raise InputError(directory, "DIR", "not a result folder (no runs.parquet; run `fluidbench run --out DIR` first)")
+
+
 def _fsync_dir(directory: Path) -> None:
     try:
         fd = os.open(directory, os.O_RDONLY)
@@ -292,4 +314,5 @@ def _clean(value: Any) -> Any:
     return value
 
 
-__all__ = ["RunStore", "RUNS", "META", "KEY_COLUMNS", "encode_row", "decode_row", "read_rows", "merged_files"]
+__all__ = ["RunStore", "RUNS", "META", "KEY_COLUMNS", "encode_row", "decode_row", "read_rows", "merged_files",
+           "finished_result_dir"]

@@ -3,6 +3,7 @@ of the preset flag, report groupings and metrics, the printed run summary."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -88,3 +89,16 @@ def test_report_metrics_narrow_the_table(result_dir, capsys):
     assert "time (ms)" in header and "path length (rad)" in header and "checks" not in header
     assert main(["report", str(result_dir), "--metrics", "speed"]) == 2
     assert "--metrics: unknown metric 'speed' (known: time_s," in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["report"], ["plot"], ["claims"], ["export", "--arena-db", "x.db"]])
+def test_an_interrupted_folder_points_to_resume(tmp_path, capsys, command):
+    out = tmp_path / "cut"
+    assert main(_quick_run(out, "--planners", "rrtconnect")) == 0
+    (out / "runs.parquet").unlink()  # what a kill before the end leaves: runs.jsonl and meta.json
+    meta = json.loads((out / "meta.json").read_text())
+    capsys.readouterr()
+    assert main([command[0], str(out), *command[1:]]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"fluidbench: {out}: DIR: interrupted: 2 runs stored, no final table; run "
+                   f"`{meta['command']} --resume` to complete it\n")
