@@ -1,3 +1,139 @@
-"""fluidbench: the ACRA 2012 fluid S-space planner against OMPL's sampling planners on planar arms."""
+"""fluidbench: the ACRA 2012 fluid S-space planner against OMPL's sampling planners on planar arms.
+
+The Python API (the README's "Python API" section runs it). ``import fluidbench`` is light: OMPL, FCL, numba and
+pandas are imported by the functions that need them.
+
+- :func:`load_problem` / :func:`load_problems`: problem files (docs/problems.md) -> :class:`Problem` objects.
+- :func:`make_planner`: a preset by name (or ``NAME@RES``, or a path to a preset .toml) -> a fresh planner object with
+  ``setup(problem)`` and ``solve(query, budget_s, seed) -> PlanResult`` (docs/planners.md). (Not ``planner``:
+  that name is the submodule fluidbench.planner, the contract.)
+- :func:`run_suite`: problems x presets x queries x runs, timed, re-checked and graded like ``fluidbench run``
+  -> the run table as a DataFrame (docs/results.md); into a result folder with ``out``.
+- :func:`load_results`: the run table of a result folder.
+- :class:`Status`, :class:`PlanResult`: what a solve returns (a status prints as its name).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from fluidbench.planner import Planner, PlanResult, Status
+    from fluidbench.problem import Problem, Query
+    from fluidbench.registry import Preset
+
+__all__ = ["__version__", "load_problem", "load_problems", "make_planner", "run_suite", "load_results", "Status",
+           "PlanResult", "Problem", "Query"]
+
+_LAZY = {"Status": "fluidbench.planner", "PlanResult": "fluidbench.planner", "Problem": "fluidbench.problem",
+         "Query": "fluidbench.problem"}
+
+
+def __getattr__(name: str) -> Any:
+    """Status, PlanResult, Problem and Query, imported on first use."""
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'fluidbench' has no attribute {name!r}")
+
+
+def load_problem(path: str | Path) -> Problem:
+    """One problem file, validated (fluidbench.errors.InputError "FILE: FIELD: REASON" on bad input)."""
+    from fluidbench.problem import load_problem as load
+
+    return load(path)
+
+
+def load_problems(paths: str | Path | Sequence[str | Path]) -> list[Problem]:
+    """Problem files and folders (every *.toml below a folder, sorted); duplicate problem names are an error."""
+    from fluidbench.problem import load_problems as load
+
+    return load(paths)
+
+
+def make_planner(name: str) -> Planner:
+    """A fresh planner of the preset ``name``: a file stem of planners/, ``NAME@RES`` or a path to a .toml.
+
+    Call ``setup(problem)`` once per problem, then ``solve(query, budget_s, seed)`` per query. This runs in the
+    calling process; :func:`run_suite` adds the harness (a fresh process per run, seeds, strict re-check, metrics).
+    """
+    return _presets([name])[0].build()
+
+
+def _presets(planners: str | Sequence[str | Preset] | None) -> list[Preset]:
+    from fluidbench.errors import InputError
+    from fluidbench.registry import Preset, resolve_presets
+
+    if isinstance(planners, str):
+        planners = [n.strip() for n in planners.split(",")]
+    if planners is None:
+        return resolve_presets(None)
+    if not planners or not all(isinstance(p, Preset) or (isinstance(p, str) and p) for p in planners):
+        raise InputError("run_suite", "planners", f"expected preset names, got {planners!r}")
+    names = [p for p in planners if isinstance(p, str)]
+    by_name = iter(resolve_presets(names)) if names else iter(())
+    return [p if isinstance(p, Preset) else next(by_name) for p in planners]
+
+
+def run_suite(problems: Problem | str | Path | Sequence[Problem | str | Path],
+              planners: str | Sequence[str | Preset] | None = None, *, runs: int = 10, budget_s: float = 1.0,
+              seed: int = 1, suite: str = "default", out: str | Path | None = None, executor: str = "process",
+              jobs: int = 1, resume: bool = False, force: bool = False) -> pd.DataFrame:
+    """Run a suite and return its run table (one row per run; columns: docs/results.md).
+
+    problems: Problem objects, problem files or folders. planners: preset names (a list or "a,b"), Preset objects,
+    or None for every preset plus the default resolution variants. Run i uses seed ``seed + i``; ``budget_s``
+    seconds per solve. executor: "process" (each run in a fresh forked worker: isolation and reproducible OMPL
+    seeds; ``jobs`` at a time), "inline" (in this process) or "dask" (a local cluster of ``jobs`` workers).
+
+    out=None keeps everything in memory. With ``out`` the suite runs into that result folder exactly like
+    ``fluidbench run --out``: runs.jsonl as it goes, then runs.parquet, runs.csv, paths.parquet, meta.json and
+    summary.md; ``resume`` completes an interrupted suite there, ``force`` replaces what the folder holds.
+    """
+    from fluidbench.executor import make_executor
+    from fluidbench.harness import SuiteConfig, SuiteRun
+    from fluidbench.harness import run_suite as run_jobs
+    from fluidbench.problem import Problem as ProblemType
+    from fluidbench.problem import load_problems as load
+    from fluidbench.results import to_frame
+
+    items = [problems] if isinstance(problems, (ProblemType, str, Path)) else list(problems)
+    files = [p for p in items if not isinstance(p, ProblemType)]
+    loaded = iter(load(files)) if files else iter(())
+    chosen_problems = [p if isinstance(p, ProblemType) else next(loaded) for p in items]
+    presets = _presets(planners)
+    config = SuiteConfig(runs=runs, budget_s=budget_s, seed=seed, suite=suite)
+    prepared = None
+    if out is not None:
+        command = (f"fluidbench.run_suite(problems={[str(p.source or p.name) for p in chosen_problems]}, "
+                   f"planners={[p.name for p in presets]}, runs={runs}, budget_s={budget_s!r}, seed={seed}, "
+                   f"suite={suite!r}, out={str(out)!r})")
+        prepared = SuiteRun.prepare(Path(out), chosen_problems, presets, config, resume=resume, force=force,
+                                    command=command)
+    pool = make_executor(executor, jobs=jobs)
+    try:
+        if prepared is None:
+            return to_frame(run_jobs(chosen_problems, presets, config, executor=pool))
+        frame = prepared.execute(pool)
+    finally:
+        pool.close()
+    from fluidbench.report import report_table, write_summary
+
+    write_summary(Path(out), report_table(frame))
+    return frame
+
+
+def load_results(directory: str | Path) -> pd.DataFrame:
+    """The run table (runs.parquet) of a finished result folder; InputError for an interrupted or other folder."""
+    import pandas as pd
+
+    from fluidbench.store import finished_result_dir
+
+    return pd.read_parquet(finished_result_dir(directory) / "runs.parquet")

@@ -26,6 +26,14 @@ class Status(enum.IntEnum):
     ABORT = 8
     INFEASIBLE = 9
 
+    def __str__(self) -> str:
+        """The name (``EXACT_SOLUTION``), as in the ``status`` column, not the number."""
+        return self.name
+
+    def __format__(self, spec: str) -> str:
+        """f"{status}" is the name too; a numeric format spec (f"{status:d}") formats the number."""
+        return self.name if not spec else format(self.value, spec)
+
 
 @dataclass(frozen=True)
 class PlanResult:
@@ -49,6 +57,21 @@ class PlanResult:
     def solved(self) -> bool:
         """True only for an exact solution."""
         return self.status == Status.EXACT_SOLUTION
+
+    def __repr__(self) -> str:
+        """One readable line: the status by name, the path's shape instead of its numbers."""
+        path = "None" if self.path is None else "x".join(str(n) for n in np.shape(self.path)) + " waypoints"
+        parts = [f"status={self.status.name}", f"path={path}"]
+        if self.first_solution_s is not None:
+            parts.append(f"first_solution_s={self.first_solution_s:.4g}")
+        if self.progress:
+            parts.append(f"progress={len(self.progress)} samples")
+        if self.info:
+            parts.append("info={" + ", ".join(f"{k}: {v:g}" if isinstance(v, (int, float)) else f"{k}: {v!r}"
+                                              for k, v in self.info.items()) + "}")
+        if self.message:
+            parts.append(f"message={self.message!r}")
+        return f"PlanResult({', '.join(parts)})"
 
 
 class Planner(Protocol):
