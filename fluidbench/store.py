@@ -13,7 +13,10 @@ Resume (:meth:`RunStore.open` with resume=True) refuses, unless forced, when a p
 stored results and the new command use has changed (SHA-256 differs), or when a setting that changes results
 (budget, seed, strict re-check factor, simplification time, metric step) differs. Without resume, a folder that holds
 an unfinished suite is refused (so a forgotten ``--resume`` cannot discard results) unless forced; a finished one is
-replaced.
+replaced only by the same suite (same settings, problems, presets and files: a repeat) unless forced. When a suite
+replaces an old one, the old tables and every file derived from them (DERIVED: figures, summaries, claims, exported
+logs and databases) are deleted first, so nothing in the folder describes runs it no longer holds.
+An --out that cannot be written (a read-only file system, /proc) is refused before anything runs.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ import base64
 import json
 import math
 import os
+import shutil
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,6 +39,8 @@ from fluidbench.harness import KEY_COLUMNS, Key, Row, row_key
 RUNS = "runs.jsonl"
 META = "meta.json"
 OUTPUTS = ("runs.parquet", "runs.csv", "paths.parquet", "summary.md")
+DERIVED = ("figures", "summary*.md", "claims.*", "*.log", "*.db")
+"""Files (globs) in a result folder derived from its run table by report, plot, claims and export."""
 RESULT_SETTINGS = ("budget_s", "seed", "strict_factor", "simplify_time_s", "metric_step_rad", "recheck_band_m")
 """SuiteConfig fields a resumed suite must share with the stored one (they change the numbers)."""
 
@@ -148,6 +155,7 @@ class RunStore:
         runs, meta_path = directory / RUNS, directory / META
         if directory.exists() and not directory.is_dir():
             raise InputError(directory, "--out", "exists and is not a folder")
+        check_writable(directory)
         old_meta = None
         if meta_path.is_file():
             try:
@@ -167,6 +175,12 @@ class RunStore:
         if not resume and rows and not force and old_meta is None:
             raise InputError(directory, "--out", f"holds {len(rows)} stored runs without meta.json: pass --resume "
                              "--force to keep them, or --force to discard them")
+        if not resume and not force and old_meta is not None and old_meta.get("finished"):
+            change = _suite_change(old_meta, meta)
+            if change:
+                raise InputError(directory, "--out", f"holds a finished suite with other settings ({change}): use "
+                                 "another --out, or --force to replace it (its figures, summaries and exports are "
+                                 "deleted)")
         return cls(directory, rows, good, old_meta, resume)
 
     def keys(self) -> set[Key]:
@@ -188,6 +202,8 @@ class RunStore:
         else:
             for name in OUTPUTS:
                 (self.directory / name).unlink(missing_ok=True)
+            if self.old_meta is not None:  # a suite is replaced: what was derived from it goes too
+                remove_derived(self.directory)
             with open(self.path, "wb") as handle:
                 os.fsync(handle.fileno())
         self._handle = open(self.path, "ab", buffering=0)
@@ -238,6 +254,47 @@ class RunStore:
         runs, paths = to_frame(rows), paths_frame(rows)
         write_results(runs, self.directory, _clean(meta), paths)
         return runs, paths
+
+
+def check_writable(directory: Path) -> None:
+    """InputError unless ``directory`` exists as a writable folder or can be created (probed in its nearest existing
+    ancestor with a temporary folder that is removed at once: nothing is left behind)."""
+    ancestor = directory
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    try:
+        probe = tempfile.mkdtemp(prefix=".fluidbench-probe-", dir=ancestor)
+    except OSError as error:
+        raise InputError(directory, "--out", f"cannot write in {ancestor}: {error.strerror or error}") from None
+    os.rmdir(probe)
+
+
+def remove_derived(directory: Path) -> list[Path]:
+    """Delete the DERIVED files of a result folder; returns what was deleted."""
+    gone = sorted({path for pattern in DERIVED for path in Path(directory).glob(pattern)})
+    for path in gone:
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+    return gone
+
+
+def _suite_change(old: dict[str, Any], new: dict[str, Any]) -> str:
+    """What makes the new suite another one than the stored one ('' when it repeats it): a setting, the problem or
+    preset set, or a file's hash."""
+    old_set, new_set = old.get("settings", {}), new.get("settings", {})
+    for name in sorted(set(old_set) | set(new_set)):
+        if old_set.get(name) != new_set.get(name):
+            return f"{name} {old_set.get(name)!r} -> {new_set.get(name)!r}"
+    for kind in ("problems", "presets"):
+        was, now = sorted(old.get(kind, {})), sorted(new.get(kind, {}))
+        if was != now:
+            return f"{kind} {', '.join(was) or 'none'} -> {', '.join(now) or 'none'}"
+        for name in was:
+            if old[kind][name].get("sha256") != new[kind][name].get("sha256"):
+                return f"{kind[:-1]} {name!r} changed"
+    return ""
 
 
 def finished_result_dir(directory: str | Path) -> Path:
@@ -315,4 +372,4 @@ def _clean(value: Any) -> Any:
 
 
 __all__ = ["RunStore", "RUNS", "META", "KEY_COLUMNS", "encode_row", "decode_row", "read_rows", "merged_files",
-           "finished_result_dir"]
+           "finished_result_dir", "check_writable", "remove_derived", "DERIVED"]

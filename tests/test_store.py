@@ -132,6 +132,49 @@ def test_resume_refuses_changed_inputs_and_settings(tmp_path, capsys):
     assert len(_lines(out / RUNS)) == 3
 
 
+def test_a_finished_folder_is_replaced_only_by_the_same_suite_or_with_force(tmp_path, capsys):
+    preset = tmp_path / "straight.toml"
+    preset.write_text('impl = "tests.faulty_planners:Straight"\n', encoding="utf-8")
+    out = tmp_path / "out"
+    base = ["--problems", str(FREE), "--planners", str(preset), "--budget", "0.2", "--out", str(out),
+            "--executor", "inline", "--runs", "2"]
+    assert _run(base, capsys)[0] == 0
+    for name in ("figures/metrics.png", "arena.db", "bench.paper.log", "summary_by_query.md", "claims.md",
+                 "claims.csv", "notes.txt"):
+        (out / name).parent.mkdir(exist_ok=True)
+        (out / name).write_text("old")
+    before = (out / "runs.parquet").read_bytes()
+
+    code, err = _run([*base[:-1], "3"], capsys)  # other settings: refused, nothing touched
+    assert code == 2 and err == (f"fluidbench: {out}: --out: holds a finished suite with other settings (runs 2 -> "
+                                 "3): use another --out, or --force to replace it (its figures, summaries and "
+                                 "exports are deleted)\n")
+    assert (out / "runs.parquet").read_bytes() == before and (out / "figures" / "metrics.png").is_file()
+    code, err = _run([base[0], str(PAPER), *base[2:]], capsys)
+    assert code == 2 and "(problems free_space -> paper_walls)" in err
+
+    assert _run([*base[:-1], "3", "--force"], capsys)[0] == 0
+    assert len(pd.read_parquet(out / "runs.parquet")) == 3
+    left = sorted(p.name for p in out.iterdir())
+    assert left == ["meta.json", "notes.txt", "paths.parquet", "runs.csv", "runs.jsonl", "runs.parquet", "summary.md"]
+
+    (out / "figures").mkdir()
+    assert _run([*base[:-1], "3"], capsys)[0] == 0  # the same suite again: a repeat, replaced; stale figures go
+    assert not (out / "figures").exists()
+
+
+def test_an_unwritable_out_is_refused_before_anything_runs(tmp_path, capsys):
+    base = ["--problems", str(FREE), "--planners", "rrtconnect", "--runs", "1", "--executor", "inline"]
+    code, err = _run([*base, "--out", "/proc/fluidbench-out"], capsys)
+    assert code == 2 and err.startswith("fluidbench: /proc/fluidbench-out: --out: cannot write in /proc: ")
+    assert err.count("\n") == 1
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, err = _run([*base, "--out", str(blocker / "sub")], capsys)
+    assert code == 2 and f"--out: cannot write in {blocker}: Not a directory" in err
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]  # the probe left nothing behind
+
+
 def test_kill_minus_9_then_resume_runs_every_run_exactly_once(tmp_path, capsys):
     out = tmp_path / "out"
     args = ["run", "--problems", str(PAPER), "--planners", "rrtconnect", "--runs", "8", "--budget", "0.5",
