@@ -6,6 +6,7 @@ Exit status: 0 success, 2 bad input (one line on stderr naming file, field and r
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -27,6 +28,8 @@ from fluidbench.report import GROUPINGS, METRICS, render, report_table, write_re
 from fluidbench.results import to_frame
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
+BAD_PATH_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOENT, errno.ENOTDIR, errno.EISDIR})
+"""OSError numbers that mean a bad path given on the command line (exit 2); other OSErrors exit 1."""
 SUMMARY_METRICS = ("time_s", "path_length", "path_length_simplified", "smoothness")  # what `run` prints
 
 
@@ -234,7 +237,7 @@ def cmd_resolution(args: argparse.Namespace) -> int:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    """fluidbench paper: the paper's cases (figures + one table) into --out (default results/reference)."""
+    """fluidbench paper: the paper's cases (figures + one table) into --out (default results/paper)."""
     from fluidbench.paper import reproduce_paper
 
     out = reproduce_paper(Path(args.out), runs=args.runs, budget_s=args.budget, seed=args.seed,
@@ -248,8 +251,17 @@ def cmd_claims(args: argparse.Namespace) -> int:
     """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts."""
     from fluidbench.claims import write_claims
 
-    scaling = Path(args.scaling) if args.scaling else None
-    print(write_claims(_result_dir(args.dir), scaling=scaling, fmt=args.format))
+    result_dir = _result_dir(args.dir)
+    scaling = None
+    if args.scaling:
+        from fluidbench.store import finished_result_dir
+
+        try:
+            scaling = finished_result_dir(args.scaling)
+        except InputError as error:
+            raise InputError(error.file, "--scaling", f"{error.reason.replace('fluidbench run', 'fluidbench scaling')}") \
+                from None
+    print(write_claims(result_dir, scaling=scaling, fmt=args.format))
     return 0
 
 
@@ -302,7 +314,8 @@ def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:
     parser.add_argument("--runs", type=int, default=10, help=f"runs per {unit} and planner (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
     parser.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
-    parser.add_argument("--force", action="store_true", help="replace an unfinished study in --out")
+    parser.add_argument("--force", action="store_true", help="replace a study in --out (unfinished, or finished "
+                                                              "with other settings)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -324,8 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="complete the suite stored in --out (after a kill): only missing runs are run")
     run.add_argument("--force", action="store_true",
-                     help="with --resume: mix results although inputs or settings changed; without: discard an "
-                          "unfinished suite in --out")
+                     help="with --resume: mix results although inputs or settings changed; without: replace an "
+                          "unfinished suite in --out, or a finished one with other settings (deleting its figures, "
+                          "summaries and exports)")
     run.add_argument("--jobs", type=int, default=1, metavar="N",
                      help="runs at a time (default 1: sequential, honest timings); with --executor dask and "
                           "no --scheduler: the local cluster's worker processes")
@@ -400,8 +414,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study_flags(resolution, "query, configuration")
     resolution.set_defaults(func=cmd_resolution)
 
-    paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table), default results/reference")
-    paper.add_argument("--out", default="results/reference", help="output folder (default results/reference)")
+    paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table) into results/paper")
+    paper.add_argument("--out", default="results/paper",
+                       help="output folder (default results/paper; the committed reference: --out results/reference)")
     _add_study_flags(paper, "case")
     paper.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
     paper.set_defaults(func=cmd_paper)
@@ -445,6 +460,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as error:  # a path that cannot be read or written: one line, bad input for a bad path
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"fluidbench: {where}{error.strerror or error}", file=sys.stderr)
+        return 2 if error.errno in BAD_PATH_ERRNOS else 1
 
 
 if __name__ == "__main__":

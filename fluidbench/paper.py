@@ -1,4 +1,5 @@
-"""The paper (ACRA 2012), reproduced: ``fluidbench paper`` -> results/reference/ (figures and one table).
+"""The paper (ACRA 2012), reproduced: ``fluidbench paper`` -> results/paper/ (figures and one table; the committed
+reference results are results/reference/, rewritten only by ``fluidbench paper --out results/reference``).
 
 The paper's cases, each planned by its method as published (``fluid_paper``), by the improved fluid planner
 (``fluid``) and by OMPL's RRT*, PRM, RRTConnect and BIT* (PAPER_PRESETS), through the benchmark harness (every
@@ -526,11 +527,11 @@ def _first_valid_paths(runs: pd.DataFrame, paths: pd.DataFrame, problem: str, qu
     return out
 
 
-def reproduce_paper(out_dir: str | Path = "results/reference", runs: int = 10, budget_s: float = 1.0, seed: int = 1,
+def reproduce_paper(out_dir: str | Path = "results/paper", runs: int = 10, budget_s: float = 1.0, seed: int = 1,
                     presets: Sequence[str] = PAPER_PRESETS, *, executor: Any = None, formats: Sequence[str] = FORMATS,
                     resume: bool = False, force: bool = False, keep_store: bool = False,
                     workspace_check: bool = True, n_boot: int = 2000) -> Path:
-    """Regenerate the paper's cases into out_dir (default results/reference) and return out_dir.
+    """Regenerate the paper's cases into out_dir (default results/paper) and return out_dir.
 
     runs per (case, preset), run i seeded seed + i, budget_s per solve (the anytime planners use all of it);
     presets: a subset of PAPER_PRESETS (or other preset names) for quick runs; executor: as for the harness

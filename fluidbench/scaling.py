@@ -155,11 +155,13 @@ def run_scaling(out_dir: str | Path, counts: Sequence[int] = SCALING_COUNTS, run
     from fluidbench.harness import SuiteConfig, SuiteRun
     from fluidbench.problem import load_problems
     from fluidbench.registry import resolve_presets
+    from fluidbench.store import check_writable
 
     counts = sorted({int(c) for c in counts})
     if not counts or counts[0] < 1:
         raise ValueError("counts must be integers >= 1")
     out = Path(out_dir)
+    check_writable(out)  # before the scene files are written into it
     files = write_scaling_problems(out, counts, scene_seed)
     problems = load_problems(files)
     chosen = resolve_presets(list(presets))

@@ -117,3 +117,40 @@ def test_as_a_real_process(tmp_path):
     assert done.returncode == 2
     assert done.stderr == f"fluidbench: {bad}: arm.links[1]: not a finite number (nan)\n"
     assert done.stdout == "" and not out.exists()
+
+
+def _one_line(capsys) -> str:
+    captured = capsys.readouterr()
+    err = captured.err
+    assert err.startswith("fluidbench: ") and err.count("\n") == 1 and "Traceback" not in err, err
+    return err[len("fluidbench: "):-1]
+
+
+def test_claims_with_a_missing_scaling_folder(capsys, tmp_path):
+    result = tmp_path / "res"
+    assert main(["run", "--problems", str(PAPER), "--planners", "rrtconnect", "--runs", "1", "--budget", "0.3",
+                 "--executor", "inline", "--out", str(result)]) == 0
+    capsys.readouterr()
+    assert main(["claims", str(result), "--scaling", str(tmp_path / "nowhere")]) == 2
+    assert _one_line(capsys) == (f"{tmp_path / 'nowhere'}: --scaling: not a result folder (no runs.parquet; run "
+                                 "`fluidbench scaling --out DIR` first)")
+    assert not (result / "claims.md").exists()
+
+
+def test_an_unwritable_plot_file_is_one_line(capsys):
+    assert main(["plan", str(PAPER), "--planner", "rrtconnect", "--plot", "/proc/fluidbench/plan.png"]) == 2
+    assert _one_line(capsys).startswith("/proc/fluidbench")
+
+
+@pytest.mark.parametrize("command", [["paper", "--out", "/proc/fluidbench-paper"],
+                                     ["scaling", "--out", "/proc/fluidbench-scaling"]])
+def test_studies_refuse_an_unwritable_out(capsys, command):
+    assert main([*command, "--runs", "1"]) == 2
+    assert _one_line(capsys).startswith(f"{command[-1]}: --out: cannot write in /proc: ")
+
+
+def test_paper_writes_results_paper_unless_told():
+    from fluidbench.cli import build_parser
+
+    assert build_parser().parse_args(["paper"]).out == "results/paper"
+    assert build_parser().parse_args(["paper", "--out", "results/reference"]).out == "results/reference"
