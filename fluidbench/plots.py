@@ -187,8 +187,16 @@ def plot_arm_frames(problem: Problem, path: np.ndarray, out: Path, frames: int =
 
 
 # ---------------------------------------------------------------------------------------------------- metrics
+def metrics_grid(presets: int) -> int:
+    """Columns of the metrics figure's panel grid: 3 for up to 3 presets, 2 up to 8, 1 beyond (each panel widens
+    with its presets; the figure stays within about 14 inches)."""
+    return 3 if presets <= 3 else 2 if presets <= 8 else 1
+
+
 def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """One figure per problem, `metrics-<problem>`: a box plot per METRICS column and preset, all queries pooled.
+
+    The panels form a grid of metrics_grid(presets) columns, so many presets give a readable page, not a strip.
 
     Solve time is over all runs (a failed run shows the time it used; red x), the path metrics over solved runs
     (a path failing the strict FCL re-check is a red x). Each box has its run count under the axis.
@@ -200,9 +208,13 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
         solved = _flag(group["solved"])
         valid = _flag(group["valid"])
         width = max(2.4, 0.75 * len(presets) + 1.2)
-        fig, axes = plt.subplots(1, len(METRICS), figsize=(width * len(METRICS), 3.8), squeeze=False)
+        ncols = metrics_grid(len(presets))
+        nrows = math.ceil(len(METRICS) / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, 3.8 * nrows), squeeze=False)
+        for ax in axes.flat[len(METRICS):]:
+            ax.set_visible(False)
         rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
-        for ax, (column, label, solved_only) in zip(axes[0], METRICS):
+        for ax, (column, label, solved_only) in zip(axes.flat, METRICS):
             data, bad, counts = [], [], []
             for preset in presets:
                 mask = (group["preset"] == preset).to_numpy() & (solved if solved_only else True)
@@ -314,14 +326,86 @@ def _best_cost_on_grid(progress: np.ndarray, grid: np.ndarray) -> np.ndarray:
     return out
 
 
+def first_solutions(group: pd.DataFrame, presets: Sequence[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """preset -> (time_s, path_length) of its solved runs in ``group``: the one solution of a first-solution planner
+    (the fluid planner, RRTConnect, PRM), which records no cost over time."""
+    solved = _flag(group["solved"])
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for preset in presets:
+        mask = solved & (group["preset"] == preset).to_numpy()
+        t = group.loc[mask, "time_s"].to_numpy(dtype=float)
+        c = group.loc[mask, "path_length"].to_numpy(dtype=float)
+        keep = np.isfinite(t) & np.isfinite(c) & (t > 0)
+        if keep.any():
+            out[preset] = (t[keep], c[keep])
+    return out
+
+
+def cost_vs_time_figure(group: pd.DataFrame, anytime: Sequence[str], colors: Mapping[str, str],
+                        grid_points: int = 400) -> plt.Figure:
+    """The cost-vs-time figure of one (problem, query): anytime curves, first solutions as points, log time axis.
+
+    Each anytime run's best cost is a step function of time on a log-spaced grid from the earliest solution (or
+    budget / 1e4) to the longest budget / run; a run without a solution yet counts as +inf, so the median line starts
+    once half the runs have one. Band: 25%-75% order statistics over runs. Presets without progress (first-solution
+    planners) are drawn as one point per solved run at (time_s, path_length) with their median as a large marker.
+    Lower panel: fraction of runs with a solution, for every preset.
+    """
+    progress = group["_progress"]
+    ends = [group["budget_s"].max(), group["time_s"].max()] + [p[-1, 0] for p in progress if len(p)]
+    t_end = max([e for e in ends if np.isfinite(e) and e > 0] or [1.0])
+    others = sorted(set(group["preset"].dropna()) - set(anytime))
+    points = first_solutions(group, others)
+    starts = [p[0, 0] for p in progress if len(p) and p[0, 0] > 0] + [t.min() for t, _ in points.values()]
+    t_start = min([t_end / 1e4, *starts]) / 1.5
+    grid = np.geomspace(t_start, t_end, grid_points)
+    fig, (ax, ax_n) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=[3, 1])
+    show = lambda a: np.where(np.isfinite(a), a, np.nan)  # noqa: E731
+    for preset in anytime:
+        g = group[group["preset"] == preset]
+        if g.empty:
+            continue
+        curves = np.stack([_best_cost_on_grid(p, grid) for p in g["_progress"]])
+        color = colors[preset]
+        median = np.median(curves, axis=0)
+        low = np.quantile(curves, 0.25, axis=0, method="lower")
+        high = np.quantile(curves, 0.75, axis=0, method="higher")
+        if len(curves) <= 50:
+            for c in curves:
+                ax.plot(grid, show(c), color=color, lw=0.5, alpha=0.25, drawstyle="steps-post")
+        ax.fill_between(grid, show(low), show(high), color=color, alpha=0.2, step="post", lw=0)
+        ax.plot(grid, show(median), color=color, lw=2, drawstyle="steps-post",
+                label=f"{preset} (median of {len(curves)} runs, band 25-75%)")
+        ax_n.plot(grid, np.isfinite(curves).mean(axis=0), color=color, lw=1.5, drawstyle="steps-post")
+    for preset in others:
+        n = int((group["preset"] == preset).sum())
+        color = colors[preset]
+        times, costs = points.get(preset, (np.zeros(0), np.zeros(0)))
+        if len(times):
+            ax.plot(times, costs, "o", color=color, ms=3, alpha=0.5)
+            ax.plot([np.median(times)], [np.median(costs)], "D", color=color, ms=8, mec="k",
+                    label=f"{preset} (first solution: {len(times)} of {n} runs, median)")
+        ax_n.plot(grid, np.searchsorted(np.sort(times), grid, side="right") / max(n, 1), color=color, lw=1.5,
+                  ls="--", drawstyle="steps-post")
+    problem, query = group["problem"].iloc[0], group["query"].iloc[0]
+    ax.set_ylabel("path cost: C-space length (rad)")
+    ax.set_title(f"{problem} / {query}: best cost against time", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax_n.set_xscale("log")
+    ax_n.set_ylim(-0.05, 1.05)
+    ax_n.set_ylabel("runs solved\n(fraction)")
+    ax_n.set_xlabel("time since solve started (s, log scale)")
+    ax_n.set_xlim(t_start, t_end)
+    ax_n.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return fig
+
+
 def plot_cost_vs_time(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMATS,
                       grid_points: int = 400) -> list[Path]:
-    """`cost-vs-time-<problem>-<query>` for presets that record progress (anytime planners); none -> [].
-
-    Each run's best cost is a step function of time on a common grid from 0 to the longest budget / run; a run
-    without a solution yet counts as +inf, so the median line starts once half the runs have one. Band: 25%-75%
-    order statistics over runs. Lower panel: fraction of runs with a solution.
-    """
+    """`cost-vs-time-<problem>-<query>` (cost_vs_time_figure) for every (problem, query) on which some preset
+    records progress (anytime planners); the first-solution presets of those runs are drawn beside them. None -> []."""
     if runs.empty:
         return []
     progress = runs["progress"].map(_progress)
@@ -333,42 +417,10 @@ def plot_cost_vs_time(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] 
     colors = preset_colors(runs["preset"].dropna())
     written: list[Path] = []
     frame = runs.assign(_progress=progress)
-    chosen = frame[frame["preset"].isin(anytime)]
-    for (problem, query), group in chosen.groupby(["problem", "query"], sort=True):
+    for (problem, query), group in frame.groupby(["problem", "query"], sort=True):
         if not (group["_progress"].map(len) > 0).any():
             continue
-        ends = [group["budget_s"].max(), group["time_s"].max()]
-        ends += [p[-1, 0] for p in group["_progress"] if len(p)]
-        t_end = max([e for e in ends if np.isfinite(e)] or [1.0])
-        grid = np.linspace(0.0, t_end, grid_points)
-        fig, (ax, ax_n) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=[3, 1])
-        for preset in anytime:
-            g = group[group["preset"] == preset]
-            if g.empty:
-                continue
-            curves = np.stack([_best_cost_on_grid(p, grid) for p in g["_progress"]])
-            color = colors[preset]
-            median = np.median(curves, axis=0)
-            low = np.quantile(curves, 0.25, axis=0, method="lower")
-            high = np.quantile(curves, 0.75, axis=0, method="higher")
-            show = lambda a: np.where(np.isfinite(a), a, np.nan)  # noqa: E731
-            if len(curves) <= 50:
-                for c in curves:
-                    ax.plot(grid, show(c), color=color, lw=0.5, alpha=0.25, drawstyle="steps-post")
-            ax.fill_between(grid, show(low), show(high), color=color, alpha=0.2, step="post", lw=0)
-            ax.plot(grid, show(median), color=color, lw=2, drawstyle="steps-post",
-                    label=f"{preset} (median of {len(curves)} runs, band 25-75%)")
-            ax_n.plot(grid, np.isfinite(curves).mean(axis=0), color=color, lw=1.5, drawstyle="steps-post")
-        ax.set_ylabel("best path cost (rad)")
-        ax.set_title(f"{problem} / {query}: best cost against time", fontsize=10)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        ax_n.set_ylim(-0.05, 1.05)
-        ax_n.set_ylabel("runs solved\n(fraction)")
-        ax_n.set_xlabel("time since solve started (s)")
-        ax_n.set_xlim(0.0, t_end)
-        ax_n.grid(alpha=0.3)
-        fig.tight_layout()
+        fig = cost_vs_time_figure(group, anytime, colors, grid_points)
         written += save_figure(fig, Path(out_dir) / f"cost-vs-time-{_safe(problem)}-{_safe(query)}", formats)
     return written
 

@@ -114,3 +114,34 @@ def test_plot_cspace_files_and_dof_skip(tmp_path):
     two.write_text('name = "two"\n[arm]\nlinks = [1.0, 1.0]\n[[queries]]\nname = "q"\nstart = [0.0, 0.0]\n'
                    'goal = [1.0, 1.0]\n', encoding="utf-8")
     assert plots.plot_cspace(load_problem(two), {}, tmp_path / "two") == []
+
+
+def test_cost_vs_time_has_a_log_axis_and_the_first_solution_planners(result_dir):
+    import pandas as pd
+
+    runs = pd.read_parquet(result_dir / "runs.parquet")
+    group = runs[runs["query"] == "paper"].assign(_progress=runs["progress"].map(plots._progress))
+    firsts = plots.first_solutions(group, ["rrtconnect"])
+    # rrtconnect records no progress: its solved runs (0 and 2; run 1 failed) are points at (time_s, path_length)
+    assert firsts["rrtconnect"][0].tolist() == [0.002, 0.006]
+    fig = plots.cost_vs_time_figure(group, ["rrtstar"], plots.preset_colors(["rrtconnect", "rrtstar"]))
+    ax, ax_n = fig.axes
+    assert ax_n.get_xscale() == "log" and ax_n.get_xlim()[0] < 0.002 and ax_n.get_xlim()[1] == pytest.approx(0.3)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["rrtstar (median of 3 runs, band 25-75%)", "rrtconnect (first solution: 2 of 3 runs, median)"]
+    plots.plt.close(fig)
+
+
+@pytest.mark.parametrize("presets, columns", [(2, 3), (7, 2), (19, 1)])
+def test_metrics_figure_is_a_grid(presets, columns):
+    assert plots.metrics_grid(presets) == columns
+
+
+def test_metrics_figure_with_many_presets_is_not_a_strip(tmp_path):
+    import matplotlib.image
+
+    rows = _rows(load_problem(PAPER))
+    many = [{**row, "preset": f"{row['preset']}_{k}"} for row in rows for k in range(4)]  # 8 presets
+    written = plots.plot_metrics(to_frame(many), tmp_path, formats=("png",))
+    height, width = matplotlib.image.imread(written[0]).shape[:2]
+    assert width / height < 2.5, (width, height)
