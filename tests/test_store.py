@@ -222,3 +222,22 @@ def test_kill_minus_9_then_resume_runs_every_run_exactly_once(tmp_path, capsys):
     meta = json.loads((out / "meta.json").read_text())
     assert len(meta["sessions"]) == 2 and meta["finished"] and meta["runs_stored"] == total
     assert len(pd.read_parquet(out / "paths.parquet")) == total
+
+
+def test_a_read_only_mount_is_refused(tmp_path, capsys):
+    """A real read-only file system (a read-only bind mount; skipped where mounting is not allowed)."""
+    source, target = tmp_path / "src", tmp_path / "ro"
+    source.mkdir()
+    target.mkdir()
+    mounted = subprocess.run(["mount", "--bind", str(source), str(target)], capture_output=True).returncode == 0
+    try:
+        if not mounted or subprocess.run(["mount", "-o", "remount,ro,bind", str(target)],
+                                         capture_output=True).returncode != 0:
+            pytest.skip("cannot make a read-only bind mount here")
+        code, err = _run(["--problems", str(FREE), "--planners", "rrtconnect", "--runs", "1", "--executor", "inline",
+                          "--out", str(target / "out")], capsys)
+        assert code == 2 and err == (f"fluidbench: {target / 'out'}: --out: cannot write in {target}: "
+                                     "Read-only file system\n")
+    finally:
+        if mounted:
+            subprocess.run(["umount", str(target)], check=True)
