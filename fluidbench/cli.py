@@ -183,7 +183,7 @@ def group_by_family(problems: Sequence[Problem]) -> dict[str, list[Problem]]:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md)."""
-    metrics = METRICS
+    metrics = None
     if args.metrics is not None:
         metrics = tuple(_names(args.metrics, "--metrics"))
         unknown = [m for m in metrics if m not in METRICS]
@@ -386,7 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--by", choices=tuple(GROUPINGS), default="problem",
                         help="one row per family, problem (default) or query, and preset")
     report.add_argument("--metrics", metavar="a,b,...",
-                        help=f"metric columns to show, comma-separated (default all: {','.join(METRICS)})")
+                        help=f"metric columns to show, comma-separated, of {','.join(METRICS)} (default: all for md; "
+                             "time_s,path_length,smoothness for latex)")
     report.set_defaults(func=cmd_report)
 
     bench = sub.add_parser("bench", help="speed ratios: fluid vs the strongest OMPL configurations, interleaved")

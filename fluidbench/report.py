@@ -23,6 +23,8 @@ METRICS: tuple[str, ...] = (
 )
 #: Metrics taken over every eligible run (a failed run still spent time and checks); the others over solved runs.
 ALL_RUN_METRICS: frozenset[str] = frozenset({"time_s", "setup_s", "checks", "field_evals", "models"})
+#: The metric columns of a LaTeX table by default (with the keys and rates it fits a column once scaled).
+LATEX_METRICS: tuple[str, ...] = ("time_s", "path_length", "smoothness")
 #: Columns where larger is better; every other marked column is better when smaller.
 HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate", "clearance_min_median"})
 #: The columns ``best_marks`` compares (field_evals and models describe the fluid planner's work: not compared).
@@ -298,17 +300,21 @@ def latex_escape(text: str) -> str:
     return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
 
 
-def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] = METRICS, iqr: bool = True) -> str:
+def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] | None = None, iqr: bool | None = None) -> str:
     """The report table as text.
 
     md: a pipe table (DataFrame.to_markdown); cells are ``point [lo, hi]`` (rate with its Wilson interval, median
     with its bootstrap interval), the best value per group in **bold**, IQR columns beside each metric (``iqr``),
-    time in ms, '-' where there is no value. latex: the same cells as a booktabs tabular (needs \\usepackage{booktabs}),
-    best in \\textbf{}, a \\midrule between comparison groups. csv: the raw tidy table, full precision, seconds.
-    ``metrics`` picks the metric columns shown in md/latex (narrower tables for papers).
+    time in ms, '-' where there is no value. latex: the same cells as a booktabs tabular (needs \\usepackage{booktabs}
+    and graphicx), best in \\textbf{}, a \\midrule between comparison groups, scaled to \\linewidth by \\resizebox so
+    it fits the column (or page) it is put in. csv: the raw tidy table, full precision, seconds.
+    ``metrics`` picks the metric columns shown in md/latex (default: every METRICS column for md, LATEX_METRICS for
+    latex); ``iqr`` the IQR columns (default: md yes, latex no).
     """
     if fmt == "csv":
         return table.to_csv(index=False)
+    metrics = (LATEX_METRICS if fmt == "latex" else METRICS) if metrics is None else metrics
+    iqr = fmt != "latex" if iqr is None else iqr
     unknown = [m for m in metrics if m not in METRICS]
     if unknown:
         raise ValueError(f"unknown metrics {unknown}; known: {list(METRICS)}")
@@ -321,14 +327,16 @@ def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] = METRIC
     if fmt == "latex":
         shown = _display(table, marks, lambda s: rf"\textbf{{{s}}}", "--", metrics, iqr, escape=latex_escape)
         n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
-        lines = [r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
+        lines = ["% needs \\usepackage{booktabs,graphicx}; scaled to the width of the column or page it is put in",
+                 r"\resizebox{\linewidth}{!}{%",
+                 r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
                  " & ".join(shown.columns) + r" \\", r"\midrule"]
         groups = list(table[_group_keys(table)].itertuples(index=False, name=None))
         for pos, (_, row) in enumerate(shown.iterrows()):
             if pos and groups[pos] != groups[pos - 1]:
                 lines.append(r"\midrule")
             lines.append(" & ".join(row) + r" \\")
-        lines += [r"\bottomrule", r"\end{tabular}"]
+        lines += [r"\bottomrule", r"\end{tabular}}"]
         return "\n".join(lines) + "\n"
     raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
 
@@ -354,10 +362,10 @@ SUMMARY_FILES: dict[str, str] = {
 _SUMMARY_ROWS = {"problem": "family, problem", "query": "family, problem, query", "family": "family"}
 
 
-def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Sequence[str] = METRICS) -> str:
+def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Sequence[str] | None = None) -> str:
     """Read DIR/runs.parquet, build the report table (grouped ``by``) and render it in fmt; return the text.
 
-    ``metrics`` picks the metric columns of md and LaTeX (narrow tables). For md the full table (every metric,
+    ``metrics`` picks the metric columns of md and LaTeX (None: render's defaults). For md the full table (every metric,
     with a short header explaining the columns) is also written to DIR/SUMMARY_FILES[by], so that the per-query and
     per-family views do not replace the main summary.md.
     """
@@ -368,7 +376,7 @@ def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Seque
     table = report_table(pd.read_parquet(path), by=by)
     if fmt == "md":
         full = write_summary(dir, table, by)
-        return full if tuple(metrics) == METRICS else render(table, "md", metrics=metrics)
+        return full if metrics is None else render(table, "md", metrics=metrics)
     return render(table, fmt, metrics=metrics)
 
 

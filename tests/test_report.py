@@ -244,9 +244,11 @@ def test_render_md_missing_values(runs):
 
 def test_render_latex(runs):
     tex = R.render(R.report_table(runs, by="query"), "latex")
-    assert tex.startswith(r"\begin{tabular}{llll")
+    lines = tex.splitlines()
+    assert lines[0].startswith("% needs \\usepackage{booktabs,graphicx}") and lines[1] == r"\resizebox{\linewidth}{!}{%"
+    assert lines[2] == r"\begin{tabular}{llll" + "r" * 7 + "}"  # runs, checker, 2 rates, LATEX_METRICS, no IQR
     assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex and tex.rstrip().endswith(
-        r"\end{tabular}")
+        r"\end{tabular}}")
     assert r"\textbf{1.00}" in tex
     assert "q\\_blocked" not in tex
     body = [line for line in tex.splitlines() if line.endswith(r"\\")]
@@ -335,7 +337,7 @@ def test_write_report(tmp_path, runs):
     assert "q2" in by_q and (tmp_path / "summary_by_query.md").is_file()
     assert (tmp_path / "summary.md").read_text(encoding="utf-8") == summary  # not overwritten
     tex = R.write_report(tmp_path, fmt="latex")
-    assert tex.startswith(r"\begin{tabular}")
+    assert r"\begin{tabular}" in tex.splitlines()[2]
     csv = R.write_report(tmp_path, fmt="csv")
     assert csv.startswith("family,problem,preset,runs,")
     with pytest.raises(FileNotFoundError):
