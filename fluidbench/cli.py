@@ -202,6 +202,22 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_arena(args: argparse.Namespace) -> int:
+    """fluidbench arena DIR: Planner Arena on DIR's database (DIR/arena.db), served until Ctrl-C."""
+    from fluidbench.arena import start_arena
+
+    if args.port is not None and not 0 < args.port < 65536:
+        raise InputError("command line", "--port", f"must be a TCP port 1..65535, got {args.port}")
+    server = start_arena(_result_dir(args.dir), host=args.host, port=args.port)
+    print(f"Planner Arena on {server.database}: {server.url} (Ctrl-C stops it)", flush=True)
+    try:
+        return server.process.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        server.stop()
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """fluidbench bench: fluid vs the strongest OMPL configurations, speed ratios measured interleaved in one process."""
     from fluidbench.bench import render, speed_bench, write_bench
@@ -443,6 +459,12 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--ompl-log", type=Path, metavar="FILE", help="OMPL benchmark log (one per problem/query)")
     export.add_argument("--arena-db", type=Path, metavar="FILE", help="Planner Arena SQLite database")
     export.set_defaults(func=cmd_export)
+
+    arena = sub.add_parser("arena", help="Planner Arena (plannerarena) on a result folder's database, until Ctrl-C")
+    arena.add_argument("dir", help="a folder written by `fluidbench run` (DIR/arena.db is written if missing or old)")
+    arena.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
+    arena.add_argument("--port", type=int, help="TCP port (default: a free one)")
+    arena.set_defaults(func=cmd_arena)
     return parser
 
 
