@@ -208,7 +208,11 @@ def cmd_arena(args: argparse.Namespace) -> int:
 
     if args.port is not None and not 0 < args.port < 65536:
         raise InputError("command line", "--port", f"must be a TCP port 1..65535, got {args.port}")
-    server = start_arena(_result_dir(args.dir), host=args.host, port=args.port)
+    try:
+        server = start_arena(_result_dir(args.dir), host=args.host, port=args.port)
+    except RuntimeError as error:  # the app did not come up (port taken, shiny failed): not bad input
+        print(f"fluidbench: {error}", file=sys.stderr)
+        return 1
     print(f"Planner Arena on {server.database}: {server.url} (Ctrl-C stops it)", flush=True)
     try:
         return server.process.wait()

@@ -66,3 +66,15 @@ def test_the_command_prints_its_url_and_stops_on_ctrl_c(result_dir):
 def test_arena_on_a_missing_folder_is_one_line(capsys, tmp_path):
     assert main(["arena", str(tmp_path / "none")]) == 2
     assert capsys.readouterr().err.startswith(f"fluidbench: {tmp_path / 'none'}: DIR: not a result folder")
+
+
+def test_a_taken_port_is_one_line_exit_1(result_dir, capsys):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["arena", str(result_dir), "--port", str(port)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("fluidbench: Planner Arena exited (") and err.count("\n") == 1, err

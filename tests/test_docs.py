@@ -37,7 +37,7 @@ def test_every_run_column_is_documented(column):
 def test_results_doc_has_no_column_the_table_lacks():
     documented = {name for name in _table_names(_text("results.md")) if "." not in name and "/" not in name}
     files = {"runs.jsonl", "meta.json", "runs.parquet, runs.csv", "paths.parquet", "summary.md",
-             "summary_by_query.md", "figures/", "claims.md", "runs", "checker", "success", "valid"}
+             "summary_by_query.md", "figures/", "claims.md", "arena.db", "runs", "checker", "success", "valid"}
     assert documented - set(COLUMNS) - files == set()
 
 
