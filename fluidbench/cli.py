@@ -1,4 +1,4 @@
-"""The `fluidbench` command: a thin argparse layer over the library (DESIGN §9).
+"""The `fluidbench` command: a thin argparse layer over the library (every subcommand and flag: docs/cli.md).
 
 Exit status: 0 success, 2 bad input (one line on stderr naming file, field and reason), 1 anything else.
 """
@@ -6,6 +6,7 @@ Exit status: 0 success, 2 bad input (one line on stderr naming file, field and r
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from fluidbench import __version__
 from fluidbench.bench import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
 from fluidbench.bench import SPEED_PROBLEM
 from fluidbench.errors import InputError
@@ -22,10 +24,12 @@ from fluidbench.harness import Job, SuiteConfig, evaluate, solve_timed
 from fluidbench.problem import Problem, load_problems
 from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.export import export_results
-from fluidbench.report import render, report_table, write_report, write_summary
+from fluidbench.report import GROUPINGS, METRICS, render, report_table, write_report, write_summary
 from fluidbench.results import to_frame
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
+BAD_PATH_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOENT, errno.ENOTDIR, errno.EISDIR})
+"""OSError numbers that mean a bad path given on the command line (exit 2); other OSErrors exit 1."""
 SUMMARY_METRICS = ("time_s", "path_length", "path_length_simplified", "smoothness")  # what `run` prints
 
 
@@ -104,9 +108,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         bar.close()
         executor.close()
     out = Path(args.out)
-    table = report_table(runs)
-    write_summary(out, table)
-    print(render(table, "md", metrics=SUMMARY_METRICS, iqr=False))
+    write_summary(out, report_table(runs))
+    print(render(report_table(runs, by="query"), "md", metrics=SUMMARY_METRICS, iqr=False))
     print(f"\n{len(runs)} runs in {out}/ (runs.parquet, runs.csv, paths.parquet, runs.jsonl, summary.md, meta.json)")
     return 0
 
@@ -114,7 +117,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_plan(args: argparse.Namespace) -> int:
     """fluidbench plan: one query with one preset, printed (and optionally plotted)."""
     problem: Problem = load_problems([args.problem])[0]
-    preset = resolve_presets([args.planner])[0]
+    names = _names(args.planner, "--planner")
+    if len(names) != 1:
+        raise InputError("command line", "--planner", f"plan runs one preset, got {len(names)}: {args.planner!r}")
+    preset = resolve_presets(names)[0]
     query = problem.query(args.query) if args.query else problem.queries[0]
     config = SuiteConfig(runs=1, budget_s=args.budget, seed=args.seed, suite="plan")
     planner = preset.build()
@@ -143,23 +149,47 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    """fluidbench list: presets and problems."""
+    """fluidbench list: presets, and problems grouped by family (--problems: one line per problem)."""
     print("presets (planners/*.toml):")
     for name, path in available_presets().items():
         preset = load_preset(path)
         kind = "anytime" if preset.anytime else "first solution"
-        print(f"  {name:14s} {preset.algorithm:38s} {kind}")
-    print("problems:")
+        print(f"  {name:16s} {preset.algorithm:32s} {kind:15s} checker={preset.checker}")
     root = Path("problems") if Path("problems").is_dir() else PROJECT_ROOT / "problems"
-    for problem in load_problems([root]):
-        print(f"  {problem.name:20s} family={problem.family:10s} queries={len(problem.queries):<4d} "
-              f"obstacles={len(problem.obstacles)}  {problem.source}")
+    problems = load_problems([root])
+    if args.problems:
+        print("problems:")
+        for problem in problems:
+            print(f"  {problem.name:20s} family={problem.family:10s} queries={len(problem.queries):<4d} "
+                  f"obstacles={len(problem.obstacles)}  {problem.source}")
+        return 0
+    print(f"problems ({root}/, by family; `fluidbench list --problems` lists each):")
+    for family, members in group_by_family(problems).items():
+        queries = sum(len(p.queries) for p in members)
+        folders = sorted({str(Path(p.source).parent) for p in members if p.source})
+        shown = ", ".join(p.name for p in members[:3]) + (", ..." if len(members) > 3 else "")
+        print(f"  {family or '(none)':10s} {len(members):4d} problems {queries:5d} queries  {', '.join(folders)}  "
+              f"({shown})")
     return 0
 
 
+def group_by_family(problems: Sequence[Problem]) -> dict[str, list[Problem]]:
+    """Problems by family, families in order of first appearance."""
+    groups: dict[str, list[Problem]] = {}
+    for problem in problems:
+        groups.setdefault(problem.family, []).append(problem)
+    return groups
+
+
 def cmd_report(args: argparse.Namespace) -> int:
-    """fluidbench report DIR: result tables with intervals (md also into DIR/summary.md)."""
-    print(write_report(_result_dir(args.dir), args.format, by_query=args.by_query))
+    """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md)."""
+    metrics = None
+    if args.metrics is not None:
+        metrics = tuple(_names(args.metrics, "--metrics"))
+        unknown = [m for m in metrics if m not in METRICS]
+        if unknown:
+            raise InputError("command line", "--metrics", f"unknown metric {unknown[0]!r} (known: {', '.join(METRICS)})")
+    print(write_report(_result_dir(args.dir), args.format, by=args.by, metrics=metrics))
     return 0
 
 
@@ -170,6 +200,26 @@ def cmd_export(args: argparse.Namespace) -> int:
     for path in export_results(_result_dir(args.dir), args.ompl_log, args.arena_db):
         print(path)
     return 0
+
+
+def cmd_arena(args: argparse.Namespace) -> int:
+    """fluidbench arena DIR: Planner Arena on DIR's database (DIR/arena.db), served until Ctrl-C."""
+    from fluidbench.arena import start_arena
+
+    if args.port is not None and not 0 < args.port < 65536:
+        raise InputError("command line", "--port", f"must be a TCP port 1..65535, got {args.port}")
+    try:
+        server = start_arena(_result_dir(args.dir), host=args.host, port=args.port)
+    except RuntimeError as error:  # the app did not come up (port taken, shiny failed): not bad input
+        print(f"fluidbench: {error}", file=sys.stderr)
+        return 1
+    print(f"Planner Arena on {server.database}: {server.url} (Ctrl-C stops it)", flush=True)
+    try:
+        return server.process.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        server.stop()
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -207,7 +257,7 @@ def cmd_resolution(args: argparse.Namespace) -> int:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    """fluidbench paper: the paper's cases (figures + one table) into --out (default results/reference)."""
+    """fluidbench paper: the paper's cases (figures + one table) into --out (default results/paper)."""
     from fluidbench.paper import reproduce_paper
 
     out = reproduce_paper(Path(args.out), runs=args.runs, budget_s=args.budget, seed=args.seed,
@@ -222,15 +272,23 @@ def cmd_claims(args: argparse.Namespace) -> int:
     the verdicts of two runs side by side (exit 1 if any differs)."""
     from fluidbench.claims import claims_table, compare_verdicts, write_claims
 
-    scaling = Path(args.scaling) if args.scaling else None
+    result_dir = _result_dir(args.dir)
+    scaling = None
+    if args.scaling:
+        from fluidbench.store import finished_result_dir
+
+        try:
+            scaling = finished_result_dir(args.scaling)
+        except InputError as error:
+            raise InputError(error.file, "--scaling", f"{error.reason.replace('fluidbench run', 'fluidbench scaling')}") \
+                from None
     if args.compare:
-        both = compare_verdicts(claims_table(_result_dir(args.dir), scaling),
-                                claims_table(_result_dir(args.compare), scaling))
+        both = compare_verdicts(claims_table(result_dir, scaling), claims_table(_result_dir(args.compare), scaling))
         print(both.to_markdown(index=False))
         differ = int((~both["same"]).sum())
         print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
         return 1 if differ else 0
-    print(write_claims(_result_dir(args.dir), scaling=scaling, fmt=args.format))
+    print(write_claims(result_dir, scaling=scaling, fmt=args.format))
     return 0
 
 
@@ -272,11 +330,10 @@ def cmd_problems_generate(args: argparse.Namespace) -> int:
 
 
 def _result_dir(text: str) -> Path:
-    """A result folder written by `fluidbench run` (bad input if it has no runs.parquet)."""
-    path = Path(text)
-    if not (path / "runs.parquet").is_file():
-        raise InputError(path, "DIR", "not a result folder (no runs.parquet; run `fluidbench run --out DIR` first)")
-    return path
+    """A finished result folder written by `fluidbench run` (bad input otherwise; an interrupted one says so)."""
+    from fluidbench.store import finished_result_dir
+
+    return finished_result_dir(text)
 
 
 def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:
@@ -284,17 +341,21 @@ def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:
     parser.add_argument("--runs", type=int, default=10, help=f"runs per {unit} and planner (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
     parser.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
-    parser.add_argument("--force", action="store_true", help="replace an unfinished study in --out")
+    parser.add_argument("--force", action="store_true", help="replace a study in --out (unfinished, or finished "
+                                                              "with other settings)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (every subcommand has --help)."""
     parser = argparse.ArgumentParser(prog="fluidbench", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"fluidbench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a benchmark suite (default: the default suite)")
     run.add_argument("--problems", nargs="+", metavar="FILE_OR_DIR", help="problem files or folders")
-    run.add_argument("--planners", metavar="a,b,...", help="comma-separated preset names (default: all)")
+    run.add_argument("--planners", "--planner", dest="planners", metavar="a,b,...",
+                     help="comma-separated preset names or NAME@RES variants (default: every preset and the default "
+                          "variants; docs/planners.md)")
     run.add_argument("--runs", type=int, default=10, help="runs per query and preset (default 10)")
     run.add_argument("--budget", type=float, default=1.0, help="time budget per solve, seconds (default 1)")
     run.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
@@ -303,8 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="complete the suite stored in --out (after a kill): only missing runs are run")
     run.add_argument("--force", action="store_true",
-                     help="with --resume: mix results although inputs or settings changed; without: discard an "
-                          "unfinished suite in --out")
+                     help="with --resume: mix results although inputs or settings changed; without: replace an "
+                          "unfinished suite in --out, or a finished one with other settings (deleting its figures, "
+                          "summaries and exports)")
     run.add_argument("--jobs", type=int, default=1, metavar="N",
                      help="runs at a time (default 1: sequential, honest timings); with --executor dask and "
                           "no --scheduler: the local cluster's worker processes")
@@ -320,7 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     plan = sub.add_parser("plan", help="plan one query with one preset")
     plan.add_argument("problem", help="problem file")
-    plan.add_argument("--planner", required=True, help="preset name")
+    plan.add_argument("--planner", "--planners", dest="planner", required=True, metavar="NAME",
+                      help="one preset name or NAME@RES variant (docs/planners.md)")
     plan.add_argument("--query", help="query name (default: the first)")
     plan.add_argument("--budget", type=float, default=1.0, help="seconds (default 1)")
     plan.add_argument("--seed", type=int, default=1, help="seed (default 1)")
@@ -340,14 +403,18 @@ def build_parser() -> argparse.ArgumentParser:
                           help="reference planner (RRTConnect) budget per query for the solvable label, s")
     generate.set_defaults(func=cmd_problems_generate)
 
-    lst = sub.add_parser("list", help="list planner presets and problems")
+    lst = sub.add_parser("list", help="list planner presets and problems (grouped by family)")
+    lst.add_argument("--problems", action="store_true", help="one line per problem instead of one per family")
     lst.set_defaults(func=cmd_list)
 
     report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
     report.add_argument("dir", help="a folder written by `fluidbench run`")
     report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
-    report.add_argument("--by", choices=("query",), help="`--by query`: one row per query")
-    report.add_argument("--by-query", action="store_true", help=argparse.SUPPRESS)
+    report.add_argument("--by", choices=tuple(GROUPINGS), default="problem",
+                        help="one row per family, problem (default) or query, and preset")
+    report.add_argument("--metrics", metavar="a,b,...",
+                        help=f"metric columns to show, comma-separated, of {','.join(METRICS)} (default: all for md; "
+                             "time_s,path_length,smoothness for latex)")
     report.set_defaults(func=cmd_report)
 
     bench = sub.add_parser("bench", help="speed ratios: fluid vs the strongest OMPL configurations, interleaved")
@@ -375,8 +442,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study_flags(resolution, "query, configuration")
     resolution.set_defaults(func=cmd_resolution)
 
-    paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table), default results/reference")
-    paper.add_argument("--out", default="results/reference", help="output folder (default results/reference)")
+    paper = sub.add_parser("paper", help="reproduce the paper's cases (figures + table) into results/paper")
+    paper.add_argument("--out", default="results/paper",
+                       help="output folder (default results/paper; the committed reference: --out results/reference)")
     _add_study_flags(paper, "case")
     paper.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
     paper.set_defaults(func=cmd_paper)
@@ -404,14 +472,18 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--ompl-log", type=Path, metavar="FILE", help="OMPL benchmark log (one per problem/query)")
     export.add_argument("--arena-db", type=Path, metavar="FILE", help="Planner Arena SQLite database")
     export.set_defaults(func=cmd_export)
+
+    arena = sub.add_parser("arena", help="Planner Arena (plannerarena) on a result folder's database, until Ctrl-C")
+    arena.add_argument("dir", help="a folder written by `fluidbench run` (DIR/arena.db is written if missing or old)")
+    arena.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
+    arena.add_argument("--port", type=int, help="TCP port (default: a free one)")
+    arena.set_defaults(func=cmd_arena)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
     args = build_parser().parse_args(argv)
-    if getattr(args, "by", None) == "query":
-        args.by_query = True
     try:
         return args.func(args)
     except InputError as error:
@@ -424,6 +496,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as error:  # a path that cannot be read or written: one line, bad input for a bad path
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"fluidbench: {where}{error.strerror or error}", file=sys.stderr)
+        return 2 if error.errno in BAD_PATH_ERRNOS else 1
 
 
 if __name__ == "__main__":
