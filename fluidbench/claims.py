@@ -700,7 +700,7 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
                  real_time_s: float = REAL_TIME_S, min_runs: int = MIN_RUNS) -> pd.DataFrame:
     """The claims table of a run: one row per (claim, fluid preset), columns COLUMNS.
 
-    source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (DESIGN §8 columns).
+    source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
     scaling: the scaling run (its folder, its run table, or the :func:`fluidbench.scaling.scaling_table`), or None
     (the last claim is then "not measured"). fluid_presets: the presets judged (default: every preset whose
     planner is fluidbench.fluid:*). Queries labelled unsolvable are left out. Bootstrap intervals are seeded

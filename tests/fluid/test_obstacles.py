@@ -37,7 +37,7 @@ def test_exact_models_cover_every_fcl_collision(paper):
 
 
 def test_paper_models_are_much_more_conservative(paper):
-    """DESIGN §5: the paper's ellipsoid and column swallow many valid configurations."""
+    """docs/design.md: the paper's ellipsoid and column swallow many valid configurations."""
     rng = np.random.default_rng(3)
     q = rng.uniform(paper.bounds.lower, paper.bounds.upper, size=(2000, 3))
     valid = np.array([paper.scene.is_valid(x) for x in q])

@@ -36,7 +36,7 @@ def test_presets_solve_the_paper_query_validly(walls, preset):
     np.testing.assert_array_equal(path[0], walls.query("paper").start)
     np.testing.assert_array_equal(path[-1], walls.query("paper").goal)
     assert walls.scene.path_valid(path, STRICT)
-    # longer than the blocked straight line (5.44 rad), in the range DESIGN §5 measured (7.8-8.2 rad)
+    # longer than the blocked straight line (5.44 rad), in the range measured for the paper's scheme (7.8-8.2 rad, docs/design.md)
     assert 5.5 < path_length(path) < 9.0
 
 
@@ -100,7 +100,7 @@ def test_invalid_start_and_goal_are_reported(walls):
 
 
 def test_random_queries_fluid_beats_the_paper_models():
-    """DESIGN §5: the paper's conservative models fail many random queries; the exact maps solve nearly all."""
+    """docs/design.md: the paper's conservative models fail many random queries; the exact maps solve nearly all."""
     problem = load_problem(ROOT / "problems" / "paper_walls_random.toml")
     solved = {}
     for preset in ("fluid", "fluid_paper"):
