@@ -88,8 +88,9 @@ def integrate(
     window: int,
     max_projections: int,
     path: np.ndarray,
-) -> tuple[int, int, int]:
-    """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations).
+) -> tuple[int, int, int, int, int]:
+    """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations,
+    model inversions, model flow terms): the last two summed over the field evaluations (superposition.field).
 
     A step that ends inside a model (d_i < 0: the blend of several models is not tangent to their union) is
     projected back along grad d_i to PROJECT_RAD outside, at most max_projections times per step; past that (or
@@ -110,11 +111,15 @@ def integrate(
         path[0, k] = q[k]
     count = 1
     evals = 0
+    states = 0
+    flows = 0
     projections = 0
     for _ in range(max_steps):
-        field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
+        used = field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
         evals += 1
+        states += used[0]
+        flows += used[1]
         inside = False
         for i in range(m):
             if dists[i] < 0.0:
@@ -127,7 +132,7 @@ def integrate(
                         q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
         if inside:
             if projections >= max_projections or count == 1:
-                return count - 1 if count > 1 else count, ENTERED_MODEL, evals
+                return count - 1 if count > 1 else count, ENTERED_MODEL, evals, states, flows
             projections += 1
             for k in range(n):
                 path[count - 1, k] = q[k]
@@ -138,10 +143,10 @@ def integrate(
             gap += (goal[k] - q[k]) ** 2
         gap = np.sqrt(gap)
         if gap <= tol:
-            return count, REACHED, evals
+            return count, REACHED, evals, states, flows
         speed, code = _speed(f, n)
         if code >= 0:
-            return count, code, evals
+            return count, code, evals, states, flows
         nearest = 0.0  # distance from the start, near which the source curves the streamlines
         for k in range(n):
             nearest += (q[k] - start[k]) ** 2
@@ -151,16 +156,18 @@ def integrate(
         h = min(max(step, gain * nearest), max_step, gap)
         for k in range(n):
             mid[k] = q[k] + 0.5 * h * f[k] / speed
-        field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-              moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
+        used = field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
         evals += 1
+        states += used[0]
+        flows += used[1]
         speed, code = _speed(f, n)
         if code >= 0:
-            return count, code, evals
+            return count, code, evals, states, flows
         for k in range(n):
             q[k] += h * f[k] / speed
             if q[k] < lower[k] or q[k] > upper[k]:
-                return count, LEFT_BOUNDS, evals
+                return count, LEFT_BOUNDS, evals, states, flows
             path[count, k] = q[k]
         count += 1
         if count > window:
@@ -168,5 +175,5 @@ def integrate(
             for k in range(n):
                 moved += (path[count - 1, k] - path[count - 1 - window, k]) ** 2
             if np.sqrt(moved) < 0.1 * window * step:
-                return count, STALLED, evals
-    return count, MAX_STEPS, evals
+                return count, STALLED, evals, states, flows
+    return count, MAX_STEPS, evals, states, flows

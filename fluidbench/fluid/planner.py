@@ -125,8 +125,12 @@ class FluidPlanner:
         q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
         self._integrate(q, q + 1e-3, max_steps=2)  # numba compile/cache load happens here, not in solve
 
-    def _integrate(self, q0: np.ndarray, goal: np.ndarray, max_steps: int) -> tuple[np.ndarray, Termination, int]:
-        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space."""
+    def _integrate(self, q0: np.ndarray, goal: np.ndarray,
+                   max_steps: int) -> tuple[np.ndarray, Termination, tuple[int, int, int]]:
+        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space.
+
+        Returns the waypoints, why the kernel stopped, and its cost counters (field evaluations, model inversions,
+        model flow terms)."""
         assert self.models is not None and self.problem is not None
         opts, models = self.options, self.models
         m = len(models)
@@ -145,14 +149,14 @@ class FluidPlanner:
         path = np.zeros((max_steps + 1, len(q0)))
         moving = opts.source_offset_rad if opts.moving_source else 0.0
         bounds = self.problem.bounds
-        count, code, evals = integrate(  # fresh writable arrays: numba compiles read-only ones separately
+        count, code, evals, states, flows = integrate(  # fresh writable arrays: numba compiles read-only ones separately
             np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
             models.kinds, models.rows, models.dims, models.table, sources, source_images, sinks, sink_images,
             opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
             max(opts.max_step_rad, opts.step_rad), opts.step_gain, opts.goal_tolerance_rad, max_steps,
             opts.stall_window, opts.max_projections, path,
         )
-        return path[:count].copy(), Termination(code), evals
+        return path[:count].copy(), Termination(code), (evals, states, flows)
 
     def _escape(self, q: np.ndarray) -> np.ndarray:
         """q pushed along grad d out of every model that contains it, to escape_rad beyond the surface (or q)."""
@@ -207,11 +211,11 @@ class FluidPlanner:
         max_steps = int(math.ceil(opts.max_path_rad / opts.step_rad))
         rng = np.random.default_rng(seed)
         pieces = [start[None, :]] if np.any(q0 != start) else []
-        steps = evals = recoveries = 0
+        steps = evals = states = flows = recoveries = 0
         while True:
             piece, why, used = self._integrate(q0, approach, max_steps - steps)
             pieces.append(piece)
-            steps, evals = steps + len(piece), evals + used
+            steps, evals, states, flows = steps + len(piece), evals + used[0], states + used[1], flows + used[2]
             if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
                 break
             if why == Termination.STALLED:  # drop the oscillation, restart from where it began
@@ -220,7 +224,7 @@ class FluidPlanner:
             recoveries += 1
         path = np.concatenate(pieces)
         info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
-                "recoveries": float(recoveries)}
+                "model_states": float(states), "model_flows": float(flows), "recoveries": float(recoveries)}
         if time.perf_counter() - began > budget_s:
             return PlanResult(Status.TIMEOUT, path, info=info, message="budget exhausted while integrating")
         if why != Termination.REACHED:

@@ -47,8 +47,9 @@ def field(
     table: np.ndarray,
     bounds: np.ndarray,
     skipped: np.ndarray,
-) -> None:
+) -> tuple[int, int]:
     """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
+    Returns (models whose map was inverted for an exact d_i, models whose flow term was evaluated): the cost counters.
 
     sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
     source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
@@ -69,6 +70,8 @@ def field(
     # to the nearest candidate) has alpha_i <= FAR^-4 = CULL and is skipped, with the lower bound as its d_i
     reference = np.inf
     nearest = -1
+    states = 0
+    flows = 0
     for i in range(m):
         bound = -np.inf
         if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE:
@@ -79,12 +82,14 @@ def field(
         bounds[i] = bound
         if bound == -np.inf:
             dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            states += 1
             reference = min(reference, dists[i])
         elif nearest < 0 or bound < bounds[nearest]:
             nearest = i
     if nearest >= 0:
         dists[nearest] = model_state(kinds[nearest], rows[nearest], dims[nearest], qq, svals[nearest],
                                      auxs[nearest], table)
+        states += 1
         reference = min(reference, dists[nearest])
     for i in range(m):
         if bounds[i] == -np.inf or i == nearest:
@@ -95,6 +100,7 @@ def field(
         else:
             skipped[i] = False
             dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            states += 1
     top = 0.0
     for i in range(m):  # eq. 5
         alpha = 1.0
@@ -110,6 +116,7 @@ def field(
     for i in range(m):
         if skipped[i] or alphas[i] < CULL:
             continue
+        flows += 1
         dim = dims[i]
         row = rows[i]
         s = svals[i]
@@ -157,3 +164,4 @@ def field(
                 if dot < 0.0:
                     for k in range(dims[i]):
                         out[k] -= dot * auxs[i, 9 + k] / nn
+    return states, flows
