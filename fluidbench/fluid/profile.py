@@ -63,14 +63,14 @@ def _breakdown(planner: Any, solve: Callable[[], Any]) -> dict[str, float]:
     return dict(totals)
 
 
-def profile_query(problem: Problem, preset: str, query: str, repeats: int) -> dict[str, float]:
-    """The numbers of one (problem, query): medians over `repeats` warm setups and solves (seconds)."""
+def profile_query(problem: Problem, preset: str, query: str, repeats: int, setup_repeats: int) -> dict[str, float]:
+    """The numbers of one (problem, query): medians over warm setups and `repeats` warm solves (seconds)."""
     planner = load_preset(ROOT / "planners" / f"{preset}.toml").build()
     began = time.perf_counter()
     planner.setup(problem)
     first_setup = time.perf_counter() - began
     setups = []
-    for _ in range(repeats):
+    for _ in range(setup_repeats):
         began = time.perf_counter()
         planner.setup(problem)
         setups.append(time.perf_counter() - began)
@@ -114,10 +114,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("problems", nargs="*", help="problem files (default problems/paper_walls.toml)")
     parser.add_argument("--preset", default="fluid", help="preset (default fluid)")
     parser.add_argument("--query", help="only this query (default: every query of each problem)")
-    parser.add_argument("--repeats", type=int, default=30, help="warm setups and solves measured (default 30)")
+    parser.add_argument("--repeats", type=int, default=30, help="warm solves measured (default 30)")
+    parser.add_argument("--setup-repeats", type=int, default=5, help="warm setups measured (default 5)")
     args = parser.parse_args(argv)
     files = args.problems or [str(ROOT / "problems" / "paper_walls.toml")]
-    print(f"preset {args.preset}; medians of {args.repeats} warm repeats; times in ms")
+    print(f"preset {args.preset}; medians of {args.repeats} warm solves, {args.setup_repeats} warm setups; times in ms")
     print(HEADER)
     rows = []
     for file in files:
@@ -125,7 +126,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for q in problem.queries:
             if args.query and q.name != args.query:
                 continue
-            r = profile_query(problem, args.preset, q.name, args.repeats)
+            r = profile_query(problem, args.preset, q.name, args.repeats, args.setup_repeats)
             rows.append(r)
             print(_row(f"{problem.name}/{q.name}", r), flush=True)
     if len(rows) > 1:
