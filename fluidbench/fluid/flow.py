@@ -64,9 +64,11 @@ def add_line_source(x: np.ndarray, a: np.ndarray, b: np.ndarray, lam: float, out
 
 @nb.njit(cache=True)
 def add_source_with_image(
-    x: np.ndarray, p: np.ndarray, m: float, c: np.ndarray, radius: float, dim: int, with_image: bool, out: np.ndarray
+    x: np.ndarray, p: np.ndarray, m: float, c: np.ndarray, radius: float, dim: int, with_image: bool, out: np.ndarray,
+    star: np.ndarray,
 ) -> None:
-    """Add a source m at p and, if with_image, its image system for the ball (c, radius) (sphere/circle theorem)."""
+    """Add a source m at p and, if with_image, its image system for the ball (c, radius) (sphere/circle theorem).
+    star: a 3-vector work array (the inverse point), so the kernel allocates nothing."""
     add_point_source(x, p, m, dim, out)
     if not with_image:
         return
@@ -75,7 +77,6 @@ def add_source_with_image(
         f2 += (p[k] - c[k]) ** 2
     if f2 <= radius * radius:
         return
-    star = np.empty(3)
     for k in range(dim):
         star[k] = c[k] + radius * radius * (p[k] - c[k]) / f2
     if dim == 3:
@@ -100,12 +101,14 @@ def obstacle_flow(
     q_sink: float,
     sink_image: bool,
     out: np.ndarray,
+    work: np.ndarray,
 ) -> None:
-    """S-space velocity (written to out[:dim]) of a source Q_s and a sink Q_d about one ball (c, radius)."""
+    """S-space velocity (written to out[:dim]) of a source Q_s and a sink Q_d about one ball (c, radius).
+    work: a 3-vector work array."""
     for k in range(dim):
         out[k] = 0.0
-    add_source_with_image(x, source, q_source, c, radius, dim, source_image, out)
-    add_source_with_image(x, sink, -q_sink, c, radius, dim, sink_image, out)
+    add_source_with_image(x, source, q_source, c, radius, dim, source_image, out, work)
+    add_source_with_image(x, sink, -q_sink, c, radius, dim, sink_image, out, work)
 
 
 @nb.njit(cache=True)
@@ -119,12 +122,12 @@ def plane_flow(
     sink: np.ndarray,
     q_sink: float,
     out: np.ndarray,
+    mirror: np.ndarray,
 ) -> None:
     """S-space velocity of a source and a sink beside the plane x[axis] = value: each with its mirror image of the
-    same strength (method of images), so the plane carries no normal velocity."""
+    same strength (method of images), so the plane carries no normal velocity. mirror: a 3-vector work array."""
     for k in range(dim):
         out[k] = 0.0
-    mirror = np.zeros(3)
     for p, m in ((source, q_source), (sink, -q_sink)):
         add_point_source(x, p, m, dim, out)
         for k in range(dim):
@@ -147,7 +150,8 @@ def flow_velocity(
     dim = len(x)
     pad = lambda v: np.concatenate([np.asarray(v, float), np.zeros(3 - dim)])  # noqa: E731
     out = np.zeros(3)
-    obstacle_flow(pad(x), pad(center), float(radius), dim, pad(source), q_source, images, pad(sink), q_sink, images, out)
+    obstacle_flow(pad(x), pad(center), float(radius), dim, pad(source), q_source, images, pad(sink), q_sink, images, out,
+                  np.zeros(3))
     return out[:dim]
 
 

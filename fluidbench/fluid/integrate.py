@@ -104,6 +104,7 @@ def integrate(
     auxs = np.zeros((m, AUX))
     bounds = np.zeros(m)
     skipped = np.zeros(m, dtype=np.bool_)
+    work = np.zeros((5, 3))
     f = np.zeros(n)
     mid = np.zeros(n)
     q = start.copy()
@@ -116,7 +117,7 @@ def integrate(
     projections = 0
     for _ in range(max_steps):
         used = field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
+                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped, work)
         evals += 1
         states += used[0]
         flows += used[1]
@@ -157,7 +158,7 @@ def integrate(
         for k in range(n):
             mid[k] = q[k] + 0.5 * h * f[k] / speed
         used = field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped)
+                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped, work)
         evals += 1
         states += used[0]
         flows += used[1]

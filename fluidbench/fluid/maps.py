@@ -160,6 +160,26 @@ def _blend(r: float, big_r: float, r_out: float) -> tuple[float, float]:
 
 
 @nb.njit(cache=True)
+def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> float:
+    """model_state of the identity maps (FREE, PLANE): s = q, J = I, d = inf or sign (q_a - b). A small function of
+    its own: the superposition kernel calls it directly for the joint-limit planes (~20x cheaper than through the
+    general model_state, measured in docs/profile.md)."""
+    for i in range(dim):
+        s[i] = q[i]
+    aux[6] = 1.0
+    aux[7] = 1.0
+    aux[8] = 0.0
+    for i in range(12):
+        if i < 6 or i >= 9:
+            aux[i] = 0.0
+    if kind == FREE:
+        return np.inf
+    axis = int(row[3])
+    aux[9 + axis] = row[4]
+    return row[4] * (q[axis] - row[5])
+
+
+@nb.njit(cache=True)
 def model_state(
     kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray, table: np.ndarray
 ) -> float:
@@ -170,19 +190,7 @@ def model_state(
     which the next call on the same aux uses as a warm start (the integrator moves little between calls).
     """
     if kind == FREE or kind == PLANE:
-        for i in range(dim):
-            s[i] = q[i]
-        aux[6] = 1.0
-        aux[7] = 1.0
-        aux[8] = 0.0
-        for i in range(12):
-            if i < 6 or i >= 9:
-                aux[i] = 0.0
-        if kind == FREE:
-            return np.inf
-        axis = int(row[3])
-        aux[9 + axis] = row[4]
-        return row[4] * (q[axis] - row[5])
+        return identity_state(kind, row, dim, q, s, aux)
     rq = 0.0
     for i in range(dim):
         rq += (q[i] - row[i]) ** 2

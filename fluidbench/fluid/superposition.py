@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from fluidbench.fluid.flow import obstacle_flow, plane_flow
-from fluidbench.fluid.maps import PLANE, RADIAL_WALL, STAR_TABLE, apply_jacobian, model_state
+from fluidbench.fluid.maps import FREE, PLANE, RADIAL_WALL, STAR_TABLE, apply_jacobian, identity_state, model_state
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
 D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
@@ -47,6 +47,7 @@ def field(
     table: np.ndarray,
     bounds: np.ndarray,
     skipped: np.ndarray,
+    work: np.ndarray,
 ) -> tuple[int, int]:
     """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
     Returns (models whose map was inverted for an exact d_i, models whose flow term was evaluated): the cost counters.
@@ -54,17 +55,20 @@ def field(
     sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
     source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
     (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho); table: the
-    STAR_TABLE rows (maps module docstring); bounds (m,) and skipped (m,) bool: work arrays of the far-model cull.
+    STAR_TABLE rows (maps module docstring); bounds (m,) and skipped (m,) bool: work arrays of the far-model cull
+    (bounds then holds the clamped d_i^4 of eq. 5); work: a (5, 3) work array, so a call allocates nothing.
     Models whose weight is below CULL times the largest are skipped: their term cannot change the direction.
     """
     n = q.shape[0]
     m = kinds.shape[0]
-    v = np.zeros(3)
-    w = np.zeros(3)
-    src = np.zeros(3)
-    qq = np.zeros(3)
+    v = work[0]
+    w = work[1]
+    src = work[2]
+    qq = work[3]
+    scratch = work[4]
+    for k in range(3):
+        qq[k] = q[k] if k < n else 0.0
     for k in range(n):
-        qq[k] = q[k]
         out[k] = 0.0
     # d_i exactly only where it can matter: a ball model with |q - c| - R > FAR * d_ref (d_ref: an exact distance
     # to the nearest candidate) has alpha_i <= FAR^-4 = CULL and is skipped, with the lower bound as its d_i
@@ -81,7 +85,10 @@ def field(
             bound = np.sqrt(r2) - rows[i, 7]
         bounds[i] = bound
         if bound == -np.inf:
-            dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            if kinds[i] == PLANE or kinds[i] == FREE:
+                dists[i] = identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
+            else:
+                dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
             states += 1
             reference = min(reference, dists[i])
         elif nearest < 0 or bound < bounds[nearest]:
@@ -101,14 +108,18 @@ def field(
             skipped[i] = False
             dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
             states += 1
+    for i in range(m):  # d_i^4 of eq. 5, clamped
+        bounds[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
     top = 0.0
-    for i in range(m):  # eq. 5
+    for i in range(m):  # eq. 5; a skipped model's own weight is never used (nor the largest: the nearest model's)
+        if skipped[i]:
+            alphas[i] = 0.0
+            continue
         alpha = 1.0
-        di4 = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
+        di4 = bounds[i]
         for j in range(m):
             if j != i:
-                dj4 = min(max(dists[j], D_FLOOR), D_CEIL) ** 4
-                alpha *= dj4 / (di4 + dj4)
+                alpha *= bounds[j] / (di4 + bounds[j])
         alphas[i] = alpha
         top = max(top, alpha)
     for i in range(m):  # scale so the largest weight is 1: with m models every weight can be ~2^-(m-1)
@@ -135,9 +146,10 @@ def field(
             for k in range(dim):
                 src[k] = sources[i, k]
         if kinds[i] == PLANE:
-            plane_flow(s, int(row[3]), row[5], dim, src, q_source, sinks[i], q_sink, v)
+            plane_flow(s, int(row[3]), row[5], dim, src, q_source, sinks[i], q_sink, v, scratch)
         else:
-            obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v)
+            obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v,
+                          scratch)
         apply_jacobian(kinds[i], row, dim, auxs[i], v, w)
         speed = 0.0
         gap = 0.0
