@@ -179,7 +179,8 @@ def _warm_kernels() -> None:
                       {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}],
         "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}],
     }, source="<warm-up>", family="warm-up")
-    FluidPlanner.from_params("warm-up", {"model": "paper"}).setup(problem)
+    for model in ("paper", "exact"):  # the exact model's setup has a kernel of its own (maps.wall_rho_max)
+        FluidPlanner.from_params("warm-up", {"model": model}).setup(problem)
     from fluidbench.harness import screen_clearance
 
     screen_clearance(problem, np.zeros((2, 3)))

@@ -90,6 +90,59 @@ def wall_rho_many(directions: np.ndarray, links: np.ndarray, k: float, dim: int)
     return out
 
 
+def wall_wraps(links: np.ndarray, k: float) -> bool:
+    """Whether the set sum_i l_i cos(q_i) >= k reaches pi along some ray (wall_rho has no root): exactly when
+    max over unit u of G(u) = sum_i l_i cos(pi u_i) >= k. With x_i = u_i^2 on the simplex, cos(pi sqrt(x)) is convex
+    (second derivative pi (sin y - y cos y) / (4 s^3) >= 0, y = pi s), so the maximum is at an axis u = e_j:
+    G = L - 2 l_j. No sampling: a wrap confined to a small cap of directions is not missed."""
+    links = np.asarray(links, dtype=float)
+    return bool(np.any(links.sum() - 2.0 * links >= k))
+
+
+@nb.njit(cache=True)
+def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, starts: int, iters: int) -> float:
+    """max over unit u of wall_rho(u) (a set that does not wrap, see wall_wraps): rho on the given directions, then
+    projected gradient ascent on the sphere (u <- normalise(u + t g), g = tangential grad_u rho of model_rho's
+    implicit-function formula, t halved on a failed step) from the `starts` best samples, `iters` steps each."""
+    count = directions.shape[0]
+    rhos = wall_rho_many(directions, links, k, dim)
+    order = np.argsort(-rhos)
+    best = rhos[order[0]]
+    row = np.zeros(9)
+    for i in range(dim):
+        row[3 + i] = links[i]
+    row[6] = k
+    u = np.zeros(3)
+    trial = np.zeros(3)
+    g = np.zeros(3)
+    g_trial = np.zeros(3)
+    for s in range(min(starts, count)):
+        for i in range(3):
+            u[i] = directions[order[s], i]
+        rho = model_rho(RADIAL_WALL, row, dim, u, g, row.reshape(1, 9)[:, :4], rhos[order[s]])
+        t = 0.5
+        for _ in range(iters):
+            norm = 0.0
+            for i in range(dim):
+                trial[i] = u[i] + t * g[i]
+                norm += trial[i] ** 2
+            norm = np.sqrt(norm)
+            for i in range(dim):
+                trial[i] /= norm
+            rho_trial = model_rho(RADIAL_WALL, row, dim, trial, g_trial, row.reshape(1, 9)[:, :4], rho)
+            if rho_trial > rho:
+                rho = rho_trial
+                for i in range(dim):
+                    u[i] = trial[i]
+                    g[i] = g_trial[i]
+            else:
+                t *= 0.5
+                if t < 1e-9:
+                    break
+        best = max(best, rho)
+    return best
+
+
 @nb.njit(cache=True)
 def model_rho(
     kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, guess: float = 0.0

@@ -55,17 +55,29 @@ class ObstacleModels:
         return maps.ModelMap(int(self.kinds[i]), self.rows[i], int(self.dims[i]), self.table)
 
 
+RHO_MAX_SAMPLES = {2: 32, 3: 64}  # directions sampled for max rho (then refined: RHO_MAX_STARTS x RHO_MAX_ITERS)
+RHO_MAX_STARTS = 8
+RHO_MAX_ITERS = 60
+
+
+def _padded_directions(dim: int) -> np.ndarray:
+    out = np.zeros((RHO_MAX_SAMPLES[dim], 3))
+    out[:, :dim] = unit_directions(dim, RHO_MAX_SAMPLES[dim])
+    return out
+
+
+_DIRECTIONS = {dim: _padded_directions(dim) for dim in (2, 3)}
+
+
 def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
     """Params row (without centre) of the exact radial map, and its largest radius R = max rho (rad)."""
     row = np.zeros(maps.ROW)
     row[3 : 3 + dim] = links
     row[6] = k
-    directions = np.zeros((2000, 3))
-    directions[:, :dim] = unit_directions(dim, 2000)
-    rhos = maps.wall_rho_many(directions, row[3:6], k, dim)
-    if np.any(rhos < 0.0):
+    if maps.wall_wraps(links, k):
         raise SetWrapsAround(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
-    big_r = float(rhos.max()) + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)
+    # R >= max rho keeps h' >= 1 (one-to-one map): samples refined by gradient ascent, plus 1e-3 rad
+    big_r = maps.wall_rho_max(_DIRECTIONS[dim], row[3:6], k, dim, RHO_MAX_STARTS, RHO_MAX_ITERS) + 1e-3
     row[7] = big_r
     row[8] = big_r + shell_rad
     return row, big_r
@@ -84,17 +96,15 @@ def _paper_row(links: np.ndarray, k: float, dim: int, label: str) -> tuple[np.nd
     return row, float(radii.max())
 
 
+_SHIFTS = {dim: np.array(list(itertools.product(range(-2, 3), repeat=dim)), dtype=float) for dim in (1, 2, 3)}
+
+
 def _images(center: float, radius: float, lower: np.ndarray, upper: np.ndarray) -> list[np.ndarray]:
     """Periodic images c + 2 pi m of the centre (beta, ..., beta) whose ball of `radius` meets the bounds box."""
     dim = len(lower)
-    base = np.full(dim, center)
-    out = []
-    for shift in itertools.product(range(-2, 3), repeat=dim):
-        c = base + 2.0 * np.pi * np.asarray(shift)
-        gap = np.maximum(0.0, np.maximum(lower - c, c - upper))
-        if np.linalg.norm(gap) < radius:
-            out.append(c)
-    return out
+    centres = center + 2.0 * np.pi * _SHIFTS[dim]
+    gap = np.maximum(0.0, np.maximum(lower - centres, centres - upper))
+    return list(centres[np.sqrt((gap * gap).sum(axis=1)) < radius])
 
 
 def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: float,

@@ -24,6 +24,9 @@ from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query
 
 RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
+# whether this process has run the kernels once (every call has the same argument types, so numba compiles or loads
+# them once per process; a forked worker inherits the flag of a server that warmed them)
+_kernels_loaded = False
 
 
 @dataclass(frozen=True)
@@ -122,8 +125,11 @@ class FluidPlanner:
         except ModelNotApplicable as error:
             self.models, self.not_applicable = None, str(error)
             return
-        q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
-        self._integrate(q, q + 1e-3, max_steps=2)  # numba compile/cache load happens here, not in solve
+        global _kernels_loaded
+        if not _kernels_loaded:  # numba compile/cache load happens here, not in solve; once per process
+            q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
+            self._integrate(q, q + 1e-3, max_steps=2)
+            _kernels_loaded = True
 
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,
                    max_steps: int) -> tuple[np.ndarray, Termination, tuple[int, int, int]]:
