@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from fluidbench.fluid import maps
-from fluidbench.fluid.integrate import MESSAGES, Termination, integrate
+from fluidbench.fluid.integrate import MESSAGES, Termination, integrate, integrate_bs23
 from fluidbench.fluid.obstacles import MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models
+from fluidbench.fluid.superposition import model_distances, place_sources
 from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query
 
+INTEGRATORS = ("midpoint", "bs23")
 RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
 # whether this process has run the kernels once (every call has the same argument types, so numba compiles or loads
 # them once per process; a forked worker inherits the flag of a server that warmed them)
@@ -34,7 +35,9 @@ class FluidOptions:
     """Options of the fluid planner (angles in radians, lengths of the arm in metres).
 
     model: "exact" (radial maps onto the true wall sets) or "paper" (ellipsoid + elliptic column, eqs. 8-10).
-    step_rad, max_step_rad, step_gain: integration step h = clamp(step_gain * d_min, step_rad, max_step_rad).
+    integrator: "midpoint" (the RK2 scheme of integrate.integrate: h = clamp(step_gain * d_min, step_rad,
+    max_step_rad)) or "bs23" (integrate.integrate_bs23: Bogacki-Shampine 3(2) steps in [step_rad, max_step_rad]
+    with local error <= error_tol_rad and chord sag <= half the clearance; step_gain unused).
     source_strength, sink_strength: Q_s, Q_d (eq. 2). source_offset_rad: Delta_d of eq. 1.
     moving_source: place the source Delta_d behind the current point instead of behind the start.
     symmetry_break_rad: deterministic offset of the integration start in theta_1 (DESIGN §5: the paper's own query
@@ -49,6 +52,8 @@ class FluidOptions:
     """
 
     model: str = "exact"
+    integrator: str = "midpoint"
+    error_tol_rad: float = 1e-3
     step_rad: float = 0.02
     max_step_rad: float = 0.1
     step_gain: float = 0.5
@@ -72,8 +77,10 @@ class FluidOptions:
     def __post_init__(self) -> None:
         if self.model not in MODEL_KINDS:
             raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator: must be one of {list(INTEGRATORS)}, not {self.integrator!r}")
         for name in ("step_rad", "max_step_rad", "step_gain", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
-                     "shell_rad", "max_path_rad"):
+                     "shell_rad", "max_path_rad", "error_tol_rad"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
@@ -88,6 +95,13 @@ class FluidOptions:
         for name in ("moving_source", "joint_limits"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, not {getattr(self, name)!r}")
+
+
+def _padded(q: np.ndarray) -> np.ndarray:
+    """q as a fresh writable 3-vector (zeros past the arm's joints), the kernels' layout."""
+    out = np.zeros(3)
+    out[: len(q)] = q
+    return out
 
 
 class FluidPlanner:
@@ -126,9 +140,12 @@ class FluidPlanner:
             self.models, self.not_applicable = None, str(error)
             return
         global _kernels_loaded
-        if not _kernels_loaded:  # numba compile/cache load happens here, not in solve; once per process
-            q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
-            self._integrate(q, q + 1e-3, max_steps=2)
+        if not _kernels_loaded:  # numba compile/cache load of both integrators happens here, not in solve; once
+            q = np.asarray(problem.bounds.lower, dtype=float) * 0.0  # per process
+            for integrator in INTEGRATORS:
+                warm = FluidPlanner(dataclasses.replace(opts, integrator=integrator))
+                warm.problem, warm.models = problem, self.models
+                warm._integrate(q, q + 1e-3, max_steps=2)
             _kernels_loaded = True
 
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,
@@ -142,40 +159,44 @@ class FluidPlanner:
         m = len(models)
         sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
         source_images, sink_images = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_)
-        for i in range(m):
-            view = models.map(i)
-            s0, sg = view.inverse(q0), view.inverse(goal)
-            direction = sg - s0
-            source = s0 - opts.source_offset_rad * direction / max(np.linalg.norm(direction), 1e-12)
-            centre, radius = models.rows[i, : view.dim], models.rows[i, 7]
-            sources[i, : view.dim], sinks[i, : view.dim] = source, sg
-            has_ball = models.kinds[i] != maps.FREE
-            source_images[i] = has_ball and np.linalg.norm(source - centre) > radius
-            sink_images[i] = has_ball
+        place_sources(models.kinds, models.rows, models.dims, models.table, _padded(q0), _padded(goal),
+                      opts.source_offset_rad, sources, sinks, source_images, sink_images)
         path = np.zeros((max_steps + 1, len(q0)))
         moving = opts.source_offset_rad if opts.moving_source else 0.0
         bounds = self.problem.bounds
-        count, code, evals, states, flows = integrate(  # fresh writable arrays: numba compiles read-only ones separately
+        common = (  # fresh writable arrays: numba compiles read-only ones separately
             np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
             models.kinds, models.rows, models.dims, models.table, sources, source_images, sinks, sink_images,
             opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
-            max(opts.max_step_rad, opts.step_rad), opts.step_gain, opts.goal_tolerance_rad, max_steps,
-            opts.stall_window, opts.max_projections, path,
-        )
+            max(opts.max_step_rad, opts.step_rad))
+        if opts.integrator == "bs23":
+            count, code, evals, states, flows = integrate_bs23(
+                *common, opts.error_tol_rad, opts.goal_tolerance_rad, max_steps, opts.max_path_rad,
+                opts.stall_window, opts.max_projections, path)
+        else:
+            count, code, evals, states, flows = integrate(
+                *common, opts.step_gain, opts.goal_tolerance_rad, max_steps, opts.stall_window, opts.max_projections,
+                path)
         return path[:count].copy(), Termination(code), (evals, states, flows)
 
     def _escape(self, q: np.ndarray) -> np.ndarray:
         """q pushed along grad d out of every model that contains it, to escape_rad beyond the surface (or q)."""
         assert self.models is not None
+        models = self.models
         out = np.array(q, float)
+        dists, grads = np.zeros(len(models)), np.zeros((len(models), 3))
         for _ in range(4):
+            model_distances(models.kinds, models.rows, models.dims, models.table, _padded(out), dists, grads)
+            if not np.any(dists < 0.0):  # the usual case: inside no model
+                break
             moved = False
-            for i in range(len(self.models)):
-                view = self.models.map(i)
-                d = view.distance(out)
-                if d < 0.0:
-                    grad = view.gradient(out)
-                    out[: view.dim] += (self.options.escape_rad - d) * grad / max(grad @ grad, 1e-12)
+            for i in range(len(models)):  # one model at a time, each at the point the previous ones moved
+                model_distances(models.kinds[i : i + 1], models.rows[i : i + 1], models.dims[i : i + 1],
+                                models.table, _padded(out), dists[i : i + 1], grads[i : i + 1])
+                if dists[i] < 0.0:
+                    dim = int(models.dims[i])
+                    grad = grads[i, :dim]
+                    out[:dim] += (self.options.escape_rad - dists[i]) * grad / max(grad @ grad, 1e-12)
                     moved = True
             if not moved:
                 break
@@ -183,11 +204,12 @@ class FluidPlanner:
 
     def _inside(self, q: np.ndarray) -> str:
         """Name of the first model whose interior contains q, or ''."""
-        assert self.models is not None
-        for i, name in enumerate(self.models.names):
-            if self.models.map(i).distance(q) < 0.0:
-                return name
-        return ""
+        models = self.models
+        assert models is not None
+        dists, grads = np.zeros(len(models)), np.zeros((len(models), 3))
+        model_distances(models.kinds, models.rows, models.dims, models.table, _padded(q), dists, grads)
+        inside = np.flatnonzero(dists < 0.0)
+        return models.names[inside[0]] if len(inside) else ""
 
     def solve(self, query: Query, budget_s: float, seed: int) -> PlanResult:
         """Integrate the fluid field from query.start to query.goal within budget_s seconds."""

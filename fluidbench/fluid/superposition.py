@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from fluidbench.fluid.flow import obstacle_flow, plane_flow
-from fluidbench.fluid.maps import FREE, PLANE, RADIAL_WALL, STAR_TABLE, apply_jacobian, identity_state, model_state
+from fluidbench.fluid.maps import AUX, FREE, PLANE, RADIAL_WALL, STAR_TABLE, apply_jacobian, identity_state, model_state
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
 D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
@@ -177,3 +177,51 @@ def field(
                     for k in range(dims[i]):
                         out[k] -= dot * auxs[i, 9 + k] / nn
     return states, flows
+
+
+@nb.njit(cache=True)
+def place_sources(
+    kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q0: np.ndarray, goal: np.ndarray,
+    offset: float, sources: np.ndarray, sinks: np.ndarray, source_images: np.ndarray, sink_images: np.ndarray,
+) -> None:
+    """Eq. 1 in every model's S-space: the sink at s_g = f^-1(goal), the source `offset` behind s_0 = f^-1(q0) on the
+    line s_g -> s_0; a model with a ball images both, the source only if it lies outside the ball (flow.py).
+    Each inversion starts cold (no warm start for rho), as maps.ModelMap.inverse does."""
+    aux = np.zeros(AUX)
+    s0 = np.zeros(3)
+    sg = np.zeros(3)
+    x = np.zeros(3)
+    for i in range(kinds.shape[0]):
+        dim = dims[i]
+        for which in range(2):
+            for k in range(3):
+                x[k] = (q0[k] if which == 0 else goal[k]) if k < dim else 0.0
+            for k in range(AUX):
+                aux[k] = 0.0
+            model_state(kinds[i], rows[i], dim, x, s0 if which == 0 else sg, aux, table)
+        direction = sg[:dim] - s0[:dim]
+        norm = max(np.sqrt(np.dot(direction, direction)), 1e-12)  # np.dot: numpy's norm, bit for bit
+        for k in range(dim):
+            sources[i, k] = s0[k] - offset * direction[k] / norm
+            sinks[i, k] = sg[k]
+        outside = sources[i, :dim] - rows[i, :dim]
+        has_ball = kinds[i] != FREE
+        source_images[i] = has_ball and np.sqrt(np.dot(outside, outside)) > rows[i, 7]
+        sink_images[i] = has_ball
+
+
+@nb.njit(cache=True)
+def model_distances(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray,
+                    dists: np.ndarray, grads: np.ndarray) -> None:
+    """d_i(q) and grad_q d_i (rows of grads) of every model, each inversion cold, as maps.ModelMap.distance."""
+    aux = np.zeros(AUX)
+    s = np.zeros(3)
+    x = np.zeros(3)
+    for i in range(kinds.shape[0]):
+        for k in range(3):
+            x[k] = q[k] if k < dims[i] else 0.0
+        for k in range(AUX):
+            aux[k] = 0.0
+        dists[i] = model_state(kinds[i], rows[i], dims[i], x, s, aux, table)
+        for k in range(3):
+            grads[i, k] = aux[9 + k] if k < dims[i] else 0.0
