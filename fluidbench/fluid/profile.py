@@ -3,7 +3,7 @@
 For every query of the given problems: setup_s (the first setup in this process, which loads the numba kernels, and
 the median of warm repeats), the median of warm solves, the kernel's counters (steps, field evaluations, model
 inversions and flow terms per evaluation) and the solve split into its parts, measured by timing wrappers around the
-planner's calls: the integration kernel itself, the Python around it (source placement, array set-up), the FCL
+planner's calls: the integration kernel itself (either integrator), the Python around it (source placement, array set-up), the FCL
 checks (start/goal validity, the escape hops, the final hop), the escape and inside tests against the models, and
 the stall-recovery kicks. "ns per model" divides the kernel's time by its model inversions.
 """
@@ -52,6 +52,7 @@ def _breakdown(planner: Any, solve: Callable[[], Any]) -> dict[str, float]:
     totals: dict[str, float] = defaultdict(float)
     scene = planner.problem.scene
     with (_timed(planner_module, "integrate", "kernel", totals),
+          _timed(planner_module, "integrate_bs23", "kernel", totals),
           _timed(planner, "_integrate", "integrate_all", totals),
           _timed(scene, "is_valid", "fcl", totals), _timed(scene, "motion_valid", "fcl", totals),
           _timed(planner, "_escape", "escape", totals), _timed(planner, "_inside", "inside", totals),
