@@ -140,12 +140,13 @@ class FluidPlanner:
             self.models, self.not_applicable = None, str(error)
             return
         global _kernels_loaded
-        if not _kernels_loaded:  # numba compile/cache load of both integrators happens here, not in solve; once
+        if not _kernels_loaded:  # numba compile/cache load of solve's kernels happens here, not in solve; once
             q = np.asarray(problem.bounds.lower, dtype=float) * 0.0  # per process
             for integrator in INTEGRATORS:
                 warm = FluidPlanner(dataclasses.replace(opts, integrator=integrator))
                 warm.problem, warm.models = problem, self.models
                 warm._integrate(q, q + 1e-3, max_steps=2)
+            self._inside(q)  # model_distances (solve's inside and escape tests)
             _kernels_loaded = True
 
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,
