@@ -11,7 +11,7 @@ import pytest
 
 from fluidbench.fluid import maps
 from fluidbench.fluid.obstacles import ObstacleModels, build_models
-from fluidbench.fluid.superposition import D_CEIL, D_FLOOR, field
+from fluidbench.fluid.superposition import CULL, D_CEIL, D_FLOOR, field
 from fluidbench.problem import load_problem
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -53,7 +53,7 @@ def evaluate(models: ObstacleModels, q: np.ndarray, keep: slice | None = None) -
     out, dists, alphas, bounds = np.zeros(n), np.zeros(m), np.zeros(m), np.zeros(m)
     svals, auxs, skipped = np.zeros((m, 3)), np.zeros((m, maps.AUX)), np.zeros(m, dtype=np.bool_)
     field(np.array(q, dtype=float), np.array(QUERY.goal, dtype=float), kinds, rows, dims, *ends, 1.0, 1.0, 0.0, 0.0,
-          out, dists, alphas, svals, auxs, models.table, bounds, skipped)
+          out, dists, alphas, svals, auxs, models.table, bounds, skipped, np.zeros((5, 3)))
     return out, dists, alphas, skipped
 
 
@@ -86,7 +86,9 @@ def test_weights_are_eq5_of_the_distances_scaled_to_a_largest_of_one(q: np.ndarr
     exact = np.array([MODELS.map(i).distance(q) for i in range(len(MODELS))])
     np.testing.assert_allclose(dists[~skipped], exact[~skipped], rtol=0, atol=1e-9)  # d_i exact where evaluated
     assert (dists[skipped] <= exact[skipped] + 1e-12).all()  # a culled model keeps a lower bound of d_i
-    np.testing.assert_allclose(alphas, eq5(dists), rtol=1e-12, atol=1e-300)
+    weights = eq5(dists)
+    np.testing.assert_allclose(alphas[~skipped], weights[~skipped], rtol=1e-12, atol=1e-300)
+    assert (alphas[skipped] == 0.0).all() and (weights[skipped] <= CULL).all()  # culled: weight not computed
     assert alphas.max() == 1.0 and alphas[np.argmin(dists)] == 1.0  # the nearest model has the largest weight
 
 
