@@ -18,6 +18,7 @@ import numpy as np
 
 from fluidbench.arm import PlanarArm
 from fluidbench.errors import InputError
+from fluidbench.motion import MOTION_TYPES, Dynamics, Linear, Motion, Moving, Oscillate, Waypoints, base_covered
 from fluidbench.scene import Box, Obstacle, Scene, Wall
 
 DEFAULT_RESOLUTION_RAD = 0.01
@@ -32,11 +33,17 @@ WRAP_SPAN_TOL = 1e-3
 """A wrapped (continuous) joint needs upper - lower = 2 pi within this tolerance, rad."""
 
 _TOP_FIELDS = ("name", "family", "description", "resolution_rad", "arm", "bounds", "obstacles", "queries",
-               "random_queries")
+               "random_queries", "dynamics")
 _ARM_FIELDS = ("links", "width")
 _BOUNDS_FIELDS = ("lower", "upper", "wrap")
-_WALL_FIELDS = ("type", "point", "normal")
-_BOX_FIELDS = ("type", "center", "size", "yaw")
+_WALL_FIELDS = ("type", "point", "normal", "motion")
+_BOX_FIELDS = ("type", "center", "size", "yaw", "motion")
+_MOTION_FIELDS = {  # motion type -> (allowed fields, required fields); docs/problems.md "Moving obstacles"
+    "linear": (("type", "velocity", "yaw_rate"), ("velocity",)),
+    "oscillate": (("type", "axis", "amplitude", "period", "phase"), ("axis", "amplitude", "period")),
+    "waypoints": (("type", "times", "points"), ("times", "points")),
+}
+_DYNAMICS_FIELDS = ("period", "max_joint_speed", "horizon", "goal_tolerance")
 _QUERY_FIELDS = ("name", "start", "goal", "solvable")
 _RANDOM_FIELDS = ("count", "seed")
 
@@ -126,11 +133,24 @@ class Problem:
     scene: Scene
     source: Path | None
     resolution_rad: float
+    moving: tuple[Moving, ...] = ()
+    dynamics: Dynamics = Dynamics()
 
     @property
     def dof(self) -> int:
         """Number of joints."""
         return self.arm.dof
+
+    @property
+    def is_dynamic(self) -> bool:
+        """True when any obstacle has a motion (`obstacles` then holds the poses at t = 0)."""
+        return any(m.motion is not None for m in self.moving)
+
+    def obstacles_at(self, t: float, scale: float = 1.0) -> tuple[Obstacle, ...]:
+        """Every obstacle's pose at time t (s) with speed scale `scale` (static ones as declared)."""
+        if not self.moving:
+            return self.obstacles
+        return tuple(m.at(t, scale) for m in self.moving)
 
     def query(self, name: str) -> Query:
         """The query called `name`; KeyError listing the names otherwise."""
@@ -267,6 +287,63 @@ def _parse_bounds(ck: _Checker, data: dict, dof: int) -> Bounds:
     return Bounds(lower=lower, upper=upper, wrap=wrap)
 
 
+def _parse_motion(ck: _Checker, raw: Any, field: str, anchor: tuple[float, float]) -> Motion:
+    """One `motion` table; `anchor` is the obstacle's declared centre (box) or point (wall), m."""
+    if not isinstance(raw, dict):
+        ck.fail(field, f"expected a table, got {_kind(raw)}")
+    if "type" not in raw:
+        ck.fail(f"{field}.type", f"missing required field ({' | '.join(map(repr, MOTION_TYPES))})")
+    kind = ck.string(raw["type"], f"{field}.type")
+    if kind not in _MOTION_FIELDS:
+        ck.fail(f"{field}.type", f"unknown motion type {kind!r} (expected {', '.join(map(repr, MOTION_TYPES))})")
+    allowed, required = _MOTION_FIELDS[kind]
+    ck.table(raw, field, allowed, required=required)
+    if kind == "linear":
+        return Linear(velocity=ck.vector(raw["velocity"], f"{field}.velocity", 2, "vx, vy in m/s"),
+                      yaw_rate=ck.number(raw.get("yaw_rate", 0.0), f"{field}.yaw_rate"))
+    if kind == "oscillate":
+        axis = ck.vector(raw["axis"], f"{field}.axis", 2, "x, y")
+        if math.hypot(*axis) < 1e-12:
+            ck.fail(f"{field}.axis", "zero axis (it gives the direction of the oscillation)")
+        return Oscillate(axis=axis, amplitude=ck.number(raw["amplitude"], f"{field}.amplitude", positive=True),
+                         period=ck.number(raw["period"], f"{field}.period", positive=True),
+                         phase=ck.number(raw.get("phase", 0.0), f"{field}.phase"))
+    times, points = raw["times"], raw["points"]
+    if not isinstance(times, list) or len(times) < 2:
+        ck.fail(f"{field}.times", f"expected an array of 2 or more times in s, got "
+                                  f"{_kind(times) if not isinstance(times, list) else f'{len(times)}'}")
+    t = ck.vector(times, f"{field}.times", None, "times in s")
+    if t[0] != 0.0:
+        ck.fail(f"{field}.times[0]", f"the first time must be 0, got {t[0]}")
+    for i in range(1, len(t)):
+        if not t[i] > t[i - 1]:
+            ck.fail(f"{field}.times[{i}]", f"times must be strictly increasing ({t[i - 1]} then {t[i]})")
+    if not isinstance(points, list):
+        ck.fail(f"{field}.points", f"expected an array of {len(t)} [x, y] points, got {_kind(points)}")
+    if len(points) != len(t):
+        ck.fail(f"{field}.points", f"expected {len(t)} points (one per time), got {len(points)}")
+    pts = tuple(ck.vector(p, f"{field}.points[{i}]", 2, "x, y in m") for i, p in enumerate(points))
+    if pts[0] != tuple(anchor):
+        ck.fail(f"{field}.points[0]", f"must equal the obstacle's declared position {list(anchor)}, got {list(pts[0])}")
+    return Waypoints(times=t, points=pts)
+
+
+def _parse_moving(ck: _Checker, raw: dict, field: str) -> Moving:
+    """One obstacle and its optional motion."""
+    obstacle = _parse_obstacle(ck, raw, field)
+    if "motion" not in raw:
+        return Moving(obstacle)
+    anchor = obstacle.center if isinstance(obstacle, Box) else obstacle.point
+    return Moving(obstacle, _parse_motion(ck, raw["motion"], f"{field}.motion", anchor))
+
+
+def _parse_dynamics(ck: _Checker, data: dict) -> Dynamics:
+    raw = ck.table(data.get("dynamics", {}), "dynamics", _DYNAMICS_FIELDS)
+    defaults = Dynamics()
+    return Dynamics(**{name: ck.number(raw.get(name, getattr(defaults, name)), f"dynamics.{name}", positive=True)
+                       for name in _DYNAMICS_FIELDS})
+
+
 def _parse_obstacle(ck: _Checker, raw: dict, field: str) -> Obstacle:
     if "type" not in raw:
         ck.fail(f"{field}.type", "missing required field (\"wall\" or \"box\")")
@@ -350,7 +427,14 @@ def parse_problem(data: Mapping[str, Any], source: str | Path = "<problem>", fam
     arm = _parse_arm(ck, data)
     bounds = _parse_bounds(ck, data, arm.dof)
     raw_obs = ck.array_of_tables(data.get("obstacles", []), "obstacles")
-    obstacles = tuple(_parse_obstacle(ck, o, f"obstacles[{i}]") for i, o in enumerate(raw_obs))
+    moving = tuple(_parse_moving(ck, o, f"obstacles[{i}]") for i, o in enumerate(raw_obs))
+    dynamics = _parse_dynamics(ck, data)
+    for i, m in enumerate(moving):  # docs/problems.md: an obstacle covering the base at any time is bad input
+        when = base_covered(m, dynamics.horizon) if m.motion is not None else None
+        if when is not None:
+            ck.fail(f"obstacles[{i}].motion", f"the obstacle covers the base (origin) at t = {when:.4g} s "
+                                              f"(within [0, horizon = {dynamics.horizon:g} s])")
+    obstacles = tuple(m.at(0.0) for m in moving)  # the poses at t = 0 (an oscillation's phase moves them)
     try:
         scene = Scene(arm, obstacles, resolution_rad=resolution)
     except (ValueError, TypeError) as e:  # defensive: the scene rejected what we accepted
@@ -386,7 +470,7 @@ def parse_problem(data: Mapping[str, Any], source: str | Path = "<problem>", fam
     scene.reset_checks()  # loading is not planning: the counter starts at 0
     return Problem(name=name, family=fam, description=description, arm=arm, obstacles=obstacles, bounds=bounds,
                    queries=tuple(queries), scene=scene, source=Path(source) if isinstance(source, Path) else None,
-                   resolution_rad=resolution)
+                   resolution_rad=resolution, moving=moving, dynamics=dynamics)
 
 
 def load_problem(path: str | Path) -> Problem:

@@ -275,6 +275,25 @@ BAD_CASES = {
     "random_negative_seed": "random_queries.seed: must be >= 0, got -1",
     "random_impossible": "random_queries: no valid start found in 10000 uniform draws",
     "solvable_type": "queries[0].solvable: expected a boolean, got a string",
+    # moving obstacles (docs/problems.md "Moving obstacles")
+    "motion_unknown_type": "obstacles[0].motion.type: unknown motion type 'spin' (expected 'linear', 'oscillate', "
+                           "'waypoints')",
+    "motion_missing_velocity": "obstacles[0].motion.velocity: missing required field",
+    "motion_extra_field": "obstacles[0].motion.period: unknown field (allowed: type, velocity, yaw_rate)",
+    "motion_velocity_arity": "obstacles[0].motion.velocity: expected 2 numbers (vx, vy in m/s), got 3",
+    "motion_nan_yaw_rate": "obstacles[0].motion.yaw_rate: not a finite number (nan)",
+    "motion_zero_period": "obstacles[0].motion.period: must be > 0, got 0.0",
+    "motion_zero_axis": "obstacles[0].motion.axis: zero axis",
+    "motion_times_not_increasing": "obstacles[0].motion.times[2]: times must be strictly increasing (2.0 then 2.0)",
+    "motion_times_not_from_zero": "obstacles[0].motion.times[0]: the first time must be 0, got 1.0",
+    "motion_first_point_mismatch": "obstacles[0].motion.points[0]: must equal the obstacle's declared position "
+                                   "[2.0, 1.0], got [2.1, 1.0]",
+    "motion_points_arity": "obstacles[0].motion.points: expected 3 points (one per time), got 2",
+    "motion_covers_base": "obstacles[0].motion: the obstacle covers the base (origin) at t = 9.2",
+    "motion_not_table": "obstacles[0].motion: expected a table, got a string",
+    "motion_start_hit_at_t0": "queries[0].start: in collision",
+    "dynamics_zero_period": "dynamics.period: must be > 0, got 0.0",
+    "dynamics_unknown_field": "dynamics.rate: unknown field (allowed: period, max_joint_speed, horizon, goal_tolerance)",
 }
 
 
