@@ -11,6 +11,7 @@ Boxes are synthesised on a grid (fluid.synthesis). Joint limits can be modelled 
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -55,17 +56,26 @@ class ObstacleModels:
         return maps.ModelMap(int(self.kinds[i]), self.rows[i], int(self.dims[i]), self.table)
 
 
+@functools.lru_cache(maxsize=256)
+def _max_rho(links: tuple[float, ...], k: float, dim: int) -> float | None:
+    """max rho over the 2000 directions of a wall joint set (rad), None if the set wraps around an axis; cached by
+    its exact arguments (a wall sliding along its line or turning about the base keeps k; the paper's two walls
+    share it), so a moving scene does not recompute it when it cannot have changed."""
+    padded = np.zeros(3)
+    padded[:dim] = links
+    rhos = maps.wall_rho_many(_directions(dim), padded, k, dim)
+    return None if np.any(rhos < 0.0) else float(rhos.max())
+
+
 def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
     """Params row (without centre) of the exact radial map, and its largest radius R = max rho (rad)."""
     row = np.zeros(maps.ROW)
     row[3 : 3 + dim] = links
     row[6] = k
-    directions = np.zeros((2000, 3))
-    directions[:, :dim] = unit_directions(dim, 2000)
-    rhos = maps.wall_rho_many(directions, row[3:6], k, dim)
-    if np.any(rhos < 0.0):
+    max_rho = _max_rho(tuple(float(l) for l in links), float(k), dim)
+    if max_rho is None:
         raise SetWrapsAround(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
-    big_r = float(rhos.max()) + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)
+    big_r = max_rho + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map)
     row[7] = big_r
     row[8] = big_r + shell_rad
     return row, big_r
@@ -84,17 +94,26 @@ def _paper_row(links: np.ndarray, k: float, dim: int, label: str) -> tuple[np.nd
     return row, float(radii.max())
 
 
+@functools.lru_cache(maxsize=4)
+def _shifts(dim: int) -> np.ndarray:
+    """Every shift m in {-2..2}^dim, in itertools.product order, times 2 pi."""
+    return 2.0 * np.pi * np.array(list(itertools.product(range(-2, 3), repeat=dim)), dtype=float)
+
+
+@functools.lru_cache(maxsize=4)
+def _directions(dim: int) -> np.ndarray:
+    """The 2000 unit directions of the exact map's radius bound, built once per dim (callers must not write to it:
+    a read-only flag would make numba compile wall_rho_many a second time)."""
+    directions = np.zeros((2000, 3))
+    directions[:, :dim] = unit_directions(dim, 2000)
+    return directions
+
+
 def _images(center: float, radius: float, lower: np.ndarray, upper: np.ndarray) -> list[np.ndarray]:
     """Periodic images c + 2 pi m of the centre (beta, ..., beta) whose ball of `radius` meets the bounds box."""
-    dim = len(lower)
-    base = np.full(dim, center)
-    out = []
-    for shift in itertools.product(range(-2, 3), repeat=dim):
-        c = base + 2.0 * np.pi * np.asarray(shift)
-        gap = np.maximum(0.0, np.maximum(lower - c, c - upper))
-        if np.linalg.norm(gap) < radius:
-            out.append(c)
-    return out
+    cs = np.full(len(lower), center) + _shifts(len(lower))
+    gap = np.maximum(0.0, np.maximum(lower - cs, cs - upper))
+    return list(cs[np.sqrt((gap * gap).sum(axis=1)) < radius])
 
 
 def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: float,

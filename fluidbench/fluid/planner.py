@@ -13,15 +13,18 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from fluidbench.fluid import maps
-from fluidbench.fluid.integrate import MESSAGES, Termination, integrate
+from fluidbench.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination, integrate
 from fluidbench.fluid.obstacles import MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models
+from fluidbench.fluid.superposition import field
 from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query
+from fluidbench.scene import Obstacle
 
 RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
 
@@ -125,9 +128,10 @@ class FluidPlanner:
         q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
         self._integrate(q, q + 1e-3, max_steps=2)  # numba compile/cache load happens here, not in solve
 
-    def _integrate(self, q0: np.ndarray, goal: np.ndarray, max_steps: int) -> tuple[np.ndarray, Termination, int]:
-        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space."""
-        assert self.models is not None and self.problem is not None
+    def _placement(self, q0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(sources, source_images, sinks, sink_images): a sink at the goal and a source source_offset_rad behind q0
+        in every model's S-space (DESIGN §5 of docs/design.md)."""
+        assert self.models is not None
         opts, models = self.options, self.models
         m = len(models)
         sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
@@ -142,6 +146,55 @@ class FluidPlanner:
             has_ball = models.kinds[i] != maps.FREE
             source_images[i] = has_ball and np.linalg.norm(source - centre) > radius
             sink_images[i] = has_ball
+        return sources, source_images, sinks, sink_images
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> float:
+        """Rebuild the S-space models for new obstacle poses (a moving scene's snapshot); returns the time taken, s.
+
+        The problem's arm and bounds stay; a pose no model can represent leaves ``models`` None and the reason in
+        ``not_applicable`` (as :meth:`setup` does). Walls are closed-form (fast); boxes are synthesised on a grid.
+        """
+        if self.problem is None:
+            raise RuntimeError("setup(problem) must be called before set_obstacles")
+        began = time.perf_counter()
+        opts = self.options
+        moved = dataclasses.replace(self.problem, obstacles=tuple(obstacles))
+        try:
+            self.models = build_models(moved, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
+            self.not_applicable = ""
+        except ModelNotApplicable as error:
+            self.models, self.not_applicable = None, str(error)
+        return time.perf_counter() - began
+
+    def direction(self, q: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float]:
+        """The field's unit direction at q for a flow towards goal (rad), and the smallest model distance d_min (rad;
+        < 0: q is inside a model).
+
+        The source sits source_offset_rad behind q (the reactive use of docs/dynamic.md: every tick starts afresh
+        from the current state) and the sink at the goal; the velocity is the same kernel
+        (:func:`fluidbench.fluid.superposition.field`) the integrator steps along. A vanishing or non-finite
+        velocity (a stagnation point) gives a zero vector.
+        """
+        if self.models is None:
+            raise ModelNotApplicable(self.not_applicable or "setup(problem) must be called before direction")
+        models, opts = self.models, self.options
+        q = np.array(q, dtype=float)
+        goal = np.array(goal, dtype=float)
+        sources, source_images, sinks, sink_images = self._placement(q, goal)
+        m, n = len(models), len(q)
+        out, dists = np.zeros(n), np.zeros(m)
+        field(q, goal, models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
+              opts.source_strength, opts.sink_strength, 0.0, opts.guard_band_rad, out, dists, np.zeros(m),
+              np.zeros((m, 3)), np.zeros((m, maps.AUX)), models.table, np.zeros(m), np.zeros(m, dtype=np.bool_))
+        speed = float(np.linalg.norm(out))
+        unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(n)
+        return unit, float(dists.min())
+
+    def _integrate(self, q0: np.ndarray, goal: np.ndarray, max_steps: int) -> tuple[np.ndarray, Termination, int]:
+        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space."""
+        assert self.models is not None and self.problem is not None
+        opts, models = self.options, self.models
+        sources, source_images, sinks, sink_images = self._placement(q0, goal)
         path = np.zeros((max_steps + 1, len(q0)))
         moving = opts.source_offset_rad if opts.moving_source else 0.0
         bounds = self.problem.bounds

@@ -1,15 +1,18 @@
 """The fluid planner on the paper's scenario: both presets solve the paper query with paths valid on the strict FCL
 re-check, the documented stall without symmetry breaking, free space, and honest failure statuses."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fluidbench.fluid import FluidOptions, FluidPlanner
+from fluidbench.fluid.obstacles import ModelNotApplicable
 from fluidbench.metrics import path_length
 from fluidbench.planner import Status
-from fluidbench.problem import Query, load_problem
+from fluidbench.problem import Query, load_problem, parse_problem
+from fluidbench.scene import Wall
 from fluidbench.registry import load_preset
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -110,3 +113,49 @@ def test_random_queries_fluid_beats_the_paper_models():
         solved[preset] = sum(r.solved and problem.scene.path_valid(r.path, STRICT) for r in results)
     assert solved["fluid"] >= 48
     assert solved["fluid_paper"] <= solved["fluid"] - 10
+
+
+# ------------------------------------------------------------------------------------------ reactive interface
+def test_direction_in_free_space_points_at_the_goal():
+    free = parse_problem({"name": "free", "arm": {"links": [1.0, 1.0, 1.0]},
+                          "queries": [{"name": "q", "start": [0.0, 0.0, 0.0], "goal": [1.0, 0.5, -0.5]}]})
+    planner = FluidPlanner(FluidOptions(joint_limits=False))
+    planner.setup(free)
+    q, goal = np.array([0.2, 0.3, 0.1]), np.array([1.0, 0.5, -0.5])
+    unit, d_min = planner.direction(q, goal)
+    assert unit == pytest.approx((goal - q) / np.linalg.norm(goal - q), abs=1e-12)
+    assert d_min > 1e5  # the identity model is "infinitely" far
+
+
+def test_direction_never_points_into_a_model_within_the_guard_band(walls):
+    """Near a model surface the no-penetration guard removes the inward component: unit . grad d >= 0."""
+    planner = FluidPlanner(FluidOptions(joint_limits=False))
+    planner.setup(walls)
+    rng = np.random.default_rng(2)
+    goal = walls.query("paper").goal
+    seen = 0
+    for q in rng.uniform(-np.pi, np.pi, (1500, 3)):
+        unit, d_min = planner.direction(q, goal)
+        near = [i for i in range(len(planner.models)) if 0.0 <= planner.models.map(i).distance(q) < 0.02]
+        for i in near:
+            grad = planner.models.map(i).gradient(q)
+            assert unit[: len(grad)] @ grad >= -1e-9
+            seen += 1
+    assert seen > 0
+
+
+def test_set_obstacles_rebuilds_the_models(walls):
+    planner = FluidPlanner(FluidOptions(joint_limits=False))
+    planner.setup(walls)
+    before = planner.models.rows.copy()
+    moved = (Wall((1.5, 0.0), (-1.0, 0.0)), walls.obstacles[1])
+    elapsed = planner.set_obstacles(moved)
+    assert elapsed > 0 and planner.models.rows.shape == before.shape
+    assert not np.array_equal(planner.models.rows, before)  # the wall moved: its joint sets changed
+    fresh = FluidPlanner(FluidOptions(joint_limits=False))
+    fresh.setup(dataclasses.replace(walls, obstacles=moved))
+    assert np.array_equal(planner.models.rows, fresh.models.rows)
+    planner.set_obstacles((Wall((0.5, 0.0), (-1.0, 0.0)), walls.obstacles[1]))  # link 1 reaches it: no ball model
+    assert planner.models is None and "link 1 can reach the wall" in planner.not_applicable
+    with pytest.raises(ModelNotApplicable, match="link 1"):
+        planner.direction(np.zeros(3), np.ones(3))
