@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 import re
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -47,7 +47,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from fluidbench.exact_checker import ExactChecker, pack_world
 from fluidbench.ompl_space import (
+    array_to_state,
     from_path_geometric,
     make_problem_definition,
     CHECKERS,
@@ -62,6 +64,7 @@ from fluidbench.planner import PlanResult, Status
 
 if TYPE_CHECKING:
     from fluidbench.problem import Problem, Query
+    from fluidbench.scene import Obstacle
 
 __all__ = ["FluidOmplPlanner", "OmplPlanner", "available_planners", "planner_class", "settable_params"]
 
@@ -223,6 +226,7 @@ class OmplPlanner:
         self._polls = hasattr(self._cls, "bestCost") and not issubclass(self._cls, og.PRM)
         self._problem: Problem | None = None
         self._si: ob.SpaceInformation | None = None
+        self._exact: ExactChecker | None = None
         self._objective: ob.OptimizationObjective | None = None
 
     def __repr__(self) -> str:
@@ -234,8 +238,10 @@ class OmplPlanner:
         """Build the problem's SpaceInformation (with the checker and resolution) and objective (once per problem)."""
         set_ompl_log_level()
         self._problem = problem
+        self._exact = ExactChecker(problem) if self.checker == "exact" else None
         self._si = make_space_information(problem, self._resolution_arg, self.checker,
-                                          compiled_motions=not issubclass(self._cls, _LAST_VALID_PLANNERS))
+                                          compiled_motions=not issubclass(self._cls, _LAST_VALID_PLANNERS),
+                                          exact_checker=self._exact)
         self.resolution_rad = motion_resolution(problem, self._resolution_arg)
         self._objective = path_length_objective(self._si)
         if not self.anytime:
@@ -321,6 +327,28 @@ class OmplPlanner:
             info=self._info(planner, pdef, elapsed),
             message=reason or self._message(status, ompl_status, pdef),
         )
+
+    # ---------------------------------------------------------------------------------- moving scenes
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Re-pose the obstacles this planner checks against (a moving scene's snapshot, docs/dynamic.md): the
+        problem's Scene (:meth:`fluidbench.scene.Scene.set_obstacles`) and, with the exact checker, its packed
+        world, updated in place (the validity callbacks read it by reference)."""
+        if self._problem is None:
+            raise RuntimeError("OmplPlanner.set_obstacles called before setup(problem)")
+        self._problem.scene.set_obstacles(obstacles)
+        if self._exact is not None:
+            self._exact.world[:] = pack_world(self._problem.arm, obstacles)
+
+    def path_valid(self, path: np.ndarray) -> bool:
+        """Whether a path (n, dof), rad, passes this planner's own checks: its first state, then every segment with
+        the SpaceInformation's motion validator (the preset's checker and resolution), counted in scene.checks."""
+        if self._si is None:
+            raise RuntimeError("OmplPlanner.path_valid called before setup(problem)")
+        si = self._si
+        states = [array_to_state(si, q) for q in np.asarray(path, dtype=float)]  # owned (and freed) by Python
+        if not si.isValid(states[0]):
+            return False
+        return all(si.checkMotion(a, b) for a, b in zip(states, states[1:]))
 
     # -------------------------------------------------------------------------------------------- helpers
     def _endpoint_problem(self, q: np.ndarray, what: str) -> str:

@@ -166,6 +166,7 @@ def make_space_information(
     checker: str = "fcl",
     *,
     compiled_motions: bool = True,
+    exact_checker: ExactChecker | None = None,
 ) -> ob.SpaceInformation:
     """The SpaceInformation of a problem, set up: bounds, a validity checker and the motion validator.
 
@@ -175,6 +176,8 @@ def make_space_information(
     of the boundary, tests/test_exact_checker.py; counted in the same ``problem.scene.checks``). With "exact" on an R^n space, motions are
     checked by :class:`ExactMotionValidator` unless ``compiled_motions`` is False; otherwise (and on compound
     spaces) by OMPL's DiscreteMotionValidator calling the state checker. Verdicts and counts are the same.
+    exact_checker: the ExactChecker to use with "exact" (default: a new one); its ``world`` array is read by
+    reference, so updating it in place re-poses the obstacles (moving scenes).
     """
     if checker not in CHECKERS:
         raise ValueError(f"unknown checker {checker!r}; allowed: {', '.join(map(repr, CHECKERS))}")
@@ -183,7 +186,7 @@ def make_space_information(
     si = ob.SpaceInformation(space)
     dof = problem.bounds.dof
     scene = problem.scene
-    exact = ExactChecker(problem) if checker == "exact" else None
+    exact = (exact_checker or ExactChecker(problem)) if checker == "exact" else None
     if subspaces is None:
         if exact is None:
             # Scene.is_valid indexes q[0..dof-1]: an OMPL RealVectorStateType works as is (no conversion per check)

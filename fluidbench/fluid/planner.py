@@ -166,21 +166,23 @@ class FluidPlanner:
             self.models, self.not_applicable = None, str(error)
         return time.perf_counter() - began
 
-    def direction(self, q: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float]:
-        """The field's unit direction at q for a flow towards goal (rad), and the smallest model distance d_min (rad;
-        < 0: q is inside a model).
+    def direction(self, q: np.ndarray, goal: np.ndarray, origin: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """The field's unit direction at q for a flow from origin towards goal (rad), and the smallest model
+        distance d_min (rad; < 0: q is inside a model).
 
-        The source sits source_offset_rad behind q (the reactive use of docs/dynamic.md: every tick starts afresh
-        from the current state) and the sink at the goal; the velocity is the same kernel
-        (:func:`fluidbench.fluid.superposition.field`) the integrator steps along. A vanishing or non-finite
-        velocity (a stagnation point) gives a zero vector.
+        The source sits source_offset_rad behind ``origin`` (default: q itself) and the sink at the goal, in every
+        model's S-space, as :meth:`solve` places them for its start; the velocity is the same kernel
+        (:func:`fluidbench.fluid.superposition.field`) the integrator steps along. Following it from origin traces
+        the streamline :meth:`solve` integrates. A vanishing or non-finite velocity (a stagnation point) gives a
+        zero vector.
         """
         if self.models is None:
             raise ModelNotApplicable(self.not_applicable or "setup(problem) must be called before direction")
         models, opts = self.models, self.options
         q = np.array(q, dtype=float)
         goal = np.array(goal, dtype=float)
-        sources, source_images, sinks, sink_images = self._placement(q, goal)
+        sources, source_images, sinks, sink_images = self._placement(q if origin is None else
+                                                                     np.asarray(origin, dtype=float), goal)
         m, n = len(models), len(q)
         out, dists = np.zeros(n), np.zeros(m)
         field(q, goal, models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
