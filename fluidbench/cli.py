@@ -247,6 +247,68 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scales(text: str) -> tuple[float, ...]:
+    """--speed-scale: comma-separated numbers > 0."""
+    try:
+        scales = tuple(float(x) for x in _names(text, "--speed-scale"))
+    except ValueError:
+        raise InputError("command line", "--speed-scale", f"expected comma-separated numbers, got {text!r}") from None
+    if not all(0 < s < float("inf") for s in scales):
+        raise InputError("command line", "--speed-scale", f"every scale must be a finite number > 0, got {text!r}")
+    return scales
+
+
+def cmd_dynamic(args: argparse.Namespace) -> int:
+    """fluidbench dynamic: closed-loop episodes in moving scenes into --out (docs/dynamic.md)."""
+    import shlex
+
+    from fluidbench.dynamic import OMPL_POLICIES
+    from fluidbench.episodes import DynamicConfig, DynamicRun
+
+    where = "command line"
+    for flag, value, ok, need in (("--runs", args.runs, args.runs >= 1, "an integer >= 1"),
+                                  ("--seed", args.seed, args.seed >= 1, "an integer >= 1"),
+                                  ("--jobs", args.jobs, args.jobs >= 1, "an integer >= 1")):
+        if not ok:
+            raise InputError(where, flag, f"must be {need}, got {value!r}")
+    policies = _names(args.policies, "--policies")
+    for policy in policies:
+        if policy not in OMPL_POLICIES:
+            raise InputError(where, "--policies", f"unknown policy {policy!r} (known: {', '.join(OMPL_POLICIES)})")
+    config = DynamicConfig(runs=args.runs, seed=args.seed, latency=args.latency, speed_scales=_scales(args.speed_scale),
+                           policies=tuple(policies), suite=args.suite)
+    problems = load_problems(args.problems or [PROJECT_ROOT / "problems" / "dynamic"])
+    presets = resolve_presets(_names(args.planners, "--planners"))
+    command = ["fluidbench", "dynamic", "--problems", *[str(p.source) for p in problems], "--planners", args.planners,
+               "--policies", ",".join(policies), "--runs", str(args.runs), "--seed", str(args.seed),
+               "--latency", args.latency, "--speed-scale", args.speed_scale, "--suite", args.suite,
+               "--out", args.out, "--jobs", str(args.jobs)]
+    suite = DynamicRun.prepare(Path(args.out), problems, presets, config, resume=args.resume, force=args.force,
+                               command=shlex.join(command))
+    total, todo = len(suite.jobs), len(suite.todo)
+    if total > todo:
+        print(f"fluidbench: resuming {args.out}: {total - todo} of {total} episodes stored, {todo} to run",
+              file=sys.stderr)
+    bar = tqdm(total=total, initial=total - todo, unit="episode", disable=not sys.stderr.isatty(), file=sys.stderr,
+               dynamic_ncols=True)
+    try:
+        episodes = suite.execute(args.jobs, on_row=lambda row: bar.update())
+    except KeyboardInterrupt:
+        print(f"\nfluidbench: interrupted; {len(suite.store)} episodes are stored in {args.out}/episodes.jsonl: "
+              "the same command with --resume completes the suite", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+    summary = (episodes.groupby(["preset", "policy", "speed_scale"], dropna=False)
+               .agg(episodes=("outcome", "size"), success=("success", "mean"),
+                    compute_p99_ms=("compute_p99_s", lambda x: 1e3 * x.median()))
+               .reset_index())
+    print(summary.to_markdown(index=False, floatfmt=".3g"))
+    print(f"\n{len(episodes)} episodes in {args.out}/ (episodes.parquet, episodes.csv, trajectories.parquet, "
+          "episodes.jsonl, meta.json)")
+    return 0
+
+
 def cmd_problems_generate(args: argparse.Namespace) -> int:
     """fluidbench problems generate FAMILY: seeded scene files with solvable-labelled queries."""
     from fluidbench.families import generate_family
@@ -309,6 +371,29 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--grace", type=float, metavar="S",
                      help="a solve still running at budget + S seconds is killed: TIMEOUT (default max(2, budget))")
     run.set_defaults(func=cmd_run)
+
+    dyn = sub.add_parser("dynamic", help="closed-loop episodes in moving scenes: fluid vs OMPL replanning")
+    dyn.add_argument("--problems", nargs="+", metavar="FILE_OR_DIR",
+                     help="problem files or folders (default: the project's problems/dynamic)")
+    dyn.add_argument("--planners", default="fluid,rrtconnect_exact", metavar="a,b,...",
+                     help="comma-separated preset names (default fluid,rrtconnect_exact)")
+    dyn.add_argument("--policies", default="every-tick,on-invalid", metavar="a,b",
+                     help="replanning policies of OMPL presets (default every-tick,on-invalid); fluid presets "
+                          "always run reactively")
+    dyn.add_argument("--runs", type=int, default=1, help="runs per episode cell (default 1)")
+    dyn.add_argument("--seed", type=int, default=1, help="run i uses seed + i (default 1)")
+    dyn.add_argument("--latency", choices=("measured", "none"), default="measured",
+                     help="measured: a call taking c s acts ceil(c/dt) ticks late (default); none: at once")
+    dyn.add_argument("--speed-scale", default="1", metavar="0.5,1,2,4",
+                     help="comma-separated multipliers of every obstacle's speed (default 1)")
+    dyn.add_argument("--suite", default="dynamic", help="suite name (the `suite` column)")
+    dyn.add_argument("--out", default="results/dynamic", help="output folder (default results/dynamic)")
+    dyn.add_argument("--resume", action="store_true", help="complete the episodes stored in --out")
+    dyn.add_argument("--force", action="store_true",
+                     help="with --resume: mix results although inputs changed; without: discard unfinished work")
+    dyn.add_argument("--jobs", type=int, default=1, metavar="N",
+                     help="episodes at a time in forked worker processes (default 1: sequential, honest timings)")
+    dyn.set_defaults(func=cmd_dynamic)
 
     plan = sub.add_parser("plan", help="plan one query with one preset")
     plan.add_argument("problem", help="problem file")

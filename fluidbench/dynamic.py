@@ -91,8 +91,8 @@ class Snapshot:
 
 @dataclass(frozen=True)
 class Command:
-    """A policy's command: ``path`` (n, dof) waypoints, rad, followed at the speed limit from the waypoint nearest the
-    arm; or ``step`` (dof,), rad, a joint step per tick repeated until the next command. ``replanned``: this call
+    """A policy's command: ``path`` (n, dof) waypoints, rad, followed at the speed limit from the arm's position
+    (towards the waypoints after the segment nearest to it, :func:`remaining`); or ``step`` (dof,), rad, a joint step per tick repeated until the next command. ``replanned``: this call
     planned anew (counted in `replans`)."""
 
     path: np.ndarray | None = None
@@ -113,10 +113,15 @@ class Policy(Protocol):
 
 
 def remaining(path: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """The part of ``path`` still to follow from q: from its waypoint nearest to q (max-norm) on (rad)."""
+    """The waypoints of ``path`` still ahead of q, rad: those after the segment nearest to q (Euclidean distance to
+    the segment; the first such segment). A one-waypoint path is returned as it is."""
     path = np.asarray(path, dtype=float)
-    i = int(np.argmin(np.max(np.abs(path - q), axis=1)))
-    return path[i:]
+    if len(path) < 2:
+        return path
+    a, d = path[:-1], np.diff(path, axis=0)
+    u = np.clip(np.einsum("ij,ij->i", q - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0.0, 1.0)
+    gap = np.linalg.norm(a + u[:, None] * d - q, axis=1)
+    return path[int(np.argmin(gap)) + 1:]
 
 
 # ----------------------------------------------------------------------------------------------------- policies
@@ -176,9 +181,9 @@ class OmplPolicy:
     def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
         self.planner.set_obstacles(snapshot.obstacles)
         if self.name == "on-invalid" and self.path is not None:
-            rest = np.vstack([q, remaining(self.path, q)])
-            if self.planner.path_valid(rest):
-                return Command(path=rest)
+            self.path = np.vstack([q, remaining(self.path, q)])  # trimmed as the arm goes: progress is monotone
+            if self.planner.path_valid(self.path):
+                return Command(path=self.path)
         from fluidbench.planner import Status
 
         result = self.planner.solve(Query("tick", q, self.goal), self.budget_s, self.seed + self.calls)
@@ -218,7 +223,7 @@ class _Follower:
 
     def take(self, command: Command, q: np.ndarray) -> None:
         if command.path is not None:
-            self.path, self.step = list(remaining(command.path, q)), np.zeros(len(q))
+            self.path, self.step = list(remaining(command.path, q)), np.zeros(len(q))  # [] at its end: hold
         else:
             self.path, self.step = [], np.asarray(command.step, dtype=float)
 

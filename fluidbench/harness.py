@@ -22,6 +22,7 @@ paper query: ~8600 states).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
@@ -442,20 +443,9 @@ class SuiteRun:
         """Check inputs and the folder; InputError (nothing written) if they do not fit together."""
         import dataclasses
 
-        from fluidbench.provenance import provenance
         from fluidbench.store import RunStore
 
-        files = [p.source for p in problems if p.source] + [p.path for p in presets]
-        meta = provenance(files, command=command)
-        meta["settings"] = {**dataclasses.asdict(config), "grace_s": config.grace}
-        files = meta["files"]
-
-        def entry(path: Any) -> dict[str, Any]:
-            path = str(Path(path).resolve()) if path else None
-            return {"file": path, "sha256": files.get(path)}
-
-        meta["problems"] = {p.name: entry(p.source) for p in problems}
-        meta["presets"] = {p.name: entry(p.path) for p in presets}
+        meta = folder_meta(problems, presets, {**dataclasses.asdict(config), "grace_s": config.grace}, command)
         store = RunStore.open(out, meta, resume=resume, force=force)
         return cls(out, problems, presets, config, store, meta)
 
@@ -467,34 +457,64 @@ class SuiteRun:
     def execute(self, executor: Executor | None = None, on_row: Callable[[Row], None] | None = None,
                 on_start: Callable[[Job], None] | None = None) -> Any:
         """Run the missing jobs into the folder; returns the final runs DataFrame (every stored run once)."""
-        from fluidbench.provenance import load_average, now
-        from fluidbench.store import merged_files
-
-        meta, old = self.meta, self.store.old_meta if self.store.resume else None
-        session = {k: meta.get(k) for k in ("started", "command", "git_sha", "git_dirty", "host", "cpu",
-                                            "load_average")}
-        if executor is not None and hasattr(executor, "describe"):
-            meta["executor"] = session["executor"] = executor.describe()
-        if old is not None:
-            meta["files"] = merged_files(old, meta)
-            for kind in ("problems", "presets"):
-                meta[kind] = {**old.get(kind, {}), **meta.get(kind, {})}
-            meta["sessions"] = list(old.get("sessions", [])) + [session]
-        else:
-            meta["sessions"] = [session]
-        self.store.start(meta)
-        try:
+        with session(self.meta, self.store, executor, count_column="status") as meta:
             run_suite(self.problems, self.presets, self.config, on_row, executor=executor, store=self.store,
                       on_start=on_start)
-        finally:
-            session["finished"] = now()
-            session["load_average_after"] = load_average()
-            session["runs_stored"] = len(self.store)
-            self.store.write_meta(meta)  # "finished" stays null: the suite may be incomplete
-        meta["finished"] = session["finished"]
-        counts: dict[str, int] = {}
-        for row in self.store.rows():
-            counts[str(row.get("status"))] = counts.get(str(row.get("status")), 0) + 1
-        meta["runs_stored"], meta["status_counts"] = len(self.store), dict(sorted(counts.items()))
         runs, _ = self.store.finish(meta, order=self.keys)
         return runs
+
+
+def folder_meta(problems: Sequence[Problem], presets: Sequence[Preset], settings: dict[str, Any],
+                command: Sequence[str] | str | None) -> dict[str, Any]:
+    """The provenance of a result folder: versions, host, file hashes, ``settings``, and the file of every problem
+    and preset by name (what RunStore.open checks on resume)."""
+    from fluidbench.provenance import provenance
+
+    files = [p.source for p in problems if p.source] + [p.path for p in presets]
+    meta = provenance(files, command=command)
+    meta["settings"] = settings
+    hashes = meta["files"]
+
+    def entry(path: Any) -> dict[str, Any]:
+        path = str(Path(path).resolve()) if path else None
+        return {"file": path, "sha256": hashes.get(path)}
+
+    meta["problems"] = {p.name: entry(p.source) for p in problems}
+    meta["presets"] = {p.name: entry(p.path) for p in presets}
+    return meta
+
+
+@contextlib.contextmanager
+def session(meta: dict[str, Any], store: RunStore, executor: Any = None,
+            count_column: str = "status") -> Iterator[dict[str, Any]]:
+    """One session of work into a result folder: merges the stored provenance (resume), records the session
+    (start, executor, load), starts the store, and on exit records its end (meta.json keeps ``finished`` null while
+    the work may be incomplete). After a normal exit ``meta`` holds ``finished``, ``runs_stored`` and the counts of
+    ``count_column``: pass it to ``store.finish``."""
+    from fluidbench.provenance import load_average, now
+    from fluidbench.store import merged_files
+
+    old = store.old_meta if store.resume else None
+    record = {k: meta.get(k) for k in ("started", "command", "git_sha", "git_dirty", "host", "cpu", "load_average")}
+    if executor is not None and hasattr(executor, "describe"):
+        meta["executor"] = record["executor"] = executor.describe()
+    if old is not None:
+        meta["files"] = merged_files(old, meta)
+        for kind in ("problems", "presets"):
+            meta[kind] = {**old.get(kind, {}), **meta.get(kind, {})}
+        meta["sessions"] = list(old.get("sessions", [])) + [record]
+    else:
+        meta["sessions"] = [record]
+    store.start(meta)
+    try:
+        yield meta
+    finally:
+        record["finished"] = now()
+        record["load_average_after"] = load_average()
+        record["runs_stored"] = len(store)
+        store.write_meta(meta)  # "finished" stays null: the suite may be incomplete
+    meta["finished"] = record["finished"]
+    counts: dict[str, int] = {}
+    for row in store.rows():
+        counts[str(row.get(count_column))] = counts.get(str(row.get(count_column)), 0) + 1
+    meta["runs_stored"], meta[f"{count_column}_counts"] = len(store), dict(sorted(counts.items()))

@@ -22,7 +22,7 @@ import base64
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -81,18 +81,18 @@ def encode_row(row: Row) -> str:
     return json.dumps(row, default=_json_default, separators=(",", ":")) + "\n"
 
 
-def decode_row(line: bytes | str) -> Row:
-    """The row of one runs.jsonl line (ValueError if it is not one)."""
+def decode_row(line: bytes | str, key: Callable[[Row], Any] = row_key) -> Row:
+    """The row of one runs.jsonl line (ValueError if it is not one; ``key`` must find its key columns)."""
     row = json.loads(line)
     if not isinstance(row, dict):
         raise ValueError("not a JSON object")
-    row_key(row)
+    key(row)
     if "path" in row:
         row["path"] = _unpack_path(row["path"])
     return row
 
 
-def read_rows(path: Path) -> tuple[list[Row], int]:
+def read_rows(path: Path, key: Callable[[Row], Any] = row_key) -> tuple[list[Row], int]:
     """The rows of a runs.jsonl and the byte length of its good prefix (a torn or garbled tail line is left out)."""
     rows: list[Row] = []
     good = 0
@@ -103,7 +103,7 @@ def read_rows(path: Path) -> tuple[list[Row], int]:
         end = offset + len(line)
         if line.endswith(b"\n"):
             try:
-                row = decode_row(line)
+                row = decode_row(line, key)
             except (ValueError, KeyError, TypeError):
                 row = None
             if row is not None:
@@ -119,19 +119,32 @@ def read_rows(path: Path) -> tuple[list[Row], int]:
 
 class RunStore:
     """A result folder's run store. Create with :meth:`open` (checks only), then :meth:`start`, :meth:`append`
-    each row, and :meth:`finish`."""
+    each row, and :meth:`finish`.
+
+    Subclasses store other row kinds (episodes: :class:`fluidbench.episodes.EpisodeStore`) by overriding the class
+    attributes (store file, final outputs, settings a resume must share), :meth:`key` and :meth:`write_tables`.
+    """
+
+    RUNS_FILE = RUNS
+    OUTPUTS: tuple[str, ...] = OUTPUTS
+    RESULT_SETTINGS: tuple[str, ...] = RESULT_SETTINGS
+
+    @staticmethod
+    def key(row: Row) -> Any:
+        """A row's identity (the first stored row of a key wins)."""
+        return row_key(row)
 
     def __init__(self, directory: Path, rows: list[Row], good_bytes: int, old_meta: dict[str, Any] | None,
                  resume: bool) -> None:
         self.directory = Path(directory)
-        self.path = self.directory / RUNS
+        self.path = self.directory / self.RUNS_FILE
         self.resume = resume
         self.old_meta = old_meta
         self._rows: list[Row] = []
-        self._keys: set[Key] = set()
+        self._keys: set[Any] = set()
         for row in rows if resume else []:
-            if row_key(row) not in self._keys:  # the first stored row of a key wins
-                self._keys.add(row_key(row))
+            if self.key(row) not in self._keys:  # the first stored row of a key wins
+                self._keys.add(self.key(row))
                 self._rows.append(row)
         self._good = good_bytes
         self._handle = None
@@ -145,7 +158,7 @@ class RunStore:
         inputs or settings, or when a fresh start would discard an unfinished suite (unless ``force``).
         """
         directory = Path(directory)
-        runs, meta_path = directory / RUNS, directory / META
+        runs, meta_path = directory / cls.RUNS_FILE, directory / META
         if directory.exists() and not directory.is_dir():
             raise InputError(directory, "--out", "exists and is not a folder")
         old_meta = None
@@ -155,12 +168,12 @@ class RunStore:
             except (OSError, ValueError) as error:
                 if not force:
                     raise InputError(meta_path, "meta", f"unreadable ({error}); use --force to ignore it") from None
-        rows, good = read_rows(runs) if runs.is_file() else ([], 0)
+        rows, good = read_rows(runs, cls.key) if runs.is_file() else ([], 0)
         if resume and rows and not force:
             if old_meta is None:
                 raise InputError(meta_path, "files", "no provenance for the stored runs, so their inputs cannot be "
                                  "checked; use --force to resume anyway")
-            _check_compatible(meta_path, old_meta, meta)
+            _check_compatible(meta_path, old_meta, meta, cls.RESULT_SETTINGS)
         if not resume and rows and not force and old_meta is not None and not old_meta.get("finished"):
             raise InputError(directory, "--out", f"holds an unfinished suite ({len(rows)} runs stored): pass "
                              "--resume to complete it, or --force to discard it")
@@ -186,7 +199,7 @@ class RunStore:
                 handle.flush()
                 os.fsync(handle.fileno())
         else:
-            for name in OUTPUTS:
+            for name in self.OUTPUTS:
                 (self.directory / name).unlink(missing_ok=True)
             with open(self.path, "wb") as handle:
                 os.fsync(handle.fileno())
@@ -200,7 +213,7 @@ class RunStore:
             raise RuntimeError("RunStore.start() first")
         self._handle.write(encode_row(row).encode("utf-8"))
         os.fsync(self._handle.fileno())
-        key = row_key(row)
+        key = self.key(row)
         if key not in self._keys:
             self._keys.add(key)
             self._rows.append(row)
@@ -225,18 +238,22 @@ class RunStore:
             self._handle.close()
             self._handle = None
 
-    def finish(self, meta: dict[str, Any], order: Sequence[Key] = ()) -> tuple[Any, Any]:
-        """Write runs.parquet, runs.csv, paths.parquet and meta.json from the store; returns (runs, paths) frames.
+    def finish(self, meta: dict[str, Any], order: Sequence[Any] = ()) -> tuple[Any, Any]:
+        """Write the final tables and meta.json from the store (:meth:`write_tables`); returns its frames.
 
         Rows are in ``order`` (the suite's job order) first, any other stored runs after them in store order.
         """
-        from fluidbench.results import paths_frame, to_frame, write_results
-
         self.close()
         rank = {key: i for i, key in enumerate(order)}
-        rows = sorted(self._rows, key=lambda r: rank.get(row_key(r), len(rank)))
+        rows = sorted(self._rows, key=lambda r: rank.get(self.key(r), len(rank)))
+        return self.write_tables(rows, _clean(meta))
+
+    def write_tables(self, rows: list[Row], meta: dict[str, Any]) -> tuple[Any, Any]:
+        """runs.parquet, runs.csv, paths.parquet and meta.json; returns the (runs, paths) frames."""
+        from fluidbench.results import paths_frame, to_frame, write_results
+
         runs, paths = to_frame(rows), paths_frame(rows)
-        write_results(runs, self.directory, _clean(meta), paths)
+        write_results(runs, self.directory, meta, paths)
         return runs, paths
 
 
@@ -260,7 +277,8 @@ def merged_files(old_meta: dict[str, Any] | None, meta: dict[str, Any]) -> dict[
     return files
 
 
-def _check_compatible(meta_path: Path, old: dict[str, Any], new: dict[str, Any]) -> None:
+def _check_compatible(meta_path: Path, old: dict[str, Any], new: dict[str, Any],
+                      settings: Sequence[str] = RESULT_SETTINGS) -> None:
     old_files, new_files = old.get("files", {}), new.get("files", {})
     for name in sorted(set(old_files) & set(new_files)):
         if old_files[name] != new_files[name]:
@@ -275,7 +293,7 @@ def _check_compatible(meta_path: Path, old: dict[str, Any], new: dict[str, Any])
                                  f"(sha256 {was[:12]} -> {now[:12]}, now from {new_named[name].get('file')}): use "
                                  "another --out, or --force to mix the results")
     old_set, new_set = old.get("settings", {}), new.get("settings", {})
-    for name in RESULT_SETTINGS:
+    for name in settings:
         if name in old_set and name in new_set and old_set[name] != new_set[name]:
             raise InputError(meta_path, f"settings.{name}", f"the stored runs used {old_set[name]!r}, this command "
                              f"{new_set[name]!r}: use another --out, or --force to mix the results")
