@@ -321,7 +321,8 @@ def cmd_problems_generate(args: argparse.Namespace) -> int:
     problems = load_problems(paths)
     solvable = sum(bool(q.solvable) for p in problems for q in p.queries)
     total = sum(len(p.queries) for p in problems)
-    print(f"{len(paths)} {args.family} scenes written to {out}/ ({solvable} of {total} queries solvable)")
+    labels = f"{solvable} of {total} queries solvable" if args.family != "dynamic" else f"{total} queries, unlabelled"
+    print(f"{len(paths)} {args.family} scenes written to {out}/ ({labels})")
     return 0
 
 
@@ -408,7 +409,7 @@ def build_parser() -> argparse.ArgumentParser:
     problems = sub.add_parser("problems", help="problem families")
     problems_sub = problems.add_subparsers(dest="problems_command", required=True)
     generate = problems_sub.add_parser("generate", help="write N seeded scenes of a family with labelled queries")
-    generate.add_argument("family", choices=("walls", "boxes", "narrow"), help="problem family")
+    generate.add_argument("family", choices=("walls", "boxes", "narrow", "dynamic"), help="problem family")
     generate.add_argument("--count", type=int, default=50, help="number of scenes (default 50)")
     generate.add_argument("--seed", type=int, default=1, help="scene i uses seed + i (default 1)")
     generate.add_argument("--out", help="output folder (default problems/FAMILY)")

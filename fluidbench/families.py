@@ -8,6 +8,14 @@ for file i, so a (family, seed, count) triple always gives the same files. Lengt
   link 1's reach + 0.1 m and 90 % of the arm's reach (so link 1 never touches it).
 - boxes: the same random arms; 1-4 boxes (sides 0.2-0.6 m, random yaw) placed beyond link 1's reach.
 - narrow: the paper's arm between two boxes whose gap is the arm's width + 4-12 cm, across the arm's way up.
+- dynamic: moving scenes for `fluidbench dynamic` (docs/dynamic.md), the paper's arm (links 1 m), scene i of kind
+  i mod 5: a box crossing the way up (0.1-0.3 m/s, at height 1.3-2.2 m); a side wall sliding back and forth along
+  its normal (amplitude 0.1-0.2 m, period 2-6 s) opposite the paper's static wall; two side walls closing in from
+  +-1.7 m to +-1.15-1.3 m over 3-8 s, then held; a floor oscillating 1.5-2.0 m below the base (amplitude 0.2-0.4 m,
+  period 2-6 s); a box orbiting the base at 2.0-2.5 m (8 waypoints per turn, one turn in 10-20 s). Walls keep
+  more than link 1's reach from the base (so the fluid preset's wall models exist at all times). One query: the
+  paper's (straight down to straight up), or for the floor scenes along +x to straight up; no `solvable` label (a
+  moving scene's solvability is what the episodes measure).
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ import tomli_w
 
 from fluidbench.problem import Problem, load_problem, parse_problem
 
-FAMILIES = ("walls", "boxes", "narrow")
+FAMILIES = ("walls", "boxes", "narrow", "dynamic")
 WIDTH = 0.04
 
 
@@ -97,10 +105,90 @@ def label_solvable(problem: Problem, start: np.ndarray, goal: np.ndarray, budget
     return bool(result.solved and problem.scene.path_valid(result.path, problem.resolution_rad / 10))
 
 
+HALF_PI = float(np.pi / 2)
+DYNAMIC_KINDS = ("crossing-box", "sliding-wall", "closing-walls", "oscillating-floor", "orbiting-box")
+
+
+def _round(values: Any, digits: int = 4) -> list[float]:
+    return [round(float(v), digits) for v in values]
+
+
+def _dynamic_scene(kind: str, rng: np.random.Generator) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """(obstacles with motions, the query) of one moving scene of `kind` (module doc)."""
+    up = [HALF_PI] * 3
+    query = {"name": "paper", "start": [-HALF_PI] * 3, "goal": up}
+    static_left = {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}
+    if kind == "crossing-box":
+        side = float(rng.choice([-1.0, 1.0]))
+        height, speed = float(rng.uniform(1.3, 2.2)), float(rng.uniform(0.1, 0.3))
+        box = {"type": "box", "center": _round([side * 2.6, height]), "size": [0.3, 0.3], "yaw": 0.0,
+               "motion": {"type": "linear", "velocity": _round([-side * speed, 0.0])}}
+        return [box], query
+    if kind == "sliding-wall":
+        wall = {"type": "wall", "point": _round([float(rng.uniform(1.4, 1.6)), 0.0]), "normal": [-1.0, 0.0],
+                "motion": {"type": "oscillate", "axis": [1.0, 0.0], "amplitude": round(float(rng.uniform(0.1, 0.2)), 4),
+                           "period": round(float(rng.uniform(2.0, 6.0)), 3)}}
+        return [wall, static_left], query
+    if kind == "closing-walls":
+        end, duration = float(rng.uniform(1.15, 1.3)), round(float(rng.uniform(3.0, 8.0)), 3)
+        walls = [{"type": "wall", "point": [side * 1.7, 0.0], "normal": [-side, 0.0],
+                  "motion": {"type": "waypoints", "times": [0.0, duration],
+                             "points": [[side * 1.7, 0.0], _round([side * end, 0.0])]}} for side in (1.0, -1.0)]
+        return walls, query
+    if kind == "oscillating-floor":
+        floor = {"type": "wall", "point": _round([0.0, -float(rng.uniform(1.5, 2.0))]), "normal": [0.0, 1.0],
+                 "motion": {"type": "oscillate", "axis": [0.0, 1.0], "amplitude": round(float(rng.uniform(0.2, 0.4)), 4),
+                            "period": round(float(rng.uniform(2.0, 6.0)), 3)}}
+        return [floor], {"name": "along-x-to-up", "start": [0.0, 0.0, 0.0], "goal": up}
+    radius, turn = float(rng.uniform(2.0, 2.5)), float(rng.uniform(10.0, 20.0))
+    phase = float(rng.uniform(-np.pi, np.pi))
+    angles = phase + np.linspace(0.0, 2.0 * np.pi, 9)
+    points = [_round(radius * np.array([np.cos(a), np.sin(a)])) for a in angles]
+    box = {"type": "box", "center": points[0], "size": [0.3, 0.3], "yaw": 0.0,
+           "motion": {"type": "waypoints", "times": _round(np.linspace(0.0, turn, 9), 3), "points": points}}
+    return [box], query
+
+
+def generate_dynamic(count: int, seed: int, out: Path, progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Write `count` moving scenes (module doc) into out/: scene i of kind DYNAMIC_KINDS[i % 5], drawn from
+    default_rng(seed + i) (redrawn, at most 100 times, until the loader accepts it)."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for i in range(count):
+        rng = np.random.default_rng(seed + i)
+        kind = DYNAMIC_KINDS[i % len(DYNAMIC_KINDS)]
+        name = f"dynamic-{seed}-{i:03d}-{kind}"
+        path = out / f"{name}.toml"
+        for _ in range(100):
+            obstacles, query = _dynamic_scene(kind, rng)
+            data: dict[str, Any] = {
+                "name": name, "family": "dynamic",
+                "description": f"fluidbench dynamic family, seed {seed}, scene {i}: {kind}",
+                "arm": {"links": [1.0, 1.0, 1.0], "width": WIDTH}, "obstacles": obstacles, "queries": [query],
+            }
+            try:
+                parse_problem(data, source=path)
+                break
+            except ValueError:
+                continue
+        else:
+            raise RuntimeError(f"{name}: no valid {kind} scene in 100 draws")
+        path.write_text(f"# generated by `fluidbench problems generate dynamic --count {count} --seed {seed}`\n"
+                        + tomli_w.dumps(data), encoding="utf-8")
+        load_problem(path)  # what we wrote must load
+        written.append(path)
+        if progress is not None:
+            progress(str(path))
+    return written
+
+
 def generate_family(family: str, count: int, seed: int, out: Path, queries: int = 10,
                     label_budget_s: float = 10.0, progress: Callable[[str], None] | None = None) -> list[Path]:
     """Write `count` problem files of a family into out/, one scene each, with random queries drawn until
-    `queries` of them are solvable (at most 3 x `queries` drawn; the unsolvable ones are kept, labelled false)."""
+    `queries` of them are solvable (at most 3 x `queries` drawn; the unsolvable ones are kept, labelled false).
+    The dynamic family has its own fixed queries (:func:`generate_dynamic`)."""
+    if family == "dynamic":
+        return generate_dynamic(count, seed, out, progress)
     if family not in SCENES:
         raise ValueError(f"unknown family {family!r} (known: {', '.join(FAMILIES)})")
     out.mkdir(parents=True, exist_ok=True)

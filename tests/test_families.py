@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fluidbench.families import FAMILIES, generate_family
-from fluidbench.problem import load_problems
+from fluidbench.problem import load_problem, load_problems
 from fluidbench.scene import Box, Wall
 
 
@@ -15,7 +15,7 @@ def _scene(path):
     return data["arm"], data["obstacles"], [(q["start"], q["goal"]) for q in data["queries"]]
 
 
-@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("family", [f for f in FAMILIES if f != "dynamic"])  # dynamic: its own test below
 def test_family_is_seeded_and_valid(family, tmp_path):
     first = generate_family(family, 2, 5, tmp_path / "a", queries=2, label_budget_s=0.5)
     again = generate_family(family, 2, 5, tmp_path / "b", queries=2, label_budget_s=0.5)
@@ -51,3 +51,15 @@ def test_narrow_gap_is_barely_wider_than_the_arm(tmp_path):
 def test_unknown_family_is_an_error(tmp_path):
     with pytest.raises(ValueError, match="unknown family"):
         generate_family("spirals", 1, 1, tmp_path)
+
+
+def test_dynamic_family_is_seeded_moving_and_loads(tmp_path):
+    from fluidbench.families import DYNAMIC_KINDS, generate_dynamic
+
+    a = generate_dynamic(5, 3, tmp_path / "a")
+    b = generate_dynamic(5, 3, tmp_path / "b")
+    assert [p.read_bytes() for p in a] == [p.read_bytes() for p in b]
+    problems = [load_problem(p) for p in a]
+    assert all(p.is_dynamic and p.family == "dynamic" for p in problems)
+    assert [p.name.split("-", 3)[3] for p in problems] == list(DYNAMIC_KINDS)
+    assert generate_dynamic(1, 4, tmp_path / "c")[0].read_bytes() != a[0].read_bytes()
