@@ -33,12 +33,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from fluidbench.geometry import clearance
 from fluidbench.motion import Dynamics
 from fluidbench.problem import Problem, Query
 from fluidbench.scene import Obstacle, Scene
 
 SAMPLE_M = 1e-3
 """Sweep sampling: no point of the arm or of an obstacle moves more than this between two samples, m."""
+SCREEN_BAND_M = 1e-4
+"""An interval whose exact planar clearance bound stays above this (m) is not handed to FCL (the band of the
+harness's strict re-check: 100x the band in which geometry and FCL are tested to agree)."""
 REACTIVE = "reactive"
 """The `policy` of a fluid preset: the field evaluated at q_k with the snapshot's models, every tick."""
 OMPL_POLICIES = ("every-tick", "on-invalid")
@@ -269,15 +273,25 @@ class Judge:
         self.pose(t)
         return self.scene.is_valid(q)
 
-    def samples(self, t0: float, dt: float, q0: np.ndarray, q1: np.ndarray) -> int:
-        """Samples of the interval [t0, t0 + dt] for the 1 mm rule (>= 1)."""
-        obstacle = max((m.max_point_speed(t0, dt, self.reach, self.scale) * dt for m in self.moving), default=0.0)
-        return max(1, math.ceil(max(_arm_sweep_m(self.problem, q0, q1), obstacle) / self.sample_m))
+    def _obstacle_sweep_m(self, t0: float, dt: float) -> float:
+        """Bound on how far any obstacle point the arm can touch moves during [t0, t0 + dt], m."""
+        return max((m.max_point_speed(t0, dt, self.reach, self.scale) * dt for m in self.moving), default=0.0)
 
     def sweep(self, t0: float, dt: float, q0: np.ndarray, q1: np.ndarray) -> tuple[float, np.ndarray] | None:
         """The first colliding sample (time, state) of the motion q0 -> q1 during [t0, t0 + dt], or None (q0 at t0
-        is assumed checked)."""
-        n = self.samples(t0, dt, q0, q1)
+        is assumed checked).
+
+        Screen: if the exact planar clearance c0 at (t0, q0) (:func:`fluidbench.geometry.clearance`, FCL's verdict
+        outside a 1e-6 m band) exceeds A + B + SCREEN_BAND_M, A and B the interval's largest arm and obstacle point
+        displacements, no contact can occur in the interval (a contact at t' pairs an arm point and an obstacle
+        point that were at most A + B apart at t0), and FCL is not called; otherwise FCL judges every sample.
+        """
+        arm_m = _arm_sweep_m(self.problem, q0, q1)
+        obstacle_m = self._obstacle_sweep_m(t0, dt)
+        obstacles = self.problem.obstacles_at(t0, self.scale)
+        if obstacles and float(clearance(self.problem.arm, obstacles, q0)) > arm_m + obstacle_m + SCREEN_BAND_M:
+            return None
+        n = max(1, math.ceil(max(arm_m, obstacle_m) / self.sample_m))
         for j in range(1, n + 1):
             f = j / n
             q = q0 + f * (q1 - q0)

@@ -11,9 +11,10 @@ A box's centre moves and it turns about its centre; a wall's point moves and its
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
-from typing import Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -35,9 +36,8 @@ class Linear:
     velocity: tuple[float, float]
     yaw_rate: float = 0.0
 
-    def offset(self, tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(dx, dy, dyaw) at motion time tau (s): m, m, rad."""
-        tau = np.asarray(tau, dtype=float)
+    def offset(self, tau: np.ndarray | float) -> tuple[Any, Any, Any]:
+        """(dx, dy, dyaw) at motion time tau (s, a float or an array): m, m, rad."""
         return self.velocity[0] * tau, self.velocity[1] * tau, self.yaw_rate * tau
 
     def rate(self, tau: float) -> tuple[float, float, float]:
@@ -72,12 +72,11 @@ class Oscillate:
         n = math.hypot(*self.axis)
         return self.axis[0] / n, self.axis[1] / n
 
-    def offset(self, tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(dx, dy, dyaw) at motion time tau (s): m, m, rad."""
-        tau = np.asarray(tau, dtype=float)
+    def offset(self, tau: np.ndarray | float) -> tuple[Any, Any, Any]:
+        """(dx, dy, dyaw) at motion time tau (s, a float or an array): m, m, rad."""
         a = self.amplitude * np.sin(2.0 * math.pi * tau / self.period + self.phase)
         ux, uy = self.unit_axis
-        return a * ux, a * uy, np.zeros_like(tau)
+        return a * ux, a * uy, 0.0 * tau
 
     def rate(self, tau: float) -> tuple[float, float, float]:
         """d(dx, dy, dyaw)/dtau at tau: m/s, m/s, rad/s (unscaled)."""
@@ -109,30 +108,32 @@ class Waypoints:
     times: tuple[float, ...]
     points: tuple[tuple[float, float], ...]
 
-    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+    @functools.cached_property
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """times (s), and the x and y offsets of the points from points[0] (m), built once."""
         t = np.asarray(self.times, dtype=float)
         p = np.asarray(self.points, dtype=float) - np.asarray(self.points[0], dtype=float)
-        return t, p
+        return t, np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
 
-    def offset(self, tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(dx, dy, dyaw) at motion time tau (s): m, m, rad (np.interp holds the end values outside the times)."""
-        tau = np.asarray(tau, dtype=float)
-        t, p = self._arrays()
-        return np.interp(tau, t, p[:, 0]), np.interp(tau, t, p[:, 1]), np.zeros_like(tau)
+    def offset(self, tau: np.ndarray | float) -> tuple[Any, Any, Any]:
+        """(dx, dy, dyaw) at motion time tau (s, a float or an array): m, m, rad (np.interp holds the end values
+        outside the times)."""
+        t, px, py = self._arrays
+        return np.interp(tau, t, px), np.interp(tau, t, py), 0.0 * tau
 
     def rate(self, tau: float) -> tuple[float, float, float]:
         """The velocity of the segment holding tau (the later one at a waypoint), m/s; 0 before 0 and after the end."""
-        t, p = self._arrays()
+        t, px, py = self._arrays
         if tau < 0.0 or tau >= t[-1]:
             return 0.0, 0.0, 0.0
         i = int(np.searchsorted(t, tau, side="right")) - 1
-        v = (p[i + 1] - p[i]) / (t[i + 1] - t[i])
-        return float(v[0]), float(v[1]), 0.0
+        dt = t[i + 1] - t[i]
+        return float((px[i + 1] - px[i]) / dt), float((py[i + 1] - py[i]) / dt), 0.0
 
     def max_speed(self) -> float:
         """The fastest segment's speed, m/s (unscaled)."""
-        t, p = self._arrays()
-        return float(np.max(np.hypot(*np.diff(p, axis=0).T) / np.diff(t)))
+        t, px, py = self._arrays
+        return float(np.max(np.hypot(np.diff(px), np.diff(py)) / np.diff(t)))
 
     def max_yaw_rate(self) -> float:
         """0: waypoints do not turn the obstacle."""
@@ -140,7 +141,8 @@ class Waypoints:
 
     def max_displacement(self, tau_max: float) -> float:
         """Largest |points[i] - points[0]|, m."""
-        return float(np.max(np.hypot(*self._arrays()[1].T)))
+        _, px, py = self._arrays
+        return float(np.max(np.hypot(px, py)))
 
 
 Motion = Union[Linear, Oscillate, Waypoints]

@@ -210,12 +210,14 @@ class Scene:
         walls: list[list[tuple]] = [[] for _ in self._radius]
         boxes: list[list[tuple]] = [[] for _ in self._radius]
         for ob, obj, face in zip(self.obstacles, self._fcl_obstacles, self._fcl_faces):
-            for i, r in enumerate(self._radius):
-                if isinstance(ob, Wall):
-                    n = ob.unit_normal
-                    walls[i].append((float(n[0]), float(n[1]), ob.offset, r + _MARGIN, obj, face))
-                else:
-                    rb = 0.5 * math.hypot(*ob.size)
+            if isinstance(ob, Wall):
+                n = ob.unit_normal
+                nx, ny, k = float(n[0]), float(n[1]), ob.offset
+                for i, r in enumerate(self._radius):
+                    walls[i].append((nx, ny, k, r + _MARGIN, obj, face))
+            else:
+                rb = 0.5 * math.hypot(*ob.size)
+                for i, r in enumerate(self._radius):
                     boxes[i].append((ob.center[0], ob.center[1], (r + rb + _MARGIN) ** 2, obj, face))
         self._pairs = [(r, walls[i], boxes[i]) for i, r in enumerate(self._radius)]
 
