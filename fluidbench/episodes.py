@@ -112,7 +112,7 @@ def episode_jobs(problems: Sequence[Problem], presets: Sequence[Preset], config:
 
 def check_scales(problems: Sequence[Problem], scales: Sequence[float]) -> None:
     """InputError if an obstacle covers the base within the horizon at one of the speed scales (the loader checks
-    scale 1; docs/problems.md)."""
+    scale 1; docs/dynamic.md)."""
     for problem in problems:
         for scale in scales:
             for i, m in enumerate(problem.moving):

@@ -1,6 +1,6 @@
 """Moving obstacles: the `motion` table of an obstacle, its pose at a time, speed bounds, and the `[dynamics]` table.
 
-Schema: docs/problems.md ("Moving obstacles"). Times in s, lengths in m, angles in rad.
+Schema: docs/dynamic.md ("Moving obstacles"). Times in s, lengths in m, angles in rad.
 
 A motion is a displacement (dx, dy, dyaw) of the obstacle's declared pose as a function of the *motion time*
 tau = speed_scale * t. Scaling time this way is exactly what the speed scale of docs/dynamic.md means: it multiplies

@@ -38,7 +38,7 @@ _ARM_FIELDS = ("links", "width")
 _BOUNDS_FIELDS = ("lower", "upper", "wrap")
 _WALL_FIELDS = ("type", "point", "normal", "motion")
 _BOX_FIELDS = ("type", "center", "size", "yaw", "motion")
-_MOTION_FIELDS = {  # motion type -> (allowed fields, required fields); docs/problems.md "Moving obstacles"
+_MOTION_FIELDS = {  # motion type -> (allowed fields, required fields); docs/dynamic.md "Moving obstacles"
     "linear": (("type", "velocity", "yaw_rate"), ("velocity",)),
     "oscillate": (("type", "axis", "amplitude", "period", "phase"), ("axis", "amplitude", "period")),
     "waypoints": (("type", "times", "points"), ("times", "points")),
@@ -429,7 +429,7 @@ def parse_problem(data: Mapping[str, Any], source: str | Path = "<problem>", fam
     raw_obs = ck.array_of_tables(data.get("obstacles", []), "obstacles")
     moving = tuple(_parse_moving(ck, o, f"obstacles[{i}]") for i, o in enumerate(raw_obs))
     dynamics = _parse_dynamics(ck, data)
-    for i, m in enumerate(moving):  # docs/problems.md: an obstacle covering the base at any time is bad input
+    for i, m in enumerate(moving):  # docs/dynamic.md: an obstacle covering the base at any time is bad input
         when = base_covered(m, dynamics.horizon) if m.motion is not None else None
         if when is not None:
             ck.fail(f"obstacles[{i}].motion", f"the obstacle covers the base (origin) at t = {when:.4g} s "

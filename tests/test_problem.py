@@ -275,7 +275,7 @@ BAD_CASES = {
     "random_negative_seed": "random_queries.seed: must be >= 0, got -1",
     "random_impossible": "random_queries: no valid start found in 10000 uniform draws",
     "solvable_type": "queries[0].solvable: expected a boolean, got a string",
-    # moving obstacles (docs/problems.md "Moving obstacles")
+    # moving obstacles (docs/dynamic.md "Moving obstacles")
     "motion_unknown_type": "obstacles[0].motion.type: unknown motion type 'spin' (expected 'linear', 'oscillate', "
                            "'waypoints')",
     "motion_missing_velocity": "obstacles[0].motion.velocity: missing required field",
