@@ -67,6 +67,12 @@ def _max_rho(links: tuple[float, ...], k: float, dim: int) -> float | None:
     return None if np.any(rhos < 0.0) else float(rhos.max())
 
 
+def clear_model_cache() -> None:
+    """Forget the cached radius bounds (FluidPlanner.setup calls it: a setup, and the episode that follows it, never
+    profits from another problem's or another run's work)."""
+    _max_rho.cache_clear()
+
+
 def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
     """Params row (without centre) of the exact radial map, and its largest radius R = max rho (rad)."""
     row = np.zeros(maps.ROW)

@@ -20,7 +20,8 @@ import numpy as np
 
 from fluidbench.fluid import maps
 from fluidbench.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination, integrate
-from fluidbench.fluid.obstacles import MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models
+from fluidbench.fluid.obstacles import (MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models,
+                                        clear_model_cache)
 from fluidbench.fluid.superposition import field
 from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query
@@ -119,6 +120,7 @@ class FluidPlanner:
         """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
         self.problem = problem
         opts = self.options
+        clear_model_cache()
         try:
             self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
             self.not_applicable = ""
@@ -127,6 +129,7 @@ class FluidPlanner:
             return
         q = np.asarray(problem.bounds.lower, dtype=float) * 0.0
         self._integrate(q, q + 1e-3, max_steps=2)  # numba compile/cache load happens here, not in solve
+        self.direction(q, q + 1e-3)  # ... and of the field kernel called directly (the reactive episodes' step)
 
     def _placement(self, q0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(sources, source_images, sinks, sink_images): a sink at the goal and a source source_offset_rad behind q0
