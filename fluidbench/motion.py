@@ -266,8 +266,3 @@ class Dynamics:
     def max_step(self) -> float:
         """The largest joint step of one tick, rad (max-norm): max_joint_speed * period."""
         return self.max_joint_speed * self.period
-
-    @property
-    def ticks(self) -> int:
-        """Ticks in the horizon: ceil(horizon / period) (the episode ends at the first t_k > horizon)."""
-        return math.ceil(self.horizon / self.period - 1e-9)
