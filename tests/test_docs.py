@@ -50,8 +50,10 @@ def test_every_problem_field_is_documented():
     from fluidbench import problem
 
     names = _table_names(_text("problems.md"))
+    motion = sorted({name for allowed, _ in problem._MOTION_FIELDS.values() for name in allowed})
     for fields in (problem._TOP_FIELDS, problem._ARM_FIELDS, problem._BOUNDS_FIELDS, problem._WALL_FIELDS,
-                   problem._BOX_FIELDS, problem._QUERY_FIELDS, problem._RANDOM_FIELDS):
+                   problem._BOX_FIELDS, problem._QUERY_FIELDS, problem._RANDOM_FIELDS, problem._DYNAMICS_FIELDS,
+                   motion):
         for field in fields:
             assert field in names or f"[{field}]" in names or f"[[{field}]]" in names, field
 

@@ -11,6 +11,7 @@ Boxes are synthesised on a grid (fluid.synthesis). Joint limits can be modelled 
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -69,15 +70,34 @@ def _padded_directions(dim: int) -> np.ndarray:
 _DIRECTIONS = {dim: _padded_directions(dim) for dim in (2, 3)}
 
 
+@functools.lru_cache(maxsize=256)
+def _max_rho(links: tuple[float, ...], k: float, dim: int) -> float | None:
+    """max rho of a wall joint set (rad: samples refined by gradient ascent), None if the set wraps around an axis;
+    cached by its exact arguments (a wall sliding along its line or turning about the base keeps k; the paper's two
+    walls share it), so a moving scene does not recompute it when it cannot have changed."""
+    arr = np.asarray(links, dtype=float)
+    if maps.wall_wraps(arr, k):
+        return None
+    padded = np.zeros(3)
+    padded[:dim] = arr
+    return float(maps.wall_rho_max(_DIRECTIONS[dim], padded, k, dim, RHO_MAX_STARTS, RHO_MAX_ITERS))
+
+
+def clear_model_cache() -> None:
+    """Forget the cached radius bounds (FluidPlanner.setup calls it: a setup, and the episode that follows it, never
+    profits from another problem's or another run's work)."""
+    _max_rho.cache_clear()
+
+
 def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
     """Params row (without centre) of the exact radial map, and its largest radius R = max rho (rad)."""
     row = np.zeros(maps.ROW)
     row[3 : 3 + dim] = links
     row[6] = k
-    if maps.wall_wraps(links, k):
+    max_rho = _max_rho(tuple(float(l) for l in links), float(k), dim)
+    if max_rho is None:
         raise SetWrapsAround(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
-    # R >= max rho keeps h' >= 1 (one-to-one map): samples refined by gradient ascent, plus 1e-3 rad
-    big_r = maps.wall_rho_max(_DIRECTIONS[dim], row[3:6], k, dim, RHO_MAX_STARTS, RHO_MAX_ITERS) + 1e-3
+    big_r = max_rho + 1e-3  # R >= max rho keeps h' >= 1 (one-to-one map), plus 1e-3 rad
     row[7] = big_r
     row[8] = big_r + shell_rad
     return row, big_r

@@ -1,7 +1,7 @@
 """FluidPlanner: the paper's S-space fluid planner behind the fluidbench Planner contract.
 
 setup(problem) builds the S-space obstacle models (fluid.obstacles) and warms the numba kernels (timed as setup_s);
-solve(query) places a sink at the goal and a source behind the start in every model's S-space (DESIGN §5), integrates
+solve(query) places a sink at the goal and a source behind the start in every model's S-space (docs/design.md), integrates
 the blended field (fluid.superposition, fluid.integrate) without calling FCL, optionally recovers from a stall with a
 tangential perturbation, and ends with a collision-checked straight hop to the goal. The only FCL calls are the
 start/goal validity checks and that hop; the harness re-checks the whole path.
@@ -12,16 +12,20 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from fluidbench.fluid.integrate import MESSAGES, Termination, integrate, integrate_bs23
-from fluidbench.fluid.obstacles import MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models
-from fluidbench.fluid.superposition import model_distances, place_sources
+from fluidbench.fluid import maps
+from fluidbench.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination, integrate, integrate_bs23
+from fluidbench.fluid.obstacles import (MODEL_KINDS, ModelNotApplicable, ObstacleModels, build_models,
+                                        clear_model_cache)
+from fluidbench.fluid.superposition import field, model_distances, place_sources
 from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query
+from fluidbench.scene import Obstacle
 
 INTEGRATORS = ("midpoint", "bs23")
 RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
@@ -133,6 +137,7 @@ class FluidPlanner:
         """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
         self.problem = problem
         opts = self.options
+        clear_model_cache()
         try:
             self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
             self.not_applicable = ""
@@ -147,7 +152,65 @@ class FluidPlanner:
                 warm.problem, warm.models = problem, self.models
                 warm._integrate(q, q + 1e-3, max_steps=2)
             self._inside(q)  # model_distances (solve's inside and escape tests)
+            self.direction(q, q + 1e-3)  # the field kernel called directly (the reactive episodes' step)
             _kernels_loaded = True
+
+    def _placement(self, q0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(sources, source_images, sinks, sink_images): a sink at the goal and a source source_offset_rad behind q0
+        in every model's S-space (docs/design.md, "The fluid planner")."""
+        assert self.models is not None
+        opts, models = self.options, self.models
+        m = len(models)
+        sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
+        source_images, sink_images = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_)
+        place_sources(models.kinds, models.rows, models.dims, models.table, _padded(q0), _padded(goal),
+                      opts.source_offset_rad, sources, sinks, source_images, sink_images)
+        return sources, source_images, sinks, sink_images
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> float:
+        """Rebuild the S-space models for new obstacle poses (a moving scene's snapshot); returns the time taken, s.
+
+        The problem's arm and bounds stay; a pose no model can represent leaves ``models`` None and the reason in
+        ``not_applicable`` (as :meth:`setup` does). Walls are closed-form (fast); boxes are synthesised on a grid.
+        """
+        if self.problem is None:
+            raise RuntimeError("setup(problem) must be called before set_obstacles")
+        began = time.perf_counter()
+        opts = self.options
+        moved = dataclasses.replace(self.problem, obstacles=tuple(obstacles))
+        try:
+            self.models = build_models(moved, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
+            self.not_applicable = ""
+        except ModelNotApplicable as error:
+            self.models, self.not_applicable = None, str(error)
+        return time.perf_counter() - began
+
+    def direction(self, q: np.ndarray, goal: np.ndarray, origin: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """The field's unit direction at q for a flow from origin towards goal (rad), and the smallest model
+        distance d_min (rad; < 0: q is inside a model).
+
+        The source sits source_offset_rad behind ``origin`` (default: q itself) and the sink at the goal, in every
+        model's S-space, as :meth:`solve` places them for its start; the velocity is the same kernel
+        (:func:`fluidbench.fluid.superposition.field`) the integrator steps along. Following it from origin traces
+        the streamline :meth:`solve` integrates. A vanishing or non-finite velocity (a stagnation point) gives a
+        zero vector.
+        """
+        if self.models is None:
+            raise ModelNotApplicable(self.not_applicable or "setup(problem) must be called before direction")
+        models, opts = self.models, self.options
+        q = np.array(q, dtype=float)
+        goal = np.array(goal, dtype=float)
+        sources, source_images, sinks, sink_images = self._placement(q if origin is None else
+                                                                     np.asarray(origin, dtype=float), goal)
+        m, n = len(models), len(q)
+        out, dists = np.zeros(n), np.zeros(m)
+        field(q, goal, models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
+              opts.source_strength, opts.sink_strength, 0.0, opts.guard_band_rad, out, dists, np.zeros(m),
+              np.zeros((m, 3)), np.zeros((m, maps.AUX)), models.table, np.zeros(m), np.zeros(m, dtype=np.bool_),
+              np.zeros((5, 3)))
+        speed = float(np.linalg.norm(out))
+        unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(n)
+        return unit, float(dists.min())
 
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,
                    max_steps: int) -> tuple[np.ndarray, Termination, tuple[int, int, int]]:
@@ -157,11 +220,7 @@ class FluidPlanner:
         model flow terms)."""
         assert self.models is not None and self.problem is not None
         opts, models = self.options, self.models
-        m = len(models)
-        sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
-        source_images, sink_images = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_)
-        place_sources(models.kinds, models.rows, models.dims, models.table, _padded(q0), _padded(goal),
-                      opts.source_offset_rad, sources, sinks, source_images, sink_images)
+        sources, source_images, sinks, sink_images = self._placement(q0, goal)
         path = np.zeros((max_steps + 1, len(q0)))
         moving = opts.source_offset_rad if opts.moving_source else 0.0
         bounds = self.problem.bounds
