@@ -155,3 +155,49 @@ class CountsChecks(_Base):
         for _ in range(self.CHECKS):
             self.problem.scene.is_valid(query.start)
         return super().solve(query, budget_s, seed)
+
+
+# --- what the harness records from a result (tests/test_grading.py) ---------------------------------------------
+class Reports(_Base):
+    """The straight line after SPIN_S of CPU time and SLEEP_S of sleep, with info, progress and a first-solution
+    time the harness must copy into the row (info deliberately unsorted and with a numpy integer)."""
+
+    SPIN_S = 0.1
+    SLEEP_S = 0.1
+
+    def solve(self, query, budget_s, seed):
+        began = time.process_time()
+        while time.process_time() - began < self.SPIN_S:
+            pass
+        time.sleep(self.SLEEP_S)
+        info = {"seed": seed, "models": 3, "field_evals": np.int64(12), "budget_s": budget_s}
+        return PlanResult(Status.EXACT_SOLUTION, np.vstack([query.start, query.goal]), first_solution_s=0.05,
+                          progress=[(0.01, 2.0), (0.02, 1.5)], info=info, message="reported")
+
+
+class Approximate(_Base):
+    """The straight line, honestly reported as an approximate solution (not graded)."""
+
+    def solve(self, query, budget_s, seed):
+        return PlanResult(Status.APPROXIMATE_SOLUTION, np.vstack([query.start, query.goal]), message="approximate")
+
+
+class ExactWithoutPath(_Base):
+    """Claims an exact solution but returns no path."""
+
+    def solve(self, query, budget_s, seed):
+        return PlanResult(Status.EXACT_SOLUTION, None)
+
+
+class Detour(_Base):
+    """start -> params["detour"] -> goal."""
+
+    @classmethod
+    def from_params(cls, name: str, params: dict):
+        if set(params) != {"detour"}:
+            raise ValueError("Detour takes exactly the param 'detour'")
+        return cls(name, params)
+
+    def solve(self, query, budget_s, seed):
+        path = np.vstack([query.start, self.params["detour"], query.goal])
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)

@@ -6,6 +6,7 @@ analytic geometry, never from the code under test."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,9 @@ import numpy as np
 import pytest
 
 from fluidbench.geometry import clearance, collides
-from fluidbench.harness import ENDPOINT_TOL_RAD, Job, SuiteConfig, execute, recheck, recheck_fcl, strict_states
+from fluidbench.harness import (ENDPOINT_TOL_RAD, TIMING_COLUMNS, Job, SuiteConfig, execute, recheck, recheck_fcl,
+                                strict_states)
+from fluidbench.metrics import smoothness
 from fluidbench.planner import Status
 from fluidbench.problem import Problem, Query, load_problem, parse_problem
 from fluidbench.registry import Preset, load_preset
@@ -230,3 +233,91 @@ def test_one_waypoint_path_is_checked_as_one_state() -> None:
     assert states.tolist() == [start.tolist()] and segment.tolist() == [0]
     assert CORNER.scene.path_valid(start[None], STRICT_RES)
     assert recheck(CORNER, query, start[None], 10.0) == recheck_fcl(CORNER, query, start[None], 10.0) == (True, "")
+
+
+def test_strict_states_of_segments_shorter_than_the_strict_step() -> None:
+    """One strict step ends exactly on the waypoint, not on a + 1.0 (b - a) (which differs here by rounding); a
+    zero-length segment adds no state; a segment of 1.5 steps has two, the first halfway."""
+    a, b = 1e-5, -2e-5
+    assert a + 1.0 * (b - a) != b  # binary rounding: the case the exact end exists for
+    d = b + 1.5 * STRICT_RES
+    path = np.array([[0.0, 0.0, a], [0.0, 0.0, b], [0.0, 0.0, b], [0.0, 0.0, d]])
+    states, segment = strict_states(path, STRICT_RES)
+    assert segment.tolist() == [0, 0, 2, 2]
+    assert states[:2].tolist() == path[:2].tolist() and states[3].tolist() == path[3].tolist()  # bit for bit
+    assert states[2].tolist() == pytest.approx([0.0, 0.0, 0.5 * (b + d)], abs=1e-15)
+
+
+def test_rows_copy_what_the_planner_reported_and_time_the_solve(tmp_path: Path) -> None:
+    """Every column of the row from the job, the config and the result, and the harness's own timings: the solve
+    spins Reports.SPIN_S of CPU and then sleeps Reports.SLEEP_S, so time_s covers both and cpu_s only the spin."""
+    from tests.faulty_planners import Reports
+
+    reports = preset(tmp_path, "Reports", {"note": "n"})
+    query = FREE.query("paper")
+    config = SuiteConfig(suite="rows", runs=1, budget_s=2.5, strict_factor=4.0, simplify_time_s=0.1)
+    row = execute(Job(FREE, query, reports, 2, 5), config)
+    assert {k: row[k] for k in ("suite", "family", "problem", "query", "solvable", "preset", "planner", "params",
+                                "seed", "run", "checker", "budget_s", "problem_file")} == {
+        "suite": "rows", "family": "paper", "problem": "free_space", "query": "paper", "solvable": None,
+        "preset": "reports", "planner": "tests.faulty_planners:Reports", "params": '{"note": "n"}', "seed": 5,
+        "run": 2, "checker": "none", "budget_s": 2.5, "problem_file": str(ROOT / "problems" / "free_space.toml")}
+    assert row["resolution_rad"] == FREE.resolution_rad and row["strict_resolution_rad"] == FREE.resolution_rad / 4
+    assert row["status"] == "EXACT_SOLUTION" and row["solved"] is True and row["message"] == "reported"
+    assert row["first_solution_s"] == 0.05 and row["progress"] == "[[0.01, 2.0], [0.02, 1.5]]"
+    # info: sorted keys, the numpy integer as a float; the solve saw the job's seed and the config's budget
+    assert row["info"] == '{"budget_s": 2.5, "field_evals": 12.0, "models": 3, "seed": 5}'
+    assert row["field_evals"] == 12 and row["models"] == 3
+    assert row["path"] == [query.start.tolist(), query.goal.tolist()]
+    assert row["valid"] is True and row["recheck_message"] == "" and row["valid_simplified"] is True
+    assert row["path_length"] == pytest.approx(math.pi * math.sqrt(3.0))
+    assert row["checks"] == 0  # nothing was checked during the solve
+    for column in ("time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s"):
+        assert 0.0 <= row[column] < 60.0, column
+    assert row["time_s"] >= Reports.SPIN_S + Reports.SLEEP_S
+    assert Reports.SPIN_S <= row["cpu_s"] < row["time_s"] - 0.5 * Reports.SLEEP_S
+    assert set(TIMING_COLUMNS) - {"process_s"} <= set(row)  # process_s is the executor's
+
+
+@pytest.mark.parametrize("cls, message", [("RaisesInSolve", "RuntimeError: deliberate failure in solve"),
+                                          ("WrongReturn", "TypeError: solve returned str, not a PlanResult")])
+def test_a_failing_solve_is_an_abort_row_with_its_text(tmp_path: Path, cls: str, message: str) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, cls))
+    assert row["status"] == "ABORT" and row["solved"] is False and row["message"] == message
+    assert "valid" not in row and row["path"] is None
+    assert 0.0 <= row["time_s"] < 60.0 and 0.0 <= row["cpu_s"] < 60.0 and row["checks"] == 0
+    frame = to_frame([row])
+    assert math.isnan(frame.at[0, "path_length"]) and math.isnan(frame.at[0, "clearance_min"])  # NaN, never 0
+
+
+def test_unsolved_results_are_recorded_not_graded(tmp_path: Path) -> None:
+    """An approximate solution keeps its path but is not graded; an exact solution without a path keeps its
+    status (it is not turned into a harness failure) and has no verdict: valid is NA, metrics NaN."""
+    approximate = run(CORNER, "clear", preset(tmp_path, "Approximate"))
+    query = CORNER.query("clear")
+    assert approximate["status"] == "APPROXIMATE_SOLUTION" and approximate["solved"] is False
+    assert approximate["message"] == "approximate" and approximate["path"] == [query.start.tolist(),
+                                                                             query.goal.tolist()]
+    pathless = run(CORNER, "clear", preset(tmp_path, "ExactWithoutPath"))
+    assert pathless["status"] == "EXACT_SOLUTION" and pathless["path"] is None and pathless["message"] == ""
+    for row in (approximate, pathless):
+        assert not {"valid", "recheck_message", "recheck_s", "path_length", "simplify_s"} & set(row)
+    frame = to_frame([approximate, pathless])
+    assert frame["valid"].isna().all() and frame["path_length"].isna().all()
+
+
+def test_valid_simplified_grades_the_simplified_path(tmp_path: Path) -> None:
+    """start -> theta_3 = pi/2 + HALF_SWING -> goal on the corner scene: the first segment is the sub-resolution
+    corner clip (invalid at the strict resolution), the planning-resolution simplifier shortcuts it to the straight
+    start -> goal (valid): valid False, valid_simplified True, and the metrics of both paths are those paths'."""
+    detour = np.array([0.0, 0.0, UP + HALF_SWING])
+    query = CORNER.query("clear")
+    path, straight = np.vstack([query.start, detour, query.goal]), np.vstack([query.start, query.goal])
+    assert CORNER.scene.first_invalid(path, STRICT_RES) == 0 and CORNER.scene.path_valid(straight, STRICT_RES)
+    row = run(CORNER, "clear", preset(tmp_path, "Detour", {"detour": detour.tolist()}))
+    assert_invalid(row, "collision on segment 0 at the strict resolution")
+    assert row["valid_simplified"] is True
+    assert row["path_length"] == pytest.approx(2 * HALF_SWING + (0.5 + HALF_SWING))  # over the corner and back
+    assert row["path_length_simplified"] == pytest.approx(0.5 - HALF_SWING) and row["waypoints"] == 3
+    assert row["smoothness_simplified"] == 0.0 and row["smoothness_raw"] == smoothness(path) == 0.0
+    assert 0.0 <= row["simplify_s"] < 60.0
