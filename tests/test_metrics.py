@@ -20,7 +20,7 @@ from fluidbench.metrics import (
     resample,
     smoothness,
 )
-from fluidbench.problem import load_problem
+from fluidbench.problem import Problem, load_problem, parse_problem
 from fluidbench.scene import Scene, Wall
 
 PAPER = load_problem(__file__.rsplit("/tests/", 1)[0] + "/problems/paper_walls.toml")
@@ -180,6 +180,41 @@ def test_path_metrics_uses_the_shared_functions() -> None:
     assert m["smoothness_raw"] == smoothness(path)
     assert m["clearance_min"] == clearance_min(PAPER.scene, path, 0.05)
     assert m["waypoints"] == 4
+
+
+def _two_link(wrap: list[bool] | None) -> Problem:
+    """A 2R arm without obstacles, joint 0 continuous when wrap says so."""
+    bounds = {"lower": [-math.pi, -math.pi], "upper": [math.pi, math.pi]}
+    return parse_problem({"name": "two_link", "arm": {"links": [1.0, 1.0], "width": 0.04},
+                          "bounds": {**bounds, **({"wrap": wrap} if wrap else {})},
+                          "queries": [{"name": "q", "start": [3.1, 0.0], "goal": [-3.1, 0.1]}]})
+
+
+def test_path_metrics_of_a_continuous_joint_are_those_of_the_unwrapped_path() -> None:
+    """Joint 0 crosses +-pi the short way (3.1 -> -3.1 is 2 pi - 6.2 = 0.0832 rad), then joint 1 turns 0.1 rad: a
+    right angle. Every metric equals that of the same path unwrapped by hand on a problem without continuous joints;
+    read as reals, the same waypoints go the long way round."""
+    wrapped, plain = _two_link([True, False]), _two_link(None)
+    path = np.array([[3.1, 0.0], [-3.1, 0.0], [-3.1, 0.1]])
+    unwrapped = np.array([[3.1, 0.0], [2 * math.pi - 3.1, 0.0], [2 * math.pi - 3.1, 0.1]])
+    m = path_metrics(wrapped, path)
+    a, b = 2 * math.pi - 6.2, 0.1
+    assert m["path_length"] == pytest.approx(a + b, rel=1e-12)
+    assert m["smoothness_raw"] == pytest.approx((math.pi / (a + b)) ** 2, rel=1e-9)  # k = 2 (pi / 2) / (a + b)
+    assert m["clearance_min"] == math.inf and m["waypoints"] == 3  # no obstacles
+    truth = path_metrics(plain, unwrapped)
+    assert m.keys() == truth.keys()
+    for key in truth:
+        assert m[key] == pytest.approx(truth[key], rel=1e-12), key
+    as_reals = path_metrics(plain, path)
+    assert as_reals["path_length"] > 6.2 and as_reals["ee_path_length"] > 2 * m["ee_path_length"]
+
+
+@pytest.mark.parametrize("bad", [np.zeros(3), np.zeros((0, 3)), np.zeros((2, 3, 1))], ids=["1d", "empty", "3d"])
+def test_a_path_is_a_non_empty_2d_array(bad: np.ndarray) -> None:
+    for metric in (path_length, smoothness, resample):
+        with pytest.raises(ValueError, match=r"a path must have shape \(n >= 1, dof\), got "):
+            metric(bad)
 
 
 def _distance_to_polyline(q: np.ndarray, path: np.ndarray) -> float:
