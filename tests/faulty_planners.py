@@ -201,3 +201,11 @@ class Detour(_Base):
     def solve(self, query, budget_s, seed):
         path = np.vstack([query.start, self.params["detour"], query.goal])
         return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)
+
+
+class IntegerPath(_Base):
+    """The straight line as a list of Python ints (the query's start and goal must be whole radians)."""
+
+    def solve(self, query, budget_s, seed):
+        path = [[int(x) for x in query.start], [int(x) for x in query.goal]]
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)

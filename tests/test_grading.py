@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from fluidbench.geometry import clearance, collides
-from fluidbench.harness import (ENDPOINT_TOL_RAD, TIMING_COLUMNS, Job, SuiteConfig, execute, recheck, recheck_fcl,
-                                strict_states)
-from fluidbench.metrics import smoothness
-from fluidbench.planner import Status
+from fluidbench.harness import (ENDPOINT_TOL_RAD, TIMING_COLUMNS, Job, SuiteConfig, evaluate, execute, recheck,
+                                recheck_fcl, strict_states)
+from fluidbench.metrics import path_metrics, smoothness
+from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query, load_problem, parse_problem
 from fluidbench.registry import Preset, load_preset
 from fluidbench.results import to_frame
@@ -255,7 +255,8 @@ def test_rows_copy_what_the_planner_reported_and_time_the_solve(tmp_path: Path) 
 
     reports = preset(tmp_path, "Reports", {"note": "n"})
     query = FREE.query("paper")
-    config = SuiteConfig(suite="rows", runs=1, budget_s=2.5, strict_factor=4.0, simplify_time_s=0.1)
+    config = SuiteConfig(suite="rows", runs=1, budget_s=2.5, strict_factor=4.0, simplify_time_s=0.1,
+                         metric_step_rad=0.3)
     row = execute(Job(FREE, query, reports, 2, 5), config)
     assert {k: row[k] for k in ("suite", "family", "problem", "query", "solvable", "preset", "planner", "params",
                                 "seed", "run", "checker", "budget_s", "problem_file")} == {
@@ -271,6 +272,9 @@ def test_rows_copy_what_the_planner_reported_and_time_the_solve(tmp_path: Path) 
     assert row["path"] == [query.start.tolist(), query.goal.tolist()]
     assert row["valid"] is True and row["recheck_message"] == "" and row["valid_simplified"] is True
     assert row["path_length"] == pytest.approx(math.pi * math.sqrt(3.0))
+    coarse = path_metrics(FREE, np.asarray(row["path"]), step=0.3)  # metrics at the config's step, not the default
+    assert row["ee_path_length"] == coarse["ee_path_length"] != path_metrics(FREE, np.asarray(row["path"]))[
+        "ee_path_length"]
     assert row["checks"] == 0  # nothing was checked during the solve
     for column in ("time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s"):
         assert 0.0 <= row[column] < 60.0, column
@@ -321,3 +325,27 @@ def test_valid_simplified_grades_the_simplified_path(tmp_path: Path) -> None:
     assert row["path_length_simplified"] == pytest.approx(0.5 - HALF_SWING) and row["waypoints"] == 3
     assert row["smoothness_simplified"] == 0.0 and row["smoothness_raw"] == smoothness(path) == 0.0
     assert 0.0 <= row["simplify_s"] < 60.0
+
+
+def test_the_configured_band_reaches_both_rechecks() -> None:
+    """With recheck_band_m = inf every strict state goes to FCL, in the re-check of the path and of its
+    simplification (a two-waypoint path is its own); the default band sends none of this clear path's states."""
+    query = CORNER.query("clear")
+    path = np.vstack([query.start, query.goal])
+    job = Job(CORNER, query, load_preset(ROOT / "planners" / "rrtconnect.toml"), 0, 1)
+    states = len(strict_states(path, STRICT_RES)[0])
+    for band, checks in ((math.inf, 2 * states), (CONFIG.recheck_band_m, 0)):
+        CORNER.scene.reset_checks()
+        config = dataclasses.replace(CONFIG, recheck_band_m=band)
+        row = evaluate(job, PlanResult(Status.EXACT_SOLUTION, path), {}, config)
+        assert row["valid"] is True and row["valid_simplified"] is True
+        assert CORNER.scene.checks == checks
+
+
+def test_an_integer_path_is_recorded_as_floats(tmp_path: Path) -> None:
+    problem = parse_problem({"name": "whole", "arm": {"links": [1.0, 1.0, 1.0]},
+                             "queries": [{"name": "q", "start": [0.0, 0.0, 0.0], "goal": [1.0, -1.0, 2.0]}]})
+    row = run(problem, "q", preset(tmp_path, "IntegerPath"))
+    assert row["path"] == [[0.0, 0.0, 0.0], [1.0, -1.0, 2.0]]
+    assert all(type(x) is float for q in row["path"] for x in q)
+    assert row["valid"] is True and row["path_length"] == pytest.approx(math.sqrt(6.0))
