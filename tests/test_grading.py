@@ -188,7 +188,7 @@ def test_valid_path_is_graded_valid_with_its_metrics(tmp_path: Path) -> None:
     path = np.vstack([query.start, query.goal])
     assert CORNER.scene.path_valid(path, STRICT_RES)  # truth: FCL at the strict resolution
     assert row["status"] == "EXACT_SOLUTION" and row["valid"] is True and row["recheck_message"] == ""
-    assert row["valid_simplified"] is True
+    assert row["valid_simplified"] is True and row["problem_file"] is None  # the corner problem has no file
     swing = 0.5 - HALF_SWING  # only theta_3 moves
     assert row["path_length"] == pytest.approx(swing) and row["path_length_simplified"] == pytest.approx(swing)
     assert row["ee_path_length"] == pytest.approx(swing, rel=1e-3)  # link 3's 1 m tip sweeps an arc of `swing`
