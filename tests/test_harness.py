@@ -17,7 +17,7 @@ from fluidbench.geometry import clearance
 from fluidbench.harness import (TIMING_COLUMNS, Job, SuiteConfig, failed_row, jobs, recheck, recheck_fcl,
                                 screen_clearance, strict_states)
 from fluidbench.planner import Status
-from fluidbench.problem import Query, load_problem, load_problems
+from fluidbench.problem import Query, load_problem, load_problems, parse_problem
 from fluidbench.registry import resolve_presets
 from fluidbench.results import to_frame
 from fluidbench.scene import Scene
@@ -27,6 +27,13 @@ PAPER_FILE = ROOT / "problems" / "paper_walls.toml"
 PAPER = load_problem(PAPER_FILE)
 BOX = load_problem(ROOT / "problems" / "examples" / "box_above.toml")
 STRICT = 10.0
+# walls whose normals have both components (the paper's walls are vertical: their y-normal is 0, so every mutation of
+# the y coordinates in harness._wall_clearance_min would pass a test on them alone), an unequal-link arm
+SLANTED = parse_problem({
+    "name": "slanted", "arm": {"links": [1.0, 0.8, 0.6], "width": 0.05},
+    "obstacles": [{"type": "wall", "point": [0.0, -1.2], "normal": [0.3, 1.0]},
+                  {"type": "wall", "point": [1.1, 0.9], "normal": [-1.0, -0.6]}],
+    "queries": [{"name": "q", "start": [3.0, 3.0, 3.0], "goal": [2.9, 2.9, 2.9]}]})
 
 
 def test_jobs_are_problem_major_and_seeded_from_the_base():
@@ -71,12 +78,13 @@ def test_strict_states_are_the_scenes_states_bit_for_bit():
         assert np.array_equal(states, np.array(expected)) and np.array_equal(segment, seg)
 
 
-@pytest.mark.parametrize("problem", [PAPER, BOX], ids=["walls", "box"])
+@pytest.mark.parametrize("problem", [PAPER, BOX, SLANTED], ids=["walls", "box", "slanted"])
 def test_screen_clearance_is_geometry_clearance(problem):
     rng = np.random.default_rng(1)
     states = _random_states(rng, problem, 2000)
-    np.testing.assert_allclose(screen_clearance(problem, states), clearance(problem.arm, problem.obstacles, states),
-                               rtol=0, atol=1e-12)
+    screened = screen_clearance(problem, states)
+    np.testing.assert_allclose(screened, clearance(problem.arm, problem.obstacles, states), rtol=0, atol=1e-12)
+    assert (screened < 0).any() and (screened > 0).any()  # states on both sides of contact
 
 
 def _agree(problem, path):
