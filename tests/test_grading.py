@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -257,6 +258,8 @@ def test_rows_copy_what_the_planner_reported_and_time_the_solve(tmp_path: Path) 
     query = FREE.query("paper")
     config = SuiteConfig(suite="rows", runs=1, budget_s=2.5, strict_factor=4.0, simplify_time_s=0.1,
                          metric_step_rad=0.3)
+    while time.process_time() < 1.0:  # a process with CPU time behind it: cpu_s must be the solve's share alone
+        pass
     row = execute(Job(FREE, query, reports, 2, 5), config)
     assert {k: row[k] for k in ("suite", "family", "problem", "query", "solvable", "preset", "planner", "params",
                                 "seed", "run", "checker", "budget_s", "problem_file")} == {
@@ -349,3 +352,27 @@ def test_an_integer_path_is_recorded_as_floats(tmp_path: Path) -> None:
     assert row["path"] == [[0.0, 0.0, 0.0], [1.0, -1.0, 2.0]]
     assert all(type(x) is float for q in row["path"] for x in q)
     assert row["valid"] is True and row["path_length"] == pytest.approx(math.sqrt(6.0))
+
+
+def test_the_simplification_is_seeded_by_the_job() -> None:
+    """The simplifier draws random shortcuts: on an RRTConnect path of the paper query its result depends on the
+    seed, and evaluate seeds it with the job's seed, so the row does not depend on what OMPL drew before."""
+    from ompl import util as ou
+
+    from fluidbench.harness import seed_ompl
+
+    rrtconnect = load_preset(ROOT / "planners" / "rrtconnect.toml")
+    planner = rrtconnect.build()
+    planner.setup(PAPER)
+    query = PAPER.query("paper")
+    seed_ompl(5)
+    result = planner.solve(query, 1.0, 5)
+    config = dataclasses.replace(CONFIG, simplify_time_s=5.0)  # converges well within: the limit never binds
+
+    def simplified_length(seed: int, draws: int) -> float:
+        seed_ompl(seed + 100)
+        for _ in range(draws):  # RNGs created before grading take seeds from OMPL's seed generator
+            ou.RNG().uniform01()
+        return evaluate(Job(PAPER, query, rrtconnect, 0, seed), result, {}, config)["path_length_simplified"]
+
+    assert simplified_length(1, 0) == simplified_length(1, 3) != simplified_length(2, 0)
