@@ -6,7 +6,6 @@ analytic geometry, never from the code under test."""
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from pathlib import Path
