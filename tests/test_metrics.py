@@ -115,8 +115,9 @@ def test_resample_degenerate_paths() -> None:
     np.testing.assert_array_equal(resample(one), one)
     still = np.array([[0.1, 0.2], [0.1, 0.2]])
     np.testing.assert_array_equal(resample(still), still)
-    with pytest.raises(ValueError):
-        resample(one, 0.0)
+    for bad in (0.0, -0.1, math.inf, math.nan):
+        with pytest.raises(ValueError, match="step must be finite and positive, got "):
+            resample(one, bad)
 
 
 def test_wrap_uses_shortest_angular_difference() -> None:
@@ -215,6 +216,58 @@ def test_a_path_is_a_non_empty_2d_array(bad: np.ndarray) -> None:
     for metric in (path_length, smoothness, resample):
         with pytest.raises(ValueError, match=r"a path must have shape \(n >= 1, dof\), got "):
             metric(bad)
+
+
+def test_resample_sample_count_at_the_edges() -> None:
+    """m = ceil(L / step) chords: a unit path at step 0.25 has exactly 4 (L / step = 4.0, no extra sample, and a
+    length of exactly 1 is not mistaken for zero), a path shorter than the step only its two endpoints."""
+    unit = np.array([[0.0, 0.0], [1.0, 0.0]])
+    assert resample(unit, 0.25).tolist() == [[0.0, 0.0], [0.25, 0.0], [0.5, 0.0], [0.75, 0.0], [1.0, 0.0]]
+    short = np.array([[0.0, 0.0], [0.01, 0.02]])
+    assert resample(short, 0.05).tolist() == short.tolist()
+
+
+def test_only_wrapped_joints_take_the_short_way_also_for_integer_waypoints() -> None:
+    """Joint 0 (wrapped) steps 3 -> -3, i.e. 2 pi - 6 the short way; joint 1 (not wrapped) steps 4 rad, more than pi,
+    and keeps it. Integer waypoints give the same as floats."""
+    path = np.array([[3, 0], [-3, 4]])
+    truth = math.hypot(2 * math.pi - 6, 4.0)
+    assert path_length(path, (True, False)) == pytest.approx(truth, rel=1e-12)
+    assert path_length(path.astype(float), (True, False)) == pytest.approx(truth, rel=1e-12)
+
+
+def test_smoothness_of_an_exact_reversal_is_ompls() -> None:
+    """cos = 1 exactly (there and back): OMPL adds nothing for it; the right angle after it adds pi^2 / 4."""
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    assert _ompl_path(path).smoothness() == pytest.approx(math.pi**2 / 4, rel=1e-12)
+    assert smoothness(path) == pytest.approx(math.pi**2 / 4, rel=1e-12)
+
+
+@pytest.mark.filterwarnings("error")
+def test_repeated_waypoints_raise_no_numpy_warnings() -> None:
+    """Three equal waypoints (0/0 and x/0 in the law of cosines), and a zero-length last segment (0/0 in the
+    resampling): values as OMPL's, no RuntimeWarning."""
+    path = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 1.0]])
+    assert smoothness(path) == pytest.approx(_ompl_path(path).smoothness(), rel=1e-12)
+    assert smoothness(path) == pytest.approx(math.pi**2 / 4, rel=1e-12)
+    fine = resample(path, 0.5)
+    assert fine.tolist() == [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.0, 0.5], [1.0, 1.0]]
+
+
+def test_ee_length_and_clearance_follow_the_wrapped_path() -> None:
+    """A 2R arm pointing left turns link 0 across +-pi the short way, far from a wall at x = 1.5; as reals link 0
+    would swing round through +x, joint 1 to x = 1. With wrap both metrics are those of the path unwrapped by hand."""
+    arm = PlanarArm((1.0, 1.0), width=0.04)
+    scene = Scene(arm, [Wall((1.5, 0.0), (-1.0, 0.0))])
+    path = np.array([[3.1, 3.0], [-3.1, 3.0]])
+    unwrapped = np.array([[3.1, 3.0], [2 * math.pi - 3.1, 3.0]])
+    wrap = (True, False)
+    assert ee_path_length(arm, path, 0.01, wrap) == pytest.approx(ee_path_length(arm, unwrapped, 0.01), rel=1e-12)
+    assert ee_path_length(arm, path, 0.01, wrap) < 0.1 < ee_path_length(arm, path, 0.01)
+    assert clearance_min(scene, path, 0.01, wrap) == pytest.approx(clearance_min(scene, unwrapped, 0.01), abs=1e-12)
+    assert clearance_min(scene, path, 0.01, wrap) > 1.4  # the base, 1.5 m from the wall, is the nearest
+    # as reals, at theta_0 = 0: link 1's box (angle 3.0) reaches x = 1 + (w / 2) sin 3.0 next to joint 1
+    assert clearance_min(scene, path, 0.01) == pytest.approx(0.5 - 0.02 * math.sin(3.0), abs=1e-4)
 
 
 def _distance_to_polyline(q: np.ndarray, path: np.ndarray) -> float:
