@@ -27,12 +27,14 @@ PAPER_FILE = ROOT / "problems" / "paper_walls.toml"
 PAPER = load_problem(PAPER_FILE)
 BOX = load_problem(ROOT / "problems" / "examples" / "box_above.toml")
 STRICT = 10.0
-# walls whose normals have both components (the paper's walls are vertical: their y-normal is 0, so every mutation of
-# the y coordinates in harness._wall_clearance_min would pass a test on them alone), an unequal-link arm
+# three walls whose normals have both components (the paper's two walls are vertical: their y-normal is 0, and two
+# walls make the normals array square, so mutations of the y coordinates or of the wall loop's bound in
+# harness._wall_clearance_min would pass a test on them alone), an unequal-link arm
 SLANTED = parse_problem({
     "name": "slanted", "arm": {"links": [1.0, 0.8, 0.6], "width": 0.05},
     "obstacles": [{"type": "wall", "point": [0.0, -1.2], "normal": [0.3, 1.0]},
-                  {"type": "wall", "point": [1.1, 0.9], "normal": [-1.0, -0.6]}],
+                  {"type": "wall", "point": [1.1, 0.9], "normal": [-1.0, -0.6]},
+                  {"type": "wall", "point": [0.0, 1.6], "normal": [0.2, -1.0]}],
     "queries": [{"name": "q", "start": [3.0, 3.0, 3.0], "goal": [2.9, 2.9, 2.9]}]})
 
 
