@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -14,8 +15,10 @@ import numpy as np
 import pytest
 
 from fluidbench.geometry import clearance, collides
-from fluidbench.harness import ENDPOINT_TOL_RAD, Job, SuiteConfig, execute, recheck, recheck_fcl, strict_states
-from fluidbench.planner import Status
+from fluidbench.harness import (ENDPOINT_TOL_RAD, TIMING_COLUMNS, Job, SuiteConfig, evaluate, execute, recheck,
+                                recheck_fcl, strict_states)
+from fluidbench.metrics import path_metrics, smoothness
+from fluidbench.planner import PlanResult, Status
 from fluidbench.problem import Problem, Query, load_problem, parse_problem
 from fluidbench.registry import Preset, load_preset
 from fluidbench.results import to_frame
@@ -185,7 +188,7 @@ def test_valid_path_is_graded_valid_with_its_metrics(tmp_path: Path) -> None:
     path = np.vstack([query.start, query.goal])
     assert CORNER.scene.path_valid(path, STRICT_RES)  # truth: FCL at the strict resolution
     assert row["status"] == "EXACT_SOLUTION" and row["valid"] is True and row["recheck_message"] == ""
-    assert row["valid_simplified"] is True
+    assert row["valid_simplified"] is True and row["problem_file"] is None  # the corner problem has no file
     swing = 0.5 - HALF_SWING  # only theta_3 moves
     assert row["path_length"] == pytest.approx(swing) and row["path_length_simplified"] == pytest.approx(swing)
     assert row["ee_path_length"] == pytest.approx(swing, rel=1e-3)  # link 3's 1 m tip sweeps an arc of `swing`
@@ -230,3 +233,145 @@ def test_one_waypoint_path_is_checked_as_one_state() -> None:
     assert states.tolist() == [start.tolist()] and segment.tolist() == [0]
     assert CORNER.scene.path_valid(start[None], STRICT_RES)
     assert recheck(CORNER, query, start[None], 10.0) == recheck_fcl(CORNER, query, start[None], 10.0) == (True, "")
+
+
+def test_strict_states_of_segments_shorter_than_the_strict_step() -> None:
+    """One strict step ends exactly on the waypoint, not on a + 1.0 (b - a) (which differs here by rounding); a
+    zero-length segment adds no state; a segment of 1.5 steps has two, the first halfway."""
+    a, b = 1e-5, -2e-5
+    assert a + 1.0 * (b - a) != b  # binary rounding: the case the exact end exists for
+    d = b + 1.5 * STRICT_RES
+    path = np.array([[0.0, 0.0, a], [0.0, 0.0, b], [0.0, 0.0, b], [0.0, 0.0, d]])
+    states, segment = strict_states(path, STRICT_RES)
+    assert segment.tolist() == [0, 0, 2, 2]
+    assert states[:2].tolist() == path[:2].tolist() and states[3].tolist() == path[3].tolist()  # bit for bit
+    assert states[2].tolist() == pytest.approx([0.0, 0.0, 0.5 * (b + d)], abs=1e-15)
+
+
+def test_rows_copy_what_the_planner_reported_and_time_the_solve(tmp_path: Path) -> None:
+    """Every column of the row from the job, the config and the result, and the harness's own timings: the solve
+    spins Reports.SPIN_S of CPU and then sleeps Reports.SLEEP_S, so time_s covers both and cpu_s only the spin."""
+    from tests.faulty_planners import Reports
+
+    reports = preset(tmp_path, "Reports", {"note": "n"})
+    query = FREE.query("paper")
+    config = SuiteConfig(suite="rows", runs=1, budget_s=2.5, strict_factor=4.0, simplify_time_s=0.1,
+                         metric_step_rad=0.3)
+    while time.process_time() < 1.0:  # a process with CPU time behind it: cpu_s must be the solve's share alone
+        pass
+    row = execute(Job(FREE, query, reports, 2, 5), config)
+    assert {k: row[k] for k in ("suite", "family", "problem", "query", "solvable", "preset", "planner", "params",
+                                "seed", "run", "checker", "budget_s", "problem_file")} == {
+        "suite": "rows", "family": "paper", "problem": "free_space", "query": "paper", "solvable": None,
+        "preset": "reports", "planner": "tests.faulty_planners:Reports", "params": '{"note": "n"}', "seed": 5,
+        "run": 2, "checker": "none", "budget_s": 2.5, "problem_file": str(ROOT / "problems" / "free_space.toml")}
+    assert row["resolution_rad"] == FREE.resolution_rad and row["strict_resolution_rad"] == FREE.resolution_rad / 4
+    assert row["status"] == "EXACT_SOLUTION" and row["solved"] is True and row["message"] == "reported"
+    assert row["first_solution_s"] == 0.05 and row["progress"] == "[[0.01, 2.0], [0.02, 1.5]]"
+    # info: sorted keys, the numpy integer as a float; the solve saw the job's seed and the config's budget
+    assert row["info"] == '{"budget_s": 2.5, "field_evals": 12.0, "models": 3, "seed": 5}'
+    assert row["field_evals"] == 12 and row["models"] == 3
+    assert row["path"] == [query.start.tolist(), query.goal.tolist()]
+    assert row["valid"] is True and row["recheck_message"] == "" and row["valid_simplified"] is True
+    assert row["path_length"] == pytest.approx(math.pi * math.sqrt(3.0))
+    coarse = path_metrics(FREE, np.asarray(row["path"]), step=0.3)  # metrics at the config's step, not the default
+    assert row["ee_path_length"] == coarse["ee_path_length"] != path_metrics(FREE, np.asarray(row["path"]))[
+        "ee_path_length"]
+    assert row["checks"] == 0  # nothing was checked during the solve
+    for column in ("time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s"):
+        assert 0.0 <= row[column] < 60.0, column
+    assert row["time_s"] >= Reports.SPIN_S + Reports.SLEEP_S
+    assert Reports.SPIN_S <= row["cpu_s"] < row["time_s"] - 0.5 * Reports.SLEEP_S
+    assert set(TIMING_COLUMNS) - {"process_s"} <= set(row)  # process_s is the executor's
+
+
+@pytest.mark.parametrize("cls, message", [("RaisesInSolve", "RuntimeError: deliberate failure in solve"),
+                                          ("WrongReturn", "TypeError: solve returned str, not a PlanResult")])
+def test_a_failing_solve_is_an_abort_row_with_its_text(tmp_path: Path, cls: str, message: str) -> None:
+    row = run(CORNER, "clear", preset(tmp_path, cls))
+    assert row["status"] == "ABORT" and row["solved"] is False and row["message"] == message
+    assert "valid" not in row and row["path"] is None
+    assert 0.0 <= row["time_s"] < 60.0 and 0.0 <= row["cpu_s"] < 60.0 and row["checks"] == 0
+    frame = to_frame([row])
+    assert math.isnan(frame.at[0, "path_length"]) and math.isnan(frame.at[0, "clearance_min"])  # NaN, never 0
+
+
+def test_unsolved_results_are_recorded_not_graded(tmp_path: Path) -> None:
+    """An approximate solution keeps its path but is not graded; an exact solution without a path keeps its
+    status (it is not turned into a harness failure) and has no verdict: valid is NA, metrics NaN."""
+    approximate = run(CORNER, "clear", preset(tmp_path, "Approximate"))
+    query = CORNER.query("clear")
+    assert approximate["status"] == "APPROXIMATE_SOLUTION" and approximate["solved"] is False
+    assert approximate["message"] == "approximate" and approximate["path"] == [query.start.tolist(),
+                                                                             query.goal.tolist()]
+    pathless = run(CORNER, "clear", preset(tmp_path, "ExactWithoutPath"))
+    assert pathless["status"] == "EXACT_SOLUTION" and pathless["path"] is None and pathless["message"] == ""
+    for row in (approximate, pathless):
+        assert not {"valid", "recheck_message", "recheck_s", "path_length", "simplify_s"} & set(row)
+    frame = to_frame([approximate, pathless])
+    assert frame["valid"].isna().all() and frame["path_length"].isna().all()
+
+
+def test_valid_simplified_grades_the_simplified_path(tmp_path: Path) -> None:
+    """start -> theta_3 = pi/2 + HALF_SWING -> goal on the corner scene: the first segment is the sub-resolution
+    corner clip (invalid at the strict resolution), the planning-resolution simplifier shortcuts it to the straight
+    start -> goal (valid): valid False, valid_simplified True, and the metrics of both paths are those paths'."""
+    detour = np.array([0.0, 0.0, UP + HALF_SWING])
+    query = CORNER.query("clear")
+    path, straight = np.vstack([query.start, detour, query.goal]), np.vstack([query.start, query.goal])
+    assert CORNER.scene.first_invalid(path, STRICT_RES) == 0 and CORNER.scene.path_valid(straight, STRICT_RES)
+    row = run(CORNER, "clear", preset(tmp_path, "Detour", {"detour": detour.tolist()}))
+    assert_invalid(row, "collision on segment 0 at the strict resolution")
+    assert row["valid_simplified"] is True
+    assert row["path_length"] == pytest.approx(2 * HALF_SWING + (0.5 + HALF_SWING))  # over the corner and back
+    assert row["path_length_simplified"] == pytest.approx(0.5 - HALF_SWING) and row["waypoints"] == 3
+    assert row["smoothness_simplified"] == 0.0 and row["smoothness_raw"] == smoothness(path) == 0.0
+    assert 0.0 <= row["simplify_s"] < 60.0
+
+
+def test_the_configured_band_reaches_both_rechecks() -> None:
+    """With recheck_band_m = inf every strict state goes to FCL, in the re-check of the path and of its
+    simplification (a two-waypoint path is its own); the default band sends none of this clear path's states."""
+    query = CORNER.query("clear")
+    path = np.vstack([query.start, query.goal])
+    job = Job(CORNER, query, load_preset(ROOT / "planners" / "rrtconnect.toml"), 0, 1)
+    states = len(strict_states(path, STRICT_RES)[0])
+    for band, checks in ((math.inf, 2 * states), (CONFIG.recheck_band_m, 0)):
+        CORNER.scene.reset_checks()
+        config = dataclasses.replace(CONFIG, recheck_band_m=band)
+        row = evaluate(job, PlanResult(Status.EXACT_SOLUTION, path), {}, config)
+        assert row["valid"] is True and row["valid_simplified"] is True
+        assert CORNER.scene.checks == checks
+
+
+def test_an_integer_path_is_recorded_as_floats(tmp_path: Path) -> None:
+    problem = parse_problem({"name": "whole", "arm": {"links": [1.0, 1.0, 1.0]},
+                             "queries": [{"name": "q", "start": [0.0, 0.0, 0.0], "goal": [1.0, -1.0, 2.0]}]})
+    row = run(problem, "q", preset(tmp_path, "IntegerPath"))
+    assert row["path"] == [[0.0, 0.0, 0.0], [1.0, -1.0, 2.0]]
+    assert all(type(x) is float for q in row["path"] for x in q)
+    assert row["valid"] is True and row["path_length"] == pytest.approx(math.sqrt(6.0))
+
+
+def test_the_simplification_is_seeded_by_the_job() -> None:
+    """The simplifier draws random shortcuts: on an RRTConnect path of the paper query its result depends on the
+    seed, and evaluate seeds it with the job's seed, so the row does not depend on what OMPL drew before."""
+    from ompl import util as ou
+
+    from fluidbench.harness import seed_ompl
+
+    rrtconnect = load_preset(ROOT / "planners" / "rrtconnect.toml")
+    planner = rrtconnect.build()
+    planner.setup(PAPER)
+    query = PAPER.query("paper")
+    seed_ompl(5)
+    result = planner.solve(query, 1.0, 5)
+    config = dataclasses.replace(CONFIG, simplify_time_s=5.0)  # converges well within: the limit never binds
+
+    def simplified_length(seed: int, draws: int) -> float:
+        seed_ompl(seed + 100)
+        for _ in range(draws):  # RNGs created before grading take seeds from OMPL's seed generator
+            ou.RNG().uniform01()
+        return evaluate(Job(PAPER, query, rrtconnect, 0, seed), result, {}, config)["path_length_simplified"]
+
+    assert simplified_length(1, 0) == simplified_length(1, 3) != simplified_length(2, 0)
