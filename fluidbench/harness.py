@@ -122,11 +122,13 @@ class Job:
 
 
 def jobs(problems: Sequence[Problem], presets: Sequence[Preset], config: SuiteConfig) -> Iterator[Job]:
-    """Every run of the suite, problem-major, then preset, query and run."""
+    """Every run of the suite, problem-major, then query and run, the presets interleaved innermost (in their order
+    for even runs, reversed for odd ones): whatever drifts while a suite runs (load, clock speed, caches) then falls
+    on every preset alike instead of on whichever preset's block of runs it happened to coincide with."""
     for problem in problems:
-        for preset in presets:
-            for query in problem.queries:
-                for run in range(config.runs):
+        for query in problem.queries:
+            for run in range(config.runs):
+                for preset in (presets if run % 2 == 0 else list(reversed(presets))):
                     yield Job(problem, query, preset, run, config.seed + run)
 
 

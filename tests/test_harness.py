@@ -38,18 +38,19 @@ SLANTED = parse_problem({
     "queries": [{"name": "q", "start": [3.0, 3.0, 3.0], "goal": [2.9, 2.9, 2.9]}]})
 
 
-def test_jobs_are_problem_major_and_seeded_from_the_base():
+def test_jobs_are_problem_major_with_presets_interleaved_and_seeded_from_the_base():
     problems = load_problems([PAPER_FILE, ROOT / "problems" / "free_space.toml"])
     presets = resolve_presets(["rrtconnect", "fluid"])
     config = SuiteConfig(runs=3, seed=7)
     all_jobs = list(jobs(problems, presets, config))
     assert len(all_jobs) == (2 + 1) * 2 * 3
-    assert [j.seed for j in all_jobs[:3]] == [7, 8, 9] and [j.run for j in all_jobs[:3]] == [0, 1, 2]
-    assert [(j.problem.name, j.preset.name, j.query.name) for j in all_jobs[::3]] == [
-        ("paper_walls", "rrtconnect", "paper"), ("paper_walls", "rrtconnect", "alt_goal"),
-        ("paper_walls", "fluid", "paper"), ("paper_walls", "fluid", "alt_goal"),
-        ("free_space", "rrtconnect", "paper"), ("free_space", "fluid", "paper")]
-    assert all_jobs[4].key("s") == ("s", "paper_walls", "alt_goal", "rrtconnect", 1)
+    first = [(j.query.name, j.run, j.seed, j.preset.name) for j in all_jobs[:6]]
+    assert first == [("paper", 0, 7, "rrtconnect"), ("paper", 0, 7, "fluid"), ("paper", 1, 8, "fluid"),
+                     ("paper", 1, 8, "rrtconnect"), ("paper", 2, 9, "rrtconnect"), ("paper", 2, 9, "fluid")]
+    assert [(j.problem.name, j.query.name) for j in all_jobs[::6]] == [
+        ("paper_walls", "paper"), ("paper_walls", "alt_goal"), ("free_space", "paper")]
+    assert len({j.key("s") for j in all_jobs}) == len(all_jobs)  # every run exactly once
+    assert all_jobs[9].key("s") == ("s", "paper_walls", "alt_goal", "rrtconnect", 1)  # odd run: presets reversed
 
 
 @pytest.mark.parametrize("bad", [dict(runs=0), dict(runs=1.5), dict(budget_s=0), dict(budget_s=math.inf),
