@@ -1,6 +1,6 @@
 """Potential flow in S-space: point sources and sinks, image systems, closed-form velocities.
 
-Conventions (DESIGN §5, the paper's eq. 2 and 3): velocity = grad(phi), a source has strength m > 0, a sink m < 0.
+Conventions (docs/design.md, the paper's eq. 2 and 3): velocity = grad(phi), a source has strength m > 0, a sink m < 0.
 S-space coordinates are radians. All kernels are numba-compiled scalar loops over 2- or 3-vectors so that the
 planner's integration loop calls them without Python overhead.
 

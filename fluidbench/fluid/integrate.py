@@ -1,8 +1,9 @@
 """Unit-speed integration of the fluid field with an honest termination code (numba kernel, no FCL inside).
 
-Only the direction of q_dot is used (DESIGN §5): midpoint (RK2) steps along q_dot / |q_dot| of adaptive length
-h = clamp(gain * d_min, step, max_step) rad, d_min the C-space distance to the nearest model surface or to the start
-(long steps far from every obstacle, `step` near one and near the source), the last step shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
+Only the direction of q_dot is used (docs/design.md, "The fluid planner"): midpoint (RK2) steps along q_dot / |q_dot|
+of adaptive length h = clamp(gain * d_min, step, max_step) rad, d_min the C-space distance to the nearest model
+surface or to the start (long steps far from every obstacle, `step` near one and near the source), the last step
+shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
 stall (the last `window` steps stayed within a ball of 0.1 * window * h: oscillation at a stagnation point), a
 vanishing speed, leaving the joint bounds, entering a model (d_i < 0, after projection failed) or running out of
 steps.

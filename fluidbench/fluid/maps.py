@@ -10,8 +10,9 @@ Model kinds (one row of `params` per model, numba-friendly):
 - RADIAL_WALL: the exact set sum_i l_i cos(q_i - c_i) >= k of a joint crossing a wall, star-shaped about c.
   rho(u) is the root in (0, pi) of g(rho) = sum_i l_i cos(rho u_i) - k (g is strictly decreasing there since
   |rho u_i| <= pi); implicit function theorem: d rho / d u_i = -rho l_i sin(rho u_i) / sum_j l_j u_j sin(rho u_j).
-  Map (DESIGN §5, identity outside a shell [R, R_out]): r = |s - c|, u = (s - c) / r, t = clamp((r - R)/(R_out - R)),
-  beta(t) = 1 - (6t^5 - 15t^4 + 10t^3), q = c + h u with h = r + (rho(u) - R) beta; R = max rho so h' >= 1.
+  Map (docs/design.md; identity outside a shell [R, R_out]): r = |s - c|, u = (s - c) / r,
+  t = clamp((r - R)/(R_out - R)), beta(t) = 1 - (6t^5 - 15t^4 + 10t^3), q = c + h u with h = r + (rho(u) - R) beta;
+  R = max rho so h' >= 1.
   J v = h' (u.v) u + (h / r)(v - (u.v) u) + (beta / r)(g.v) u, g = tangential part of grad_u rho.
 
 - STAR_TABLE: a synthesised star-shaped set (fluid.synthesis) with the same shell map as RADIAL_WALL. Its radius is

@@ -1,7 +1,7 @@
 """Turning a Scene into S-space obstacle models: the paper's wall maps (eqs. 8-10) and the exact radial wall maps.
 
-A wall's C-obstacle is a union over joints (DESIGN §5): joint j (the end of link j) is beyond the wall when
-sum_{i<=j} l_i cos(theta_i - beta) >= k', beta = the direction from the base towards the wall and
+A wall's C-obstacle is a union over joints (docs/design.md, "The fluid planner"): joint j (the end of link j) is
+beyond the wall when sum_{i<=j} l_i cos(theta_i - beta) >= k', beta = the direction from the base towards the wall and
 k' = k - width/2 - margin the wall's distance from the base, inflated so the FCL-checked link rectangles keep clear.
 Joint j's set lives in (theta_1..theta_j) and is extruded along the other angles: for a 3R arm the tip gives the 3-D
 set (the paper's "link 3" ellipsoid), joint 2 the column in (theta_1, theta_2). Each set is star-shaped about

@@ -44,7 +44,7 @@ class FluidOptions:
     with local error <= error_tol_rad and chord sag <= half the clearance; step_gain unused).
     source_strength, sink_strength: Q_s, Q_d (eq. 2). source_offset_rad: Delta_d of eq. 1.
     moving_source: place the source Delta_d behind the current point instead of behind the start.
-    symmetry_break_rad: deterministic offset of the integration start in theta_1 (DESIGN §5: the paper's own query
+    symmetry_break_rad: deterministic offset of the integration start in theta_1 (docs/design.md: the paper's own query
     lies on the symmetry axis of its models and stalls at the front stagnation point without it).
     guard_band_rad: no-penetration guard band (0 = off). margin_m: clearance added to every wall model.
     shell_rad: width of the radial map's blending shell. recoveries: tangential kicks tried after a stall.
@@ -109,7 +109,7 @@ def _padded(q: np.ndarray) -> np.ndarray:
 
 
 class FluidPlanner:
-    """The fluid S-space planner (ACRA 2012) with the fixes measured in DESIGN §5."""
+    """The fluid S-space planner (ACRA 2012) with the fixes measured in docs/design.md."""
 
     algorithm = "fluidbench.fluid:FluidPlanner"
 

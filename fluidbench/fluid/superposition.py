@@ -1,7 +1,7 @@
 """The C-space velocity field: every model's S-space flow pushed through its map, blended by the paper's eq. 5.
 
 q_dot = sum_i alpha_i J_i(s_i) v_i(s_i), s_i = f_i^-1(q), alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4), with d_i the
-C-space distance to model i's surface (DESIGN §5: combine in C-space, since every model has its own map). Only the
+C-space distance to model i's surface (docs/design.md: combine in C-space, since every model has its own map). Only the
 direction of q_dot is used, so the weights are scaled to a largest weight of 1: the nearest model's weight is at
 least 2^-(m-1), which with a hundred synthesised pieces would otherwise drive |q_dot| below any stagnation test. A model
 living in the first `dim` < n angles (the paper's elliptic column) gets the remaining angles "linearly interpolated":

@@ -1,4 +1,4 @@
-"""S-space models synthesised on a C-space grid (beyond the paper; DESIGN §5 "Boxes").
+"""S-space models synthesised on a C-space grid (beyond the paper; docs/design.md, item 8).
 
 A link segment can cross a box with both of its ends outside, so a box's C-obstacle is computed on a grid; so is a
 wall's when its exact radial model does not apply (a joint set that wraps around an axis). As for a
