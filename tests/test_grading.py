@@ -375,3 +375,24 @@ def test_the_simplification_is_seeded_by_the_job() -> None:
         return evaluate(Job(PAPER, query, rrtconnect, 0, seed), result, {}, config)["path_length_simplified"]
 
     assert simplified_length(1, 0) == simplified_length(1, 3) != simplified_length(2, 0)
+
+
+def test_the_configured_simplifier_limit_and_seed_reach_the_shared_stage(tmp_path: Path, monkeypatch) -> None:
+    """Every planner's path goes through the same simplification stage, with the suite's time limit (s) and the
+    run's seed: a mutation of either would change results only when the limit cuts the loop short (machine speed),
+    so the arguments are checked directly, and the stage's output is what the row reports."""
+    from fluidbench import ompl_space
+
+    seen: list[tuple[float | None, int | None]] = []
+    real = ompl_space.simplify_path
+
+    def recording(problem, path, time_s=1.0, *, seed=None, si=None):
+        seen.append((time_s, seed))
+        return real(problem, path, time_s, seed=seed, si=si)
+
+    monkeypatch.setattr(ompl_space, "simplify_path", recording)
+    config = SuiteConfig(suite="grading", runs=1, budget_s=1.0, simplify_time_s=0.0375)
+    row = execute(Job(PAPER, PAPER.query("paper"), load_preset(ROOT / "planners" / "rrtconnect_exact.toml"), 0, 5),
+                  config)
+    assert row["valid"] is True and seen == [(0.0375, 5)]
+    assert row["path_length_simplified"] <= row["path_length"]
