@@ -304,6 +304,14 @@ def cmd_scaling(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_animate(args: argparse.Namespace) -> int:
+    """fluidbench animate DIR: a GIF of one episode of `fluidbench dynamic` (arm, moving obstacles, goal, clock)."""
+    from fluidbench.animate import animate_episode
+
+    print(animate_episode(Path(args.dir), args.episode, args.out, args.every))
+    return 0
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
     """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
     from fluidbench.plots import plot_all
@@ -548,6 +556,15 @@ def build_parser() -> argparse.ArgumentParser:
     scaling.add_argument("--counts", default="1,2,4,8,16,32,64", help="obstacle counts (default 1,2,4,...,64)")
     _add_study_flags(scaling, "obstacle count")
     scaling.set_defaults(func=cmd_scaling)
+
+    animate = sub.add_parser("animate", help="a GIF of one episode of `fluidbench dynamic`")
+    animate.add_argument("dir", help="a folder written by `fluidbench dynamic`")
+    animate.add_argument("--episode", metavar="problem/query/preset/policy/run",
+                         help="which episode (default: the first; the lowest speed scale if several)")
+    animate.add_argument("--out", metavar="FILE.gif", help="output file (default DIR/figures/<episode>.gif)")
+    animate.add_argument("--every", type=int, metavar="K",
+                         help="a frame every K ticks (default 1, thinned to at most 300 frames)")
+    animate.set_defaults(func=cmd_animate)
 
     plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
     plot.add_argument("dir", help="a folder written by `fluidbench run`")

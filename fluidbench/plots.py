@@ -39,7 +39,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 from fluidbench.geometry import collides  # noqa: E402
 from fluidbench.metrics import resample  # noqa: E402
 from fluidbench.problem import Problem, Query, load_problem  # noqa: E402
-from fluidbench.scene import Box, Wall  # noqa: E402
+from fluidbench.scene import Box, Obstacle, Wall  # noqa: E402
 
 __all__ = [
     "CSpaceGrid",
@@ -131,8 +131,9 @@ def _wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
 
 
 # ------------------------------------------------------------------------------------------------- arm frames
-def _draw_obstacles(ax: plt.Axes, problem: Problem, extent: float) -> None:
-    for obstacle in problem.obstacles:
+def draw_obstacles(ax: plt.Axes, obstacles: Sequence[Obstacle], extent: float) -> None:
+    """Walls (grey half-planes, dashed line) and boxes (grey rectangles) within ``extent`` m of the base."""
+    for obstacle in obstacles:
         if isinstance(obstacle, Wall):
             n = obstacle.unit_normal
             p = np.asarray(obstacle.point, float)
@@ -154,19 +155,20 @@ def _draw_arm_frames(ax: plt.Axes, problem: Problem, path: np.ndarray, frames: i
     dense = resample(np.asarray(path, float), 0.01)
     picks = dense[np.linspace(0, len(dense) - 1, frames).round().astype(int)]
     extent = arm.reach * 1.1
-    _draw_obstacles(ax, problem, extent)
+    draw_obstacles(ax, problem.obstacles, extent)
     tips = arm.end_effector(dense)
     ax.plot(tips[:, 0], tips[:, 1], color="tab:orange", lw=1, label="end effector")
     for i, q in enumerate(picks):
         joints = arm.joint_positions(q)
         shade = 0.25 + 0.75 * i / max(frames - 1, 1)
         ax.plot(joints[:, 0], joints[:, 1], "-o", color=plt.cm.Blues(shade), lw=2.5, ms=3, label=f"t{i}")
-    _frame_axes(ax, extent)
+    frame_axes(ax, extent)
     if legend:
         ax.legend(loc="lower right", fontsize=7)
 
 
-def _frame_axes(ax: plt.Axes, extent: float) -> None:
+def frame_axes(ax: plt.Axes, extent: float) -> None:
+    """Square workspace axes of half-width ``extent`` m, labelled in m."""
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_aspect("equal")
@@ -502,8 +504,8 @@ def plot_paths(runs: pd.DataFrame, paths: pd.DataFrame, out_dir: Path, problems:
         for ax, preset in zip(axes.flat, presets):
             found = first.get((str(name), str(query), str(preset)))
             if found is None:
-                _draw_obstacles(ax, problem, extent)
-                _frame_axes(ax, extent)
+                draw_obstacles(ax, problem.obstacles, extent)
+                frame_axes(ax, extent)
                 ax.text(0, 0, "no solved run", ha="center", va="center", color="tab:red")
                 ax.set_title(f"{preset}", fontsize=9)
                 continue
