@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ompl import base as ob
 
 from fluidbench import geometry as G
 from fluidbench.arm import PlanarArm
