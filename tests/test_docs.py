@@ -12,6 +12,7 @@ import pytest
 
 from fluidbench.problem import load_problem
 from fluidbench.registry import available_presets
+from fluidbench.episodes import EPISODE_COLUMNS
 from fluidbench.results import COLUMNS
 from fluidbench.scene import Box, Wall
 
@@ -34,11 +35,16 @@ def test_every_run_column_is_documented(column):
     assert column in _table_names(_text("results.md")), f"{column} has no row in docs/results.md"
 
 
-def test_results_doc_has_no_column_the_table_lacks():
+@pytest.mark.parametrize("column", EPISODE_COLUMNS)
+def test_every_episode_column_is_documented(column):
+    assert column in _table_names(_text("results.md")), f"{column} has no row in docs/results.md"
+
+
+def test_results_doc_has_no_column_the_tables_lack():
     documented = {name for name in _table_names(_text("results.md")) if "." not in name and "/" not in name}
     files = {"runs.jsonl", "meta.json", "runs.parquet, runs.csv", "paths.parquet", "summary.md",
              "summary_by_query.md", "figures/", "claims.md", "arena.db", "runs", "checker", "success", "valid"}
-    assert documented - set(COLUMNS) - files == set()
+    assert documented - set(COLUMNS) - set(EPISODE_COLUMNS) - files == set()
 
 
 def test_every_preset_is_documented():
