@@ -366,8 +366,13 @@ def simplify_path(
     *,
     seed: int | None = None,
     si: ob.SpaceInformation | None = None,
+    checker: str = "exact",
 ) -> np.ndarray:
     """``path`` simplified by OMPL's PathSimplifier (shortcutting, B-spline smoothing, vertex reduction), rad.
+
+    checker: the validity checker of the simplifier's space (default "exact": the compiled planar checker, FCL's
+    verdict outside a 1e-10 m band, behind OMPL's own DiscreteMotionValidator, so the algorithm, the states it
+    checks and their order are OMPL's; ~20x cheaper a state than "fcl"). Ignored when ``si`` is given.
 
     time_s: the simplifier's time limit, s (its loop also ends when nothing improves; one pass always runs);
     None runs ``simplifyMax`` (until nothing improves). The endpoints are kept. The simplifier draws random
@@ -379,7 +384,7 @@ def simplify_path(
     p = np.asarray(path, dtype=float)
     if len(p) < 3:
         return p.copy()
-    si = make_space_information(problem) if si is None else si
+    si = make_space_information(problem, checker=checker, compiled_motions=False) if si is None else si
     if seed is not None:
         ou.RNG.setSeed(int(seed))
     pg = to_path_geometric(si, p)

@@ -202,3 +202,17 @@ def test_query_type_is_the_problem_one() -> None:
     si = make_space_information(FREE)
     pdef = make_problem_definition(si, q)
     assert pdef.getStartStateCount() == 1
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_shared_simplification_gives_the_same_path_with_either_checker(seed) -> None:
+    """The stage runs on the exact checker (cheap) with OMPL's own motion validator: same verdicts as FCL outside a
+    1e-10 m band, so the same seeded simplifier makes the same choices and returns the same waypoints."""
+    query = PAPER.query("paper")
+    h = math.pi / 2
+    path = np.array([query.start, [-h, -h, h], [-h, h, h], [0.3, h, h], query.goal])
+    assert PAPER.scene.path_valid(path)
+    exact = simplify_path(PAPER, path, None, seed=seed)
+    fcl = simplify_path(PAPER, path, None, seed=seed, checker="fcl")
+    np.testing.assert_array_equal(exact, fcl)
+    assert path_length(exact) < path_length(path) - 0.5  # it did simplify
