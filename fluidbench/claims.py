@@ -208,14 +208,6 @@ def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS, min_ratio: float = MIN_R
     return "same"
 
 
-def _ratio_text(mine: Stat, theirs: Stat) -> str:
-    """'3.2x faster'-style words for two medians (mine first): how many times the larger is the smaller."""
-    if not (mine.n and theirs.n) or mine.median <= 0 or theirs.median <= 0:
-        return ""
-    r = theirs.median / mine.median
-    return f"{r:.2f}x lower" if r >= 1 else f"{1 / r:.2f}x higher"
-
-
 # --------------------------------------------------------------------------------------------- inputs
 def _load(source: str | Path | pd.DataFrame) -> pd.DataFrame:
     if isinstance(source, pd.DataFrame):
@@ -462,10 +454,8 @@ def _verdict(cmps: Sequence[_Cmp]) -> str:
 
 
 _COMMON = {"no_mine": "no fluid value", "no_theirs": "no value", "few": "too few runs"}
-_WORDS = {"smooth": {"better": "smoother", "worse": "rougher", "same": "indistinguishable", **_COMMON,
-                     "lower": "smoother", "higher": "rougher"},
-          "time": {"better": "faster", "worse": "slower", "same": "indistinguishable", **_COMMON,
-                   "lower": "faster", "higher": "slower"}}
+_WORDS = {"smooth": {"better": "smoother", "worse": "rougher", "same": "indistinguishable", **_COMMON},
+          "time": {"better": "faster", "worse": "slower", "same": "indistinguishable", **_COMMON}}
 
 
 def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: float, unit: str,
@@ -489,7 +479,7 @@ def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: fl
         for problem, query in groups:
             here = [c for c in cmps if (c.problem, c.query) == (problem, query)]
             inner = ", ".join(f"{c.other} {c.theirs.text(scale)} ({words[c.outcome]}"
-                              + (f", {_ratio_words(c, words)}" if _ratio_words(c, words) else "") + ")"
+                              + (f", {ratio}" if (ratio := _ratio_words(c, words)) else "") + ")"
                               for c in here)
             mine = f"{here[0].mine.text(scale)}{unit}" if here[0].mine.n else "no valid path"
             parts.append(f"{problem}/{query}: {preset} {mine} vs {inner}")
@@ -497,12 +487,12 @@ def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: fl
 
 
 def _ratio_words(c: _Cmp, words: dict[str, str]) -> str:
-    """'4.1x slower' for a comparison that found a difference, else ''."""
-    text = _ratio_text(c.mine, c.theirs)
-    if not text or c.outcome not in ("better", "worse"):
+    """'4.1x slower' (how many times the larger median is the smaller) for a comparison that found a difference,
+    else ''."""
+    if c.outcome not in ("better", "worse") or c.mine.median <= 0 or c.theirs.median <= 0:
         return ""
-    ratio, direction = text.split(" ")
-    return f"{ratio} {words[direction]}"
+    ratio = max(c.mine.median, c.theirs.median) / min(c.mine.median, c.theirs.median)
+    return f"{ratio:.2f}x {words[c.outcome]}"
 
 
 def _kind_label(kind: str) -> str:

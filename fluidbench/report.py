@@ -214,8 +214,8 @@ def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
     if table.empty:
         return marks
     for _, group in table.groupby(_group_keys(table), sort=False, dropna=False):
-        solved = group["success_rate"].to_numpy(dtype=float, na_value=np.nan) > 0 if "success_rate" in group \
-            else np.ones(len(group), dtype=bool)
+        solved = (group["success_rate"].astype(float) > 0 if "success_rate" in group
+                  else pd.Series(True, index=group.index))
         checker = group["checker"].astype("string").fillna("") if "checker" in group else pd.Series("", group.index)
         for col in cols:
             rates = col in ("success_rate", "valid_rate")
@@ -223,7 +223,7 @@ def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
             for subset in subsets:
                 sub = group.loc[subset]
                 v = sub[col].to_numpy(dtype=float, na_value=np.nan)
-                ok = np.isfinite(v) & (True if rates else solved[group.index.get_indexer(subset)])
+                ok = np.isfinite(v) & (True if rates else solved.loc[subset].to_numpy(dtype=bool))
                 if len(sub) < 2 or not ok.any():
                     continue
                 best = v[ok].max() if col in HIGHER_IS_BETTER else v[ok].min()
