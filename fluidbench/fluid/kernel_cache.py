@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numba
 
-KERNEL_MODULES = ("flow.py", "maps.py", "superposition.py", "integrate.py")
+KERNEL_MODULES = ("flow.py", "linkset.py", "maps.py", "superposition.py", "integrate.py")
 
 
 def kernel_source_hash() -> str:

@@ -22,10 +22,16 @@ Model kinds (one row of `params` per model, numba-friendly):
 
 - PLANE: a joint limit theta_a = b seen from the side `sign` (+1: the lower limit, free where theta_a > b; -1:
   the upper limit). The map is the identity and d = sign (q_a - b); the flow mirrors source and sink (flow.py).
+- RAY_LINK: a piece of a link's exact C-obstacle (a box, or a wall no radial wall map applies to), star-shaped about
+  its own centre: rho(u) is the root of the exact planar clearance along the ray (fluid.linkset, parameters in the
+  shared `table` from row [3]), with the shell map of RADIAL_WALL; R = the piece's cap + 1e-3 >= rho.
+- SLAB: an interval row[5] <= theta_a <= row[6] (link 1 reaching an obstacle: a slab across C-space). The map is
+  the identity, d = max(row[5] - q_a, q_a - row[6]) (signed distance from the side q is on), and the flow mirrors
+  source and sink in the face on that side, as for a joint limit.
 
 Row layout of params: [0:3] centre c, [3:6] link lengths l (RADIAL_WALL) or radii r (ELLIPSOID), [6] k, [7] R,
 [8] R_out. STAR_TABLE: [3] first table row, [4] table row count, [5] kappa, [6] b. PLANE: [3] axis a, [4] sign,
-[5] b. Unused entries are 0.
+[5] b. RAY_LINK: [3] first table row. SLAB: [3] axis a, [5] low, [6] high. Unused entries are 0.
 The `table` argument is an (T, 4) array of rows (u_x, u_y, u_z, h); kinds other than STAR_TABLE ignore it.
 """
 
@@ -34,11 +40,16 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from fluidbench.fluid.linkset import ray_rho
+
 FREE = 0
 ELLIPSOID = 1
 RADIAL_WALL = 2
 STAR_TABLE = 3
 PLANE = 4
+RAY_LINK = 5
+SLAB = 6
+IDENTITY_KINDS = (FREE, PLANE, SLAB)
 
 ROW = 9
 AUX = 13
@@ -153,7 +164,9 @@ def model_rho(
         grad[i] = 0.0
     if kind == FREE:
         return 0.0
-    if kind == STAR_TABLE:
+    if kind == RAY_LINK:
+        rho = ray_rho(row[0:3], u, dim, table, int(row[3]), guess, grad)
+    elif kind == STAR_TABLE:
         first, count, kappa, b = int(row[3]), int(row[4]), row[5], row[6]
         top = -np.inf
         for k in range(first, first + count):
@@ -229,6 +242,11 @@ def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.nd
     if kind == FREE:
         return np.inf
     axis = int(row[3])
+    if kind == SLAB:  # signed distance to the slab row[5] <= q_a <= row[6], from the side q is on
+        below = row[5] - q[axis]
+        above = q[axis] - row[6]
+        aux[9 + axis] = -1.0 if below >= above else 1.0
+        return max(below, above)
     aux[9 + axis] = row[4]
     return row[4] * (q[axis] - row[5])
 
@@ -243,7 +261,7 @@ def model_state(
     aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space), and aux[12] = rho,
     which the next call on the same aux uses as a warm start (the integrator moves little between calls).
     """
-    if kind == FREE or kind == PLANE:
+    if kind == FREE or kind == PLANE or kind == SLAB:
         return identity_state(kind, row, dim, q, s, aux)
     rq = 0.0
     for i in range(dim):
@@ -305,7 +323,7 @@ def model_state(
 @nb.njit(cache=True)
 def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
     """out[:dim] = J(s) v, J = dq/ds at the point model_state last inverted (its aux)."""
-    if kind == FREE or kind == PLANE:
+    if kind == FREE or kind == PLANE or kind == SLAB:
         for i in range(dim):
             out[i] = v[i]
         return
@@ -325,7 +343,7 @@ def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.
 @nb.njit(cache=True)
 def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray, table: np.ndarray) -> None:
     """q = f(s) into q[:dim]."""
-    if kind == FREE or kind == PLANE:
+    if kind == FREE or kind == PLANE or kind == SLAB:
         for i in range(dim):
             q[i] = s[i]
         return

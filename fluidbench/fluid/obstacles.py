@@ -6,7 +6,10 @@ k' = k - width/2 - margin the wall's distance from the base, inflated so the FCL
 Joint j's set lives in (theta_1..theta_j) and is extruded along the other angles: for a 3R arm the tip gives the 3-D
 set (the paper's "link 3" ellipsoid), joint 2 the column in (theta_1, theta_2). Each set is star-shaped about
 c = (beta, ..., beta) and repeats every 2 pi, so every periodic image whose ball meets the joint bounds gets a model.
-Boxes are synthesised on a grid (fluid.synthesis). Joint limits can be modelled as planes (maps.PLANE).
+Boxes, and walls no radial map applies to (a joint set that wraps around an axis, or link 1 reaching the wall), get
+ray-cast models built from their pose (fluid.raycast: a SLAB for link 1's interval of theta_1, RAY_LINK star pieces
+for links 2 and 3); `box_model="grid"` keeps the older grid synthesis (fluid.synthesis) for comparison. Joint limits
+can be modelled as planes (maps.PLANE).
 """
 
 from __future__ import annotations
@@ -18,11 +21,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from fluidbench.fluid import maps
+from fluidbench.fluid.raycast import obstacle_pieces
 from fluidbench.fluid.synthesis import SynthesisNotApplicable, obstacle_models, unit_directions
 from fluidbench.problem import Problem
 from fluidbench.scene import Box, Obstacle, Wall
 
 MODEL_KINDS = ("exact", "paper")
+BOX_MODELS = ("ray", "grid")
 
 
 class ModelNotApplicable(ValueError):
@@ -31,6 +36,10 @@ class ModelNotApplicable(ValueError):
 
 class SetWrapsAround(ModelNotApplicable):
     """A wall's joint set reaches around an axis (rho has no root in (0, pi)): not star-shaped about its centre."""
+
+
+class LinkOneReaches(ModelNotApplicable):
+    """Link 1 reaches the obstacle: an interval of theta_1 (a slab across C-space), not a ball."""
 
 
 @dataclass(frozen=True)
@@ -142,7 +151,7 @@ def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: 
             continue
         label = f"wall[{index}] joint {joint}"
         if joint == 1:
-            raise ModelNotApplicable(f"{label}: link 1 can reach the wall (an interval of theta_1, not a ball)")
+            raise LinkOneReaches(f"{label}: link 1 can reach the wall (an interval of theta_1, not a ball)")
         if kind == "exact":
             row, radius = _exact_row(links[:joint], k, joint, shell_rad, label)
             code = maps.RADIAL_WALL
@@ -158,11 +167,13 @@ def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: 
 
 
 def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005, shell_rad: float = 1.0,
-                 joint_limits: bool = False) -> ObstacleModels:
+                 joint_limits: bool = False, box_model: str = "ray") -> ObstacleModels:
     """S-space models for every obstacle of the problem (and, with joint_limits, a plane model per joint-limit
     face); raises ModelNotApplicable where none exists."""
     if kind not in MODEL_KINDS:
         raise ValueError(f"model must be one of {MODEL_KINDS}, not {kind!r}")
+    if box_model not in BOX_MODELS:
+        raise ValueError(f"box_model must be one of {BOX_MODELS}, not {box_model!r}")
     arm = problem.arm
     dof = arm.dof
     if dof not in (2, 3):
@@ -171,7 +182,30 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
         raise ModelNotApplicable("continuous (wrap) joints are not supported by the fluid planner's models")
     kinds, rows, dims, names, tables = [], [], [], [], [np.zeros((1, 4))]
 
+    def raycast(obstacle: Obstacle, index: int) -> None:
+        slabs, pieces = obstacle_pieces(arm, obstacle, index, problem.bounds.lower, problem.bounds.upper, margin_m,
+                                        shell_rad)
+        for a, b in slabs:
+            row = np.zeros(maps.ROW)
+            row[3], row[5], row[6] = 0, a, b
+            kinds.append(maps.SLAB)
+            rows.append(row)
+            dims.append(dof)
+            names.append(f"{'box' if isinstance(obstacle, Box) else 'wall'}[{index}] link 1 slab "
+                         f"[{a:.4g}, {b:.4g}] rad of theta_1")
+        for piece in pieces:
+            row = piece.row.copy()
+            row[3] = sum(len(t) for t in tables)
+            tables.append(piece.table)
+            kinds.append(maps.RAY_LINK)
+            rows.append(row)
+            dims.append(piece.dim)
+            names.append(piece.name)
+
     def synthesise(obstacle: Obstacle, index: int) -> None:
+        if box_model == "ray":
+            raycast(obstacle, index)
+            return
         try:
             synthesised = obstacle_models(arm, obstacle, index, problem.bounds.lower, problem.bounds.upper,
                                           margin_m, shell_rad)
@@ -195,10 +229,10 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
         assert isinstance(obstacle, Wall)
         try:
             exact = _wall_models(problem, obstacle, w_index, kind, margin_m, shell_rad)
-        except SetWrapsAround:
+        except (SetWrapsAround, LinkOneReaches):
             if kind != "exact":
                 raise
-            synthesise(obstacle, w_index)  # no ball model: star-shaped pieces on a grid instead
+            synthesise(obstacle, w_index)  # no ball model: ray-cast (or grid) star pieces instead
             continue
         for code, image, joint, name in exact:
             kinds.append(code)

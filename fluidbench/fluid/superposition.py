@@ -16,7 +16,8 @@ import numba as nb
 import numpy as np
 
 from fluidbench.fluid.flow import obstacle_flow, plane_flow
-from fluidbench.fluid.maps import AUX, FREE, PLANE, RADIAL_WALL, STAR_TABLE, apply_jacobian, identity_state, model_state
+from fluidbench.fluid.maps import (AUX, FREE, PLANE, RADIAL_WALL, RAY_LINK, SLAB, STAR_TABLE, apply_jacobian,
+                                   identity_state, model_state)
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
 D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
@@ -78,14 +79,14 @@ def field(
     flows = 0
     for i in range(m):
         bound = -np.inf
-        if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE:
+        if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE or kinds[i] == RAY_LINK:
             r2 = 0.0
             for k in range(dims[i]):
                 r2 += (qq[k] - rows[i, k]) ** 2
             bound = np.sqrt(r2) - rows[i, 7]
         bounds[i] = bound
         if bound == -np.inf:
-            if kinds[i] == PLANE or kinds[i] == FREE:
+            if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:
                 dists[i] = identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
             else:
                 dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
@@ -147,6 +148,10 @@ def field(
                 src[k] = sources[i, k]
         if kinds[i] == PLANE:
             plane_flow(s, int(row[3]), row[5], dim, src, q_source, sinks[i], q_sink, v, scratch)
+        elif kinds[i] == SLAB:  # the face on q's side of the slab
+            axis = int(row[3])
+            face = row[5] if row[5] - qq[axis] >= qq[axis] - row[6] else row[6]
+            plane_flow(s, axis, face, dim, src, q_source, sinks[i], q_sink, v, scratch)
         else:
             obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v,
                           scratch)

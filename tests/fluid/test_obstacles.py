@@ -57,16 +57,24 @@ def _problem(obstacles: str, links: str = "[1.0, 1.0, 1.0]") -> object:
     return parse_problem(tomllib.loads(text))
 
 
-def test_box_in_paper_mode_and_reachable_joint1_are_not_applicable():
+def test_box_in_paper_mode_and_reachable_joint1_in_paper_mode_are_not_applicable():
     box = _problem('[[obstacles]]\ntype = "box"\ncenter = [2.0, 1.5]\nsize = [0.3, 0.3]\n')
     with pytest.raises(ModelNotApplicable, match="paper has no box model"):
         build_models(box, "paper")
-    base_box = _problem('[[obstacles]]\ntype = "box"\ncenter = [0.6, 0.0]\nsize = [0.2, 0.2]\n')
-    with pytest.raises(ModelNotApplicable, match="link 1 can reach the box"):
-        build_models(base_box, "exact")
     near = _problem('[[obstacles]]\ntype = "wall"\npoint = [0.8, 0.0]\nnormal = [-1.0, 0.0]\n')
     with pytest.raises(ModelNotApplicable, match="link 1 can reach"):
-        build_models(near)
+        build_models(near, "paper")
+
+
+def test_link1_reaching_an_obstacle_gets_a_slab_of_theta_1():
+    """The exact model turns link 1's interval of theta_1 into a SLAB model (tests/fluid/test_raycast.py checks
+    its endpoints against FCL)."""
+    from fluidbench.fluid import maps
+
+    for text in ('[[obstacles]]\ntype = "box"\ncenter = [0.6, 0.0]\nsize = [0.2, 0.2]\n',
+                 '[[obstacles]]\ntype = "wall"\npoint = [0.8, 0.0]\nnormal = [-1.0, 0.0]\n'):
+        models = build_models(_problem(text))
+        assert (models.kinds == maps.SLAB).sum() == 1
 
 
 def test_free_space_gets_the_identity_model():

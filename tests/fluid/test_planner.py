@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fluidbench.fluid import FluidOptions, FluidPlanner
+from fluidbench.fluid import FluidOptions, FluidPlanner, maps
 from fluidbench.fluid.obstacles import ModelNotApplicable
 from fluidbench.metrics import path_length
 from fluidbench.planner import Status
@@ -155,7 +155,9 @@ def test_set_obstacles_rebuilds_the_models(walls):
     fresh = FluidPlanner(FluidOptions(joint_limits=False))
     fresh.setup(dataclasses.replace(walls, obstacles=moved))
     assert np.array_equal(planner.models.rows, fresh.models.rows)
-    planner.set_obstacles((Wall((0.5, 0.0), (-1.0, 0.0)), walls.obstacles[1]))  # link 1 reaches it: no ball model
-    assert planner.models is None and "link 1 can reach the wall" in planner.not_applicable
-    with pytest.raises(ModelNotApplicable, match="link 1"):
+    planner.set_obstacles((Wall((0.5, 0.0), (-1.0, 0.0)), walls.obstacles[1]))  # link 1 reaches it: a slab
+    assert planner.models is not None and (planner.models.kinds == maps.SLAB).sum() == 1
+    planner.set_obstacles((Wall((0.01, 0.0), (-1.0, 0.0)), walls.obstacles[1]))  # the base touches it: no model
+    assert planner.models is None and "the base is within" in planner.not_applicable
+    with pytest.raises(ModelNotApplicable, match="the base is within"):
         planner.direction(np.zeros(3), np.ones(3))

@@ -1,4 +1,4 @@
-"""Grid synthesis of S-space models: conservative occupancy, the log-sum-exp star hull (numba vs numpy), coverage of
+"""Grid synthesis of S-space models (`box_model="grid"`, kept for comparison with the ray-cast models): conservative occupancy, the log-sum-exp star hull (numba vs numpy), coverage of
 every FCL collision, the shell map's round trip and Jacobian, and the wall fallback for sets that wrap around."""
 
 from pathlib import Path
@@ -23,7 +23,7 @@ def box_problem():
 
 @pytest.fixture(scope="module")
 def box_models(box_problem):
-    return build_models(box_problem, "exact")
+    return build_models(box_problem, "exact", box_model="grid")
 
 
 def test_occupancy_is_conservative(box_problem):
@@ -81,7 +81,8 @@ def test_a_wall_whose_set_wraps_around_is_synthesised():
     text = ('name = "close"\n[arm]\nlinks = [0.7, 1.2, 1.1]\n[[obstacles]]\ntype = "wall"\npoint = [1.0, 0.0]\n'
             'normal = [-1.0, 0.0]\n[[queries]]\nname = "q"\nstart = [3.0, 3.0, 3.0]\ngoal = [2.9, 3.0, 3.0]\n')
     problem = parse_problem(tomllib.loads(text))
-    models = build_models(problem, "exact")
+    models = build_models(problem, "exact", box_model="grid")
     assert all("(grid)" in name for name in models.names)
+    assert all("(ray)" in name for name in build_models(problem, "exact").names)
     with pytest.raises(SetWrapsAround):
         _wall_models(problem, problem.obstacles[0], 0, "exact", 0.005, 1.0)

@@ -1,0 +1,354 @@
+"""Ray-cast star models of an obstacle built from its pose (docs/design.md, item 8): no C-space grid hull.
+
+For a box (or a wall no radial wall map applies to) and a planar arm with absolute link angles:
+- link 1: the set of theta_1 whose link-1 capsule meets the obstacle is one interval of directions (a convex set
+  seen from the base) -> a SLAB model (maps.SLAB), endpoints found by bisection on the exact clearance after a
+  Lipschitz-safe scan (an interval narrower than the scan step is still found);
+- link 2: in (theta_1, theta_2), for fixed theta_1 the set of theta_2 is an interval (directions from the elbow to a
+  convex set within reach) -> 2-D RAY_LINK pieces (extruded along theta_3), centred at the middle of those
+  intervals;
+- link 3: in (theta_1, theta_2, theta_3) the set of link 2 or link 3 (the union fills the hole the link-3 set
+  winds around: link 3's interval of theta_3 turns with the bearing from the elbow to the box) -> 3-D RAY_LINK
+  pieces centred at the middle of link 3's theta_3 intervals.
+Centres are chosen greedily on a coarse lattice of those interval midpoints: the deepest (longest interval) first,
+a candidate becomes a new piece only if no earlier piece contains it or its interval's quarter points. Every piece's
+radius is the exact first exit of the ray (fluid.linkset), so a piece holds no free configuration beyond the
+capsule margin; coverage of the whole set by the union of pieces is what tests/fluid/test_raycast.py checks against
+FCL (it is not a proof: a point no lattice centre sees is not covered).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from fluidbench.arm import PlanarArm
+from fluidbench.fluid import maps
+from fluidbench.fluid.linkset import BOX, TABLE_ROWS, WALL, link_gap, ray_rho
+from fluidbench.scene import Box, Obstacle, Wall
+
+
+CHECKS = (0.5, 0.05, 0.95, 0.25, 0.75)  # fractions of a lattice interval whose points a centre must see
+
+
+@dataclass(frozen=True)
+class RayOptions:
+    """Lattice and piece settings: theta_1 scan cells for the link-1 slab, the (theta_1, theta_2) lattice of link
+    2's centres and of link 3's columns, theta_3 samples per column, the ray scan step (rad) and cap (rad)."""
+
+    slab_cells: int = 720
+    lattice_2d: int = 48
+    lattice_3d: int = 48
+    samples_q3: int = 48
+    step_rad: float = 0.05
+    cap_rad: float = 1.6
+    cap_slack_rad: float = 0.15
+    cap_directions: tuple[int, int] = (32, 96)
+
+
+@dataclass(frozen=True)
+class RayPiece:
+    """One RAY_LINK model: params row (row[3] relative to its own table block), dim, name, its 4 table rows."""
+
+    row: np.ndarray
+    dim: int
+    name: str
+    table: np.ndarray
+
+
+def _table_block(arm: PlanarArm, obstacle: Obstacle, lo: int, hi: int, r: float, opts: RayOptions) -> np.ndarray:
+    block = np.zeros((TABLE_ROWS, 4))
+    block[0, : arm.dof] = arm.links
+    block[0, 3] = r
+    if isinstance(obstacle, Box):
+        block[1, 0] = BOX
+        block[2] = [obstacle.center[0], obstacle.center[1], np.cos(obstacle.yaw), np.sin(obstacle.yaw)]
+        block[3, :2] = 0.5 * np.asarray(obstacle.size, dtype=float)
+        block[3, 3] = float(np.hypot(*block[3, :2]))
+    else:
+        n = obstacle.unit_normal
+        block[1, 0] = WALL
+        block[2, :3] = [n[0], n[1], obstacle.offset]
+    block[1, 1], block[1, 2], block[1, 3] = lo, hi, opts.cap_rad
+    block[3, 2] = opts.step_rad
+    return block
+
+
+@nb.njit(cache=True)
+def _gaps(points: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """link_gap (m) at every row of points (count, 3)."""
+    out = np.empty(points.shape[0])
+    g = np.zeros(3)
+    for k in range(points.shape[0]):
+        out[k] = link_gap(points[k], table, 0, g)
+    return out
+
+
+@nb.njit(cache=True)
+def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
+    """Whether x lies inside the piece centred at c (table block 0): the samples t = step, 2 step, ... of the
+    segment c -> x, the ones ray_rho's cold start scans, are all inside the set, and |x - c| < cap."""
+    step = table[3, 2]
+    cap = table[1, 3]
+    dist = 0.0
+    for i in range(dim):
+        dist += (x[i] - c[i]) ** 2
+    dist = np.sqrt(dist)
+    if dist >= cap:
+        return False
+    q = np.zeros(3)
+    g = np.zeros(3)
+    t = step
+    while t < dist:
+        for i in range(3):
+            q[i] = c[i] + t * (x[i] - c[i]) / dist if i < dim else 0.0
+        if link_gap(q, table, 0, g) >= 0.0:
+            return False
+        t += step
+    return True
+
+
+@nb.njit(cache=True)
+def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray) -> np.ndarray:
+    """Greedy centres (module doc): candidates (deepest first) each with check points checks[k] (K, 3); a
+    candidate becomes a centre unless every one of its check points lies inside an earlier piece (nearest first)."""
+    centres = np.zeros((candidates.shape[0], 3))
+    count = 0
+    dist = np.zeros(candidates.shape[0])
+    for k in range(candidates.shape[0]):
+        covered = count > 0
+        for p in range(checks.shape[1]):
+            if not covered:
+                break
+            x = checks[k, p]
+            for j in range(count):
+                r = 0.0
+                for i in range(dim):
+                    r += (x[i] - centres[j, i]) ** 2
+                dist[j] = r
+            order = np.argsort(dist[:count])
+            seen = False
+            for j in order:
+                if _sees(centres[j], x, dim, table):
+                    seen = True
+                    break
+            covered = seen
+        if not covered:
+            centres[count] = candidates[k]
+            count += 1
+    return centres[:count]
+
+
+@nb.njit(cache=True)
+def _max_rho(c: np.ndarray, directions: np.ndarray, dim: int, table: np.ndarray) -> float:
+    g = np.zeros(3)
+    best = 0.0
+    for k in range(directions.shape[0]):
+        best = max(best, ray_rho(c, directions[k], dim, table, 0, 0.0, g))
+    return best
+
+
+@nb.njit(cache=True)
+def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np.ndarray, fractions: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For every run of True along each row of inside (rows: lattice points base[k], columns: samples of the angle
+    `axis`): the run's midpoint (a candidate centre), its check points at `fractions` of the run, and its length;
+    sorted longest first."""
+    count = 0
+    for k in range(inside.shape[0]):
+        for j in range(inside.shape[1]):
+            if inside[k, j] and (j == 0 or not inside[k, j - 1]):
+                count += 1
+    cands = np.zeros((count, 3))
+    checks = np.zeros((count, fractions.shape[0], 3))
+    length = np.zeros(count)
+    n = 0
+    for k in range(inside.shape[0]):
+        j = 0
+        while j < inside.shape[1]:
+            if not inside[k, j]:
+                j += 1
+                continue
+            a = j
+            while j + 1 < inside.shape[1] and inside[k, j + 1]:
+                j += 1
+            b = j
+            for i in range(3):
+                cands[n, i] = base[k, i]
+            cands[n, axis] = 0.5 * (samples[a] + samples[b])
+            for f in range(fractions.shape[0]):
+                for i in range(3):
+                    checks[n, f, i] = base[k, i]
+                checks[n, f, axis] = samples[a] + fractions[f] * (samples[b] - samples[a])
+            length[n] = samples[b] - samples[a]
+            n += 1
+            j += 1
+    order = np.argsort(-length, kind="mergesort")
+    return cands[order], checks[order], length[order]
+
+
+def _runs(inside: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of every run of True in a 1-D bool array (not wrapping)."""
+    edges = np.diff(np.concatenate([[0], inside.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+
+
+def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: float, r: float,
+                    opts: RayOptions) -> list[tuple[float, float]]:
+    """Intervals [a, b] of theta_1 (within [lower, upper]) whose link-1 capsule meets the obstacle: cells flagged
+    with the Lipschitz slack l_1 * half a cell (none is missed), endpoints refined by bisection on the exact gap."""
+    table = _table_block(arm, obstacle, 1, 1, r, opts)
+    q1 = np.linspace(lower, upper, opts.slab_cells + 1)
+    points = np.zeros((len(q1), 3))
+    points[:, 0] = q1
+    gap = _gaps(points, table)
+    slack = arm.links[0] * (q1[1] - q1[0])
+    flagged = gap < slack
+    out = []
+
+    def exact(t: float) -> float:
+        return float(_gaps(np.array([[t, 0.0, 0.0]]), table)[0])
+
+    def bisect(a: float, b: float) -> float:  # exact(a) >= 0 > exact(b) or the reverse: the crossing
+        fa = exact(a) < 0
+        for _ in range(50):
+            mid = 0.5 * (a + b)
+            if (exact(mid) < 0) == fa:
+                a = mid
+            else:
+                b = mid
+        return 0.5 * (a + b)
+
+    for first, last in _runs(flagged):
+        lo_i, hi_i = max(first - 1, 0), min(last + 1, len(q1) - 1)
+        segment = np.linspace(q1[lo_i], q1[hi_i], 64 * (hi_i - lo_i) + 1)
+        pts = np.zeros((len(segment), 3))
+        pts[:, 0] = segment
+        inside = _gaps(pts, table) < 0.0
+        if not inside.any():
+            continue
+        for a_i, b_i in _runs(inside):
+            a = lower if a_i == 0 and segment[0] == lower else bisect(segment[a_i - 1], segment[a_i])
+            b = upper if b_i == len(segment) - 1 and segment[-1] == upper else bisect(segment[b_i], segment[b_i + 1])
+            out.append((a - 1e-9, b + 1e-9))
+    return out
+
+
+def _choose_centres(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray) -> np.ndarray:
+    return _greedy(np.ascontiguousarray(candidates, dtype=float), np.ascontiguousarray(checks, dtype=float), dim,
+                   table)
+
+
+def _fibonacci(dim: int, count: int) -> np.ndarray:
+    out = np.zeros((count, 3))
+    if dim == 2:
+        a = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
+        out[:, 0], out[:, 1] = np.cos(a), np.sin(a)
+        return out
+    i = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * i / count
+    phi = np.pi * (1.0 + 5.0**0.5) * i
+    rr = np.sqrt(1.0 - z * z)
+    out[:, 0], out[:, 1], out[:, 2] = rr * np.cos(phi), rr * np.sin(phi), z
+    return out
+
+
+def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
+               opts: RayOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Centres of link 2's pieces and the table block (link 2 alone, in (theta_1, theta_2))."""
+    table = _table_block(arm, obstacle, 2, 2, r, opts)
+    n = opts.lattice_2d
+    q1 = lower[0] + (np.arange(n) + 0.5) * (upper[0] - lower[0]) / n
+    links = np.asarray(arm.links, dtype=float)
+    p1 = links[0] * np.stack([np.cos(q1), np.sin(q1)], -1)
+    reach = links[1] + r + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
+    if isinstance(obstacle, Box):
+        q1 = q1[np.linalg.norm(p1 - np.asarray(obstacle.center), axis=-1) <= reach]
+    else:
+        q1 = q1[p1 @ obstacle.unit_normal + obstacle.offset <= reach]
+    n = len(q1)
+    q2 = np.linspace(lower[1], upper[1], 4 * opts.lattice_2d + 1)
+    mesh = np.zeros((n, len(q2), 3))
+    mesh[:, :, 0] = q1[:, None]
+    mesh[:, :, 1] = q2[None, :]
+    inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(n, len(q2))
+    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS))
+    if not len(cands):
+        return np.zeros((0, 3)), table
+    return _choose_centres(cands, checks, 2, table), table
+
+
+def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
+               opts: RayOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Centres of link 3's pieces (the set of links 2 or 3 in (theta_1..theta_3)) and the table block."""
+    table = _table_block(arm, obstacle, 2, 3, r, opts)
+    link2 = _table_block(arm, obstacle, 2, 2, r, opts)
+    n = opts.lattice_3d
+    q1 = lower[0] + (np.arange(n) + 0.5) * (upper[0] - lower[0]) / n
+    q2 = lower[1] + (np.arange(n) + 0.5) * (upper[1] - lower[1]) / n
+    q3 = np.linspace(lower[2], upper[2], opts.samples_q3 + 1)
+    base = np.zeros((n, n, 3))
+    base[:, :, 0] = q1[:, None]
+    base[:, :, 1] = q2[None, :]
+    clear2 = _gaps(base.reshape(-1, 3), link2).reshape(n, n) >= 0.0
+    links = np.asarray(arm.links, dtype=float)
+    p2 = links[0] * np.stack([np.cos(base[:, :, 0]), np.sin(base[:, :, 0])], -1) + links[1] * np.stack(
+        [np.cos(base[:, :, 1]), np.sin(base[:, :, 1])], -1)
+    reach = links[2] + r + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
+    if isinstance(obstacle, Box):
+        near = np.linalg.norm(p2 - np.asarray(obstacle.center), axis=-1) <= reach
+    else:
+        near = p2 @ obstacle.unit_normal + obstacle.offset <= reach
+    cols = np.argwhere(clear2 & near)
+    mesh = np.zeros((len(cols), len(q3), 3))
+    mesh[:, :, 0] = q1[cols[:, 0]][:, None]
+    mesh[:, :, 1] = q2[cols[:, 1]][:, None]
+    mesh[:, :, 2] = q3[None, :]
+    inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(len(cols), len(q3))
+    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS))
+    if not len(cands):
+        return np.zeros((0, 3)), table
+    return _choose_centres(cands, checks, 3, table), table
+
+
+_DIRS = {2: None, 3: None}
+
+
+def _piece(centre: np.ndarray, dim: int, table: np.ndarray, shell_rad: float, name: str,
+           opts: RayOptions) -> RayPiece:
+    """A piece's row and table block; its cap shrinks to the largest rho over sample directions + cap_slack_rad
+    (a tighter R for the far-model cull and the shell map)."""
+    table = table.copy()
+    if _DIRS[dim] is None:
+        axes = np.zeros((2 * dim, 3))
+        for i in range(dim):
+            axes[2 * i, i], axes[2 * i + 1, i] = 1.0, -1.0
+        _DIRS[dim] = np.concatenate([_fibonacci(dim, opts.cap_directions[dim - 2]), axes])
+    table[1, 3] = min(opts.cap_rad, _max_rho(centre, _DIRS[dim], dim, table) + opts.cap_slack_rad)
+    big_r = float(table[1, 3]) + 1e-3  # rho <= cap
+    row = np.zeros(maps.ROW)
+    row[:dim] = centre[:dim]
+    row[7], row[8] = big_r, big_r + shell_rad
+    return RayPiece(row, dim, name, table)
+
+
+def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.ndarray, upper: np.ndarray,
+                    margin_m: float, shell_rad: float, opts: RayOptions = RayOptions()
+                    ) -> tuple[list[tuple[float, float]], list[RayPiece]]:
+    """The link-1 slabs (theta_1 intervals) and the RAY_LINK pieces of links 2 (and 3) of one obstacle."""
+    r = arm.width / 2.0 + margin_m
+    kind = "box" if isinstance(obstacle, Box) else "wall"
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), r, opts)
+    pieces = []
+    centres, table = _pieces_2d(arm, obstacle, lower, upper, r, opts)
+    for p, c in enumerate(centres):
+        pieces.append(_piece(c, 2, table, shell_rad, f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)", opts))
+    if arm.dof == 3:
+        centres, table = _pieces_3d(arm, obstacle, lower, upper, r, opts)
+        for p, c in enumerate(centres):
+            pieces.append(_piece(c, 3, table, shell_rad,
+                                 f"{kind}[{index}] links 2-3 piece {p + 1}/{len(centres)} (ray)", opts))
+    return slabs, pieces
