@@ -30,7 +30,7 @@ from fluidbench.fluid.linkset import BOX, TABLE_ROWS, WALL, link_gap, ray_rho
 from fluidbench.scene import Box, Obstacle, Wall
 
 
-CHECKS = (0.5, 0.05, 0.95, 0.25, 0.75)  # fractions of a lattice interval whose points a centre must see
+CHECKS = (0.5, 0.0, 1.0, 0.25, 0.75)  # fractions of a lattice interval whose points a centre must see
 
 
 @dataclass(frozen=True)

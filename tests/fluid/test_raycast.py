@@ -1,0 +1,244 @@
+"""Ray-cast obstacle models (fluid.raycast, fluid.linkset, maps.RAY_LINK / maps.SLAB) against independent truth:
+FCL on >= 10 000 uniform states per scene (every collision inside a model, little free space inside), brute-force
+segment distances, finite differences of the radius and of the map, and link 1's slab endpoints."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fluidbench.fluid import maps
+from fluidbench.fluid.linkset import TABLE_ROWS, link_gap, ray_rho
+from fluidbench.fluid.obstacles import build_models
+from fluidbench.fluid.raycast import RayOptions, link1_intervals, obstacle_pieces
+from fluidbench.fluid.superposition import model_distances
+from fluidbench.problem import load_problem, parse_problem
+from fluidbench.scene import Box, Wall
+
+ROOT = Path(__file__).resolve().parents[2]
+MARGIN = 0.005
+
+
+def _problem(obstacles: str, links: str = "[1.0, 1.0, 1.0]", start: float = -1.5):
+    import tomllib
+
+    text = (f'name = "t"\n[arm]\nlinks = {links}\n{obstacles}\n[[queries]]\nname = "q"\n'
+            f'start = [{start}, {start}, {start}]\ngoal = [{start + 0.1}, {start}, {start}]\n')
+    return parse_problem(tomllib.loads(text))
+
+
+SCENES = {
+    "boxes-1-000": lambda: load_problem(ROOT / "problems" / "boxes" / "boxes-1-000.toml"),
+    "boxes-1-001": lambda: load_problem(ROOT / "problems" / "boxes" / "boxes-1-001.toml"),
+    "narrow-1-000": lambda: load_problem(ROOT / "problems" / "narrow" / "narrow-1-000.toml"),
+    # link 1 reaches the box (a slab of theta_1) and a floor every link can reach
+    "slab-box-and-floor": lambda: _problem(
+        '[[obstacles]]\ntype = "box"\ncenter = [0.75, 0.3]\nsize = [0.3, 0.3]\nyaw = 0.4\n'
+        '[[obstacles]]\ntype = "wall"\npoint = [0.0, -0.6]\nnormal = [0.0, 1.0]\n', start=1.6),
+    # a wall whose joint sets wrap around an axis (no radial wall model), with a box
+    "wrapping-wall-and-box": lambda: _problem(
+        '[[obstacles]]\ntype = "wall"\npoint = [1.0, 0.0]\nnormal = [-1.0, 0.0]\n'
+        '[[obstacles]]\ntype = "box"\ncenter = [-1.2, 1.4]\nsize = [0.5, 0.2]\nyaw = -0.3\n',
+        links="[0.7, 1.2, 1.1]"),
+}
+
+
+def _inside_any(models, q: np.ndarray) -> np.ndarray:
+    """Whether each row of q lies inside some obstacle model (joint-limit planes excluded)."""
+    keep = models.kinds != maps.PLANE
+    d, g = np.zeros(len(models)), np.zeros((len(models), 3))
+    out = np.zeros(len(q), dtype=bool)
+    for k, x in enumerate(q):
+        padded = np.zeros(3)
+        padded[: len(x)] = x
+        model_distances(models.kinds, models.rows, models.dims, models.table, padded, d, g)
+        out[k] = bool(np.any(d[keep] < 0.0))
+    return out
+
+
+@pytest.fixture(scope="module", params=sorted(SCENES))
+def scene(request):
+    problem = SCENES[request.param]()
+    models = build_models(problem, "exact", MARGIN, 1.0, joint_limits=True)
+    q = np.random.default_rng(5).uniform(problem.bounds.lower, problem.bounds.upper, size=(10_000, problem.arm.dof))
+    valid = np.array([problem.scene.is_valid(x) for x in q])  # FCL
+    return request.param, problem, models, q, valid, _inside_any(models, q)
+
+
+def test_every_fcl_collision_is_inside_a_model(scene):
+    name, _, models, q, valid, inside = scene
+    assert (~valid).sum() > 200, name
+    missed = q[~valid & ~inside]
+    assert len(missed) == 0, f"{name}: {len(missed)} of {(~valid).sum()} FCL collisions outside every model"
+
+
+def test_models_swallow_little_free_space(scene):
+    """The issue's target: at most 2 % of FCL-free uniform states inside a model (the capsule margin band)."""
+    name, _, _, _, valid, inside = scene
+    swallowed = (inside & valid).sum() / valid.sum()
+    assert swallowed <= 0.02, f"{name}: {100 * swallowed:.2f} % of free states inside a model"
+
+
+def _segment_distance(a: np.ndarray, b: np.ndarray, box: Box) -> float:
+    """Independent truth: the distance from the segment a -> b to the box rectangle, minimised over the segment
+    parameter by scipy's bounded scalar search (the distance to a convex set is convex along a segment)."""
+    from scipy.optimize import minimize_scalar
+
+    c, sn = np.cos(box.yaw), np.sin(box.yaw)
+    half = 0.5 * np.asarray(box.size)
+
+    def dist(s: float) -> float:
+        p = a + s * (b - a) - np.asarray(box.center)
+        local = np.array([p[0] * c + p[1] * sn, -p[0] * sn + p[1] * c])
+        return float(np.hypot(*np.maximum(np.abs(local) - half, 0.0)))
+
+    grid = np.linspace(0.0, 1.0, 201)
+    k = int(np.argmin([dist(s) for s in grid]))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, 200)]
+    best = minimize_scalar(dist, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+    return min(best.fun, dist(lo), dist(hi))
+
+
+def _block(problem, obstacle, lo: int, hi: int) -> np.ndarray:
+    _, pieces = obstacle_pieces(problem.arm, obstacle, 0, problem.bounds.lower, problem.bounds.upper, MARGIN, 1.0)
+    block = next(p.table for p in pieces if int(p.table[1, 1]) == lo and int(p.table[1, 2]) == hi).copy()
+    assert block.shape == (TABLE_ROWS, 4)
+    return block
+
+
+def test_link_gap_is_the_exact_segment_distance_and_its_gradient():
+    problem = SCENES["boxes-1-000"]()
+    box = problem.obstacles[0]
+    block = _block(problem, box, 2, 3)
+    links, r = np.asarray(problem.arm.links), block[0, 3]
+    rng = np.random.default_rng(2)
+    grad, other = np.zeros(3), np.zeros(3)
+    checked = 0
+    draws = rng.uniform(-np.pi, np.pi, size=(20000, 3))
+    values = np.array([link_gap(q, block, 0, grad) for q in draws])
+    near, far = draws[values < 0.1][:150], draws[values >= 0.1][:50]  # both regimes, chosen by the value tested
+    for q in np.concatenate([near, far]):
+        joints = np.concatenate([[[0.0, 0.0]], np.cumsum(links[:, None] * np.stack([np.cos(q), np.sin(q)], 1), 0)])
+        truth = min(_segment_distance(joints[m - 1], joints[m], box) for m in (2, 3)) - r
+        value = link_gap(q, block, 0, grad)
+        if truth < 0.1:  # near the box: the exact distance (farther, a bounding-circle lower bound stands in)
+            assert value == pytest.approx(truth, abs=2e-6)
+            checked += 1
+            if truth > 1e-3:
+                fd = np.array([(link_gap(q + 1e-7 * e, block, 0, other) - link_gap(q - 1e-7 * e, block, 0, other))
+                               / 2e-7 for e in np.eye(3)])
+                np.testing.assert_allclose(grad, fd, atol=1e-5)
+        else:
+            assert value <= truth + 1e-9
+    assert checked > 100
+
+
+def test_ray_rho_is_the_first_exit_and_its_gradient_matches_finite_differences():
+    problem = SCENES["narrow-1-000"]()
+    models = build_models(problem, "exact", MARGIN, 1.0)
+    rng = np.random.default_rng(4)
+    tested = 0
+    for i in np.flatnonzero(models.kinds == maps.RAY_LINK):
+        view = models.map(i)
+        c, first, dim = view.row[:3].copy(), int(view.row[3]), view.dim
+        step = models.table[first + 3, 2]
+        for _ in range(10):
+            u = np.zeros(3)
+            u[:dim] = rng.normal(size=dim)
+            u /= np.linalg.norm(u)
+            g = np.zeros(3)
+            rho = ray_rho(c, u, dim, models.table, first, 0.0, g)
+            if rho >= models.table[first + 1, 3]:
+                continue  # capped
+            work = np.zeros(3)
+            assert link_gap(c + rho * u, models.table, first, work) == pytest.approx(0.0, abs=1e-9)
+            # every scan sample before the exit is inside (first exit up to the scan step)
+            for t in np.arange(step, rho - 1e-9, step):
+                assert link_gap(c + t * u, models.table, first, work) < 0.0
+            # warm starts from either side find the same root
+            for guess in (0.7 * rho, rho + 0.03):
+                assert ray_rho(c, u, dim, models.table, first, guess, np.zeros(3)) == pytest.approx(rho, abs=1e-9)
+            # d rho / d u (tangential part, as model_rho returns it) against central differences on the sphere
+            tangent = np.zeros(3)
+            tangent[:dim] = rng.normal(size=dim)
+            tangent -= tangent.dot(u) * u
+            tangent /= np.linalg.norm(tangent)
+            h = 1e-6
+            up, down = u + h * tangent, u - h * tangent
+            fd = (ray_rho(c, up / np.linalg.norm(up), dim, models.table, first, rho, np.zeros(3))
+                  - ray_rho(c, down / np.linalg.norm(down), dim, models.table, first, rho, np.zeros(3))) / (2 * h)
+            assert view.rho(u[:dim]) == pytest.approx(rho, abs=1e-9)
+            grad = np.zeros(3)
+            maps.model_rho(maps.RAY_LINK, view.row, dim, u, grad, models.table, 0.0)
+            assert grad[:dim] @ tangent[:dim] == pytest.approx(fd, abs=1e-4 * max(1.0, abs(fd)))
+            tested += 1
+    assert tested > 30
+
+
+def test_ray_link_map_round_trip_and_jacobian():
+    problem = SCENES["boxes-1-000"]()
+    models = build_models(problem, "exact", MARGIN, 1.0)
+    rng = np.random.default_rng(8)
+    for i in np.flatnonzero(models.kinds == maps.RAY_LINK)[::5]:
+        view = models.map(i)
+        c, big_r = view.row[: view.dim], view.row[7]
+        for _ in range(5):
+            u = rng.normal(size=view.dim)
+            s = c + big_r * rng.uniform(1.0, 1.9) * u / np.linalg.norm(u)
+            np.testing.assert_allclose(view.inverse(view.forward(s)), s, atol=1e-9)
+            h = 1e-6
+            fd = np.stack([(view.forward(s + h * e) - view.forward(s - h * e)) / (2 * h) for e in np.eye(view.dim)], 1)
+            np.testing.assert_allclose(view.jacobian(s), fd, atol=1e-5)
+
+
+def test_slab_endpoints_are_where_link_1_meets_the_obstacle():
+    problem = SCENES["slab-box-and-floor"]()
+    arm, r = problem.arm, problem.arm.width / 2 + MARGIN
+    for obstacle in problem.obstacles:
+        intervals = link1_intervals(arm, obstacle, -np.pi, np.pi, r, RayOptions())
+        assert len(intervals) >= 1
+        for a, b in intervals:
+            for edge, outward in ((a, -1.0), (b, 1.0)):
+                if abs(edge) >= np.pi - 1e-6:
+                    continue  # the interval runs into a joint bound
+                for t, inside in ((edge - outward * 1e-5, True), (edge + outward * 1e-5, False)):
+                    tip = arm.links[0] * np.array([np.cos(t), np.sin(t)])
+                    if isinstance(obstacle, Box):
+                        dist = _segment_distance(np.zeros(2), tip, obstacle)
+                    else:
+                        dist = max(0.0, min(0.0 + obstacle.offset, tip @ obstacle.unit_normal + obstacle.offset))
+                    assert (dist <= r) == inside, (obstacle, edge, t, dist)
+    # the slab model's distance is signed from either side and its normal points away from the slab
+    models = build_models(problem, "exact", MARGIN, 1.0)
+    for i in np.flatnonzero(models.kinds == maps.SLAB):
+        view = models.map(i)
+        low, high = view.row[5], view.row[6]
+        assert view.distance(np.array([low - 0.1, 0.0, 0.0])) == pytest.approx(0.1)
+        assert view.distance(np.array([high + 0.2, 0.0, 0.0])) == pytest.approx(0.2)
+        assert view.distance(np.array([0.5 * (low + high), 0.0, 0.0])) < 0.0
+        assert view.gradient(np.array([low - 0.1, 0.0, 0.0]))[0] == -1.0
+
+
+def test_ray_models_are_built_in_milliseconds():
+    """Setup from the pose: a few ms per box (median of 5 warm builds; generous bound for a loaded machine)."""
+    import time
+
+    problem = SCENES["boxes-1-000"]()
+    build_models(problem, "exact", MARGIN, 1.0)
+    times = []
+    for _ in range(5):
+        began = time.process_time()
+        build_models(problem, "exact", MARGIN, 1.0)
+        times.append(time.process_time() - began)
+    assert np.median(times) / len(problem.obstacles) < 0.05
+
+
+def test_a_wall_model_of_link_1_alone_is_a_slab_and_walls_on_any_line_are_modelled():
+    floor = _problem('[[obstacles]]\ntype = "wall"\npoint = [0.0, -0.5]\nnormal = [0.0, 1.0]\n', start=1.6)
+    models = build_models(floor)
+    assert (models.kinds == maps.SLAB).sum() == 1
+    low, high = models.rows[models.kinds == maps.SLAB][0, 5:7]
+    # link 1 (1 m) meets the floor 0.5 m below within r: theta_1 in about [-pi + asin(0.475), -asin(0.475)]
+    assert low == pytest.approx(-np.pi + np.arcsin(0.475), abs=1e-6)
+    assert high == pytest.approx(-np.arcsin(0.475), abs=1e-6)
+    assert isinstance(floor.obstacles[0], Wall)
