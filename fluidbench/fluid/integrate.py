@@ -47,6 +47,7 @@ MESSAGES = {
 
 SPEED_FLOOR = 1e-14
 PROJECT_RAD = 1e-3  # rad outside the surface a projected step lands
+MAX_PROJECT_RAD = 0.1  # rad: a longer projection is refused (ENTERED_MODEL), it would jump through the model
 
 
 @nb.njit(cache=True)
@@ -64,19 +65,31 @@ def _speed(f: np.ndarray, n: int) -> tuple[float, int]:
 
 
 @nb.njit(cache=True)
-def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarray, move: bool) -> bool:
-    """Whether q is inside a model (some d_i < 0); with move, q is pushed along grad d_i of each such model to
-    PROJECT_RAD outside its surface (first order: d + (PROJECT_RAD - d) = PROJECT_RAD)."""
-    inside = False
+def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarray, move: bool) -> int:
+    """0 if q is outside every model, else 1; with move, q is pushed along grad d_i of each model it is inside to
+    PROJECT_RAD outside its surface (first order: d + (PROJECT_RAD - d) = PROJECT_RAD), unless that push would be
+    longer than MAX_PROJECT_RAD (a step that landed deep inside, e.g. across a ray-cast piece's shadow boundary,
+    where d jumps): then q stays and 2 is returned, and the run ends ENTERED_MODEL rather than jump."""
+    inside = 0
+    total = 0.0
     for i in range(dists.shape[0]):
         if dists[i] < 0.0:
-            inside = True
-            if move:
-                nn = 0.0
-                for k in range(dims[i]):
-                    nn += auxs[i, 9 + k] ** 2
-                for k in range(dims[i]):
-                    q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
+            inside = 1
+            nn = 0.0
+            for k in range(dims[i]):
+                nn += auxs[i, 9 + k] ** 2
+            total += (PROJECT_RAD - dists[i]) / np.sqrt(max(nn, 1e-12))
+    if inside == 0 or not move:
+        return inside
+    if total > MAX_PROJECT_RAD:
+        return 2
+    for i in range(dists.shape[0]):
+        if dists[i] < 0.0:
+            nn = 0.0
+            for k in range(dims[i]):
+                nn += auxs[i, 9 + k] ** 2
+            for k in range(dims[i]):
+                q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
     return inside
 
 
@@ -141,7 +154,7 @@ def integrate(
         flows += used[1]
         inside = _project(q, dists, auxs, dims, projections < max_projections and count > 1)
         if inside:
-            if projections >= max_projections or count == 1:
+            if projections >= max_projections or count == 1 or inside == 2:
                 return count - 1 if count > 1 else count, ENTERED_MODEL, evals, states, flows
             projections += 1
             for k in range(n):
@@ -288,7 +301,7 @@ def integrate_bs23(
                                work, counters)
             inside = _project(q, dists, auxs, dims, projections < max_projections and count > 1)
             if inside:
-                if projections >= max_projections or count == 1:
+                if projections >= max_projections or count == 1 or inside == 2:
                     return count - 1 if count > 1 else count, ENTERED_MODEL, counters[0], counters[1], counters[2]
                 projections += 1
                 for k in range(n):

@@ -11,7 +11,7 @@ Piece parameters live in 4 rows of the models' shared (T, 4) table, from row `fi
   [first + 0] = l_1, l_2, l_3, r                (link lengths, m; capsule radius, m)
   [first + 1] = obstacle kind (0 box, 1 wall), lo, hi (1-based links checked), cap (rad)
   [first + 2] = box: cx, cy, cos yaw, sin yaw;  wall: n_x, n_y, k (free where n . x + k > 0), 0
-  [first + 3] = box: half x, half y, step (rad), half diagonal;  wall: 0, 0, step, 0
+  [first + 3] = box: half x, half y, step (rad, the shortest scan step), half diagonal;  wall: 0, 0, step, 0
 Angles are absolute link angles (fluidbench.arm), so link m's segment runs from p_{m-1} = sum_{i<m} l_i u(q_i) to
 p_m and d p / d q_i = l_i u(q_i)^perp.
 """
@@ -30,8 +30,9 @@ FAR_M = 0.1  # m beyond r: a link this far from the box (by a bounding-circle te
 
 @nb.njit(cache=True)
 def _seg_box(px: float, py: float, qx: float, qy: float, hx: float, hy: float) -> tuple[float, float, float, float]:
-    """Distance from the segment P -> Q to the axis-aligned box [-hx, hx] x [-hy, hy] (box frame, m; 0 when they
-    meet), the segment parameter s of the closest point on the segment and the unit normal (box -> segment)."""
+    """Signed distance from the segment P -> Q to the axis-aligned box [-hx, hx] x [-hy, hy] (box frame, m: minus
+    the penetration depth when they meet), the segment parameter s of the closest point on the segment and the unit
+    normal (box -> segment; 0 when they meet)."""
     # do they meet? Liang-Barsky clipping of the segment against the box
     dx = qx - px
     dy = qy - py
@@ -63,8 +64,16 @@ def _seg_box(px: float, py: float, qx: float, qy: float, hx: float, hy: float) -
                     meets = False
                     break
                 t1 = min(t1, t)
-    if meets:
-        return 0.0, 0.5 * (t0 + t1), 0.0, 0.0
+    if meets:  # minus the penetration depth: the smallest overlap on the separating axes (box x, y, segment normal)
+        length = np.sqrt(dx * dx + dy * dy)
+        mx = 0.5 * (px + qx)
+        my = 0.5 * (py + qy)
+        depth = min(0.5 * abs(dx) + hx - abs(mx), 0.5 * abs(dy) + hy - abs(my))
+        if length > 0.0:
+            nx = -dy / length
+            ny = dx / length
+            depth = min(depth, hx * abs(nx) + hy * abs(ny) - abs(mx * nx + my * ny))
+        return -max(depth, 0.0), 0.5 * (t0 + t1), 0.0, 0.0
     best = np.inf
     best_s = 0.0
     nx = 0.0
@@ -174,10 +183,11 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     """rho(u) of a RAY_LINK piece (module doc) and, in grad[:dim], grad_u rho (implicit function theorem:
     d rho / d u_i = -rho dG/dq_i / (grad G . u); 0 at the cap).
 
-    Cold (guess <= 0): scan outward from the centre in `step` rad steps until the ray leaves the set (the first exit,
-    up to gaps thinner than a step, which are kept inside: conservative). Warm (guess > 0, the last rho of this model,
-    as the integrator moves little between calls): Newton steps from the guess, each at most `step` long, until the
-    root is bracketed. Then Newton safeguarded by bisection on the bracket G(lo) < 0 <= G(hi)."""
+    Cold (guess <= 0): scan outward from the centre by Lipschitz-safe steps, -G / speed with speed = sum_i l_i |u_i|
+    (m per rad: no point of the links moves faster along the ray) but at least `step`, until the ray leaves the set:
+    the first exit (a free gap thinner than `step` rad along the ray can be skipped). Warm (guess > 0, the last rho
+    of this model, as the integrator moves little between calls): steps from the guess (Lipschitz-safe outward,
+    Newton inward, each at most `step` beyond the safe length) until the root is bracketed. Then Newton safeguarded by bisection on the bracket G(lo) < 0 <= G(hi)."""
     cap = table[first + 1, 3]
     step = table[first + 3, 2]
     q = np.zeros(3)
@@ -189,6 +199,10 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     t = 0.0
     value = 0.0
     slope = 0.0
+    speed = 0.0  # m per rad along the ray: the fastest point of the piece's links moves at most this fast
+    for i in range(min(int(table[first + 1, 2]), dim)):
+        speed += table[first, i] * abs(u[i])
+    speed = max(speed, 1e-12)
     if guess > 0.0:
         t = min(guess, cap)
         for _ in range(64):
@@ -207,9 +221,9 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
                 break
             if lo >= cap:
                 return cap
-            if value < 0.0:  # inside: move outward
+            if value < 0.0:  # inside: move outward, never past an exit (Lipschitz step, or Newton within `step`)
                 move = -value / slope if slope > 0.0 else step
-                t = min(t + min(max(move, 1e-9), step), cap)
+                t = min(t + max(-value / speed, min(max(move, 1e-9), step)), cap)
             else:  # outside: move inward
                 move = value / slope if slope > 0.0 else step
                 t = max(t - min(max(move, 1e-9), step), 0.0)
@@ -219,8 +233,10 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     if lo < 0.0 or hi < 0.0:  # cold start (or a warm start that failed to bracket): scan from the centre
         lo = 0.0
         t = 0.0
+        value = _gap_at(c, u, t, dim, table, first, q, g)
         while True:
-            t = min(t + step, cap)
+            # G moves at most speed * dt along the ray: no exit is skipped by a step of -G / speed (at least `step`)
+            t = min(t + max(-value / speed, step), cap)
             value = _gap_at(c, u, t, dim, table, first, q, g)
             if value >= 0.0:
                 hi = t

@@ -24,7 +24,9 @@ Model kinds (one row of `params` per model, numba-friendly):
   the upper limit). The map is the identity and d = sign (q_a - b); the flow mirrors source and sink (flow.py).
 - RAY_LINK: a piece of a link's exact C-obstacle (a box, or a wall no radial wall map applies to), star-shaped about
   its own centre: rho(u) is the root of the exact planar clearance along the ray (fluid.linkset, parameters in the
-  shared `table` from row [3]), with the shell map of RADIAL_WALL; R = the piece's cap + 1e-3 >= rho.
+  shared `table` from row [3]), with the shell map of RADIAL_WALL; R = the piece's cap + 1e-3 >= rho. Its d is
+  the radial distance divided by |grad d| when that exceeds 1 (a first-order Euclidean distance: pieces are often
+  met obliquely), and aux[9:12] the unit normal.
 - SLAB: an interval row[5] <= theta_a <= row[6] (link 1 reaching an obstacle: a slab across C-space). The map is
   the identity, d = max(row[5] - q_a, q_a - row[6]) (signed distance from the side q is on), and the flow mirrors
   source and sink in the face on that side, as for a joint limit.
@@ -317,6 +319,15 @@ def model_state(
     aux[6] = 1.0 + (rho - big_r) * dbeta
     aux[7] = rq / r if r > 0.0 else 1.0
     aux[8] = beta / r if r > 0.0 else 0.0
+    if kind == RAY_LINK:  # the radial distance over |grad d|: a first-order Euclidean distance to the surface
+        nn = 0.0  # (a ray-cast piece is often met obliquely, where |q - c| - rho overstates the clearance)
+        for i in range(dim):
+            nn += aux[9 + i] ** 2
+        nn = np.sqrt(nn)
+        if nn > 1.0:
+            d /= nn
+            for i in range(dim):
+                aux[9 + i] /= nn
     return d
 
 

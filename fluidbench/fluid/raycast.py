@@ -42,7 +42,7 @@ class RayOptions:
     lattice_2d: int = 48
     lattice_3d: int = 48
     samples_q3: int = 48
-    step_rad: float = 0.05
+    step_rad: float = 0.002
     cap_rad: float = 1.6
     cap_slack_rad: float = 0.15
     cap_directions: tuple[int, int] = (32, 96)
@@ -88,9 +88,8 @@ def _gaps(points: np.ndarray, table: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
-    """Whether x lies inside the piece centred at c (table block 0): the samples t = step, 2 step, ... of the
-    segment c -> x, the ones ray_rho's cold start scans, are all inside the set, and |x - c| < cap."""
-    step = table[3, 2]
+    """Whether x lies inside the piece centred at c (table block 0): |x - c| < cap and ray_rho's cold scan along
+    c -> x (the same Lipschitz-safe steps) stays inside the set up to x."""
     cap = table[1, 3]
     dist = 0.0
     for i in range(dim):
@@ -98,16 +97,12 @@ def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
     dist = np.sqrt(dist)
     if dist >= cap:
         return False
-    q = np.zeros(3)
-    g = np.zeros(3)
-    t = step
-    while t < dist:
-        for i in range(3):
-            q[i] = c[i] + t * (x[i] - c[i]) / dist if i < dim else 0.0
-        if link_gap(q, table, 0, g) >= 0.0:
-            return False
-        t += step
-    return True
+    if dist == 0.0:
+        return True
+    u = np.zeros(3)
+    for i in range(dim):
+        u[i] = (x[i] - c[i]) / dist
+    return ray_rho(c, u, dim, table, 0, 0.0, np.zeros(3)) > dist
 
 
 @nb.njit(cache=True)
@@ -284,7 +279,7 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
                opts: RayOptions) -> tuple[np.ndarray, np.ndarray]:
     """Centres of link 3's pieces (the set of links 2 or 3 in (theta_1..theta_3)) and the table block."""
     table = _table_block(arm, obstacle, 2, 3, r, opts)
-    link2 = _table_block(arm, obstacle, 2, 2, r, opts)
+    link3 = _table_block(arm, obstacle, 3, 3, r, opts)
     n = opts.lattice_3d
     q1 = lower[0] + (np.arange(n) + 0.5) * (upper[0] - lower[0]) / n
     q2 = lower[1] + (np.arange(n) + 0.5) * (upper[1] - lower[1]) / n
@@ -292,7 +287,6 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     base = np.zeros((n, n, 3))
     base[:, :, 0] = q1[:, None]
     base[:, :, 1] = q2[None, :]
-    clear2 = _gaps(base.reshape(-1, 3), link2).reshape(n, n) >= 0.0
     links = np.asarray(arm.links, dtype=float)
     p2 = links[0] * np.stack([np.cos(base[:, :, 0]), np.sin(base[:, :, 0])], -1) + links[1] * np.stack(
         [np.cos(base[:, :, 1]), np.sin(base[:, :, 1])], -1)
@@ -301,12 +295,22 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
         near = np.linalg.norm(p2 - np.asarray(obstacle.center), axis=-1) <= reach
     else:
         near = p2 @ obstacle.unit_normal + obstacle.offset <= reach
-    cols = np.argwhere(clear2 & near)
+    # columns where link 2 is clear, or in link 2's set but next to a clear one (its pieces' edge)
+    clear2 = (_gaps(base.reshape(-1, 3), _table_block(arm, obstacle, 2, 2, r, opts)) >= 0.0).reshape(n, n)
+    padded = np.pad(clear2, 1, mode="edge")
+    edge = np.zeros_like(clear2)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            edge |= padded[1 + di: 1 + di + n, 1 + dj: 1 + dj + n]
+    cols = np.argwhere(near & edge)
     mesh = np.zeros((len(cols), len(q3), 3))
     mesh[:, :, 0] = q1[cols[:, 0]][:, None]
     mesh[:, :, 1] = q2[cols[:, 1]][:, None]
     mesh[:, :, 2] = q3[None, :]
-    inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(len(cols), len(q3))
+    # runs of link 3's own interval of theta_3 (inside the piece's set, links 2 or 3, in every column, also where
+    # link 2 already meets the obstacle: the link-3 set continues there, and its pieces must see past link 2's)
+    inside = (_gaps(mesh.reshape(-1, 3), link3) < 0.0).reshape(len(cols), len(q3))
+    inside[inside.all(axis=1)] = False  # the elbow in the box: link 3's set is every theta_3, link 2's model covers it
     cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS))
     if not len(cands):
         return np.zeros((0, 3)), table

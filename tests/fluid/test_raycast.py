@@ -121,7 +121,10 @@ def test_link_gap_is_the_exact_segment_distance_and_its_gradient():
         joints = np.concatenate([[[0.0, 0.0]], np.cumsum(links[:, None] * np.stack([np.cos(q), np.sin(q)], 1), 0)])
         truth = min(_segment_distance(joints[m - 1], joints[m], box) for m in (2, 3)) - r
         value = link_gap(q, block, 0, grad)
-        if truth < 0.1:  # near the box: the exact distance (farther, a bounding-circle lower bound stands in)
+        if truth <= -r:  # a link meets the box: minus its penetration depth (<= 0)
+            assert value <= -r
+            checked += 1
+        elif truth < 0.1:  # near the box: the exact distance (farther, a bounding-circle lower bound stands in)
             assert value == pytest.approx(truth, abs=2e-6)
             checked += 1
             if truth > 1e-3:
