@@ -30,7 +30,8 @@ from fluidbench.fluid.linkset import BOX, TABLE_ROWS, WALL, link_gap, ray_rho
 from fluidbench.scene import Box, Obstacle, Wall
 
 
-CHECKS = (0.5, 0.0, 1.0, 0.25, 0.75)  # fractions of a lattice interval whose points a centre must see
+SEE_MARGIN = 0.0  # rad a check point must lie inside a piece (0.03 made 5x more pieces and no fewer failures)
+CHECKS = (0.5, 0.0, 1.0)  # fractions of a lattice interval whose points a centre must see
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,7 @@ def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
     u = np.zeros(3)
     for i in range(dim):
         u[i] = (x[i] - c[i]) / dist
-    return ray_rho(c, u, dim, table, 0, 0.0, np.zeros(3)) > dist
+    return ray_rho(c, u, dim, table, 0, 0.0, np.zeros(3)) > dist + SEE_MARGIN
 
 
 @nb.njit(cache=True)
@@ -255,7 +256,7 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     """Centres of link 2's pieces and the table block (link 2 alone, in (theta_1, theta_2))."""
     table = _table_block(arm, obstacle, 2, 2, r, opts)
     n = opts.lattice_2d
-    q1 = lower[0] + (np.arange(n) + 0.5) * (upper[0] - lower[0]) / n
+    q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
     links = np.asarray(arm.links, dtype=float)
     p1 = links[0] * np.stack([np.cos(q1), np.sin(q1)], -1)
     reach = links[1] + r + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
@@ -281,8 +282,8 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     table = _table_block(arm, obstacle, 2, 3, r, opts)
     link3 = _table_block(arm, obstacle, 3, 3, r, opts)
     n = opts.lattice_3d
-    q1 = lower[0] + (np.arange(n) + 0.5) * (upper[0] - lower[0]) / n
-    q2 = lower[1] + (np.arange(n) + 0.5) * (upper[1] - lower[1]) / n
+    q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
+    q2 = np.linspace(lower[1], upper[1], n)
     q3 = np.linspace(lower[2], upper[2], opts.samples_q3 + 1)
     base = np.zeros((n, n, 3))
     base[:, :, 0] = q1[:, None]

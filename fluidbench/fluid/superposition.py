@@ -23,6 +23,7 @@ D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights 
 D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
 CULL = 1e-4  # relative weight below which a model's term is not evaluated (direction error <= ~1e-4)
 FAR = CULL ** -0.25  # a model this many times farther than the nearest has alpha <= CULL
+GUARD_SWEEPS = 3  # passes of the guard over the models within the band (one pass is exact for a single model)
 
 
 @nb.njit(cache=True)
@@ -167,20 +168,21 @@ def field(
         for k in range(dim, n):  # the paper's interpolated angles for a model of fewer dimensions
             out[k] += alphas[i] * (goal[k] - q[k]) * speed / gap
     if band > 0.0:  # no-penetration guard: drop the inward normal component near a surface
-        for i in range(m):
-            if not skipped[i] and 0.0 <= dists[i] < band:
-                nn = 0.0
-                for k in range(dims[i]):
-                    nn += auxs[i, 9 + k] ** 2
-                nn = np.sqrt(nn)
-                if nn == 0.0:
-                    continue
-                dot = 0.0
-                for k in range(dims[i]):
-                    dot += out[k] * auxs[i, 9 + k] / nn
-                if dot < 0.0:
+        for _ in range(GUARD_SWEEPS):  # cyclic projections: in a crease of several models one pass is not enough
+            for i in range(m):
+                if not skipped[i] and 0.0 <= dists[i] < band:
+                    nn = 0.0
                     for k in range(dims[i]):
-                        out[k] -= dot * auxs[i, 9 + k] / nn
+                        nn += auxs[i, 9 + k] ** 2
+                    nn = np.sqrt(nn)
+                    if nn == 0.0:
+                        continue
+                    dot = 0.0
+                    for k in range(dims[i]):
+                        dot += out[k] * auxs[i, 9 + k] / nn
+                    if dot < 0.0:
+                        for k in range(dims[i]):
+                            out[k] -= dot * auxs[i, 9 + k] / nn
     return states, flows
 
 
