@@ -31,7 +31,9 @@ from fluidbench.scene import Box, Obstacle, Wall
 
 
 SEE_MARGIN = 0.0  # rad a check point must lie inside a piece (0.03 made 5x more pieces and no fewer failures)
-CHECKS = (0.5, 0.0, 1.0)  # fractions of a lattice interval whose points a centre must see
+# fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece (an end at
+# a joint limit is checked at the limit itself; the ends proper are not: they made ~10x more pieces on narrow scenes)
+CHECKS = (0.5, 0.1, 0.9, 0.03, 0.97)
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class RayOptions:
     step_rad: float = 0.002
     cap_rad: float = 1.6
     cap_slack_rad: float = 0.15
-    cap_directions: tuple[int, int] = (32, 96)
+    cap_directions: tuple[int, int] = (24, 40)
 
 
 @dataclass(frozen=True)
@@ -177,7 +179,10 @@ def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np
             for f in range(fractions.shape[0]):
                 for i in range(3):
                     checks[n, f, i] = base[k, i]
-                checks[n, f, axis] = samples[a] + fractions[f] * (samples[b] - samples[a])
+                frac = fractions[f]
+                if (frac < 0.5 and a == 0) or (frac > 0.5 and b == inside.shape[1] - 1):
+                    frac = 0.0 if frac < 0.5 else 1.0  # a run into a joint limit: check the limit itself
+                checks[n, f, axis] = samples[a] + frac * (samples[b] - samples[a])
             length[n] = samples[b] - samples[a]
             n += 1
             j += 1
