@@ -1,4 +1,4 @@
-"""Seeded problem families (`fluidbench problems generate FAMILY`): walls, boxes, narrow.
+"""Seeded problem families (`fluidbench problems generate FAMILY`): walls, boxes, narrow, mixed.
 
 Each generated file is one scene with explicit random queries labelled `solvable` by a long-budget reference planner
 (OMPL RRTConnect, 10 s by default: a query it cannot solve in that time is labelled unsolvable, so the success rates
@@ -8,6 +8,11 @@ for file i, so a (family, seed, count) triple always gives the same files. Lengt
   link 1's reach + 0.1 m and 90 % of the arm's reach (so link 1 never touches it).
 - boxes: the same random arms; 1-4 boxes (sides 0.2-0.6 m, random yaw) placed beyond link 1's reach.
 - narrow: the paper's arm between two boxes whose gap is the arm's width + 4-12 cm, across the arm's way up.
+- mixed: any scene a user might write (issue 9): 3 random links in [0.5, 1.3] m; 0-2 walls on random lines at
+  0.2 m to 90 % of the arm's reach from the base (floors, ceilings, side walls; link 1 may reach them) and 0-4 boxes
+  (sides 0.1-0.6 m, random yaw, centre 0.3 m + half the diagonal to 95 % of the reach from the base, so the base is
+  never inside; link 1 may reach them), at least one obstacle; kind i mod 3 of file i: walls only, boxes only, both.
+  Link 1 reaching an obstacle splits C-space (a slab of theta_1): queries across it are labelled unsolvable.
 - dynamic: moving scenes for `fluidbench dynamic` (docs/dynamic.md), the paper's arm (links 1 m), scene i of kind
   i mod 5: a box crossing the way up (0.1-0.3 m/s, at height 1.3-2.2 m); a side wall sliding back and forth along
   its normal (amplitude 0.1-0.2 m, period 2-6 s) opposite the paper's static wall; two side walls closing in from
@@ -29,7 +34,7 @@ import tomli_w
 
 from fluidbench.problem import Problem, load_problem, parse_problem
 
-FAMILIES = ("walls", "boxes", "narrow", "dynamic")
+FAMILIES = ("walls", "boxes", "narrow", "mixed", "dynamic")
 WIDTH = 0.04
 
 
@@ -80,9 +85,33 @@ def _narrow(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]
     return links, obstacles
 
 
+def _mixed(rng: np.random.Generator, kind: int = 2) -> tuple[list[float], list[dict[str, Any]]]:
+    """kind 0: 1-2 walls; 1: 1-4 boxes; 2: 1-2 walls and 1-3 boxes (module doc)."""
+    links = [round(float(x), 3) for x in rng.uniform(0.5, 1.3, size=3)]
+    reach = sum(links)
+    walls = int(rng.integers(1, 3)) if kind in (0, 2) else 0
+    boxes = int(rng.integers(1, 5 if kind == 1 else 4)) if kind in (1, 2) else 0
+    obstacles: list[dict[str, Any]] = []
+    for _ in range(walls):
+        angle = float(rng.uniform(-np.pi, np.pi))
+        towards = np.array([np.cos(angle), np.sin(angle)])
+        point = float(rng.uniform(0.2, 0.9 * reach)) * towards
+        obstacles.append({"type": "wall", "point": [round(float(v), 4) for v in point],
+                          "normal": [round(float(v), 6) for v in -towards]})
+    for _ in range(boxes):
+        size = rng.uniform(0.1, 0.6, size=2)
+        near = 0.3 + 0.5 * float(np.hypot(*size))
+        radius = float(rng.uniform(near, max(near + 0.1, 0.95 * reach)))
+        angle = float(rng.uniform(-np.pi, np.pi))
+        obstacles.append({"type": "box", "center": [round(radius * np.cos(angle), 4), round(radius * np.sin(angle), 4)],
+                          "size": [round(float(v), 4) for v in size], "yaw": round(float(rng.uniform(-np.pi, np.pi)), 4)})
+    return links, obstacles
+
+
 SCENES: dict[str, Callable[[np.random.Generator], tuple[list[float], list[dict[str, Any]]]]] = {
     "walls": _walls, "boxes": _boxes, "narrow": _narrow,
 }
+MIXED_KINDS = ("walls", "boxes", "walls-and-boxes")
 
 
 def _random_state(problem: Problem, rng: np.random.Generator) -> np.ndarray:
@@ -184,13 +213,13 @@ def generate_family(family: str, count: int, seed: int, out: Path, queries: int 
     The dynamic family has its own fixed queries (:func:`generate_dynamic`)."""
     if family == "dynamic":
         return generate_dynamic(count, seed, out, progress)
-    if family not in SCENES:
+    if family not in SCENES and family != "mixed":
         raise ValueError(f"unknown family {family!r} (known: {', '.join(FAMILIES)})")
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for i in range(count):
         rng = np.random.default_rng(seed + i)
-        links, obstacles = SCENES[family](rng)
+        links, obstacles = _mixed(rng, i % 3) if family == "mixed" else SCENES[family](rng)
         name = f"{family}-{seed}-{i:03d}"
         path = out / f"{name}.toml"
         data: dict[str, Any] = {

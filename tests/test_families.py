@@ -28,6 +28,13 @@ def test_family_is_seeded_and_valid(family, tmp_path):
         for q in problem.queries:
             assert problem.scene.is_valid(q.start) and problem.scene.is_valid(q.goal)
         l1 = problem.arm.links[0]
+        if family == "mixed":  # any scene: walls anywhere beyond 0.2 m, boxes 0.3 m clear of the base
+            for obstacle in problem.obstacles:
+                if isinstance(obstacle, Wall):
+                    assert 0.2 <= obstacle.offset <= 0.9 * problem.arm.reach + 1e-9
+                else:
+                    assert np.linalg.norm(obstacle.center) - 0.5 * np.hypot(*obstacle.size) >= 0.3 - 1e-3
+            continue
         for obstacle in problem.obstacles:
             if isinstance(obstacle, Wall):
                 assert l1 + 0.1 <= obstacle.offset <= 0.9 * problem.arm.reach + 1e-9
@@ -46,6 +53,19 @@ def test_narrow_gap_is_barely_wider_than_the_arm(tmp_path):
     a, b = problem.obstacles
     gap = np.linalg.norm(np.subtract(a.center, b.center)) - 0.5 * (a.size[0] + b.size[0])
     assert problem.arm.width + 0.04 <= gap <= problem.arm.width + 0.12
+
+
+def test_mixed_family_cycles_walls_boxes_and_both_and_the_fluid_preset_models_every_scene(tmp_path):
+    """Scene i of the mixed family holds walls (i % 3 == 0), boxes (1) or both (2); every one gets fluid models
+    (link 1 reaching an obstacle is a slab, no "model not applicable")."""
+    from fluidbench.fluid.obstacles import build_models
+
+    paths = generate_family("mixed", 6, 2, tmp_path, queries=1, label_budget_s=0.2)
+    for i, problem in enumerate(load_problems(paths)):
+        kinds = {type(o) for o in problem.obstacles}
+        assert kinds == [{Wall}, {Box}, {Wall, Box}][i % 3], problem.name
+        assert 0.5 <= min(problem.arm.links) and max(problem.arm.links) <= 1.3
+        build_models(problem, "exact", 0.005, 1.0, joint_limits=True)
 
 
 def test_unknown_family_is_an_error(tmp_path):
