@@ -103,8 +103,9 @@ def _mixed(rng: np.random.Generator, kind: int = 2) -> tuple[list[float], list[d
         near = 0.3 + 0.5 * float(np.hypot(*size))
         radius = float(rng.uniform(near, max(near + 0.1, 0.95 * reach)))
         angle = float(rng.uniform(-np.pi, np.pi))
-        obstacles.append({"type": "box", "center": [round(radius * np.cos(angle), 4), round(radius * np.sin(angle), 4)],
-                          "size": [round(float(v), 4) for v in size], "yaw": round(float(rng.uniform(-np.pi, np.pi)), 4)})
+        centre = [round(radius * np.cos(angle), 4), round(radius * np.sin(angle), 4)]
+        obstacles.append({"type": "box", "center": centre, "size": [round(float(v), 4) for v in size],
+                          "yaw": round(float(rng.uniform(-np.pi, np.pi)), 4)})
     return links, obstacles
 
 

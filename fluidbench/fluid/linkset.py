@@ -25,6 +25,7 @@ BOX = 0
 WALL = 1
 TABLE_ROWS = 4
 ROOT_TOL = 1e-12
+WARM_STEP = 0.05  # rad: the longest Newton move of a warm start before the root is bracketed
 FAR_M = 0.1  # m beyond r: a link this far from the box (by a bounding-circle test) skips the exact distance
 
 
@@ -186,8 +187,9 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     Cold (guess <= 0): scan outward from the centre by Lipschitz-safe steps, -G / speed with speed = sum_i l_i |u_i|
     (m per rad: no point of the links moves faster along the ray) but at least `step`, until the ray leaves the set:
     the first exit (a free gap thinner than `step` rad along the ray can be skipped). Warm (guess > 0, the last rho
-    of this model, as the integrator moves little between calls): steps from the guess (Lipschitz-safe outward,
-    Newton inward, each at most `step` beyond the safe length) until the root is bracketed. Then Newton safeguarded by bisection on the bracket G(lo) < 0 <= G(hi)."""
+    of this model, as the integrator moves little between calls): steps from the guess (Lipschitz-safe outward or a
+    Newton step of at most WARM_STEP, Newton inward) until the root is bracketed. Then Newton safeguarded by
+    bisection on the bracket G(lo) < 0 <= G(hi)."""
     cap = table[first + 1, 3]
     step = table[first + 3, 2]
     q = np.zeros(3)
@@ -221,12 +223,12 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
                 break
             if lo >= cap:
                 return cap
-            if value < 0.0:  # inside: move outward, never past an exit (Lipschitz step, or Newton within `step`)
-                move = -value / slope if slope > 0.0 else step
-                t = min(t + max(-value / speed, min(max(move, 1e-9), step)), cap)
-            else:  # outside: move inward
-                move = value / slope if slope > 0.0 else step
-                t = max(t - min(max(move, 1e-9), step), 0.0)
+            if value < 0.0:  # inside: outward by the Lipschitz-safe length, or a Newton step of <= WARM_STEP
+                move = -value / slope if slope > 0.0 else WARM_STEP
+                t = min(t + max(-value / speed, min(max(move, 1e-9), WARM_STEP)), cap)
+            else:  # outside: inward by a Newton step (<= WARM_STEP)
+                move = value / slope if slope > 0.0 else WARM_STEP
+                t = max(t - min(max(move, 1e-9), WARM_STEP), 0.0)
                 if t == 0.0:
                     lo = 0.0
                     break

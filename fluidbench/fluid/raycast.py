@@ -355,7 +355,8 @@ def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.nd
     pieces = []
     centres, table = _pieces_2d(arm, obstacle, lower, upper, r, opts)
     for p, c in enumerate(centres):
-        pieces.append(_piece(c, 2, table, shell_rad, f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)", opts))
+        name = f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)"
+        pieces.append(_piece(c, 2, table, shell_rad, name, opts))
     if arm.dof == 3:
         centres, table = _pieces_3d(arm, obstacle, lower, upper, r, opts)
         for p, c in enumerate(centres):
