@@ -34,6 +34,7 @@ SEE_MARGIN = 0.0  # rad a check point must lie inside a piece (0.03 made 5x more
 # fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece (an end at
 # a joint limit is checked at the limit itself; the ends proper are not: they made ~10x more pieces on narrow scenes)
 CHECKS = (0.5, 0.1, 0.9, 0.03, 0.97)
+END_INSET = 0.01  # rad: the exact ends of an interval are checked this far inside it
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class RayOptions:
     cap_rad: float = 1.6
     cap_slack_rad: float = 0.15
     cap_directions: tuple[int, int] = (24, 40)
+    extra_margin_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -149,18 +151,22 @@ def _max_rho(c: np.ndarray, directions: np.ndarray, dim: int, table: np.ndarray)
 
 
 @nb.njit(cache=True)
-def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np.ndarray, fractions: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np.ndarray, fractions: np.ndarray,
+                    table: np.ndarray, inset: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For every run of True along each row of inside (rows: lattice points base[k], columns: samples of the angle
-    `axis`): the run's midpoint (a candidate centre), its check points at `fractions` of the run, and its length;
-    sorted longest first."""
+    `axis`, the set of `table`): the run's midpoint (a candidate centre), its check points at `fractions` of the run
+    and at its two exact ends (bisection on the exact gap between the last sample in and the first out) moved
+    `inset` rad inwards, and its length; sorted longest first."""
     count = 0
     for k in range(inside.shape[0]):
         for j in range(inside.shape[1]):
             if inside[k, j] and (j == 0 or not inside[k, j - 1]):
                 count += 1
     cands = np.zeros((count, 3))
-    checks = np.zeros((count, fractions.shape[0], 3))
+    nf = fractions.shape[0]
+    checks = np.zeros((count, nf + 2, 3))
+    x = np.zeros(3)
+    g = np.zeros(3)
     length = np.zeros(count)
     n = 0
     for k in range(inside.shape[0]):
@@ -183,6 +189,27 @@ def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np
                 if (frac < 0.5 and a == 0) or (frac > 0.5 and b == inside.shape[1] - 1):
                     frac = 0.0 if frac < 0.5 else 1.0  # a run into a joint limit: check the limit itself
                 checks[n, f, axis] = samples[a] + frac * (samples[b] - samples[a])
+            for e in range(2):  # the exact ends, moved inset inwards (at a joint limit: the limit)
+                for i in range(3):
+                    checks[n, nf + e, i] = base[k, i]
+                j_in = a if e == 0 else b
+                j_out = j_in - 1 if e == 0 else j_in + 1
+                if j_out < 0 or j_out >= inside.shape[1]:
+                    checks[n, nf + e, axis] = samples[j_in]
+                    continue
+                t_in, t_out = samples[j_in], samples[j_out]
+                for i in range(3):
+                    x[i] = base[k, i]
+                for _ in range(30):
+                    mid = 0.5 * (t_in + t_out)
+                    x[axis] = mid
+                    if link_gap(x, table, 0, g) < 0.0:
+                        t_in = mid
+                    else:
+                        t_out = mid
+                end = t_in + (inset if e == 0 else -inset)
+                checks[n, nf + e, axis] = min(max(end, min(samples[a], samples[b])), max(samples[a], samples[b])) \
+                    if (end - samples[a]) * (end - samples[b]) > 0.0 else end
             length[n] = samples[b] - samples[a]
             n += 1
             j += 1
@@ -275,7 +302,7 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     mesh[:, :, 0] = q1[:, None]
     mesh[:, :, 1] = q2[None, :]
     inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(n, len(q2))
-    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS))
+    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS), table, END_INSET)
     if not len(cands):
         return np.zeros((0, 3)), table
     return _choose_centres(cands, checks, 2, table), table
@@ -317,7 +344,7 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     # link 2 already meets the obstacle: the link-3 set continues there, and its pieces must see past link 2's)
     inside = (_gaps(mesh.reshape(-1, 3), link3) < 0.0).reshape(len(cols), len(q3))
     inside[inside.all(axis=1)] = False  # the elbow in the box: link 3's set is every theta_3, link 2's model covers it
-    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS))
+    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS), link3, END_INSET)
     if not len(cands):
         return np.zeros((0, 3)), table
     return _choose_centres(cands, checks, 3, table), table
@@ -348,7 +375,7 @@ def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.nd
                     margin_m: float, shell_rad: float, opts: RayOptions = RayOptions()
                     ) -> tuple[list[tuple[float, float]], list[RayPiece]]:
     """The link-1 slabs (theta_1 intervals) and the RAY_LINK pieces of links 2 (and 3) of one obstacle."""
-    r = arm.width / 2.0 + margin_m
+    r = arm.width / 2.0 + margin_m + opts.extra_margin_m
     kind = "box" if isinstance(obstacle, Box) else "wall"
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), r, opts)
