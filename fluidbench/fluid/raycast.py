@@ -26,7 +26,7 @@ import numpy as np
 
 from fluidbench.arm import PlanarArm
 from fluidbench.fluid import maps
-from fluidbench.fluid.linkset import BOX, TABLE_ROWS, WALL, link_gap, ray_rho
+from fluidbench.fluid.linkset import BOX, TABLE_ROWS, WALL, _gap_at, link_gap, ray_rho
 from fluidbench.scene import Box, Obstacle, Wall
 
 
@@ -93,9 +93,11 @@ def _gaps(points: np.ndarray, table: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
-    """Whether x lies inside the piece centred at c (table block 0): |x - c| < cap and ray_rho's cold scan along
-    c -> x (the same Lipschitz-safe steps) stays inside the set up to x."""
+    """Whether x (a point of the set) lies inside the piece centred at c (table block 0): |x - c| < cap and the
+    Lipschitz-safe scan of ray_rho's cold start stays inside the set from c up to x (it stops at x, not at the
+    exit: the same verdict as |x - c| < rho(u) up to gaps thinner than the scan's shortest step)."""
     cap = table[1, 3]
+    step = table[3, 2]
     dist = 0.0
     for i in range(dim):
         dist += (x[i] - c[i]) ** 2
@@ -105,16 +107,32 @@ def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
     if dist == 0.0:
         return True
     u = np.zeros(3)
+    q = np.zeros(3)
+    g = np.zeros(3)
+    speed = 0.0
     for i in range(dim):
         u[i] = (x[i] - c[i]) / dist
-    return ray_rho(c, u, dim, table, 0, 0.0, np.zeros(3)) > dist + SEE_MARGIN
+    for i in range(min(int(table[1, 2]), dim)):
+        speed += table[0, i] * abs(u[i])
+    speed = max(speed, 1e-12)
+    t = 0.0
+    value = _gap_at(c, u, t, dim, table, 0, q, g)
+    while True:
+        t = min(t + max(-value / speed, step), dist)
+        value = _gap_at(c, u, t, dim, table, 0, q, g)
+        if value >= 0.0:
+            return False
+        if t >= dist:
+            return True
 
 
 @nb.njit(cache=True)
-def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray) -> np.ndarray:
+def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Greedy centres (module doc): candidates (deepest first) each with check points checks[k] (K, 3); a
-    candidate becomes a centre unless every one of its check points lies inside an earlier piece (nearest first)."""
+    candidate becomes a centre unless every one of its check points lies inside an earlier piece (nearest first).
+    Also returns, per centre, the farthest check point it was credited with (its cap may not shrink below it)."""
     centres = np.zeros((candidates.shape[0], 3))
+    reach = np.zeros(candidates.shape[0])
     count = 0
     dist = np.zeros(candidates.shape[0])
     for k in range(candidates.shape[0]):
@@ -133,12 +151,18 @@ def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndar
             for j in order:
                 if _sees(centres[j], x, dim, table):
                     seen = True
+                    reach[j] = max(reach[j], np.sqrt(dist[j]))
                     break
             covered = seen
         if not covered:
             centres[count] = candidates[k]
+            for p in range(checks.shape[1]):  # its own interval, seen along the vertical ray
+                r = 0.0
+                for i in range(dim):
+                    r += (checks[k, p, i] - candidates[k, i]) ** 2
+                reach[count] = max(reach[count], np.sqrt(r))
             count += 1
-    return centres[:count]
+    return centres[:count], reach[:count]
 
 
 @nb.njit(cache=True)
@@ -200,7 +224,7 @@ def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np
                 t_in, t_out = samples[j_in], samples[j_out]
                 for i in range(3):
                     x[i] = base[k, i]
-                for _ in range(30):
+                for _ in range(14):  # 0.13 rad / 2^14: ~1e-5 rad
                     mid = 0.5 * (t_in + t_out)
                     x[axis] = mid
                     if link_gap(x, table, 0, g) < 0.0:
@@ -264,7 +288,8 @@ def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: flo
     return out
 
 
-def _choose_centres(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray) -> np.ndarray:
+def _choose_centres(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
     return _greedy(np.ascontiguousarray(candidates, dtype=float), np.ascontiguousarray(checks, dtype=float), dim,
                    table)
 
@@ -284,8 +309,8 @@ def _fibonacci(dim: int, count: int) -> np.ndarray:
 
 
 def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
-               opts: RayOptions) -> tuple[np.ndarray, np.ndarray]:
-    """Centres of link 2's pieces and the table block (link 2 alone, in (theta_1, theta_2))."""
+               opts: RayOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres of link 2's pieces, their credited reach and the table block (link 2 alone, in (theta_1, theta_2))."""
     table = _table_block(arm, obstacle, 2, 2, r, opts)
     n = opts.lattice_2d
     q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
@@ -304,13 +329,14 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(n, len(q2))
     cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS), table, END_INSET)
     if not len(cands):
-        return np.zeros((0, 3)), table
-    return _choose_centres(cands, checks, 2, table), table
+        return np.zeros((0, 3)), np.zeros(0), table
+    return (*_choose_centres(cands, checks, 2, table), table)
 
 
 def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
-               opts: RayOptions) -> tuple[np.ndarray, np.ndarray]:
-    """Centres of link 3's pieces (the set of links 2 or 3 in (theta_1..theta_3)) and the table block."""
+               opts: RayOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres of link 3's pieces (the set of links 2 or 3 in (theta_1..theta_3)), their credited reach (_greedy)
+    and the table block."""
     table = _table_block(arm, obstacle, 2, 3, r, opts)
     link3 = _table_block(arm, obstacle, 3, 3, r, opts)
     n = opts.lattice_3d
@@ -346,24 +372,25 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     inside[inside.all(axis=1)] = False  # the elbow in the box: link 3's set is every theta_3, link 2's model covers it
     cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS), link3, END_INSET)
     if not len(cands):
-        return np.zeros((0, 3)), table
-    return _choose_centres(cands, checks, 3, table), table
+        return np.zeros((0, 3)), np.zeros(0), table
+    return (*_choose_centres(cands, checks, 3, table), table)
 
 
 _DIRS = {2: None, 3: None}
 
 
-def _piece(centre: np.ndarray, dim: int, table: np.ndarray, shell_rad: float, name: str,
+def _piece(centre: np.ndarray, reach: float, dim: int, table: np.ndarray, shell_rad: float, name: str,
            opts: RayOptions) -> RayPiece:
-    """A piece's row and table block; its cap shrinks to the largest rho over sample directions + cap_slack_rad
-    (a tighter R for the far-model cull and the shell map)."""
+    """A piece's row and table block; its cap shrinks to the largest rho over sample directions, or the farthest
+    check point the greedy credited it with, + cap_slack_rad (a tighter R for the far-model cull and the shell map,
+    which never uncovers a check point)."""
     table = table.copy()
     if _DIRS[dim] is None:
         axes = np.zeros((2 * dim, 3))
         for i in range(dim):
             axes[2 * i, i], axes[2 * i + 1, i] = 1.0, -1.0
         _DIRS[dim] = np.concatenate([_fibonacci(dim, opts.cap_directions[dim - 2]), axes])
-    table[1, 3] = min(opts.cap_rad, _max_rho(centre, _DIRS[dim], dim, table) + opts.cap_slack_rad)
+    table[1, 3] = min(opts.cap_rad, max(_max_rho(centre, _DIRS[dim], dim, table), reach) + opts.cap_slack_rad)
     big_r = float(table[1, 3]) + 1e-3  # rho <= cap
     row = np.zeros(maps.ROW)
     row[:dim] = centre[:dim]
@@ -380,13 +407,13 @@ def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.nd
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), r, opts)
     pieces = []
-    centres, table = _pieces_2d(arm, obstacle, lower, upper, r, opts)
-    for p, c in enumerate(centres):
+    centres, reach, table = _pieces_2d(arm, obstacle, lower, upper, r, opts)
+    for p, (c, far) in enumerate(zip(centres, reach)):
         name = f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)"
-        pieces.append(_piece(c, 2, table, shell_rad, name, opts))
+        pieces.append(_piece(c, far, 2, table, shell_rad, name, opts))
     if arm.dof == 3:
-        centres, table = _pieces_3d(arm, obstacle, lower, upper, r, opts)
-        for p, c in enumerate(centres):
-            pieces.append(_piece(c, 3, table, shell_rad,
+        centres, reach, table = _pieces_3d(arm, obstacle, lower, upper, r, opts)
+        for p, (c, far) in enumerate(zip(centres, reach)):
+            pieces.append(_piece(c, far, 3, table, shell_rad,
                                  f"{kind}[{index}] links 2-3 piece {p + 1}/{len(centres)} (ray)", opts))
     return slabs, pieces
