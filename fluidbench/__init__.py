@@ -5,8 +5,7 @@ pandas are imported by the functions that need them.
 
 - :func:`load_problem` / :func:`load_problems`: problem files (docs/problems.md) -> :class:`Problem` objects.
 - :func:`make_planner`: a preset by name (or ``NAME@RES``, or a path to a preset .toml) -> a fresh planner object with
-  ``setup(problem)`` and ``solve(query, budget_s, seed) -> PlanResult`` (docs/planners.md). (Not ``planner``:
-  that name is the submodule fluidbench.planner, the contract.)
+  ``setup(problem)`` and ``solve(query, budget_s, seed) -> PlanResult`` (docs/planners.md).
 - :func:`run_suite`: problems x presets x queries x runs, timed, re-checked and graded like ``fluidbench run``
   -> the run table as a DataFrame (docs/results.md); into a result folder with ``out``.
 - :func:`load_results`: the run table of a result folder.
@@ -24,15 +23,15 @@ __version__ = "0.1.0"
 if TYPE_CHECKING:
     import pandas as pd
 
-    from fluidbench.planner import Planner, PlanResult, Status
-    from fluidbench.problem import Problem, Query
-    from fluidbench.registry import Preset
+    from fluidbench.planning.contract import Planner, PlanResult, Status
+    from fluidbench.planning.registry import Preset
+    from fluidbench.world.problem import Problem, Query
 
 __all__ = ["__version__", "load_problem", "load_problems", "make_planner", "run_suite", "load_results", "Status",
            "PlanResult", "Problem", "Query"]
 
-_LAZY = {"Status": "fluidbench.planner", "PlanResult": "fluidbench.planner", "Problem": "fluidbench.problem",
-         "Query": "fluidbench.problem"}
+_LAZY = {"Status": "fluidbench.planning.contract", "PlanResult": "fluidbench.planning.contract",
+         "Problem": "fluidbench.world.problem", "Query": "fluidbench.world.problem"}
 
 
 def __getattr__(name: str) -> Any:
@@ -45,15 +44,15 @@ def __getattr__(name: str) -> Any:
 
 
 def load_problem(path: str | Path) -> Problem:
-    """One problem file, validated (fluidbench.errors.InputError "FILE: FIELD: REASON" on bad input)."""
-    from fluidbench.problem import load_problem as load
+    """One problem file, validated (fluidbench.world.errors.InputError "FILE: FIELD: REASON" on bad input)."""
+    from fluidbench.world.problem import load_problem as load
 
     return load(path)
 
 
 def load_problems(paths: str | Path | Sequence[str | Path]) -> list[Problem]:
     """Problem files and folders (every *.toml below a folder, sorted); duplicate problem names are an error."""
-    from fluidbench.problem import load_problems as load
+    from fluidbench.world.problem import load_problems as load
 
     return load(paths)
 
@@ -68,8 +67,8 @@ def make_planner(name: str) -> Planner:
 
 
 def _presets(planners: str | Sequence[str | Preset] | None) -> list[Preset]:
-    from fluidbench.errors import InputError
-    from fluidbench.registry import Preset, resolve_presets
+    from fluidbench.planning.registry import Preset, resolve_presets
+    from fluidbench.world.errors import InputError
 
     if isinstance(planners, str):
         planners = [n.strip() for n in planners.split(",")]
@@ -97,12 +96,13 @@ def run_suite(problems: Problem | str | Path | Sequence[Problem | str | Path],
     ``fluidbench run --out``: runs.jsonl as it goes, then runs.parquet, runs.csv, paths.parquet, meta.json and
     summary.md; ``resume`` completes an interrupted suite there, ``force`` replaces what the folder holds.
     """
-    from fluidbench.executor import make_executor
-    from fluidbench.harness import SuiteConfig, SuiteRun
-    from fluidbench.harness import run_suite as run_jobs
-    from fluidbench.problem import Problem as ProblemType
-    from fluidbench.problem import load_problems as load
-    from fluidbench.results import to_frame
+    from fluidbench.bench.executor import make_executor
+    from fluidbench.bench.jobs import SuiteConfig
+    from fluidbench.bench.results import to_frame
+    from fluidbench.bench.suite import SuiteRun
+    from fluidbench.bench.suite import run_suite as run_jobs
+    from fluidbench.world.problem import Problem as ProblemType
+    from fluidbench.world.problem import load_problems as load
 
     items = [problems] if isinstance(problems, (ProblemType, str, Path)) else list(problems)
     files = [p for p in items if not isinstance(p, ProblemType)]
@@ -124,7 +124,7 @@ def run_suite(problems: Problem | str | Path | Sequence[Problem | str | Path],
         frame = prepared.execute(pool)
     finally:
         pool.close()
-    from fluidbench.report import report_table, write_summary
+    from fluidbench.analysis.report import report_table, write_summary
 
     write_summary(Path(out), report_table(frame))
     return frame
@@ -134,6 +134,6 @@ def load_results(directory: str | Path) -> pd.DataFrame:
     """The run table (runs.parquet) of a finished result folder; InputError for an interrupted or other folder."""
     import pandas as pd
 
-    from fluidbench.store import finished_result_dir
+    from fluidbench.bench.store import finished_result_dir
 
     return pd.read_parquet(finished_result_dir(directory) / "runs.parquet")

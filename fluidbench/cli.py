@@ -17,15 +17,16 @@ from pathlib import Path
 from tqdm import tqdm
 
 from fluidbench import __version__
-from fluidbench.bench import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
-from fluidbench.bench import SPEED_PROBLEM
-from fluidbench.errors import InputError
-from fluidbench.harness import Job, SuiteConfig, evaluate, solve_timed
-from fluidbench.problem import Problem, load_problems
-from fluidbench.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
-from fluidbench.export import export_results
-from fluidbench.report import GROUPINGS, METRICS, render, report_table, write_report, write_summary
-from fluidbench.results import to_frame
+from fluidbench.analysis.export import export_results
+from fluidbench.analysis.report import GROUPINGS, METRICS, render, report_table, write_report, write_summary
+from fluidbench.bench.harness import evaluate, solve_timed
+from fluidbench.bench.jobs import Job, SuiteConfig
+from fluidbench.bench.results import to_frame
+from fluidbench.planning.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
+from fluidbench.studies.speed import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
+from fluidbench.studies.speed import SPEED_PROBLEM
+from fluidbench.world.errors import InputError
+from fluidbench.world.problem import Problem, load_problems
 
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
 BAD_PATH_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOENT, errno.ENOTDIR, errno.EISDIR})
@@ -54,8 +55,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     """
     import shlex
 
-    from fluidbench.executor import make_executor
-    from fluidbench.harness import SuiteRun
+    from fluidbench.bench.executor import make_executor
+    from fluidbench.bench.suite import SuiteRun
 
     where = "command line"
     for flag, value, ok, need in (("--runs", args.runs, args.runs >= 1, "an integer >= 1"),
@@ -131,7 +132,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     result, timing = solve_timed(planner, job, config.budget_s)
     row = evaluate(job, result, {**timing, "setup_s": setup_s}, config)
     if args.plot and result.path is not None:
-        from fluidbench.plots import plot_arm_frames
+        from fluidbench.analysis.plots import plot_arm_frames
 
         plot_arm_frames(problem, result.path, Path(args.plot), title=f"{problem.name} / {query.name} / {preset.name}")
     if args.json:
@@ -204,7 +205,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_arena(args: argparse.Namespace) -> int:
     """fluidbench arena DIR: Planner Arena on DIR's database (DIR/arena.db), served until Ctrl-C."""
-    from fluidbench.arena import start_arena
+    from fluidbench.analysis.arena import start_arena
 
     if args.port is not None and not 0 < args.port < 65536:
         raise InputError("command line", "--port", f"must be a TCP port 1..65535, got {args.port}")
@@ -213,8 +214,8 @@ def cmd_arena(args: argparse.Namespace) -> int:
     except RuntimeError as error:  # the app did not come up (port taken, shiny failed): not bad input
         print(f"fluidbench: {error}", file=sys.stderr)
         return 1
-    print(f"Planner Arena on {server.database}: {server.url} (Ctrl-C stops it)", flush=True)
-    try:
+    try:  # Ctrl-C may come as soon as the URL is out, before print() returns
+        print(f"Planner Arena on {server.database}: {server.url} (Ctrl-C stops it)", flush=True)
         return server.process.wait()
     except KeyboardInterrupt:
         return 0
@@ -224,7 +225,7 @@ def cmd_arena(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """fluidbench bench: fluid vs the strongest OMPL configurations, ratios measured interleaved in one process."""
-    from fluidbench.bench import render, speed_bench, write_bench
+    from fluidbench.studies.speed import render, speed_bench, write_bench
 
     presets = _names(args.planners, "--planners") if args.planners is not None else DEFAULT_BENCH_PRESETS
     result = speed_bench(args.problem, query=args.query, presets=presets, fluid=args.fluid, runs=args.runs,
@@ -238,7 +239,7 @@ def cmd_resolution(args: argparse.Namespace) -> int:
     """fluidbench resolution: OMPL presets at several motion resolutions, strict-re-check valid rates and times."""
     import shlex
 
-    from fluidbench.resolution import DEFAULT_PRESETS, render_resolution, run_resolution
+    from fluidbench.studies.resolution import DEFAULT_PRESETS, render_resolution, run_resolution
 
     config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite="resolution")
     problems = load_problems(args.problems or _default_problem_paths())
@@ -258,7 +259,7 @@ def cmd_resolution(args: argparse.Namespace) -> int:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     """fluidbench paper: the paper's cases (figures + one table) into --out (default results/paper)."""
-    from fluidbench.paper import reproduce_paper
+    from fluidbench.studies.paper import reproduce_paper
 
     out = reproduce_paper(Path(args.out), runs=args.runs, budget_s=args.budget, seed=args.seed,
                           resume=args.resume, force=args.force)
@@ -270,12 +271,12 @@ def cmd_paper(args: argparse.Namespace) -> int:
 def cmd_claims(args: argparse.Namespace) -> int:
     """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts; with --compare DIR2,
     the verdicts of two runs side by side (exit 1 if any differs)."""
-    from fluidbench.claims import claims_table, compare_verdicts, write_claims
+    from fluidbench.analysis.claims import claims_table, compare_verdicts, write_claims
 
     result_dir = _result_dir(args.dir)
     scaling = None
     if args.scaling:
-        from fluidbench.store import finished_result_dir
+        from fluidbench.bench.store import finished_result_dir
 
         try:
             scaling = finished_result_dir(args.scaling)
@@ -294,7 +295,7 @@ def cmd_claims(args: argparse.Namespace) -> int:
 
 def cmd_scaling(args: argparse.Namespace) -> int:
     """fluidbench scaling: fluid and RRTConnect time against the number of obstacles (1..64), with log-log slopes."""
-    from fluidbench.scaling import run_scaling
+    from fluidbench.studies.scaling import run_scaling
 
     counts = tuple(int(c) for c in args.counts.split(","))
     table = run_scaling(Path(args.out), counts=counts, runs=args.runs, seed=args.seed, resume=args.resume,
@@ -306,7 +307,7 @@ def cmd_scaling(args: argparse.Namespace) -> int:
 
 def cmd_animate(args: argparse.Namespace) -> int:
     """fluidbench animate DIR: a GIF of one episode of `fluidbench dynamic` (arm, moving obstacles, goal, clock)."""
-    from fluidbench.animate import animate_episode
+    from fluidbench.analysis.animate import animate_episode
 
     print(animate_episode(Path(args.dir), args.episode, args.out, args.every))
     return 0
@@ -314,7 +315,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
-    from fluidbench.plots import plot_all
+    from fluidbench.analysis.plots import plot_all
 
     for path in plot_all(_result_dir(args.dir)):
         print(path)
@@ -336,8 +337,8 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     """fluidbench dynamic: closed-loop episodes in moving scenes into --out (docs/dynamic.md)."""
     import shlex
 
-    from fluidbench.dynamic import OMPL_POLICIES
-    from fluidbench.episodes import DynamicConfig, DynamicRun
+    from fluidbench.bench.dynamic import OMPL_POLICIES
+    from fluidbench.bench.episodes import DynamicConfig, DynamicRun
 
     where = "command line"
     for flag, value, ok, need in (("--runs", args.runs, args.runs >= 1, "an integer >= 1"),
@@ -385,7 +386,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
 
 def cmd_problems_generate(args: argparse.Namespace) -> int:
     """fluidbench problems generate FAMILY: seeded scene files with solvable-labelled queries."""
-    from fluidbench.families import generate_family
+    from fluidbench.studies.families import generate_family
 
     out = Path(args.out) if args.out else Path("problems") / args.family
     bar = tqdm(total=args.count, unit="scene", disable=not sys.stderr.isatty(), file=sys.stderr)
@@ -402,7 +403,7 @@ def cmd_problems_generate(args: argparse.Namespace) -> int:
 
 def _result_dir(text: str) -> Path:
     """A finished result folder written by `fluidbench run` (bad input otherwise; an interrupted one says so)."""
-    from fluidbench.store import finished_result_dir
+    from fluidbench.bench.store import finished_result_dir
 
     return finished_result_dir(text)
 

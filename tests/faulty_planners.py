@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from fluidbench.planner import PlanResult, Status
+from fluidbench.planning.contract import PlanResult, Status
 
 
 class _Base:
@@ -106,7 +106,7 @@ class HangsInSetup(_Base):
             time.sleep(0.05)
 
 
-# --- wrong paths claimed as EXACT_SOLUTION: the harness must grade them invalid (tests/test_grading.py) ---------
+# --- wrong paths claimed as EXACT_SOLUTION: the harness must grade them invalid (tests/bench/test_grading.py) ---------
 class WrongStart(_Base):
     """Starts 1e-3 rad off the query's start on the last joint."""
 
@@ -157,7 +157,7 @@ class CountsChecks(_Base):
         return super().solve(query, budget_s, seed)
 
 
-# --- what the harness records from a result (tests/test_grading.py) ---------------------------------------------
+# --- what the harness records from a result (tests/bench/test_grading.py) ---------------------------------------------
 class Reports(_Base):
     """The straight line after SPIN_S of CPU time and SLEEP_S of sleep, with info, progress and a first-solution
     time the harness must copy into the row (info deliberately unsorted and with a numpy integer)."""

@@ -7,15 +7,14 @@ import json
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 import fluidbench
-from fluidbench.errors import InputError
-from fluidbench.planner import PlanResult, Status
+from fluidbench.planning.contract import PlanResult, Status
+from fluidbench.world.errors import InputError
+from tests import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "problems" / "paper_walls.toml"
 
 

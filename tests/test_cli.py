@@ -11,8 +11,8 @@ import pytest
 
 from fluidbench import __version__
 from fluidbench.cli import main
+from tests import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "problems" / "paper_walls.toml"
 
 

@@ -1,6 +1,6 @@
 """Bad input through `fluidbench run`: one line on stderr naming the file, the field and the reason, exit status 2, no
 traceback, nothing run and no output folder (docs/problems.md, docs/cli.md). Problems: the tests/bad_problems corpus (expected messages
-from tests/test_problem.py); presets: the tests/bad_presets corpus; plus bad command-line values."""
+from tests/world/test_problem.py); presets: the tests/bad_presets corpus; plus bad command-line values."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 from fluidbench.cli import main
-from tests.test_problem import BAD as BAD_PROBLEMS
-from tests.test_problem import BAD_CASES as BAD_PROBLEM_CASES
+from tests import ROOT
+from tests.world.test_problem import BAD as BAD_PROBLEMS
+from tests.world.test_problem import BAD_CASES as BAD_PROBLEM_CASES
 
-ROOT = Path(__file__).resolve().parents[1]
-BAD_PRESETS = Path(__file__).resolve().parent / "bad_presets"
+BAD_PRESETS = ROOT / "tests" / "bad_presets"
 PAPER = ROOT / "problems" / "paper_walls.toml"
 
 BAD_PRESET_CASES = {
@@ -26,12 +26,12 @@ BAD_PRESET_CASES = {
     "mistyped_fluid_param": "params: guard_band_rad: must be a finite number >= 0, not 'wide'",
     "negative_cost_threshold": "params: param 'cost_threshold' of og.RRTstar: expected a positive number",
     "params_not_table": "params: must be a table",
-    "impl_without_colon": "impl: must look like module:Class, not 'fluidbench.fluid.FluidPlanner'",
+    "impl_without_colon": "impl: must look like module:Class, not 'fluidbench.planning.fluid.FluidPlanner'",
     "impl_not_importable": "impl: cannot import 'no_such_module_xyz:Planner': No module named 'no_such_module_xyz'",
-    "impl_missing_class": "impl: cannot import 'fluidbench.fluid:NoSuchPlanner': module 'fluidbench.fluid' has no "
+    "impl_missing_class": "impl: cannot import 'fluidbench.planning.fluid:NoSuchPlanner': module 'fluidbench.planning.fluid' has no "
                           "attribute 'NoSuchPlanner'",
     "impl_import_raises": "impl: cannot import 'tests.broken_module:Planner': this module is broken on purpose",
-    "impl_without_from_params": "impl: 'fluidbench.scene:Scene' has no from_params(name, params)",
+    "impl_without_from_params": "impl: 'fluidbench.world.scene:Scene' has no from_params(name, params)",
     "unknown_top_field": "colour: unknown field (allowed: description, planner, impl, anytime, checker, "
                          "resolution_rad, params)",
     "unknown_checker": "checker: must be one of fcl, exact, not 'fast'",

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fluidbench.problem import load_problem
-from fluidbench.registry import available_presets
-from fluidbench.episodes import EPISODE_COLUMNS
-from fluidbench.results import COLUMNS
-from fluidbench.scene import Box, Wall
+from fluidbench.bench.episodes import EPISODE_COLUMNS
+from fluidbench.bench.results import COLUMNS
+from fluidbench.planning.registry import available_presets
+from fluidbench.world.problem import load_problem
+from fluidbench.world.scene import Box, Wall
+from tests import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 EXAMPLE = DOCS / "examples" / "wall_and_box.toml"
 
@@ -53,7 +53,7 @@ def test_every_preset_is_documented():
 
 
 def test_every_problem_field_is_documented():
-    from fluidbench import problem
+    from fluidbench.world import problem
 
     names = _table_names(_text("problems.md"))
     motion = sorted({name for allowed, _ in problem._MOTION_FIELDS.values() for name in allowed})

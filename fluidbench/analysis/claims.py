@@ -1,0 +1,790 @@
+"""The paper's claims, checked against a run (issue 5, verdict rules of issue 8): ``fluidbench claims DIR``.
+
+:func:`claims_table` turns a run table (docs/results.md columns) — and, for the last claim, a scaling run
+(:mod:`fluidbench.studies.scaling`) — into one row per (claim, fluid preset) with the measured evidence (medians with
+seeded bootstrap 95 % intervals, rates with Wilson 95 % intervals, the baseline it was judged against), the rule
+applied and a verdict: ``holds``, ``holds with caveats``, ``does not hold`` or ``not measured`` (a needed input is
+missing: no scaling run, no anytime planner in the run, too few runs). :func:`render_claims` prints it.
+
+The rules, all in code below, the same in both directions:
+
+- **A difference needs separated intervals and an effect** (:func:`compare`): A is lower than B on a query only when
+  the 95 % bootstrap interval of A's median lies entirely below B's *and* B's median is at least MIN_RATIO (1.1)
+  times A's *and* the medians differ by more than the metric's absolute floor (smoothness: SMOOTHNESS_FLOOR = 1,
+  less than one 2.9 degree kink: two straight lines are the same); otherwise "indistinguishable". Swapping A and B
+  swaps "lower" and "higher". A comparison needs at least MIN_RUNS (5) values on each side.
+- **The strongest baseline** (:func:`strongest_baseline`): every comparison claim judges the fluid preset against
+  ONE sampling configuration per kind — first-solution planners (RRTConnect, PRM) or anytime planners (RRT*, PRM*,
+  BIT*, AO-RRTC), over every checker (fcl, exact) and motion resolution in the run — namely the best one on the
+  claim's metric (geometric mean over queries of its per-query medians, each at least the metric's floor) among
+  those with a value on every query and a strict-re-check valid rate on those queries at least the fluid
+  preset's. A configuration that solved nothing is never chosen; if none is eligible, the most valid one is used
+  and the evidence says so. The evidence names the baseline, its checker and resolution, and the other candidates.
+- Per (problem, query) the comparison is "better", "worse", "same" or, when the fluid preset has no valid value,
+  "worse" ("no fluid value"). A claim **holds** when the fluid preset is better on every query; **does not hold**
+  when it is better on none, or worse on at least as many as it is better on; **holds with caveats** otherwise.
+- **Setup counted**: each efficiency claim is stated three times: on time_s (planning only), on
+  time_s + setup_s / 10 (setup shared by 10 queries per scene) and on time_s + setup_s (setup per query, as in a
+  scene that changes between queries). setup_s is the per-problem setup the harness timed for that run (fluid:
+  obstacle models, synthesis, kernel warm-up; OMPL: the space, checker and objective).
+- **Collision-free** (an absolute property): does not hold if one solved fluid path fails the strict FCL re-check;
+  holds with caveats if every solved path passes but some runs were not solved; holds if every run solved and
+  every path passed.
+- **Computationally efficient**: time_s over runs whose path is valid (against anytime planners: their
+  first_solution_s); on planning time alone, holding on time_s but not on time_s + recheck_s makes it "holds with
+  caveats" (the strict re-check is the fluid path's price of certainty: the fluid planner validates nothing while
+  it plans, sampling planners check every edge).
+- **Natural, smooth motion**: the ``smoothness`` column (OMPL's formula on the path resampled every 0.05 rad; lower
+  is smoother), runs whose path passed the strict re-check; the baseline is the smoothest eligible configuration
+  of its kind.
+- **Real time**: REAL_TIME_S = 10 ms, one cycle of a 100 Hz loop (the paper gives no number). Holds when on every
+  query the 95 % upper bound of the median of time_s + recheck_s (a verified plan) is below it, also with setup_s
+  added (the scene re-modelled per query); does not hold when no query's upper bound of time_s alone is below it,
+  or the queries above it (lower bound of the median of time_s, or no valid path) are at least as many; holds with
+  caveats otherwise. Medians only: the slowest single run moves between identical runs and is evidence,
+  not a rule.
+- **Cost proportional to the number of obstacles**: from the scaling run, the log-log slopes (bootstrap 95 %
+  intervals) of the fluid preset's median time per query and per velocity evaluation against N, over all N and over
+  the tail N >= 8. Does not hold when any of these intervals lies above 1 (super-linear); holds when the per-query
+  interval over the tail (or, without a tail fit, over all N) contains 1; holds with caveats otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fluidbench.analysis.report import bootstrap_median_ci, wilson_interval
+from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
+
+__all__ = [
+    "CAVEATS",
+    "CLAIMS",
+    "FAILS",
+    "HOLDS",
+    "MIN_RUNS",
+    "NOT_MEASURED",
+    "REAL_TIME_S",
+    "Stat",
+    "claims_table",
+    "classify_presets",
+    "compare",
+    "compare_verdicts",
+    "render_claims",
+    "write_claims",
+]
+
+HOLDS = "holds"
+CAVEATS = "holds with caveats"
+FAILS = "does not hold"
+NOT_MEASURED = "not measured"
+VERDICTS = (HOLDS, CAVEATS, FAILS, NOT_MEASURED)
+
+REAL_TIME_S = 0.010
+"""Real-time threshold, s: one cycle of a 100 Hz loop (see the module docstring)."""
+MIN_RUNS = 5
+"""Values needed on each side of a comparison (fewer: the bootstrap interval of a median means little)."""
+MIN_RATIO = 1.1
+"""Effect size: a difference counts only when the larger median is at least this many times the smaller one."""
+TIME_FLOOR_S = 1e-6
+"""Times below 1 us are not told apart when a baseline is scored (perf_counter around a Python call)."""
+SETUP_QUERIES = (10, 1)
+"""Queries per scene over which setup_s is shared in the setup-counted efficiency claims."""
+LINEAR_SLOPE = 1.0
+"""The log-log slope of 'proportional to the number of obstacles'."""
+MAX_DETAILS = 6
+"""Per-query evidence is listed for at most this many (problem, query) groups; beyond, counts only."""
+
+_EFFICIENT = "\"preserves the high computational efficiency of fluid motion planning\" (Sec. 5)"
+_NATURAL = "\"a natural and continuous trajectory in C-space\" (Sec. 5)"
+CLAIMS: dict[str, tuple[str, str]] = {
+    # key: (claim as tested, the paper's words)
+    "collision_free": ("collision-free paths",
+                       "\"generating collision free trajectories for rigid link manipulators\" (Sec. 5)"),
+    "smooth_first": ("natural, smooth motion: vs first-solution planners", _NATURAL),
+    "smooth_anytime": ("natural, smooth motion: vs anytime planners", _NATURAL),
+    "efficient_first": ("computationally efficient: vs first-solution planners (planning time)", _EFFICIENT),
+    "efficient_first_setup10": ("computationally efficient: vs first-solution planners, setup shared by 10 queries",
+                                _EFFICIENT),
+    "efficient_first_setup1": ("computationally efficient: vs first-solution planners, setup per query", _EFFICIENT),
+    "efficient_anytime": ("computationally efficient: vs anytime planners (their time to first solution)",
+                          _EFFICIENT),
+    "efficient_anytime_setup10": ("computationally efficient: vs anytime planners, setup shared by 10 queries",
+                                  _EFFICIENT),
+    "efficient_anytime_setup1": ("computationally efficient: vs anytime planners, setup per query", _EFFICIENT),
+    "real_time": ("suitable for real time",
+                  "\"designed to be computationally efficient for real-time implementation\" (Abstract)"),
+    "scaling": ("cost proportional to the number of obstacles",
+                "\"the computational cost of the algorithm is proportional to the number of obstacles\" (Sec. 5)"),
+}
+
+_AGAINST = ("against the strongest baseline of its kind (best on the metric among the configurations, over "
+            "checkers and resolutions, whose valid rate is >= the fluid preset's); per query a difference needs "
+            "separated 95 % bootstrap intervals of the medians and a >= 10 % ratio of medians; holds if better on "
+            "every query, does not hold if better on none or worse at least as often")
+RULES: dict[str, str] = {
+    "collision_free": "does not hold if any solved path fails the strict FCL re-check; caveats if some runs are "
+                      "unsolved; holds if all runs solved and all paths pass",
+    "smooth_first": "smoothness (OMPL's formula on the path resampled every 0.05 rad, lower = smoother; valid "
+                    f"runs; differences <= {SMOOTHNESS_FLOOR:g} do not count) " + _AGAINST,
+    "smooth_anytime": "as above, against planners that run to the budget",
+    "efficient_first": "median time_s of valid runs " + _AGAINST + "; caveat if it holds on time_s but not on "
+                       "time_s + recheck_s",
+    "efficient_first_setup10": "time_s + setup_s / 10 of valid runs, on both sides, " + _AGAINST,
+    "efficient_first_setup1": "time_s + setup_s of valid runs, on both sides, " + _AGAINST,
+    "efficient_anytime": "fluid time_s vs the anytime planner's first_solution_s (valid runs) " + _AGAINST,
+    "efficient_anytime_setup10": "as above, + setup_s / 10 on both sides",
+    "efficient_anytime_setup1": "as above, + setup_s on both sides",
+    "real_time": "per query, on the 95 % bootstrap interval of the median vs 10 ms (100 Hz): holds if every query's "
+                 "upper bound of time_s + recheck_s, and of time_s + recheck_s + setup_s, is below; does not hold if "
+                 "no query's upper bound of time_s is below, or queries above (lower bound of time_s, or no valid "
+                 "path) are at least as many; caveats otherwise; medians only, never a single run",
+    "scaling": "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and "
+               "over N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over "
+               "N >= 8 (else over all N) containing 1 = linear (holds); otherwise caveats",
+}
+
+COLUMNS = ("claim", "preset", "verdict", "evidence", "compared", "problems", "rule", "paper", "key")
+
+
+# --------------------------------------------------------------------------------------------- statistics
+@dataclass(frozen=True)
+class Stat:
+    """A median with its bootstrap 95 % interval over n finite values (NaN when n == 0)."""
+
+    median: float
+    lo: float
+    hi: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Any, n_boot: int = 2000, seed: int = 0) -> Stat:
+        x = pd.to_numeric(pd.Series(values, dtype=object) if not isinstance(values, pd.Series) else values,
+                          errors="coerce").to_numpy(dtype=float, na_value=np.nan)
+        x = x[np.isfinite(x)]
+        if len(x) == 0:
+            return cls(math.nan, math.nan, math.nan, 0)
+        lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
+        return cls(float(np.median(x)), lo, hi, len(x))
+
+    def text(self, scale: float = 1.0, unit: str = "") -> str:
+        if self.n == 0:
+            return "-"
+        f = _fmt
+        return f"{f(self.median * scale)} [{f(self.lo * scale)}, {f(self.hi * scale)}]{unit}"
+
+
+def _fmt(v: float) -> str:
+    if not np.isfinite(v):
+        return "-"
+    if v == 0:
+        return "0"
+    a = abs(v)
+    if a >= 100:
+        return f"{v:.0f}"
+    if a >= 1e-3:
+        return f"{v:.3g}"
+    return f"{v:.2e}"
+
+
+def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS, min_ratio: float = MIN_RATIO, floor: float = 0.0) -> str:
+    """'lower' / 'higher' if a's median is below / above b's by separated intervals, a ratio of medians of at
+    least min_ratio and a difference above floor; 'same' otherwise; 'few' if either side has fewer than min_runs
+    values. Symmetric: compare(b, a) swaps 'lower' and 'higher'. Values are non-negative (times, smoothness)."""
+    if a.n < min_runs or b.n < min_runs:
+        return "few"
+    if abs(a.median - b.median) <= floor:
+        return "same"
+    if a.hi < b.lo and b.median >= min_ratio * a.median:
+        return "lower"
+    if b.hi < a.lo and a.median >= min_ratio * b.median:
+        return "higher"
+    return "same"
+
+
+# --------------------------------------------------------------------------------------------- inputs
+def _load(source: str | Path | pd.DataFrame) -> pd.DataFrame:
+    if isinstance(source, pd.DataFrame):
+        return source
+    path = Path(source)
+    file = path / "runs.parquet" if path.is_dir() else path
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: no run table (run a suite first)")
+    return pd.read_parquet(file) if file.suffix == ".parquet" else pd.read_csv(file)
+
+
+def _flag(series: pd.Series) -> np.ndarray:
+    return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
+
+
+def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
+    """preset -> 'fluid' (planner fluidbench.planning.fluid:*), 'first' (an og.* planner that stops at its first solution),
+    'anytime' (an og.* planner that runs to the budget) or 'other'.
+
+    Anytime-ness comes from the preset file (planners/NAME.toml, ``anytime``; a resolution variant NAME@RES is its
+    preset's) when one with the same algorithm exists; otherwise from the runs: solved runs whose median time_s is
+    >= 90 % of budget_s ran to the budget.
+    """
+    from fluidbench.planning.registry import available_presets, current_impl, load_preset, split_variant
+
+    try:
+        files = available_presets()
+    except OSError:
+        files = {}
+    out: dict[str, str] = {}
+    for preset, group in runs.groupby("preset", sort=True):
+        planner = str(group["planner"].dropna().iloc[0]) if group["planner"].notna().any() else ""
+        if current_impl(planner).startswith("fluidbench.planning.fluid"):
+            out[str(preset)] = "fluid"
+            continue
+        if not planner.startswith("og."):
+            out[str(preset)] = "other"
+            continue
+        anytime = None
+        base = split_variant(str(preset))[0]
+        if base in files:
+            try:
+                p = load_preset(files[base])
+                if p.algorithm == planner:
+                    anytime = p.anytime
+            except Exception:  # noqa: BLE001 - a broken preset file must not hide the run's own evidence
+                anytime = None
+        if anytime is None:
+            solved = group[_flag(group["solved"])]
+            ratio = (solved["time_s"] / solved["budget_s"]).median() if len(solved) and "budget_s" in solved else 0.0
+            anytime = bool(ratio >= 0.9)
+        out[str(preset)] = "anytime" if anytime else "first"
+    return out
+
+
+@dataclass
+class _Ctx:
+    runs: pd.DataFrame
+    kinds: dict[str, str]
+    n_boot: int
+    seed: int
+    min_runs: int
+
+    def stat(self, values: Any) -> Stat:
+        return Stat.of(values, self.n_boot, self.seed)
+
+    def groups(self, preset: str | None = None) -> list[tuple[str, str]]:
+        """The (problem, query) pairs of the run, or those the preset ran."""
+        r = self.runs if preset is None else self.runs[self.runs["preset"] == preset]
+        keys = r[["problem", "query"]].drop_duplicates().astype(str)
+        return sorted(map(tuple, keys.to_numpy().tolist()))
+
+    def of(self, preset: str, problem: str, query: str) -> pd.DataFrame:
+        r = self.runs
+        return r[(r["preset"] == preset) & (r["problem"] == problem) & (r["query"] == query)]
+
+    def on(self, preset: str, groups: Sequence[tuple[str, str]]) -> pd.DataFrame:
+        """The preset's runs on the given (problem, query) pairs."""
+        r = self.runs[self.runs["preset"] == preset]
+        pairs = set(groups)
+        return r[[(p, q) in pairs for p, q in zip(r["problem"], r["query"])]]
+
+    def describe(self, preset: str) -> str:
+        """'og.RRTConnect, exact checker, 0.109 rad' from the run's planner, checker and resolution_rad columns."""
+        r = self.runs[self.runs["preset"] == preset]
+        parts = [str(r["planner"].dropna().iloc[0])] if r["planner"].notna().any() else []
+        if "checker" in r and r["checker"].notna().any():
+            parts.append(f"{r['checker'].dropna().iloc[0]} checker")
+        if "resolution_rad" in r and r["resolution_rad"].notna().any():
+            parts.append(f"{float(r['resolution_rad'].dropna().iloc[0]):.3g} rad")
+        return ", ".join(parts)
+
+
+def _valid(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame[_flag(frame["solved"]) & _flag(frame["valid"])]
+
+
+def _valid_rate(frame: pd.DataFrame) -> tuple[int, int]:
+    """(solved and valid runs, runs)."""
+    return int((_flag(frame["solved"]) & _flag(frame["valid"])).sum()), len(frame)
+
+
+# --------------------------------------------------------------------------------------------- baselines
+@dataclass(frozen=True)
+class Baseline:
+    """The configuration a comparison claim was judged against, and why it was chosen."""
+
+    preset: str | None
+    note: str
+
+
+def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
+                       value: Callable[[pd.DataFrame], Any], floor: float = TIME_FLOOR_S) -> Baseline:
+    """The candidate with the lowest score — the geometric mean, over the fluid preset's queries, of its per-query
+    medians of ``value`` (lower is better; each median raised to at least ``floor``, so that values below what the
+    metric can tell apart, such as the smoothness 1e-12 of a straight line, cannot dominate the mean) — among the
+    candidates with a value on every one of those queries whose valid rate there is >= the fluid preset's.
+
+    When no candidate is eligible, the most valid candidate with any value is taken (scored over the queries where
+    it has values) and the note says so; a candidate that solved nothing validly is never chosen.
+    """
+    groups = ctx.groups(preset)
+    mine_ok, mine_n = _valid_rate(ctx.on(preset, groups))
+    mine_rate = mine_ok / mine_n if mine_n else 0.0
+    scored = []  # (eligible, valid rate, score, name, valid, runs, queries with a value)
+    for name in candidates:
+        ok, n = _valid_rate(ctx.on(name, groups))
+        medians = []
+        for problem, query in groups:
+            x = pd.to_numeric(pd.Series(value(ctx.of(name, problem, query))), errors="coerce").dropna()
+            medians.append(float(np.median(x)) if len(x) else math.nan)
+        medians = np.asarray(medians, dtype=float)
+        have = np.isfinite(medians)
+        if not n or not have.any():
+            continue
+        score = float(np.exp(np.mean(np.log(np.maximum(medians[have], floor)))))
+        rate = ok / n
+        scored.append((bool(have.all()) and rate >= mine_rate - 1e-12, rate, score, name, ok, n, int(have.sum())))
+    if not scored:
+        return Baseline(None, "no sampling configuration has a value on any query")
+    eligible = [s for s in scored if s[0]]
+    pick = (min(eligible, key=lambda s: (s[2], s[3])) if eligible
+            else min(scored, key=lambda s: (-s[1], -s[6], s[2], s[3])))
+    _, _, score, name, ok, n, have = pick
+    others = ", ".join(f"{s[3]} {_fmt(s[2])}" + ("" if s[0] else " (less valid or incomplete)")
+                       for s in sorted(scored, key=lambda s: s[2]) if s[3] != name)
+    how = (f"the best of {len(eligible)} configurations at least as valid as {preset} ({mine_ok}/{mine_n})"
+           if eligible else f"no configuration is as valid as {preset} ({mine_ok}/{mine_n}) with a value on all "
+                            f"{len(groups)} queries: the most valid one ({have} queries with a value)")
+    note = (f"baseline {name} ({ctx.describe(name)}; valid {ok}/{n}; score {_fmt(score)}): "
+            f"{how}" + (f"; others: {others}" if others else ""))
+    return Baseline(name, note)
+
+
+# --------------------------------------------------------------------------------------------- rows
+def _row(key: str, preset: str, verdict: str, evidence: str, compared: Sequence[str] = (),
+         problems: Sequence[str] = ()) -> dict[str, Any]:
+    claim, paper = CLAIMS[key]
+    return {"claim": claim, "preset": preset, "verdict": verdict, "evidence": evidence,
+            "compared": ", ".join(compared), "problems": ", ".join(problems), "rule": RULES[key], "paper": paper,
+            "key": key}
+
+
+def _collision_free(ctx: _Ctx, preset: str) -> dict[str, Any]:
+    runs = ctx.runs[ctx.runs["preset"] == preset]
+    solved = _flag(runs["solved"])
+    valid = solved & _flag(runs["valid"])
+    n, s, v = len(runs), int(solved.sum()), int(valid.sum())
+    problems = sorted(f"{p}/{q}" for p, q in runs[["problem", "query"]].drop_duplicates().astype(str).to_numpy())
+    if s == 0:
+        return _row("collision_free", preset, NOT_MEASURED, f"no solved run in {n} runs: no path to check",
+                    problems=problems)
+    s_lo, s_hi = wilson_interval(s, n)
+    v_lo, v_hi = wilson_interval(v, s)
+    res = runs["strict_resolution_rad"].dropna()
+    where = f" at {res.iloc[0]:g} rad" if len(res) else ""
+    parts = [f"{v}/{s} solved paths pass the strict FCL re-check{where} (valid share {v / s:.2f} "
+             f"[{v_lo:.2f}, {v_hi:.2f}])", f"{s}/{n} runs solved ({s / n:.2f} [{s_lo:.2f}, {s_hi:.2f}])"]
+    unsolved = []
+    for (p, q), g in runs.groupby(["problem", "query"], sort=True):
+        k = int(_flag(g["solved"]).sum())
+        if k < len(g):
+            why = g.loc[~_flag(g["solved"]), "message"].dropna().astype(str)
+            reason = f": {why.iloc[0][:80]}" if len(why) and why.iloc[0] else ""
+            unsolved.append(f"{p}/{q} {k}/{len(g)} solved{reason}")
+    if unsolved:
+        parts.append("unsolved: " + "; ".join(unsolved[:MAX_DETAILS]) + (" ..." if len(unsolved) > MAX_DETAILS else ""))
+    bad = runs[solved & ~valid]
+    if len(bad):
+        parts.append("failing: " + "; ".join(f"{r.problem}/{r.query} run {r.run}: {r.recheck_message}"
+                                             for r in bad.head(MAX_DETAILS).itertuples()))
+    others = ctx.runs[ctx.runs["preset"].map(ctx.kinds).isin(["first", "anytime"])]
+    if len(others):
+        os_, ov = int(_flag(others["solved"]).sum()), int((_flag(others["solved"]) & _flag(others["valid"])).sum())
+        parts.append(f"sampling planners for reference: {ov}/{os_} solved paths pass")
+    verdict = FAILS if v < s else (CAVEATS if s < n else HOLDS)
+    return _row("collision_free", preset, verdict, "; ".join(parts), problems=problems)
+
+
+@dataclass(frozen=True)
+class _Cmp:
+    problem: str
+    query: str
+    other: str
+    mine: Stat
+    theirs: Stat
+    outcome: str  # better / worse / same / few / no_mine / no_theirs
+
+
+def _comparisons(ctx: _Ctx, preset: str, others: Sequence[str], mine: Callable[[pd.DataFrame], Any],
+                 theirs: Callable[[pd.DataFrame], Any], floor: float = 0.0) -> list[_Cmp]:
+    out = []
+    for problem, query in ctx.groups(preset):
+        m = ctx.stat(mine(ctx.of(preset, problem, query)))
+        for other in others:
+            o_runs = ctx.of(other, problem, query)
+            if o_runs.empty:
+                continue
+            o = ctx.stat(theirs(o_runs))
+            if o.n == 0:
+                outcome = "no_theirs"
+            elif m.n == 0:
+                outcome = "no_mine"
+            else:
+                outcome = {"lower": "better", "higher": "worse", "same": "same", "few": "few"}[
+                    compare(m, o, ctx.min_runs, floor=floor)]
+            out.append(_Cmp(problem, query, other, m, o, outcome))
+    return out
+
+
+def _verdict(cmps: Sequence[_Cmp]) -> str:
+    """HOLDS if better in every counted comparison; FAILS if better in none, or worse (a query without a fluid
+    value counts as worse) in at least as many as better; CAVEATS otherwise; NOT_MEASURED if nothing counted."""
+    counted = [c for c in cmps if c.outcome in ("better", "worse", "same", "no_mine")]
+    if not counted:
+        return NOT_MEASURED
+    wins = sum(c.outcome == "better" for c in counted)
+    losses = sum(c.outcome in ("worse", "no_mine") for c in counted)
+    if wins == len(counted):
+        return HOLDS
+    if wins == 0 or losses >= wins:
+        return FAILS
+    return CAVEATS
+
+
+_COMMON = {"no_mine": "no fluid value", "no_theirs": "no value", "few": "too few runs"}
+_WORDS = {"smooth": {"better": "smoother", "worse": "rougher", "same": "indistinguishable", **_COMMON},
+          "time": {"better": "faster", "worse": "slower", "same": "indistinguishable", **_COMMON}}
+
+
+def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: float, unit: str,
+             details: bool = True) -> list[str]:
+    parts = []
+    for other in sorted({c.other for c in cmps}):
+        mine = [c for c in cmps if c.other == other]
+        counted = [c for c in mine if c.outcome in ("better", "worse", "same", "no_mine")]
+        tally = ", ".join(f"{words.get(k, k)} on {sum(c.outcome == k for c in counted)}"
+                          for k in ("better", "worse", "same") if any(c.outcome == k for c in counted))
+        extra = []
+        if any(c.outcome == "no_mine" for c in mine):
+            extra.append(f"no valid {preset} path on {sum(c.outcome == 'no_mine' for c in mine)}")
+        if any(c.outcome == "few" for c in mine):
+            extra.append(f"too few runs on {sum(c.outcome == 'few' for c in mine)}")
+        if any(c.outcome == "no_theirs" for c in mine):
+            extra.append(f"{other} without a value on {sum(c.outcome == 'no_theirs' for c in mine)}")
+        parts.append(f"vs {other}: " + "; ".join([t for t in [tally] if t] + extra) + f" of {len(mine)} queries")
+    groups = sorted({(c.problem, c.query) for c in cmps})
+    if details and len(groups) <= MAX_DETAILS:
+        for problem, query in groups:
+            here = [c for c in cmps if (c.problem, c.query) == (problem, query)]
+            inner = ", ".join(f"{c.other} {c.theirs.text(scale)} ({words[c.outcome]}"
+                              + (f", {ratio}" if (ratio := _ratio_words(c, words)) else "") + ")"
+                              for c in here)
+            mine = f"{here[0].mine.text(scale)}{unit}" if here[0].mine.n else "no valid path"
+            parts.append(f"{problem}/{query}: {preset} {mine} vs {inner}")
+    return parts
+
+
+def _ratio_words(c: _Cmp, words: dict[str, str]) -> str:
+    """'4.1x slower' (how many times the larger median is the smaller) for a comparison that found a difference,
+    else ''."""
+    if c.outcome not in ("better", "worse") or c.mine.median <= 0 or c.theirs.median <= 0:
+        return ""
+    ratio = max(c.mine.median, c.theirs.median) / min(c.mine.median, c.theirs.median)
+    return f"{ratio:.2f}x {words[c.outcome]}"
+
+
+def _kind_label(kind: str) -> str:
+    return "first-solution" if kind == "first" else "anytime"
+
+
+def _smooth(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
+    key = "smooth_first" if kind == "first" else "smooth_anytime"
+    others = sorted(p for p, k in ctx.kinds.items() if k == kind)
+    if not others:
+        return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
+    pick = lambda f: _valid(f)["smoothness"]  # metrics of paths that passed the strict re-check
+    baseline = strongest_baseline(ctx, preset, others, pick, floor=SMOOTHNESS_FLOOR)
+    if baseline.preset is None:
+        return _row(key, preset, NOT_MEASURED, baseline.note, others)
+    cmps = _comparisons(ctx, preset, [baseline.preset], pick, pick, floor=SMOOTHNESS_FLOOR)
+    verdict = _verdict(cmps)
+    parts = [baseline.note] + _summary(cmps, preset, _WORDS["smooth"], 1.0, "")
+    if verdict == NOT_MEASURED:
+        parts.insert(0, f"no comparison with >= {ctx.min_runs} solved runs on both sides")
+    return _row(key, preset, verdict, "; ".join(parts), [baseline.preset],
+                sorted({f"{c.problem}/{c.query}" for c in cmps}))
+
+
+def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Series:
+    """column of the valid runs, plus setup_s / queries (None: planning time only), s."""
+    v = _valid(frame)
+    if queries is None:
+        return v[column]
+    setup = v["setup_s"] if "setup_s" in v else pd.Series(math.nan, index=v.index)
+    return v[column] + setup / queries
+
+
+def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[str, Any]:
+    key = ("efficient_first" if kind == "first" else "efficient_anytime") + (f"_setup{queries}" if queries else "")
+    others = sorted(p for p, k in ctx.kinds.items() if k == kind)
+    if not others:
+        return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
+    theirs_col = "time_s" if kind == "first" else "first_solution_s"
+    mine = lambda f: _with_setup(f, "time_s", queries)
+    theirs = lambda f: _with_setup(f, theirs_col, queries)
+    baseline = strongest_baseline(ctx, preset, others, theirs)
+    if baseline.preset is None:
+        return _row(key, preset, NOT_MEASURED, baseline.note, others)
+    plain = _comparisons(ctx, preset, [baseline.preset], mine, theirs)
+    verdict = _verdict(plain)
+    what = {None: "time_s", 10: "time_s + setup_s / 10", 1: "time_s + setup_s"}.get(queries, f"setup / {queries}")
+    if kind == "anytime":
+        what = f"{preset} {what} vs their {what.replace('time_s', 'first_solution_s')}"
+    parts = [baseline.note, f"on {what}: " + "; ".join(_summary(plain, preset, _WORDS["time"], 1e3, " ms"))]
+    if queries is None:
+        mine_v = lambda f: _valid(f)["time_s"] + _valid(f)["recheck_s"]
+        theirs_v = lambda f: _valid(f)[theirs_col] + _valid(f)["recheck_s"]
+        verified = _comparisons(ctx, preset, [baseline.preset], mine_v, theirs_v)
+        v_verified = _verdict(verified)
+        if verdict == HOLDS and v_verified != HOLDS:
+            verdict = CAVEATS
+        parts.append(f"on + recheck_s: {v_verified}: "
+                     + "; ".join(_summary(verified, preset, _WORDS["time"], 1e3, " ms", details=False)))
+    if verdict == NOT_MEASURED:
+        parts.insert(0, f"no comparison with >= {ctx.min_runs} valid runs on both sides")
+    return _row(key, preset, verdict, " | ".join(parts), [baseline.preset],
+                sorted({f"{c.problem}/{c.query}" for c in plain}))
+
+
+def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
+    runs = ctx.runs[ctx.runs["preset"] == preset]
+    details, plan_pass, verified_pass, setup_pass, measured, total, over, failed = [], 0, 0, 0, 0, 0, 0, 0
+    worst, setup_known = math.nan, False
+    none = Stat(math.nan, math.nan, math.nan, 0)
+    for (problem, query), g in runs.groupby(["problem", "query"], sort=True):
+        total += 1
+        v = _valid(g)
+        if v.empty:
+            details.append(f"{problem}/{query}: no valid path")
+            failed += 1
+            continue
+        measured += 1
+        verified_s = v["time_s"] + v["recheck_s"]
+        plan = ctx.stat(v["time_s"])
+        verified = ctx.stat(verified_s)
+        with_setup = ctx.stat(verified_s + v["setup_s"]) if "setup_s" in v else none
+        setup_known |= with_setup.n > 0
+        top = float(np.nanmax(verified_s.to_numpy(dtype=float)))
+        worst = top if not np.isfinite(worst) else max(worst, top)
+        over += int((verified_s > threshold_s).sum())
+        plan_pass += int(plan.n >= 1 and plan.hi < threshold_s)
+        verified_pass += int(verified.n >= 1 and verified.hi < threshold_s)
+        setup_pass += int(with_setup.n >= 1 and with_setup.hi < threshold_s)
+        failed += int(plan.n >= 1 and plan.lo > threshold_s)
+        details.append(f"{problem}/{query}: time_s {plan.text(1e3)} ms, + recheck_s {verified.text(1e3)} ms, "
+                       f"+ setup_s {with_setup.text(1e3)} ms (slowest run {_fmt(top * 1e3)} ms)")
+    if measured == 0:
+        return _row("real_time", preset, NOT_MEASURED, "no valid path to time" if total else "preset not in the run")
+    if verified_pass == total and (setup_pass == total or not setup_known):
+        verdict = HOLDS
+    elif plan_pass == 0 or failed >= plan_pass:
+        verdict = FAILS
+    else:
+        verdict = CAVEATS
+    ms = threshold_s * 1e3
+    head = [f"95 % upper bound of the median below {ms:g} ms on {plan_pass}/{total} queries on time_s, "
+            f"{verified_pass}/{total} with the re-check, "
+            + (f"{setup_pass}/{total} also with setup_s" if setup_known else "setup_s not recorded")
+            + f"; {failed}/{total} above it on time_s alone or without a valid path; for reference: {over} valid "
+            f"runs above {ms:g} ms with the re-check, slowest {_fmt(worst * 1e3)} ms"]
+    shown = details if len(details) <= MAX_DETAILS else details[:MAX_DETAILS] + ["..."]
+    problems = sorted(f"{p}/{q}" for p, q in runs[["problem", "query"]].drop_duplicates().astype(str).to_numpy())
+    return _row("real_time", preset, verdict, "; ".join(head + shown), problems=problems)
+
+
+def _scaling_frame(scaling: Any, n_boot: int, seed: int) -> pd.DataFrame | None:
+    from fluidbench.analysis.scaling_fit import scaling_runs, scaling_table
+
+    if scaling is None:
+        return None
+    if isinstance(scaling, pd.DataFrame):
+        if "eval_s_slope" in scaling.columns:
+            return scaling
+        return scaling_table(scaling_runs(scaling), n_boot=n_boot, seed=seed)
+    return scaling_table(scaling_runs(Path(scaling)), n_boot=n_boot, seed=seed)
+
+
+def _contains(lo: float, hi: float, x: float) -> bool:
+    return lo <= x <= hi
+
+
+def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
+    if table is None:
+        return _row("scaling", preset, NOT_MEASURED, "no scaling run given (fluidbench.studies.scaling.run_scaling)")
+    mine = table[table["preset"] == preset]
+    if mine.empty or not np.isfinite(mine["eval_s_slope"].iloc[0]):
+        return _row("scaling", preset, NOT_MEASURED, f"{preset} has no per-evaluation timings in the scaling run")
+    counts = mine.loc[mine["eval_s_median"].notna(), "obstacles"].astype(int).tolist()
+    e, e_lo, e_hi = (float(mine[c].iloc[0]) for c in ("eval_s_slope", "eval_s_slope_lo", "eval_s_slope_hi"))
+    t, t_lo, t_hi = (float(mine[c].iloc[0]) for c in ("time_s_slope", "time_s_slope_lo", "time_s_slope_hi"))
+    first, last = mine[mine["obstacles"] == counts[0]].iloc[0], mine[mine["obstacles"] == counts[-1]].iloc[0]
+    parts = [f"per velocity evaluation: slope {e:.2f} [{e_lo:.2f}, {e_hi:.2f}] over N = "
+             f"{','.join(map(str, counts))} ({_fmt(first['eval_s_median'] * 1e6)} us at N = {counts[0]}, "
+             f"{_fmt(last['eval_s_median'] * 1e6)} us at N = {counts[-1]}; models {_fmt(first['models_median'])} -> "
+             f"{_fmt(last['models_median'])})"]
+    per_query = np.isfinite(t)
+    tails: dict[str, tuple[float, float, float]] = {}
+    for metric, what in (("eval_s", "per evaluation"), ("time_s", "per query")):
+        col = f"{metric}_tail_slope"
+        if col in mine and np.isfinite(mine[col].iloc[0]):
+            tails[metric] = tuple(float(mine[c].iloc[0]) for c in (col, col + "_lo", col + "_hi"))
+            parts.append(f"{what} over N >= 8 only: slope {tails[metric][0]:.2f} [{tails[metric][1]:.2f}, "
+                         f"{tails[metric][2]:.2f}]")
+    if per_query:
+        parts.insert(1, f"per query (solved runs): slope {t:.2f} [{t_lo:.2f}, {t_hi:.2f}]")
+    else:
+        parts.append("per query: not measured (no solved runs at two or more N)")
+    solved = f"{int(mine['solved'].sum())}/{int(mine['runs'].sum())}"
+    parts.append(f"{preset} solved {solved} scaling runs")
+    compared = []
+    for other, g in table[table["preset"] != preset].groupby("preset", sort=True):
+        if str(other).startswith("fluid") or not np.isfinite(g["time_s_slope"].iloc[0]):
+            continue
+        compared.append(str(other))
+        parts.append(f"{other} per query: slope {g['time_s_slope'].iloc[0]:.2f} [{g['time_s_slope_lo'].iloc[0]:.2f}, "
+                     f"{g['time_s_slope_hi'].iloc[0]:.2f}]")
+    evals = mine["field_evals_median"].to_numpy(dtype=float)
+    if np.isfinite(evals[[0, -1]]).all():
+        parts.append(f"field evaluations per query {_fmt(evals[0])} -> {_fmt(evals[-1])}")
+    fits = {"per evaluation": (e, e_lo, e_hi)}
+    if per_query:
+        fits["per query"] = (t, t_lo, t_hi)
+    fits.update({f"{'per evaluation' if m == 'eval_s' else 'per query'} over N >= 8": v for m, v in tails.items()})
+    super_linear = [what for what, (_, lo, _) in fits.items() if lo > LINEAR_SLOPE]
+    linear_fit = tails.get("time_s") or ((t, t_lo, t_hi) if per_query else None)
+    if super_linear:
+        verdict = FAILS
+        parts.insert(0, "grows faster than linearly " + ", ".join(super_linear))
+    elif linear_fit is not None and _contains(linear_fit[1], linear_fit[2], LINEAR_SLOPE):
+        verdict = HOLDS
+        parts.insert(0, "linear per query" + (" over N >= 8" if "time_s" in tails else "")
+                     + ("; per evaluation sub-linear in N (part of the cost does not grow with N: joint-limit "
+                        "models, per-solve overhead; the number of evaluations grows instead)"
+                        if e_hi < LINEAR_SLOPE else ""))
+    else:
+        verdict = CAVEATS
+        if linear_fit is None:
+            parts.insert(0, "per query not measured; per evaluation "
+                         + ("sub-linear (fixed costs per solve dominate)" if e_hi < LINEAR_SLOPE else "linear"))
+        else:
+            parts.insert(0, "grows slower than linearly per query over this range")
+    problems = sorted(f"scaling_walls_{int(c):03d}" for c in mine["obstacles"])
+    return _row("scaling", preset, verdict, "; ".join(parts), compared, problems)
+
+
+# --------------------------------------------------------------------------------------------- the table
+def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.DataFrame | None = None, *,
+                 fluid_presets: Sequence[str] | None = None, n_boot: int = 2000, seed: int = 0,
+                 real_time_s: float = REAL_TIME_S, min_runs: int = MIN_RUNS) -> pd.DataFrame:
+    """The claims table of a run: one row per (claim, fluid preset), columns COLUMNS.
+
+    source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
+    scaling: the scaling run (its folder, its run table, or the :func:`fluidbench.analysis.scaling_fit.scaling_table`), or None
+    (the last claim is then "not measured"). fluid_presets: the presets judged (default: every preset whose
+    planner is fluidbench.planning.fluid:*). Queries labelled unsolvable are left out. Bootstrap intervals are seeded
+    (n_boot, seed), so the same input gives the same table.
+    """
+    runs = _load(source)
+    if "solvable" in runs:
+        runs = runs[runs["solvable"].astype("boolean").fillna(True).to_numpy(dtype=bool)]
+    for col in ("problem", "query", "preset"):
+        runs = runs.assign(**{col: runs[col].astype(str)})
+    kinds = classify_presets(runs) if len(runs) else {}
+    chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
+    ctx = _Ctx(runs, kinds, n_boot, seed, min_runs)
+    table = _scaling_frame(scaling, n_boot, seed)
+    rows = []
+    if not chosen:
+        for key in CLAIMS:
+            rows.append(_row(key, "-", NOT_MEASURED, "no fluid preset in the run"))
+    for preset in chosen:
+        if preset not in kinds:
+            for key in CLAIMS:
+                if key != "scaling":
+                    rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
+            rows.append(_scaling(table, preset))
+            continue
+        rows += [_collision_free(ctx, preset), _smooth(ctx, preset, "first"), _smooth(ctx, preset, "anytime")]
+        rows += [_efficient(ctx, preset, kind, queries) for kind in ("first", "anytime")
+                 for queries in (None, *SETUP_QUERIES)]
+        rows += [_real_time(ctx, preset, real_time_s), _scaling(table, preset)]
+    order = {k: i for i, k in enumerate(CLAIMS)}
+    frame = pd.DataFrame(rows, columns=list(COLUMNS))
+    frame["_o"] = frame["key"].map(order)
+    return frame.sort_values(["_o", "preset"], kind="stable").drop(columns="_o").reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------------------------- rendering
+def _md_cell(text: Any) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
+    """The claims table as text. md: a pipe table (claim, preset, verdict, evidence) followed by the rules and the
+    paper's words per claim; latex: a booktabs longtable-free tabular with wrapped columns (needs booktabs); csv:
+    every column."""
+    if fmt == "csv":
+        return table.to_csv(index=False)
+    if fmt == "md":
+        lines = ["| claim | preset | verdict | evidence |", "|:--|:--|:--|:--|"]
+        for _, r in table.iterrows():
+            verdict = f"**{r['verdict']}**"
+            lines.append(f"| {_md_cell(r['claim'])} | {_md_cell(r['preset'])} | {verdict} | {_md_cell(r['evidence'])} |")
+        lines += ["", "Rules (fluidbench/analysis/claims.py; a difference needs separated 95 % intervals and a >= 10 % ratio of "
+                  "medians; each comparison is against the strongest baseline named in the evidence):", ""]
+        seen = set()
+        for _, r in table.iterrows():
+            if r["key"] in seen:
+                continue
+            seen.add(r["key"])
+            lines.append(f"- **{r['claim']}** — the paper: {r['paper']}. Rule: {r['rule']}.")
+        return "\n".join(lines)
+    if fmt == "latex":
+        from fluidbench.analysis.report import latex_escape
+
+        lines = [r"\begin{tabular}{p{3.2cm}p{1.8cm}p{2.2cm}p{8.5cm}}", r"\toprule",
+                 r"claim & preset & verdict & evidence \\", r"\midrule"]
+        for _, r in table.iterrows():
+            lines.append(" & ".join(latex_escape(str(r[c])) for c in ("claim", "preset", "verdict", "evidence"))
+                         + r" \\")
+        lines += [r"\bottomrule", r"\end{tabular}"]
+        return "\n".join(lines) + "\n"
+    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+
+
+def compare_verdicts(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:
+    """Two claims tables side by side: claim, preset, verdict_first, verdict_second, same (bool), and the baselines
+    each was judged against. A verdict that differs between two identical runs is not a verdict."""
+    cols = ["key", "claim", "preset", "verdict", "compared"]
+    both = first[cols].assign(_order=range(len(first))).merge(
+        second[cols], on=["key", "claim", "preset"], how="outer", suffixes=("_first", "_second"))
+    both = both.sort_values("_order", kind="stable", na_position="last").reset_index(drop=True)
+    both["same"] = both["verdict_first"] == both["verdict_second"]
+    return both[["claim", "preset", "verdict_first", "verdict_second", "same", "compared_first", "compared_second"]]
+
+
+def write_claims(result_dir: str | Path, scaling: str | Path | pd.DataFrame | None = None, fmt: str = "md",
+                 **options: Any) -> str:
+    """claims_table of DIR rendered in fmt; md is also written to DIR/claims.md (csv to DIR/claims.csv)."""
+    result_dir = Path(result_dir)
+    table = claims_table(result_dir, scaling, **options)
+    text = render_claims(table, fmt)
+    if fmt == "md":
+        header = ("# The paper's claims, measured\n\nFrom the run in this folder"
+                  + (f" and the scaling run {scaling}" if isinstance(scaling, (str, Path)) else "")
+                  + ". Verdicts: holds / holds with caveats / does not hold / not measured.\n\n")
+        (result_dir / "claims.md").write_text(header + text + "\n", encoding="utf-8")
+        table.to_csv(result_dir / "claims.csv", index=False)
+    return text

@@ -1,0 +1,388 @@
+"""Reports over a run table (docs/results.md, issue 5): rates with Wilson intervals, medians with bootstrap intervals.
+
+``report_table`` turns the one-row-per-run table (fluidbench.bench.results) into a tidy summary, one row per
+(family[, problem[, query]], preset) (``by``: GROUPINGS); ``best_marks`` finds the best preset per column; ``render`` prints it as
+markdown, LaTeX (booktabs) or CSV; ``write_report`` does all of it for a results directory.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
+
+#: Metrics summarised by median, IQR and a bootstrap interval of the median, in table order.
+METRICS: tuple[str, ...] = (
+    "time_s", "setup_s", "path_length", "path_length_simplified", "ee_path_length", "smoothness", "clearance_min",
+    "checks", "field_evals", "models",
+)
+#: Metrics taken over every eligible run (a failed run still spent time and checks); the others over solved runs.
+ALL_RUN_METRICS: frozenset[str] = frozenset({"time_s", "setup_s", "checks", "field_evals", "models"})
+#: The metric columns of a LaTeX table by default (with the keys and rates it fits a column once scaled).
+LATEX_METRICS: tuple[str, ...] = ("time_s", "path_length", "smoothness")
+#: Columns where larger is better; every other marked column is better when smaller.
+HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate", "clearance_min_median"})
+#: The columns ``best_marks`` compares (field_evals and models describe the fluid planner's work: not compared).
+MARKED_COLUMNS: tuple[str, ...] = ("success_rate", "valid_rate") + tuple(
+    f"{m}_median" for m in METRICS if m not in ("field_evals", "models"))
+#: Marked columns compared only between presets with the same checker (a check costs what its checker costs).
+PER_CHECKER: frozenset[str] = frozenset({"checks_median"})
+#: Absolute tolerances of marked columns: values this close to the best are tied with it.
+ABS_TOL: dict[str, float] = {"smoothness_median": SMOOTHNESS_FLOOR}
+
+#: Human headers (unit included) for the rendered tables; time is shown in ms.
+HEADERS: dict[str, str] = {
+    "success_rate": "success",
+    "valid_rate": "valid",
+    "time_s": "time (ms)",
+    "setup_s": "setup (ms)",
+    "path_length": "path length (rad)",
+    "path_length_simplified": "simplified length (rad)",
+    "ee_path_length": "EE path length (m)",
+    "smoothness": "smoothness",
+    "clearance_min": "min clearance (m)",
+    "checks": "checks",
+    "field_evals": "field evals",
+    "models": "models",
+}
+_SCALE = {"time_s": 1e3, "setup_s": 1e3}
+#: ``by`` of report_table -> the key columns of a row before ``preset`` (a query is keyed by its problem too).
+GROUPINGS: dict[str, tuple[str, ...]] = {
+    "family": ("family",), "problem": ("family", "problem"), "query": ("family", "problem", "query")}
+
+
+# --------------------------------------------------------------------------------------------- statistics
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion successes / n; (nan, nan) when n == 0.
+
+    z = 1.96 is the 95 % two-sided normal quantile (scipy's binomtest uses the exact 1.959964...).
+    """
+    if n <= 0:
+        return (math.nan, math.nan)
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes={successes} outside [0, n={n}]")
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _finite(values) -> np.ndarray:
+    arr = pd.to_numeric(pd.Series(values, dtype=object) if not isinstance(values, pd.Series) else values,
+                        errors="coerce")
+    arr = np.asarray(arr.to_numpy(dtype=float, na_value=np.nan), dtype=float)
+    return arr[np.isfinite(arr)]
+
+
+def bootstrap_median_ci(values, n_boot: int = 2000, seed: int = 0, level: float = 0.95) -> tuple[float, float]:
+    """Percentile-bootstrap interval for the median of ``values`` (NaN/NA dropped); (nan, nan) when empty.
+
+    Resamples with a seeded ``numpy.random.default_rng(seed)``, so the same input gives the same interval.
+    Vectorised in chunks of at most ~4M drawn values.
+    """
+    x = _finite(values)
+    n = x.size
+    if n == 0:
+        return (math.nan, math.nan)
+    if n == 1:
+        return (float(x[0]), float(x[0]))
+    rng = np.random.default_rng(seed)
+    medians = np.empty(n_boot)
+    chunk = max(1, 4_000_000 // n)
+    for start in range(0, n_boot, chunk):
+        stop = min(n_boot, start + chunk)
+        idx = rng.integers(0, n, size=(stop - start, n))
+        medians[start:stop] = np.median(x[idx], axis=1)
+    alpha = (1.0 - level) / 2.0
+    lo, hi = np.percentile(medians, [100 * alpha, 100 * (1 - alpha)])
+    return (float(lo), float(hi))
+
+
+def _median_iqr(x: np.ndarray) -> tuple[float, float]:
+    if x.size == 0:
+        return (math.nan, math.nan)
+    q25, q50, q75 = np.percentile(x, [25, 50, 75])
+    return (float(q50), float(q75 - q25))
+
+
+# --------------------------------------------------------------------------------------------- the table
+
+
+def _key_columns(by: str) -> list[str]:
+    if by not in GROUPINGS:
+        raise ValueError(f"unknown grouping {by!r}; use {', '.join(GROUPINGS)}")
+    return [*GROUPINGS[by], "preset"]
+
+
+def _bool(series: pd.Series, default: bool) -> np.ndarray:
+    return series.astype("boolean").fillna(default).to_numpy(dtype=bool)
+
+
+def _solved(frame: pd.DataFrame) -> np.ndarray:
+    """solved, or where it is NA, status == EXACT_SOLUTION."""
+    solved = frame["solved"].astype("boolean") if "solved" in frame else pd.Series(pd.NA, index=frame.index,
+                                                                                    dtype="boolean")
+    if "status" in frame:
+        exact = frame["status"].astype("string").eq("EXACT_SOLUTION").fillna(False).astype("boolean")
+        solved = solved.fillna(exact)
+    return solved.fillna(False).to_numpy(dtype=bool)
+
+
+def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """Tidy summary: one row per (family, problem, preset) (by="problem"), per (family, problem, query, preset)
+    (by="query") or per (family, preset) (by="family", pooling the family's problems and queries).
+
+    Eligible runs are those on queries labelled solvable or unlabelled (solvable NA counts as solvable); queries
+    labelled solvable=False are left out entirely, and a group with no eligible run gets no row.
+
+    Columns: the keys; ``runs`` (eligible runs); ``success_rate`` = solved runs / runs with its Wilson 95 % interval
+    ``success_lo``/``success_hi``; ``valid_rate`` = runs solved AND passing the strict FCL re-check / runs, with
+    ``valid_lo``/``valid_hi``; for each metric M in METRICS: ``M_median``, ``M_iqr`` (q75 - q25) and the bootstrap
+    95 % interval of the median ``M_lo``/``M_hi`` (seeded, so reproducible). ``time_s`` and ``checks`` are taken over
+    all eligible runs (a failed run still spent them); the path metrics (path_length, path_length_simplified,
+    ee_path_length, smoothness, clearance_min) over solved runs only. NaN values are dropped before every statistic;
+    a statistic over no value is NaN. Rows are sorted by the keys (query before preset, so the presets compared for
+    one query are adjacent).
+    """
+    keys = _key_columns(by)
+    missing = [k for k in keys if k not in runs]
+    if missing:
+        raise KeyError(f"run table lacks key columns {missing}")
+    solvable = _bool(runs["solvable"], True) if "solvable" in runs else np.ones(len(runs), dtype=bool)
+    eligible = runs[solvable]
+    rows = []
+    for key, group in eligible.groupby(keys, sort=True, dropna=False):
+        solved = _solved(group)
+        valid = solved & (_bool(group["valid"], False) if "valid" in group else np.zeros(len(group), dtype=bool))
+        n = len(group)
+        row: dict = dict(zip(keys, key))
+        row["runs"] = n
+        checkers = group["checker"].dropna().astype(str).unique() if "checker" in group else []
+        row["checker"] = ",".join(sorted(checkers)) if len(checkers) else pd.NA
+        s_lo, s_hi = wilson_interval(int(solved.sum()), n)
+        v_lo, v_hi = wilson_interval(int(valid.sum()), n)
+        row.update(success_rate=solved.mean(), success_lo=s_lo, success_hi=s_hi,
+                   valid_rate=valid.mean(), valid_lo=v_lo, valid_hi=v_hi)
+        for metric in METRICS:
+            if metric not in group:
+                x = np.empty(0)
+            else:
+                col = group[metric] if metric in ALL_RUN_METRICS else group[metric][solved]
+                x = _finite(col)
+            med, iqr = _median_iqr(x)
+            lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
+            row.update({f"{metric}_median": med, f"{metric}_iqr": iqr, f"{metric}_lo": lo, f"{metric}_hi": hi})
+        rows.append(row)
+    columns = keys + ["runs", "checker", "success_rate", "success_lo", "success_hi", "valid_rate", "valid_lo", "valid_hi"] + [
+        f"{m}_{s}" for m in METRICS for s in ("median", "iqr", "lo", "hi")]
+    table = pd.DataFrame(rows, columns=columns)
+    for k in keys:
+        table[k] = table[k].astype("string")
+    table["runs"] = table["runs"].astype("int64")
+    table["checker"] = table["checker"].astype("string")
+    for c in columns[len(keys) + 2:]:
+        table[c] = table[c].astype(float)
+    return table.reset_index(drop=True)
+
+
+def _group_keys(table: pd.DataFrame) -> list[str]:
+    """The columns whose values form one comparison group of a report table (its keys without preset)."""
+    return [c for c in ("family", "problem", "query") if c in table.columns]
+
+
+def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
+    """Boolean frame (table's index x MARKED_COLUMNS): True where a row holds the best value of its group.
+
+    Groups are the table's keys without preset: (family, problem), (family, problem, query) or (family). Best = highest
+    success_rate / valid_rate / clearance_min_median, lowest of the other medians; ties (within rtol, or within
+    ABS_TOL for smoothness) are all marked; NaN is never best; a preset that solved nothing is never best (its
+    time is not the time of a solution); checks are compared only among presets with the same checker; a group
+    with a single candidate has nothing to compare and gets no mark.
+    ``marks.loc[row, column]`` answers one cell (``marks.stack().to_dict()`` gives a {(row, column): bool} dict).
+    """
+    cols = [c for c in MARKED_COLUMNS if c in table.columns]
+    marks = pd.DataFrame(False, index=table.index, columns=cols)
+    if table.empty:
+        return marks
+    for _, group in table.groupby(_group_keys(table), sort=False, dropna=False):
+        solved = (group["success_rate"].astype(float) > 0 if "success_rate" in group
+                  else pd.Series(True, index=group.index))
+        checker = group["checker"].astype("string").fillna("") if "checker" in group else pd.Series("", group.index)
+        for col in cols:
+            rates = col in ("success_rate", "valid_rate")
+            subsets = checker.groupby(checker).groups.values() if col in PER_CHECKER else [group.index]
+            for subset in subsets:
+                sub = group.loc[subset]
+                v = sub[col].to_numpy(dtype=float, na_value=np.nan)
+                ok = np.isfinite(v) & (True if rates else solved.loc[subset].to_numpy(dtype=bool))
+                if len(sub) < 2 or not ok.any():
+                    continue
+                best = v[ok].max() if col in HIGHER_IS_BETTER else v[ok].min()
+                hit = ok & np.isclose(v, best, rtol=rtol, atol=ABS_TOL.get(col, 0.0))
+                marks.loc[sub.index[hit], col] = True
+    return marks
+
+
+# --------------------------------------------------------------------------------------------- rendering
+
+
+def _decimals(v: float) -> int:
+    """Decimals that give v 3 significant digits (none from 100 up), at most 6."""
+    if not np.isfinite(v) or v == 0:
+        return 0
+    return int(min(6, max(0, 2 - math.floor(math.log10(abs(v))))))
+
+
+def _num(v: float, decimals: int | None = None) -> str:
+    """v with 3 significant digits (or the given decimals), no exponent; '' for NaN (the caller picks a placeholder)."""
+    if not np.isfinite(v):
+        return ""
+    d = _decimals(v) if decimals is None else decimals
+    text = f"{v:.{d}f}"
+    return "0" if float(text) == 0 and d == 0 else text
+
+
+def _rate(v: float) -> str:
+    return f"{v:.2f}" if np.isfinite(v) else ""
+
+
+def _cell(point: str, lo: str, hi: str, bold, missing: str) -> str:
+    if not point:
+        return missing
+    point = bold(point)
+    return f"{point} [{lo}, {hi}]" if lo and hi else point
+
+
+def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metrics: Sequence[str], iqr: bool,
+             escape=lambda s: s) -> pd.DataFrame:
+    keys = [c for c in ("family", "problem", "query", "preset") if c in table.columns]
+    out = pd.DataFrame(index=table.index)
+    for k in keys:
+        out[escape(k)] = [escape(str(v)) if not pd.isna(v) else missing for v in table[k]]
+    out[escape("runs")] = table["runs"].astype(str)
+    if "checker" in table.columns:
+        out[escape("checker")] = [escape(str(v)) if not pd.isna(v) else missing for v in table["checker"]]
+    for rate, stem in (("success_rate", "success"), ("valid_rate", "valid")):
+        out[escape(HEADERS[rate])] = [
+            _cell(_rate(r[rate]), _rate(r[f"{stem}_lo"]), _rate(r[f"{stem}_hi"]),
+                  bold if marks.at[i, rate] else (lambda s: s), missing)
+            for i, r in table.iterrows()]
+    for m in metrics:
+        scale = _SCALE.get(m, 1.0)
+        col = f"{m}_median"
+        cells = []
+        for i, r in table.iterrows():
+            d = _decimals(r[col] * scale)  # the interval is printed to the median's precision
+            cells.append(_cell(_num(r[col] * scale, d), _num(r[f"{m}_lo"] * scale, d),
+                               _num(r[f"{m}_hi"] * scale, d), bold if col in marks.columns and marks.at[i, col] else (lambda s: s), missing))
+        out[escape(HEADERS[m])] = cells
+        if iqr:
+            out[escape(HEADERS[m].replace(" (", " IQR (", 1) if "(" in HEADERS[m] else HEADERS[m] + " IQR")] = [
+                _num(v * scale) or missing for v in table[f"{m}_iqr"]]
+    return out
+
+
+_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "_": r"\_", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                  "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}"}
+
+
+def latex_escape(text: str) -> str:
+    """Escape LaTeX's special characters (underscores included)."""
+    return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
+
+
+def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] | None = None, iqr: bool | None = None) -> str:
+    """The report table as text.
+
+    md: a pipe table (DataFrame.to_markdown); cells are ``point [lo, hi]`` (rate with its Wilson interval, median
+    with its bootstrap interval), the best value per group in **bold**, IQR columns beside each metric (``iqr``),
+    time in ms, '-' where there is no value. latex: the same cells as a booktabs tabular (needs \\usepackage{booktabs}
+    and graphicx), best in \\textbf{}, a \\midrule between comparison groups, scaled to \\linewidth by \\resizebox so
+    it fits the column (or page) it is put in. csv: the raw tidy table, full precision, seconds.
+    ``metrics`` picks the metric columns shown in md/latex (default: every METRICS column for md, LATEX_METRICS for
+    latex); ``iqr`` the IQR columns (default: md yes, latex no).
+    """
+    if fmt == "csv":
+        return table.to_csv(index=False)
+    metrics = (LATEX_METRICS if fmt == "latex" else METRICS) if metrics is None else metrics
+    iqr = fmt != "latex" if iqr is None else iqr
+    unknown = [m for m in metrics if m not in METRICS]
+    if unknown:
+        raise ValueError(f"unknown metrics {unknown}; known: {list(METRICS)}")
+    marks = best_marks(table)
+    if fmt == "md":
+        shown = _display(table, marks, lambda s: f"**{s}**", "-", metrics, iqr)
+        n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
+        align = ["left"] * n_keys + ["right"] * (shown.shape[1] - n_keys)
+        return shown.to_markdown(index=False, disable_numparse=True, colalign=align)
+    if fmt == "latex":
+        shown = _display(table, marks, lambda s: rf"\textbf{{{s}}}", "--", metrics, iqr, escape=latex_escape)
+        n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
+        lines = ["% needs \\usepackage{booktabs,graphicx}; scaled to the width of the column or page it is put in",
+                 r"\resizebox{\linewidth}{!}{%",
+                 r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
+                 " & ".join(shown.columns) + r" \\", r"\midrule"]
+        groups = list(table[_group_keys(table)].itertuples(index=False, name=None))
+        for pos, (_, row) in enumerate(shown.iterrows()):
+            if pos and groups[pos] != groups[pos - 1]:
+                lines.append(r"\midrule")
+            lines.append(" & ".join(row) + r" \\")
+        lines += [r"\bottomrule", r"\end{tabular}}"]
+        return "\n".join(lines) + "\n"
+    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+
+
+SUMMARY_HEADER = """\
+# fluidbench report
+
+One row per {rows} and preset, over queries labelled solvable or unlabelled (queries labelled
+unsolvable are left out). `runs` = those runs. `success` = solved (EXACT_SOLUTION) / runs and `valid` = solved AND
+passing the harness's strict FCL re-check / runs, each with its Wilson 95 % interval `[lo, hi]`. Metric cells are
+`median [lo, hi]` with a seeded bootstrap 95 % interval of the median, and the IQR column beside it; time, setup
+(ms), checks, field evals and models over all those runs, the path metrics (lengths in rad, end-effector length and
+clearance in m, smoothness unitless, lower is smoother) over solved runs. `checker` = the validity checker used
+while planning (fcl, exact, none). **Bold** = best preset of its {group} (highest rates and clearance, lowest of the
+rest; ties all bold; smoothness within 1 counts as a tie; checks only among presets with the same checker; a preset
+that solved nothing is never bold; field evals and models describe the fluid planner's work and are not marked).
+'-' = no value. Columns: docs/results.md.
+
+"""
+SUMMARY_FILES: dict[str, str] = {
+    "problem": "summary.md", "query": "summary_by_query.md", "family": "summary_by_family.md"}
+"""The markdown summary each grouping writes into a result folder."""
+_SUMMARY_ROWS = {"problem": "family, problem", "query": "family, problem, query", "family": "family"}
+
+
+def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Sequence[str] | None = None) -> str:
+    """Read DIR/runs.parquet, build the report table (grouped ``by``) and render it in fmt; return the text.
+
+    ``metrics`` picks the metric columns of md and LaTeX (None: render's defaults). For md the full table (every metric,
+    with a short header explaining the columns) is also written to DIR/SUMMARY_FILES[by], so that the per-query and
+    per-family views do not replace the main summary.md.
+    """
+    dir = Path(dir)
+    path = dir / "runs.parquet"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no run table (run a suite first)")
+    table = report_table(pd.read_parquet(path), by=by)
+    if fmt == "md":
+        full = write_summary(dir, table, by)
+        return full if metrics is None else render(table, "md", metrics=metrics)
+    return render(table, fmt, metrics=metrics)
+
+
+def write_summary(dir: Path, table: pd.DataFrame, by: str = "problem") -> str:
+    """Render a report table as markdown into DIR/SUMMARY_FILES[by]; return the table text."""
+    text = render(table, "md")
+    header = SUMMARY_HEADER.format(rows=_SUMMARY_ROWS[by], group=GROUPINGS[by][-1])
+    (Path(dir) / SUMMARY_FILES[by]).write_text(header + text + "\n", encoding="utf-8")
+    return text

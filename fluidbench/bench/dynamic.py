@@ -1,0 +1,394 @@
+"""Closed-loop episodes in moving scenes (docs/dynamic.md): the simulator, the policies and one episode's row.
+
+Clock: ticks t_k = k dt (dt = ``[dynamics].period``). At each tick where the policy is free, it is called with
+(t_k, q_k, a :class:`Snapshot` of the obstacles' poses and velocities at t_k) and returns a :class:`Command`: a path
+to follow at the speed limit, or a joint step repeated every tick until replaced. The simulator clips each joint's
+step to max_joint_speed * dt (and to the joint bounds); between ticks the arm moves linearly in joint space while the
+obstacles follow their motion.
+
+Latency (docs/dynamic.md): ``none``: a call's command drives the arm over [t_k, t_k+1] (compute is free and
+reproducible). ``measured``: a call that takes c s of wall time is delivered L = max(1, ceil(c / dt)) ticks later, at
+t_k+L; until then the arm keeps executing its previous command (the rest of its path, or its last step), and the
+policy is next called at t_k+L.
+
+Collision (the judge): a Scene of the simulator's own (never the policy's), re-posed with Scene.set_obstacles. Each
+tick interval is sampled at n = ceil(D / 1 mm) equal time steps, D the largest distance any point can move in it: arm
+points at most sum_i hypot(l_i, w/2) |dtheta_i| (absolute angles: a point of link j moves by the arcs of every link up
+to j, each at most its farthest corner's radius times its angle change), obstacle points at most
+:meth:`fluidbench.world.motion.Moving.max_point_speed` * dt. The first sample in collision ends the episode (its time).
+
+Outcomes: reached (max-norm goal tolerance, checked at the ticks), collision, timeout (t_k > horizon), error (a policy
+exception, with its text; a fluid planner that cannot model the snapshot says "model not applicable: ...").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from fluidbench.world.geometry import clearance
+from fluidbench.world.motion import Dynamics
+from fluidbench.world.problem import Problem, Query
+from fluidbench.world.scene import Obstacle, Scene
+
+SAMPLE_M = 1e-3
+"""Sweep sampling: no point of the arm or of an obstacle moves more than this between two samples, m."""
+SCREEN_BAND_M = 1e-4
+"""An interval whose exact planar clearance bound stays above this (m) is not handed to FCL (the band of the
+harness's strict re-check: 100x the band in which geometry and FCL are tested to agree)."""
+REACTIVE = "reactive"
+"""The `policy` of a fluid preset: the field evaluated at q_k with the snapshot's models, every tick."""
+OMPL_POLICIES = ("every-tick", "on-invalid")
+
+
+class Outcome(str, enum.Enum):
+    """How an episode ended (the `outcome` column)."""
+
+    REACHED = "reached"
+    COLLISION = "collision"
+    TIMEOUT = "timeout"
+    ERROR = "error"
+
+
+class Latency(str, enum.Enum):
+    """When a policy's command takes effect (the `latency` column)."""
+
+    NONE = "none"
+    MEASURED = "measured"
+
+
+class PolicyError(RuntimeError):
+    """A policy cannot act (e.g. "model not applicable: ..."): the episode ends with outcome error and this text."""
+
+
+@dataclass(frozen=True)
+class EpisodeOptions:
+    """How an episode is simulated: latency, speed scale (multiplies every obstacle's speed), sweep sampling (m)."""
+
+    latency: Latency = Latency.MEASURED
+    speed_scale: float = 1.0
+    sample_m: float = SAMPLE_M
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "latency", Latency(self.latency))
+        for name in ("speed_scale", "sample_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What a policy sees at time t (s): every obstacle's pose and (vx, vy, yaw rate) in m/s, m/s, rad/s."""
+
+    t: float
+    obstacles: tuple[Obstacle, ...]
+    velocities: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True)
+class Command:
+    """A policy's command: ``path`` (n, dof) waypoints, rad, followed at the speed limit from the arm's position
+    (towards the waypoints after the segment nearest to it, :func:`remaining`); or ``step`` (dof,), rad, a joint step per tick repeated until the next command. ``replanned``: this call
+    planned anew (counted in `replans`)."""
+
+    path: np.ndarray | None = None
+    step: np.ndarray | None = None
+    replanned: bool = False
+
+    def __post_init__(self) -> None:
+        if (self.path is None) == (self.step is None):
+            raise ValueError("a Command has exactly one of path or step")
+
+
+class Policy(Protocol):
+    """A closed-loop controller: ``act`` is called at the ticks where it is free (see the module doc)."""
+
+    name: str
+
+    def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command: ...
+
+
+def remaining(path: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The waypoints of ``path`` still ahead of q, rad: those after the segment nearest to q (Euclidean distance to
+    the segment; the first such segment). A one-waypoint path is returned as it is."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2:
+        return path
+    a, d = path[:-1], np.diff(path, axis=0)
+    u = np.clip(np.einsum("ij,ij->i", q - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0.0, 1.0)
+    gap = np.linalg.norm(a + u[:, None] * d - q, axis=1)
+    return path[int(np.argmin(gap)) + 1:]
+
+
+# ----------------------------------------------------------------------------------------------------- policies
+class FluidPolicy:
+    """A fluid preset run reactively: each call rebuilds the models from the snapshot (moving scenes only; the
+    update is timed, ``update_s``, and part of the call's compute) and steps along the field's direction at q, a
+    max-norm step of max_joint_speed * dt (straight to the goal once within one step). The field is the planner's
+    own: source behind the episode's start (moved by the preset's symmetry_break_rad in theta_1, as solve does),
+    sink at the goal, placed in the snapshot's models. Inside a (conservative) model the field is undefined: the
+    step then leaves along that model's gradient."""
+
+    def __init__(self, planner: Any, problem: Problem, query: Query) -> None:
+        self.name = REACTIVE
+        self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
+        self.origin = np.asarray(query.start, dtype=float).copy()
+        self.origin[0] += planner.options.symmetry_break_rad
+        self.max_step = problem.dynamics.max_step
+        self.update_s: list[float] = []
+
+    def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
+        if self.problem.is_dynamic:
+            self.update_s.append(self.planner.set_obstacles(snapshot.obstacles))
+        if self.planner.models is None:
+            raise PolicyError(f"model not applicable: {self.planner.not_applicable}")
+        gap = self.goal - q
+        if np.max(np.abs(gap)) <= self.max_step:
+            return Command(step=gap)
+        unit, d_min = self.planner.direction(q, self.goal, self.origin)
+        if d_min < 0.0:
+            models = self.planner.models
+            inside = int(np.argmin([models.map(i).distance(q) for i in range(len(models))]))
+            grad = models.map(inside).gradient(q)
+            unit = np.zeros(len(q))
+            unit[: len(grad)] = grad
+        norm = np.max(np.abs(unit))
+        return Command(step=np.zeros(len(q)) if norm == 0.0 else unit * (self.max_step / norm))
+
+
+class OmplPolicy:
+    """An OMPL preset under a replanning policy on the snapshot (its own checker, re-posed every call).
+
+    every-tick: plan from scratch from q with budget ``budget_s`` and follow the result. on-invalid: keep the current
+    path while its remainder from q passes the planner's own checks on the snapshot; replan (same budget) when it
+    fails or there is none. A plan that fails (no exact solution) commands a stop (a zero step).
+    """
+
+    def __init__(self, planner: Any, problem: Problem, query: Query, mode: str, seed: int,
+                 budget_s: float | None = None) -> None:
+        if mode not in OMPL_POLICIES:
+            raise ValueError(f"policy must be one of {', '.join(OMPL_POLICIES)}, not {mode!r}")
+        self.name = mode
+        self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
+        self.seed, self.calls = seed, 0
+        self.budget_s = problem.dynamics.period if budget_s is None else budget_s
+        self.path: np.ndarray | None = None
+
+    def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
+        self.planner.set_obstacles(snapshot.obstacles)
+        if self.name == "on-invalid" and self.path is not None:
+            self.path = np.vstack([q, remaining(self.path, q)])  # trimmed as the arm goes: progress is monotone
+            if self.planner.path_valid(self.path):
+                return Command(path=self.path)
+        from fluidbench.planning.contract import Status
+
+        result = self.planner.solve(Query("tick", q, self.goal), self.budget_s, self.seed + self.calls)
+        self.calls += 1
+        if result.status != Status.EXACT_SOLUTION or result.path is None:
+            self.path = None
+            return Command(step=np.zeros(len(q)), replanned=True)
+        self.path = np.asarray(result.path, dtype=float)
+        return Command(path=self.path, replanned=True)
+
+
+# ---------------------------------------------------------------------------------------------------- simulator
+@dataclass(frozen=True)
+class Episode:
+    """One episode's result: outcome, message, times (s), the trajectory (t: (k,), q: (k, dof), rad; every tick,
+    a collision's first colliding sample last) and the compute time of every policy call (s)."""
+
+    outcome: Outcome
+    message: str
+    sim_time_s: float
+    time_to_goal_s: float
+    collision_time_s: float
+    t: np.ndarray
+    q: np.ndarray
+    compute_s: tuple[float, ...]
+    replans: int
+    calls: tuple[tuple[int, int], ...] = field(default=())
+    """(tick called, tick its command took effect) per policy call."""
+
+
+class _Follower:
+    """The arm's execution of the active command (module doc): one tick's next state from q."""
+
+    def __init__(self, dof: int) -> None:
+        self.path: list[np.ndarray] = []
+        self.step = np.zeros(dof)
+
+    def take(self, command: Command, q: np.ndarray) -> None:
+        if command.path is not None:
+            self.path, self.step = list(remaining(command.path, q)), np.zeros(len(q))  # [] at its end: hold
+        else:
+            self.path, self.step = [], np.asarray(command.step, dtype=float)
+
+    def next(self, q: np.ndarray, max_step: float) -> np.ndarray:
+        if not self.path:
+            return q + np.clip(self.step, -max_step, max_step)  # clip each joint's step (docs/dynamic.md)
+        budget, x = max_step, q.copy()
+        while self.path and budget > 0.0:  # along the waypoints, max-norm distance budget
+            w = self.path[0]
+            d = float(np.max(np.abs(w - x)))
+            if d <= budget:
+                x, budget = w.copy(), budget - d
+                self.path.pop(0)
+            else:
+                x = x + (w - x) * (budget / d)
+                budget = 0.0
+        return x
+
+
+def _arm_sweep_m(problem: Problem, q0: np.ndarray, q1: np.ndarray) -> float:
+    """Bound on how far any arm point moves along the linear joint motion q0 -> q1, m (module doc)."""
+    arm = problem.arm
+    radii = np.hypot(np.asarray(arm.links), 0.5 * arm.width)
+    return float(np.sum(radii * np.abs(q1 - q0)))
+
+
+class Judge:
+    """The simulator's collision judge: its own FCL Scene, posed at any time of the episode."""
+
+    def __init__(self, problem: Problem, scale: float, sample_m: float = SAMPLE_M) -> None:
+        self.problem, self.scale, self.sample_m = problem, scale, sample_m
+        self.scene = Scene(problem.arm, problem.obstacles_at(0.0, scale), problem.resolution_rad)
+        self.reach = problem.arm.reach + problem.arm.width
+        self.moving = [m for m in problem.moving if m.motion is not None]
+
+    def pose(self, t: float) -> None:
+        """Put every obstacle at its pose at time t, s."""
+        if self.moving:
+            self.scene.set_obstacles(self.problem.obstacles_at(t, self.scale))
+
+    def valid_at(self, t: float, q: np.ndarray) -> bool:
+        """Whether q is collision-free with the obstacles at time t."""
+        self.pose(t)
+        return self.scene.is_valid(q)
+
+    def _obstacle_sweep_m(self, t0: float, dt: float) -> float:
+        """Bound on how far any obstacle point the arm can touch moves during [t0, t0 + dt], m."""
+        return max((m.max_point_speed(t0, dt, self.reach, self.scale) * dt for m in self.moving), default=0.0)
+
+    def sweep(self, t0: float, dt: float, q0: np.ndarray, q1: np.ndarray) -> tuple[float, np.ndarray] | None:
+        """The first colliding sample (time, state) of the motion q0 -> q1 during [t0, t0 + dt], or None (q0 at t0
+        is assumed checked).
+
+        Screen: if the exact planar clearance c0 at (t0, q0) (:func:`fluidbench.world.geometry.clearance`, FCL's verdict
+        outside a 1e-6 m band) exceeds A + B + SCREEN_BAND_M, A and B the interval's largest arm and obstacle point
+        displacements, no contact can occur in the interval (a contact at t' pairs an arm point and an obstacle
+        point that were at most A + B apart at t0), and FCL is not called; otherwise FCL judges every sample.
+        """
+        arm_m = _arm_sweep_m(self.problem, q0, q1)
+        obstacle_m = self._obstacle_sweep_m(t0, dt)
+        obstacles = self.problem.obstacles_at(t0, self.scale)
+        if obstacles and float(clearance(self.problem.arm, obstacles, q0)) > arm_m + obstacle_m + SCREEN_BAND_M:
+            return None
+        n = max(1, math.ceil(max(arm_m, obstacle_m) / self.sample_m))
+        for j in range(1, n + 1):
+            f = j / n
+            q = q0 + f * (q1 - q0)
+            if not self.valid_at(t0 + f * dt, q):
+                return t0 + f * dt, q
+        return None
+
+
+def snapshot(problem: Problem, t: float, scale: float) -> Snapshot:
+    """The scene at time t (s) as a policy sees it."""
+    return Snapshot(t, problem.obstacles_at(t, scale), tuple(m.velocity(t, scale) for m in problem.moving))
+
+
+def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOptions = EpisodeOptions(),
+             dynamics: Dynamics | None = None) -> Episode:
+    """Run one episode of ``policy`` from query.start to query.goal (module doc); never raises for a policy error."""
+    dyn = dynamics or problem.dynamics
+    dt, max_step, scale = dyn.period, dyn.max_step, options.speed_scale
+    lower, upper = np.asarray(problem.bounds.lower), np.asarray(problem.bounds.upper)
+    goal = np.asarray(query.goal, dtype=float)
+    judge = Judge(problem, scale, options.sample_m)
+    q = np.asarray(query.start, dtype=float).copy()
+    ts, qs = [0.0], [q.copy()]
+    follower = _Follower(len(q))
+    pending: tuple[int, Command] | None = None
+    compute: list[float] = []
+    calls: list[tuple[int, int]] = []
+    replans = 0
+    k = 0
+
+    def done(outcome: Outcome, message: str = "", t_goal: float = math.nan, t_hit: float = math.nan) -> Episode:
+        return Episode(outcome, message, ts[-1], t_goal, t_hit, np.asarray(ts), np.asarray(qs), tuple(compute),
+                       replans, tuple(calls))
+
+    if not judge.valid_at(0.0, q):
+        return done(Outcome.COLLISION, "the start is in collision at t = 0", t_hit=0.0)
+    while True:
+        t = k * dt
+        if np.max(np.abs(q - goal)) <= dyn.goal_tolerance:
+            return done(Outcome.REACHED, t_goal=t)
+        if t > dyn.horizon + 1e-9 * dt:
+            return done(Outcome.TIMEOUT, f"not at the goal after the horizon of {dyn.horizon:g} s")
+        if pending is not None and pending[0] == k:
+            follower.take(pending[1], q)
+            pending = None
+        if pending is None:
+            view = snapshot(problem, t, scale)
+            began = time.perf_counter()
+            try:
+                command = policy.act(t, q.copy(), view)
+            except Exception as error:  # noqa: BLE001 - a failing policy ends its episode, not the suite
+                compute.append(time.perf_counter() - began)
+                text = str(error) if isinstance(error, PolicyError) else f"{type(error).__name__}: {error}"
+                return done(Outcome.ERROR, text)
+            c = time.perf_counter() - began
+            compute.append(c)
+            replans += int(command.replanned)
+            if options.latency == Latency.NONE:
+                follower.take(command, q)
+                calls.append((k, k))
+            else:
+                delay = max(1, math.ceil(c / dt))  # docs/dynamic.md: ceil(c / dt) ticks late, at least 1
+                pending = (k + delay, command)
+                calls.append((k, k + delay))
+        q_next = np.clip(follower.next(q, max_step), lower, upper)
+        q_next = q + np.clip(q_next - q, -max_step, max_step)  # the speed limit, whatever the command
+        hit = judge.sweep(t, dt, q, q_next)
+        if hit is not None:
+            ts.append(hit[0])
+            qs.append(hit[1])
+            return done(Outcome.COLLISION, f"collision at t = {hit[0]:.4f} s", t_hit=hit[0])
+        q = q_next
+        k += 1
+        ts.append(k * dt)
+        qs.append(q.copy())
+
+
+def recheck_trajectory(problem: Problem, t: np.ndarray, q: np.ndarray, speed_scale: float = 1.0,
+                       sample_m: float = SAMPLE_M) -> float | None:
+    """Re-judge a recorded trajectory (times s, states rad) with a fresh FCL Scene: the first colliding sample's
+    time (s) by the simulator's rule (linear in joint space between entries, 1 mm sampling), or None."""
+    judge = Judge(problem, speed_scale, sample_m)
+    t, q = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
+    if not judge.valid_at(float(t[0]), q[0]):
+        return float(t[0])
+    for i in range(len(t) - 1):
+        hit = judge.sweep(float(t[i]), float(t[i + 1] - t[i]), q[i], q[i + 1])
+        if hit is not None:
+            return hit[0]
+    return None
+
+
+def private_problem(problem: Problem) -> Problem:
+    """A copy of the problem with a Scene of its own (a policy re-poses its scene; the caller's stays as loaded)."""
+    return dataclasses.replace(problem, scene=Scene(problem.arm, problem.obstacles, problem.resolution_rad))
+
+
+def percentile(values: Sequence[float], q: float) -> float:
+    """The q-th percentile (numpy's linear rule) of values, NaN if empty."""
+    return float(np.percentile(values, q)) if len(values) else math.nan

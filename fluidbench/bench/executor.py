@@ -1,0 +1,748 @@
+"""Where runs execute: each run in a fresh forked worker process, sequentially, on ``--jobs N`` or on a Dask cluster.
+
+Isolation (docs/design.md). A *worker server* is a Python process started with ``subprocess.Popen`` (so it can be started
+from anywhere, including a daemonic Dask worker, where multiprocessing may not have children) with BLAS, OpenMP and
+numba pinned to one thread and PYTHONHASHSEED fixed, set in its environment before anything is imported. It imports
+the heavy modules once (numpy, FCL, OMPL, every fluidbench module) and loads the fluid planner's compiled numba kernels,
+without ever touching OMPL's random number generator, then freezes its heap (``gc.freeze``) and waits for requests.
+Each run is an ``os.fork()`` of that server: the run's process seeds OMPL (``RNG.setSeed(seed)``; OMPL can be seeded
+reproducibly only before its first use in a process), builds the preset's planner, sets it up (setup_s, timed in
+the run's process), solves (time_s) and grades the path (recheck_s, metrics, simplify_s), sends its row back through
+a pipe and exits. The server watches it:
+
+- an exception in setup or solve becomes an ABORT row with its text (caught inside the run, by the harness);
+- a process that dies (segfault, abort, ``os._exit``) becomes a CRASH row naming the signal or exit status and,
+  from ``faulthandler``'s report on the run's stderr, the Python line it died on;
+- a solve still running at budget_s + grace (SuiteConfig.grace_s, default max(2 s, budget)) is killed (SIGKILL) and
+  becomes a TIMEOUT row; so are a setup and a grading stage that exceed setup_timeout_s / evaluate_timeout_s.
+
+``process_s`` = the run's process cost, kept out of every other column: from ``fork()`` to the run's first
+statement plus from its last statement (row sent) to ``waitpid`` returning. The server's start (imports, kernel
+load: ~1 s) is paid once per worker, not per run.
+
+The run's stdout and stderr go through the server to the caller's stderr. A server that dies itself (or stops
+answering) yields a CRASH row for the run it was serving and is restarted for the next. A server exits when its
+caller goes away (EOF on its request pipe: it kills a run in progress first); a run's process dies with its
+server (PR_SET_PDEATHSIG on Linux).
+
+Executors (all yield finished rows as they complete; order is the job order only for one local worker):
+:class:`ProcessExecutor` (default: one worker = sequential, honest timings; ``workers=N`` for ``--jobs N``),
+:class:`DaskExecutor` (an existing ``dask.distributed`` scheduler, or a LocalCluster; every Dask task runs its run
+through a worker server inside the Dask worker, so isolation and seeding are the same) and :class:`InlineExecutor`
+(in this process, no isolation: for debugging and for measuring the harness's own overhead).
+"""
+
+from __future__ import annotations
+
+import gc
+import hashlib
+import json
+import os
+import pickle
+import queue
+import select
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, replace
+from typing import Any, Protocol
+
+from fluidbench.bench.harness import execute, failed_row, set_up
+from fluidbench.bench.jobs import Job, Row, SuiteConfig
+from fluidbench.planning.contract import Status
+from fluidbench.planning.registry import Preset
+
+PIN_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+    "VECLIB_MAXIMUM_THREADS": "1",
+    "NUMEXPR_NUM_THREADS": "1",
+    "PYTHONHASHSEED": "0",
+}
+"""Set in every worker server's environment before its first import (threads pinned: --jobs timings stay honest)."""
+
+PRELOAD = (
+    "numpy", "fcl", "ompl.base", "ompl.geometric", "ompl.util", "fluidbench.world.arm", "fluidbench.world.scene",
+    "fluidbench.world.geometry", "fluidbench.world.problem", "fluidbench.world.exact_checker",
+    "fluidbench.planning.contract", "fluidbench.planning.registry", "fluidbench.planning.ompl.space",
+    "fluidbench.planning.ompl.planners", "fluidbench.planning.fluid", "fluidbench.bench.metrics",
+    "fluidbench.bench.grading", "fluidbench.bench.harness",
+)
+"""Modules every worker server imports before it forks its first run."""
+
+SERVER_START_TIMEOUT_S = 300.0
+_HEADER = struct.Struct("<Q")
+_BOOT = ("import json, os, sys; sys.path[:] = json.loads(os.environ['FLUIDBENCH_SYS_PATH']); "
+         "from fluidbench.bench.executor import server_main; server_main()")
+_TAIL_BYTES = 8192
+
+
+# ----------------------------------------------------------------------------------------------- framing
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _send(fd: int, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    _write_all(fd, _HEADER.pack(len(data)) + data)
+
+
+def _read_exact(fd: int, n: int) -> bytes | None:
+    chunks, got = [], 0
+    while got < n:
+        chunk = os.read(fd, n - got)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        got += len(chunk)
+    return b"".join(chunks)
+
+
+def _recv(fd: int) -> Any:
+    """One framed message from fd (blocking); None at EOF."""
+    header = _read_exact(fd, _HEADER.size)
+    if header is None:
+        return None
+    data = _read_exact(fd, _HEADER.unpack(header)[0])
+    return None if data is None else pickle.loads(data)
+
+
+def _frames(buffer: bytearray) -> Iterator[Any]:
+    """Complete framed messages at the front of buffer (consumed)."""
+    while len(buffer) >= _HEADER.size:
+        n = _HEADER.unpack_from(buffer)[0]
+        if len(buffer) < _HEADER.size + n:
+            return
+        data = bytes(buffer[_HEADER.size: _HEADER.size + n])
+        del buffer[: _HEADER.size + n]
+        yield pickle.loads(data)
+
+
+# ----------------------------------------------------------------------------------------------- run specs
+@dataclass(frozen=True)
+class RunSpec:
+    """What a worker needs for one run: the problem (pickled, sent once per server), preset, query, run, seed."""
+
+    token: str
+    problem: bytes | None
+    preset: Preset
+    query: int
+    run: int
+    seed: int
+    config: SuiteConfig
+    sys_path: tuple[str, ...]
+
+
+def _sys_path() -> tuple[str, ...]:
+    return tuple(os.path.abspath(p) if p else os.getcwd() for p in sys.path)
+
+
+def make_specs(jobs: Sequence[Job], config: SuiteConfig) -> list[RunSpec]:
+    """One RunSpec per job; each distinct problem is pickled once (its token = name + content hash)."""
+    packed: dict[int, tuple[str, bytes]] = {}
+    path = _sys_path()
+    specs = []
+    for job in jobs:
+        if id(job.problem) not in packed:
+            data = pickle.dumps(job.problem, protocol=pickle.HIGHEST_PROTOCOL)
+            packed[id(job.problem)] = (f"{job.problem.name}:{hashlib.sha256(data).hexdigest()[:16]}", data)
+        token, data = packed[id(job.problem)]
+        specs.append(RunSpec(token, data, job.preset, job.problem.queries.index(job.query), job.run, job.seed,
+                             config, path))
+    return specs
+
+
+def _job(spec: RunSpec, problem: Any) -> Job:
+    return Job(problem, problem.queries[spec.query], spec.preset, spec.run, spec.seed)
+
+
+# ----------------------------------------------------------------------------------------------- the server
+def _warm_kernels() -> None:
+    """Load the compiled numba kernels (fluid planner, exact checker for 3-link arms, re-check screen) into this
+    process, so that no run pays a one-time kernel load in its setup_s; never uses OMPL's RNG."""
+    import numpy as np
+
+    from fluidbench.planning.fluid import FluidPlanner
+    from fluidbench.world.problem import parse_problem
+
+    half_pi = 1.5707963267948966
+    problem = parse_problem({
+        "name": "warm_up", "arm": {"links": [1.0, 1.0, 1.0]},
+        "obstacles": [{"type": "wall", "point": [1.25, 0.0], "normal": [-1.0, 0.0]},
+                      {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}],
+        "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}],
+    }, source="<warm-up>", family="warm-up")
+    for model in ("paper", "exact"):  # both presets' kernels (the exact radial maps, joint-limit planes, guard)
+        planner = FluidPlanner.from_params("warm-up", {"model": model})
+        planner.setup(problem)
+        planner.solve(problem.queries[0], 1.0, 1)
+    from fluidbench.bench.grading import screen_clearance
+    from fluidbench.world.exact_checker import ExactChecker
+
+    exact = ExactChecker(problem)
+    exact.motion_valid([-half_pi] * 3, [half_pi] * 3, 0.01)
+
+    screen_clearance(problem, np.zeros((2, 3)))
+
+
+def _set_pdeathsig() -> None:
+    """Linux: this process gets SIGKILL when its parent dies."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+
+def server_main() -> None:
+    """The worker server's main loop (started by :class:`WorkerServer`; not for direct use)."""
+    began = time.perf_counter()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the caller's to handle: it closes us
+    proto_in, proto_out = os.dup(0), os.dup(1)
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
+    os.close(devnull)
+    os.dup2(2, 1)  # anything printed goes to stderr, never into the protocol
+    warm_error = ""
+    for name in PRELOAD:
+        __import__(name)
+    try:
+        _warm_kernels()
+    except Exception as error:  # noqa: BLE001 - a run then pays the kernel load itself, in its setup_s
+        warm_error = f"{type(error).__name__}: {error}"
+    from fluidbench.planning.ompl.space import set_ompl_log_level
+
+    set_ompl_log_level()
+    gc.collect()
+    gc.freeze()  # forked runs then touch (copy) fewer pages
+    _send(proto_out, ("ready", {"pid": os.getpid(), "start_s": time.perf_counter() - began,
+                                "warm_error": warm_error}))
+    problems: dict[str, Any] = {}
+    while True:
+        message = _recv(proto_in)
+        if message is None or message[0] == "close":
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)  # no interpreter teardown: nothing to clean up, and it is quiet and fast
+        spec: RunSpec = message[1]
+        try:
+            if spec.problem is not None and spec.token not in problems:
+                problems[spec.token] = pickle.loads(spec.problem)
+            job = _job(spec, problems[spec.token])
+        except Exception as error:  # noqa: BLE001
+            _send(proto_out, ("error", f"worker server cannot read the run: {type(error).__name__}: {error}"))
+            continue
+        _send(proto_out, ("row", _fork_run(job, spec, proto_in, proto_out)))
+
+
+def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int) -> Row:
+    """Fork one run, watch it (limits, crash), return its row with process_s."""
+    config = spec.config
+    msg_r, msg_w = os.pipe()
+    err_r, err_w = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    server = os.getpid()
+    t_fork = time.perf_counter()
+    pid = os.fork()
+    if pid == 0:  # ------------------------------------------------------------- the run's own process
+        code = 0
+        try:
+            started = time.perf_counter()
+            for fd in (proto_in, proto_out, msg_r, err_r):
+                os.close(fd)
+            os.dup2(err_w, 1)
+            os.dup2(err_w, 2)
+            os.close(err_w)
+            _set_pdeathsig()
+            if os.getppid() != server:  # the server died before PR_SET_PDEATHSIG took effect
+                os._exit(1)
+            _send(msg_w, ("started", started))
+            import faulthandler
+
+            faulthandler.enable(all_threads=False)
+            sys.path.extend(p for p in spec.sys_path if p not in sys.path)
+            row = execute(job, config, phase=lambda name, data: _send(msg_w, ("phase", name, data)))
+            sys.stdout.flush()
+            sys.stderr.flush()
+            _send(msg_w, ("row", row, time.perf_counter()))
+        except BaseException as error:  # noqa: BLE001 - reported as an ABORT row
+            try:
+                text = "".join(traceback.format_exception_only(type(error), error)).strip()
+                _send(msg_w, ("error", f"harness error in the run's process: {text}"))
+            except BaseException:  # noqa: BLE001
+                pass
+            code = 70
+        finally:
+            os._exit(code)
+    # ------------------------------------------------------------------------------ the server watches it
+    os.close(msg_w)
+    os.close(err_w)
+    watch = _Watch(job, config, pid, t_fork)
+    buffer = bytearray()
+    open_fds = [msg_r, err_r, proto_in]
+    try:
+        while msg_r in open_fds:
+            timeout = watch.deadline - time.perf_counter()
+            if timeout <= 0:
+                watch.kill()
+                break
+            ready = select.select(open_fds, [], [], timeout)[0]
+            if proto_in in ready:  # the caller went away (EOF) or asks us to close: end the run and exit
+                watch.kill()
+                os._exit(0)
+            if err_r in ready:
+                data = os.read(err_r, 65536)
+                if data:
+                    watch.output(data)
+                else:
+                    open_fds.remove(err_r)
+            if msg_r in ready:
+                data = os.read(msg_r, 1 << 20)
+                if not data:
+                    open_fds.remove(msg_r)
+                buffer += data
+                for message in _frames(buffer):
+                    watch.message(message)
+        watch.reap()
+        while err_r in open_fds and select.select([err_r], [], [], 0.05)[0]:
+            data = os.read(err_r, 65536)
+            if not data:
+                break
+            watch.output(data)
+    finally:
+        os.close(msg_r)
+        os.close(err_r)
+    return watch.row()
+
+
+class _Watch:
+    """The server's record of one run's process: phase, deadline, messages, exit status -> the row."""
+
+    def __init__(self, job: Job, config: SuiteConfig, pid: int, t_fork: float) -> None:
+        self.job, self.config, self.pid, self.t_fork = job, config, pid, t_fork
+        self.phase = "setup"
+        self.deadline = t_fork + config.setup_timeout_s
+        self.phase_began = t_fork
+        self.t_started: float | None = None
+        self.t_end: float | None = None
+        self.t_gone: float | None = None
+        self.t_reaped: float | None = None
+        self.timing: dict[str, Any] = {}
+        self.result: Row | None = None
+        self.error = ""
+        self.killed = False
+        self.status: int | None = None
+        self.tail = bytearray()
+
+    def output(self, data: bytes) -> None:
+        _write_all(2, data)
+        self.tail += data
+        del self.tail[:-_TAIL_BYTES]
+
+    def message(self, message: tuple) -> None:
+        now = time.perf_counter()
+        kind = message[0]
+        if kind == "started":
+            self.t_started = message[1]
+        elif kind == "phase":
+            self.phase, self.phase_began = message[1], now
+            self.timing.update(message[2])
+            limit = self.config.solve_limit_s if self.phase == "solve" else self.config.evaluate_timeout_s
+            self.deadline = now + limit
+        elif kind == "row":
+            self.result, self.t_end = message[1], message[2]
+            self.deadline = now + 30.0  # it only has to exit now
+        elif kind == "error":
+            self.error = message[1]
+
+    def kill(self) -> None:
+        self.t_gone = time.perf_counter()
+        self.killed = True
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.reap()
+
+    def reap(self) -> None:
+        if self.status is None:
+            if self.t_gone is None:
+                self.t_gone = time.perf_counter()
+            self.status = os.waitpid(self.pid, 0)[1]
+            self.t_reaped = time.perf_counter()
+
+    def process_parts(self) -> tuple[float, float]:
+        """(fork -> the run's first statement, its last statement -> reaped), s."""
+        spawn = (self.t_started - self.t_fork) if self.t_started is not None else float("nan")
+        end = self.t_end if self.t_end is not None else self.t_gone
+        return spawn, self.t_reaped - end
+
+    def row(self) -> Row:
+        if self.result is not None:  # (if it then had to be killed on its way out, the result still stands)
+            row = self.result
+        else:
+            timing = {k: v for k, v in self.timing.items() if k in ("setup_s", "time_s", "cpu_s", "checks")}
+            if self.phase == "solve":
+                timing["time_s"] = self.t_gone - self.phase_began  # solve ran this long before it was ended
+            if self.killed:
+                status, message = Status.TIMEOUT, self._timeout_message()
+            elif self.error:
+                status, message = Status.ABORT, self.error
+            else:
+                status, message = Status.CRASH, self._crash_message()
+            row = failed_row(self.job, self.config, status, message, timing)
+        spawn, exit_ = self.process_parts()
+        row["process_s"] = spawn + exit_
+        row["process_spawn_s"], row["process_exit_s"] = spawn, exit_  # kept in runs.jsonl only
+        return row
+
+    def _timeout_message(self) -> str:
+        c = self.config
+        if self.phase == "solve":
+            return (f"killed after {self.t_gone - self.phase_began:.3g} s: solve exceeded budget {c.budget_s:g} s "
+                    f"+ grace {c.grace:g} s")
+        if self.phase == "setup":
+            return f"killed: setup exceeded setup_timeout_s = {c.setup_timeout_s:g} s"
+        return f"killed: harness evaluation (re-check, metrics, simplification) exceeded {c.evaluate_timeout_s:g} s"
+
+    def _crash_message(self) -> str:
+        status = self.status or 0
+        if os.WIFSIGNALED(status):
+            number = os.WTERMSIG(status)
+            try:
+                name = signal.Signals(number).name
+            except ValueError:
+                name = f"signal {number}"
+            how = f"killed by {name} ({signal.strsignal(number) or number})"
+        else:
+            how = f"exited with status {os.WEXITSTATUS(status)} without a result"
+        where = _fault_location(self.tail.decode("utf-8", "replace"))
+        return f"worker process crashed in {self.phase}: {how}" + (f" at {where}" if where else "")
+
+
+def _fault_location(text: str) -> str:
+    """Where a faulthandler report says the process died: the innermost frame outside Python's standard library
+    ('file:line in function'), with the innermost frame's function if that one is in the standard library; or ''."""
+    import sysconfig
+
+    stdlib = os.path.realpath(sysconfig.get_paths()["stdlib"]) + os.sep
+    lines = text.splitlines()
+    frames = []
+    for i, line in enumerate(lines):
+        if line.startswith("Fatal Python error"):
+            for frame in lines[i + 1:]:
+                frame = frame.strip()
+                if frame.startswith("File "):
+                    path, _, rest = frame[len("File "):].partition(", line ")
+                    number, _, func = rest.partition(" in ")
+                    frames.append((path.strip('"'), number, func))
+                elif frames and not frame:
+                    break
+            break
+    if not frames:
+        return ""
+    inner = frames[0]
+    own = next((f for f in frames if not os.path.realpath(f[0]).startswith(stdlib)), inner)
+    where = f"{own[0]}:{own[1]} in {own[2]}"
+    return where if own is inner else f"{where} (inside {inner[2]} at {os.path.basename(inner[0])}:{inner[1]})"
+
+
+# ----------------------------------------------------------------------------------------------- the caller's side
+class WorkerServer:
+    """The caller's handle on one worker server (started on first use, restarted after it dies)."""
+
+    def __init__(self) -> None:
+        self._proc: subprocess.Popen | None = None
+        self._sent: set[str] = set()
+        self._problems: dict[str, Any] = {}
+        self.start_s = float("nan")
+
+    def start(self) -> None:
+        """Start the server and wait until it has preloaded everything."""
+        env = {**os.environ, **PIN_ENV, "FLUIDBENCH_SYS_PATH": json.dumps(list(_sys_path()))}
+        began = time.perf_counter()
+        self._proc = subprocess.Popen([sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      env=env, close_fds=True, bufsize=0)
+        self._sent = set()
+        ready = self._receive(SERVER_START_TIMEOUT_S)
+        if not (isinstance(ready, tuple) and ready[0] == "ready"):
+            code = self._stop()
+            raise RuntimeError(f"the worker server did not start (exit status {code})")
+        self.start_s = time.perf_counter() - began
+
+    @property
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def run(self, spec: RunSpec) -> Row:
+        """One run through the server: its row (a CRASH row if the server itself dies)."""
+        if not self.alive:
+            self.start()
+        assert self._proc is not None
+        send = spec if spec.token not in self._sent else replace(spec, problem=None)
+        limit = spec.config.setup_timeout_s + spec.config.solve_limit_s + spec.config.evaluate_timeout_s + 60.0
+        try:
+            _send(self._proc.stdin.fileno(), ("run", send))
+            self._sent.add(spec.token)
+            reply = self._receive(limit)
+        except (BrokenPipeError, OSError):
+            reply = None
+        if isinstance(reply, tuple) and reply[0] == "row":
+            return reply[1]
+        if isinstance(reply, tuple) and reply[0] == "error":
+            return failed_row(self._spec_job(spec), spec.config, Status.ABORT, reply[1])
+        code = self._stop()
+        return failed_row(self._spec_job(spec), spec.config, Status.CRASH,
+                          f"worker server died or stopped answering (exit status {code}); restarted for the next run")
+
+    def _spec_job(self, spec: RunSpec) -> Job:
+        if spec.token not in self._problems:
+            self._problems[spec.token] = pickle.loads(spec.problem)
+        return _job(spec, self._problems[spec.token])
+
+    def _receive(self, timeout: float) -> Any:
+        assert self._proc is not None
+        fd = self._proc.stdout.fileno()
+        if not select.select([fd], [], [], timeout)[0]:
+            return None
+        return _recv(fd)
+
+    def _stop(self) -> int | None:
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.kill()
+        code = proc.wait()
+        for stream in (proc.stdin, proc.stdout):
+            try:
+                stream.close()
+            except OSError:
+                pass
+        return code
+
+    def close(self) -> None:
+        """Ask the server to exit (it ends a run in progress), then make sure it has."""
+        proc = self._proc
+        if proc is None:
+            return
+        try:
+            if proc.poll() is None:
+                _send(proc.stdin.fileno(), ("close",))
+                proc.wait(timeout=5)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+        self._stop()
+
+
+# ----------------------------------------------------------------------------------------------- executors
+class Executor(Protocol):
+    """Runs jobs, yielding each finished row as it completes."""
+
+    def run(self, jobs: Sequence[Job], config: SuiteConfig,
+            on_start: Callable[[Job], None] | None = None) -> Iterator[Row]: ...
+
+    def close(self) -> None: ...
+
+    def describe(self) -> dict[str, Any]: ...
+
+
+class ProcessExecutor:
+    """Local worker servers: ``workers=1`` (default) runs sequentially, ``workers=N`` runs N runs at a time.
+
+    Servers are kept between calls to run() until close(); usable as a context manager.
+    """
+
+    def __init__(self, workers: int = 1) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError("workers must be an integer >= 1")
+        self.workers = workers
+        self._servers: list[WorkerServer] = []
+        self._idle: queue.SimpleQueue[WorkerServer] = queue.SimpleQueue()
+
+    def __enter__(self) -> ProcessExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _take(self) -> WorkerServer:
+        try:
+            return self._idle.get_nowait()
+        except queue.Empty:
+            server = WorkerServer()
+            self._servers.append(server)
+            return server
+
+    def _one(self, job: Job, spec: RunSpec, on_start: Callable[[Job], None] | None) -> Row:
+        server = self._take()
+        try:
+            if on_start is not None:
+                on_start(job)
+            return server.run(spec)
+        finally:
+            self._idle.put(server)
+
+    def run(self, jobs: Sequence[Job], config: SuiteConfig,
+            on_start: Callable[[Job], None] | None = None) -> Iterator[Row]:
+        jobs = list(jobs)
+        specs = make_specs(jobs, config)
+        if self.workers == 1 or len(jobs) <= 1:
+            for job, spec in zip(jobs, specs):
+                yield self._one(job, spec, on_start)
+            return
+        pool = ThreadPoolExecutor(max_workers=self.workers, thread_name_prefix="fluidbench-worker")
+        try:
+            futures = [pool.submit(self._one, job, spec, on_start) for job, spec in zip(jobs, specs)]
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self) -> None:
+        for server in self._servers:
+            server.close()
+        self._servers.clear()
+        self._idle = queue.SimpleQueue()
+
+    def describe(self) -> dict[str, Any]:
+        return {"executor": "process", "workers": self.workers, "isolation": "one forked process per run",
+                "worker_env": dict(PIN_ENV)}
+
+
+class InlineExecutor:
+    """Every run in this process, sequentially: no isolation, no time limit, OMPL seeds reproducible only per fresh
+    process. Planners are set up once per (problem, preset). For debugging and for measuring the harness itself."""
+
+    def __init__(self) -> None:
+        self._planners: dict[tuple[int, str], tuple] = {}
+
+    def run(self, jobs: Sequence[Job], config: SuiteConfig,
+            on_start: Callable[[Job], None] | None = None) -> Iterator[Row]:
+        for job in jobs:
+            if on_start is not None:
+                on_start(job)
+            key = (id(job.problem), job.preset.name)
+            if key not in self._planners:
+                self._planners[key] = set_up(job.preset, job.problem)
+            row = execute(job, config, planner=self._planners[key])
+            row["process_s"] = 0.0
+            yield row
+
+    def close(self) -> None:
+        self._planners.clear()
+
+    def describe(self) -> dict[str, Any]:
+        return {"executor": "inline", "workers": 1, "isolation": "none (in the calling process)"}
+
+
+# Dask: every task runs through a worker server owned by the Dask worker's thread (started on its first task).
+_local = threading.local()
+
+
+def _dask_run(spec: RunSpec, problem: bytes) -> Row:
+    """The Dask task: one run through this worker thread's server."""
+    server = getattr(_local, "server", None)
+    if server is None:
+        server = _local.server = WorkerServer()
+    return server.run(replace(spec, problem=problem))
+
+
+class DaskExecutor:
+    """Runs on a dask.distributed cluster: ``scheduler`` = an address (tcp://host:8786), or None for a LocalCluster of
+    ``workers`` processes (default: the CPU count), one thread each. Rows stream back as they complete."""
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None, *, timeout_s: float = 10.0) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ImportError("the dask executor needs dask.distributed: pip install 'fluidbench[dask]'") from None
+        self.scheduler = scheduler
+        self._cluster = None
+        if scheduler:
+            self.client = Client(scheduler, timeout=timeout_s)
+        else:
+            self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                         processes=True, dashboard_address=None)
+            self.client = Client(self._cluster, timeout=timeout_s)
+
+    def __enter__(self) -> DaskExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def run(self, jobs: Sequence[Job], config: SuiteConfig,
+            on_start: Callable[[Job], None] | None = None) -> Iterator[Row]:
+        from distributed import as_completed as dask_completed
+
+        jobs = list(jobs)
+        if not jobs:
+            return
+        specs = make_specs(jobs, config)
+        scattered: dict[str, Any] = {}
+        futures = {}
+        batch = uuid.uuid4().hex[:8]
+        for i, (job, spec) in enumerate(zip(jobs, specs)):
+            if spec.token not in scattered:
+                scattered[spec.token] = self.client.scatter(spec.problem, hash=False)
+            future = self.client.submit(_dask_run, replace(spec, problem=None), scattered[spec.token], pure=False,
+                                        key=f"fluidbench-{batch}-{i}")
+            futures[future] = job
+        try:
+            for future in dask_completed(list(futures)):
+                job = futures[future]
+                try:
+                    row = future.result()
+                except Exception as error:  # noqa: BLE001 - a lost task is a CRASH row, not the end of the suite
+                    row = failed_row(job, config, Status.CRASH, f"dask task failed: {type(error).__name__}: {error}")
+                yield row
+        finally:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def describe(self) -> dict[str, Any]:
+        info = self.client.scheduler_info()
+        workers = {addr: {"host": w.get("host"), "nthreads": w.get("nthreads")}
+                   for addr, w in info.get("workers", {}).items()}
+        return {"executor": "dask", "scheduler": self.scheduler or "LocalCluster",
+                "scheduler_address": info.get("address"), "workers": workers,
+                "isolation": "one forked process per run (a worker server per Dask worker thread)",
+                "worker_env": dict(PIN_ENV)}
+
+
+EXECUTORS = ("process", "dask", "inline")
+
+
+def make_executor(kind: str = "process", jobs: int = 1, scheduler: str | None = None) -> Executor:
+    """An executor by name: "process" (``jobs`` local workers), "dask" (``scheduler`` address, or a LocalCluster of
+    ``jobs`` workers, default one per CPU) or "inline". A scheduler address implies "dask"."""
+    if scheduler and kind == "process":
+        kind = "dask"
+    if kind == "process":
+        return ProcessExecutor(jobs)
+    if kind == "inline":
+        if jobs != 1:
+            raise ValueError("the inline executor runs one run at a time (no --jobs)")
+        return InlineExecutor()
+    if kind == "dask":
+        return DaskExecutor(scheduler, workers=jobs if jobs > 1 else None)
+    raise ValueError(f"unknown executor {kind!r} (known: {', '.join(EXECUTORS)})")

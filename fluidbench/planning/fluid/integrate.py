@@ -1,0 +1,361 @@
+"""Unit-speed integration of the fluid field with an honest termination code (numba kernel, no FCL inside).
+
+Only the direction of q_dot is used (docs/design.md, "The fluid planner"): midpoint (RK2) steps along q_dot / |q_dot|
+of adaptive length h = clamp(gain * d_min, step, max_step) rad, d_min the C-space distance to the nearest model
+surface or to the start (long steps far from every obstacle, `step` near one and near the source), the last step
+shortened so it does not overshoot the goal. The loop stops when the goal is within `tol`, and reports a
+stall (the last `window` steps stayed within a ball of 0.1 * window * h: oscillation at a stagnation point), a
+vanishing speed, leaving the joint bounds, entering a model (d_i < 0, after projection failed) or running out of
+steps.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numba as nb
+import numpy as np
+
+from fluidbench.planning.fluid.maps import AUX
+from fluidbench.planning.fluid.superposition import field
+
+REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS, NUMERICAL = range(7)  # kernel codes
+
+
+class Termination(enum.IntEnum):
+    """Why the integration loop stopped (the kernel returns these codes as plain ints)."""
+
+    REACHED = REACHED
+    STALLED = STALLED
+    STAGNATION = STAGNATION
+    LEFT_BOUNDS = LEFT_BOUNDS
+    ENTERED_MODEL = ENTERED_MODEL
+    MAX_STEPS = MAX_STEPS
+    NUMERICAL = NUMERICAL
+
+
+MESSAGES = {
+    Termination.REACHED: "reached the goal tolerance",
+    Termination.STALLED: "stalled at a stagnation point (no progress over the stall window)",
+    Termination.STAGNATION: "stalled at a stagnation point (flow speed vanished)",
+    Termination.LEFT_BOUNDS: "left the joint bounds",
+    Termination.ENTERED_MODEL: "entered an obstacle model",
+    Termination.MAX_STEPS: "path-length limit reached without reaching the goal",
+    Termination.NUMERICAL: "non-finite flow velocity",
+}
+
+SPEED_FLOOR = 1e-14
+PROJECT_RAD = 1e-3  # rad outside the surface a projected step lands
+
+
+@nb.njit(cache=True)
+def _speed(f: np.ndarray, n: int) -> tuple[float, int]:
+    """|f| and -1, or the termination code when the speed is not finite or vanishes."""
+    speed = 0.0
+    for k in range(n):
+        speed += f[k] ** 2
+    speed = np.sqrt(speed)
+    if not np.isfinite(speed):
+        return speed, NUMERICAL
+    if speed < SPEED_FLOOR:
+        return speed, STAGNATION
+    return speed, -1
+
+
+@nb.njit(cache=True)
+def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarray, move: bool) -> bool:
+    """Whether q is inside a model (some d_i < 0); with move, q is pushed along grad d_i of each such model to
+    PROJECT_RAD outside its surface (first order: d + (PROJECT_RAD - d) = PROJECT_RAD)."""
+    inside = False
+    for i in range(dists.shape[0]):
+        if dists[i] < 0.0:
+            inside = True
+            if move:
+                nn = 0.0
+                for k in range(dims[i]):
+                    nn += auxs[i, 9 + k] ** 2
+                for k in range(dims[i]):
+                    q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
+    return inside
+
+
+@nb.njit(cache=True)
+def integrate(
+    start: np.ndarray,
+    goal: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    kinds: np.ndarray,
+    rows: np.ndarray,
+    dims: np.ndarray,
+    table: np.ndarray,
+    sources: np.ndarray,
+    source_images: np.ndarray,
+    sinks: np.ndarray,
+    sink_images: np.ndarray,
+    q_source: float,
+    q_sink: float,
+    moving_offset: float,
+    band: float,
+    step: float,
+    max_step: float,
+    gain: float,
+    tol: float,
+    max_steps: int,
+    window: int,
+    max_projections: int,
+    path: np.ndarray,
+) -> tuple[int, int, int, int, int]:
+    """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations,
+    model inversions, model flow terms): the last two summed over the field evaluations (superposition.field).
+
+    A step that ends inside a model (d_i < 0: the blend of several models is not tangent to their union) is
+    projected back along grad d_i to PROJECT_RAD outside, at most max_projections times per step; past that (or
+    with max_projections = 0) the run ends with ENTERED_MODEL and the inside point is dropped.
+    """
+    n = start.shape[0]
+    m = kinds.shape[0]
+    dists = np.zeros(m)
+    alphas = np.zeros(m)
+    svals = np.zeros((m, 3))
+    auxs = np.zeros((m, AUX))
+    bounds = np.zeros(m)
+    skipped = np.zeros(m, dtype=np.bool_)
+    work = np.zeros((5, 3))
+    f = np.zeros(n)
+    mid = np.zeros(n)
+    q = start.copy()
+    for k in range(n):
+        path[0, k] = q[k]
+    count = 1
+    evals = 0
+    states = 0
+    flows = 0
+    projections = 0
+    for _ in range(max_steps):
+        used = field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped, work)
+        evals += 1
+        states += used[0]
+        flows += used[1]
+        inside = _project(q, dists, auxs, dims, projections < max_projections and count > 1)
+        if inside:
+            if projections >= max_projections or count == 1:
+                return count - 1 if count > 1 else count, ENTERED_MODEL, evals, states, flows
+            projections += 1
+            for k in range(n):
+                path[count - 1, k] = q[k]
+            continue
+        projections = 0
+        gap = 0.0
+        for k in range(n):
+            gap += (goal[k] - q[k]) ** 2
+        gap = np.sqrt(gap)
+        if gap <= tol:
+            return count, REACHED, evals, states, flows
+        speed, code = _speed(f, n)
+        if code >= 0:
+            return count, code, evals, states, flows
+        nearest = 0.0  # distance from the start, near which the source curves the streamlines
+        for k in range(n):
+            nearest += (q[k] - start[k]) ** 2
+        nearest = np.sqrt(nearest)
+        for i in range(m):
+            nearest = min(nearest, dists[i])
+        h = min(max(step, gain * nearest), max_step, gap)
+        for k in range(n):
+            mid[k] = q[k] + 0.5 * h * f[k] / speed
+        used = field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped, work)
+        evals += 1
+        states += used[0]
+        flows += used[1]
+        speed, code = _speed(f, n)
+        if code >= 0:
+            return count, code, evals, states, flows
+        for k in range(n):
+            q[k] += h * f[k] / speed
+            if q[k] < lower[k] or q[k] > upper[k]:
+                return count, LEFT_BOUNDS, evals, states, flows
+            path[count, k] = q[k]
+        count += 1
+        if count > window:
+            moved = 0.0
+            for k in range(n):
+                moved += (path[count - 1, k] - path[count - 1 - window, k]) ** 2
+            if np.sqrt(moved) < 0.1 * window * step:
+                return count, STALLED, evals, states, flows
+    return count, MAX_STEPS, evals, states, flows
+
+
+# Bogacki-Shampine 3(2) (Bogacki & Shampine 1989): stages at c = 0, 1/2, 3/4, 1; the third-order solution
+# q1 = q + h (2/9 k1 + 1/3 k2 + 4/9 k3); the fourth stage k4 = f(q1) is the next step's k1 (FSAL) and gives the
+# embedded second-order solution q + h (7/24 k1 + 1/4 k2 + 1/3 k3 + 1/8 k4), so the error estimate is
+# h |E . k|, E = b - b_hat = (-5/72, 1/12, 1/9, -1/8). Three field evaluations per accepted step.
+BS_E1, BS_E2, BS_E3, BS_E4 = -5.0 / 72.0, 1.0 / 12.0, 1.0 / 9.0, -1.0 / 8.0
+SAFETY = 0.9  # step-size controller: h_new = h * clamp(SAFETY (tol / err)^(1/3), SHRINK, GROW)
+SHRINK = 0.2
+GROW = 1.5
+
+
+@nb.njit(cache=True)
+def _unit_field(x: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray,
+                sources: np.ndarray, source_images: np.ndarray, sinks: np.ndarray, sink_images: np.ndarray,
+                q_source: float, q_sink: float, moving_offset: float, band: float, out: np.ndarray,
+                dists: np.ndarray, alphas: np.ndarray, svals: np.ndarray, auxs: np.ndarray, table: np.ndarray,
+                bounds: np.ndarray, skipped: np.ndarray, work: np.ndarray, counters: np.ndarray) -> int:
+    """out = q_dot / |q_dot| at x (superposition.field); counters += (evaluations, inversions, flow terms).
+    Returns -1, or the termination code of a non-finite or vanishing speed (out is then left unnormalised)."""
+    used = field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                 moving_offset, band, out, dists, alphas, svals, auxs, table, bounds, skipped, work)
+    counters[0] += 1
+    counters[1] += used[0]
+    counters[2] += used[1]
+    speed, code = _speed(out, x.shape[0])
+    if code < 0:
+        for k in range(x.shape[0]):
+            out[k] /= speed
+    return code
+
+
+@nb.njit(cache=True)
+def integrate_bs23(
+    start: np.ndarray,
+    goal: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    kinds: np.ndarray,
+    rows: np.ndarray,
+    dims: np.ndarray,
+    table: np.ndarray,
+    sources: np.ndarray,
+    source_images: np.ndarray,
+    sinks: np.ndarray,
+    sink_images: np.ndarray,
+    q_source: float,
+    q_sink: float,
+    moving_offset: float,
+    band: float,
+    step: float,
+    max_step: float,
+    error_tol: float,
+    tol: float,
+    max_steps: int,
+    max_length: float,
+    window: int,
+    max_projections: int,
+    path: np.ndarray,
+) -> tuple[int, int, int, int, int]:
+    """integrate() with adaptive Bogacki-Shampine 3(2) steps on the unit-speed field; same outputs and codes.
+
+    A step of length h from q is accepted when (a) its local error estimate is <= error_tol rad, (b) its end q1 is
+    outside every model and (c) the chord q -> q1 stays within the clearance: its sag from the arc,
+    ~ h |k4 - k1| / 8 (k1, k4 the unit tangents at its ends), is <= half the smaller model distance at its ends;
+    otherwise h shrinks and the step is retried. A step of h <= `step` (the floor) is always accepted, and one that
+    ends inside a model is then projected back out as in integrate() (at most max_projections times in a row).
+    h <= max_step, and the last step is shortened onto the goal. At most max_steps attempts (accepted, rejected or
+    projected) and max_length rad of path, else MAX_STEPS.
+    """
+    n = start.shape[0]
+    m = kinds.shape[0]
+    dists = np.zeros(m)
+    alphas = np.zeros(m)
+    svals = np.zeros((m, 3))
+    auxs = np.zeros((m, AUX))
+    bounds = np.zeros(m)
+    skipped = np.zeros(m, dtype=np.bool_)
+    work = np.zeros((5, 3))
+    counters = np.zeros(3, dtype=np.int64)
+    k1 = np.zeros(n)
+    k2 = np.zeros(n)
+    k3 = np.zeros(n)
+    k4 = np.zeros(n)
+    x = np.zeros(n)
+    q = start.copy()
+    for k in range(n):
+        path[0, k] = q[k]
+    count = 1
+    projections = 0
+    length = 0.0
+    h = step
+    fresh = False  # k1 and d0 hold the field at q (FSAL)
+    d0 = 0.0
+    for _ in range(max_steps):
+        if not fresh:
+            code = _unit_field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source,
+                               q_sink, moving_offset, band, k1, dists, alphas, svals, auxs, table, bounds, skipped,
+                               work, counters)
+            inside = _project(q, dists, auxs, dims, projections < max_projections and count > 1)
+            if inside:
+                if projections >= max_projections or count == 1:
+                    return count - 1 if count > 1 else count, ENTERED_MODEL, counters[0], counters[1], counters[2]
+                projections += 1
+                for k in range(n):
+                    path[count - 1, k] = q[k]
+                continue
+            projections = 0
+            if code >= 0:
+                return count, code, counters[0], counters[1], counters[2]
+            d0 = dists.min()
+            fresh = True
+        gap = 0.0
+        for k in range(n):
+            gap += (goal[k] - q[k]) ** 2
+        gap = np.sqrt(gap)
+        if gap <= tol:
+            return count, REACHED, counters[0], counters[1], counters[2]
+        if length >= max_length:
+            return count, MAX_STEPS, counters[0], counters[1], counters[2]
+        hh = min(h, max_step, gap)
+        floor = hh <= step
+        for k in range(n):
+            x[k] = q[k] + 0.5 * hh * k1[k]
+        code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                           moving_offset, band, k2, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
+        if code >= 0:
+            return count, code, counters[0], counters[1], counters[2]
+        for k in range(n):
+            x[k] = q[k] + 0.75 * hh * k2[k]
+        code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                           moving_offset, band, k3, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
+        if code >= 0:
+            return count, code, counters[0], counters[1], counters[2]
+        for k in range(n):
+            x[k] = q[k] + hh * (2.0 / 9.0 * k1[k] + 1.0 / 3.0 * k2[k] + 4.0 / 9.0 * k3[k])
+        code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
+                           moving_offset, band, k4, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
+        d1 = dists.min()
+        err = 0.0
+        turn = 0.0
+        for k in range(n):
+            err += (BS_E1 * k1[k] + BS_E2 * k2[k] + BS_E3 * k3[k] + BS_E4 * k4[k]) ** 2
+            turn += (k4[k] - k1[k]) ** 2
+        err = hh * np.sqrt(err)
+        sag = hh * np.sqrt(turn) / 8.0
+        good = code < 0 and err <= error_tol and d1 >= 0.0 and sag <= 0.5 * min(d0, d1)
+        factor = SAFETY * (error_tol / max(err, 1e-300)) ** (1.0 / 3.0) if code < 0 else SHRINK
+        if not (good or floor):
+            h = max(step, hh * max(SHRINK, min(factor, 0.5)))  # a rejected step always shrinks
+            continue
+        for k in range(n):
+            if x[k] < lower[k] or x[k] > upper[k]:
+                return count, LEFT_BOUNDS, counters[0], counters[1], counters[2]
+            q[k] = x[k]
+            path[count, k] = q[k]
+        count += 1
+        length += hh
+        if code >= 0:
+            return count, code, counters[0], counters[1], counters[2]
+        h = hh * min(GROW, max(SHRINK, factor))
+        fresh = d1 >= 0.0  # else re-evaluate at q to project it out
+        if fresh:
+            d0 = d1
+            for k in range(n):
+                k1[k] = k4[k]
+        if count > window:
+            moved = 0.0
+            for k in range(n):
+                moved += (path[count - 1, k] - path[count - 1 - window, k]) ** 2
+            if np.sqrt(moved) < 0.1 * window * step:
+                return count, STALLED, counters[0], counters[1], counters[2]
+    return count, MAX_STEPS, counters[0], counters[1], counters[2]

@@ -1,0 +1,341 @@
+"""FluidPlanner: the paper's S-space fluid planner behind the fluidbench Planner contract.
+
+setup(problem) builds the S-space obstacle models (fluid.obstacles) and warms the numba kernels (timed as setup_s);
+solve(query) places a sink at the goal and a source behind the start in every model's S-space (docs/design.md), integrates
+the blended field (fluid.superposition, fluid.integrate) without calling FCL, optionally recovers from a stall with a
+tangential perturbation, and ends with a collision-checked straight hop to the goal. The only FCL calls are the
+start/goal validity checks and that hop; the harness re-checks the whole path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fluidbench.planning.contract import PlanResult, Status
+from fluidbench.planning.fluid import maps
+from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination, integrate, integrate_bs23
+from fluidbench.planning.fluid.obstacles import (
+    MODEL_KINDS,
+    ModelNotApplicable,
+    ObstacleModels,
+    build_models,
+    clear_model_cache,
+)
+from fluidbench.planning.fluid.superposition import field, model_distances, place_sources
+from fluidbench.world.problem import Problem, Query
+from fluidbench.world.scene import Obstacle
+
+INTEGRATORS = ("midpoint", "bs23")
+RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
+# whether this process has run the kernels once (every call has the same argument types, so numba compiles or loads
+# them once per process; a forked worker inherits the flag of a server that warmed them)
+_kernels_loaded = False
+
+
+@dataclass(frozen=True)
+class FluidOptions:
+    """Options of the fluid planner (angles in radians, lengths of the arm in metres).
+
+    model: "exact" (radial maps onto the true wall sets) or "paper" (ellipsoid + elliptic column, eqs. 8-10).
+    integrator: "midpoint" (the RK2 scheme of integrate.integrate: h = clamp(step_gain * d_min, step_rad,
+    max_step_rad)) or "bs23" (integrate.integrate_bs23: Bogacki-Shampine 3(2) steps in [step_rad, max_step_rad]
+    with local error <= error_tol_rad and chord sag <= half the clearance; step_gain unused).
+    source_strength, sink_strength: Q_s, Q_d (eq. 2). source_offset_rad: Delta_d of eq. 1.
+    moving_source: place the source Delta_d behind the current point instead of behind the start.
+    symmetry_break_rad: deterministic offset of the integration start in theta_1 (docs/design.md: the paper's own query
+    lies on the symmetry axis of its models and stalls at the front stagnation point without it).
+    guard_band_rad: no-penetration guard band (0 = off). margin_m: clearance added to every wall model.
+    shell_rad: width of the radial map's blending shell. recoveries: tangential kicks tried after a stall.
+    escape_rad: > 0 lets a valid start or goal that lies inside a (conservative) model leave it by a radial,
+    collision-checked hop to escape_rad outside the surface (0 = report it as "model not applicable").
+    joint_limits: model every joint-limit face as a plane (mirrored flow), so the flow stays inside the bounds.
+    max_projections: a step that ends inside a model is projected back out along grad d, at most this many times
+    in a row (0 = entering a model ends the run, as in the paper's scheme).
+    """
+
+    model: str = "exact"
+    integrator: str = "midpoint"
+    error_tol_rad: float = 1e-3
+    step_rad: float = 0.02
+    max_step_rad: float = 0.1
+    step_gain: float = 0.5
+    goal_tolerance_rad: float = 0.02
+    source_strength: float = 1.0
+    sink_strength: float = 1.0
+    source_offset_rad: float = 0.1
+    moving_source: bool = False
+    symmetry_break_rad: float = 1e-3
+    guard_band_rad: float = 0.02
+    margin_m: float = 0.005
+    shell_rad: float = 1.0
+    max_path_rad: float = 60.0
+    stall_window: int = 100
+    recoveries: int = 3
+    recovery_rad: float = 0.05
+    escape_rad: float = 0.01
+    joint_limits: bool = True
+    max_projections: int = 10
+
+    def __post_init__(self) -> None:
+        if self.model not in MODEL_KINDS:
+            raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator: must be one of {list(INTEGRATORS)}, not {self.integrator!r}")
+        for name in ("step_rad", "max_step_rad", "step_gain", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
+                     "shell_rad", "max_path_rad", "error_tol_rad"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
+        for name in ("symmetry_break_rad", "guard_band_rad", "margin_m", "recovery_rad", "escape_rad"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, not {value!r}")
+        for name in ("stall_window", "recoveries", "max_projections"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ValueError(f"{name}: must be an integer >= 0, not {value!r}")
+        for name in ("moving_source", "joint_limits"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}: must be true or false, not {getattr(self, name)!r}")
+
+
+def _padded(q: np.ndarray) -> np.ndarray:
+    """q as a fresh writable 3-vector (zeros past the arm's joints), the kernels' layout."""
+    out = np.zeros(3)
+    out[: len(q)] = q
+    return out
+
+
+class FluidPlanner:
+    """The fluid S-space planner (ACRA 2012) with the fixes measured in docs/design.md."""
+
+    algorithm = "fluidbench.planning.fluid:FluidPlanner"
+
+    def __init__(self, options: FluidOptions = FluidOptions(), name: str = "fluid") -> None:
+        self.options = options
+        self.name = name
+        self.problem: Problem | None = None
+        self.models: ObstacleModels | None = None
+        self.not_applicable = ""
+
+    @classmethod
+    def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
+        """Build from a preset's [params] table; unknown keys raise ValueError naming them."""
+        known = {f.name for f in dataclasses.fields(FluidOptions)}
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise ValueError(f"unknown param {unknown[0]!r} (known: {', '.join(sorted(known))})")
+        return cls(FluidOptions(**params), name=name)
+
+    def params(self) -> dict[str, Any]:
+        """The options as a plain dict (for the `params` column)."""
+        return dataclasses.asdict(self.options)
+
+    def setup(self, problem: Problem) -> None:
+        """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
+        self.problem = problem
+        opts = self.options
+        clear_model_cache()
+        try:
+            self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
+            self.not_applicable = ""
+        except ModelNotApplicable as error:
+            self.models, self.not_applicable = None, str(error)
+            return
+        global _kernels_loaded
+        if not _kernels_loaded:  # numba compile/cache load of solve's kernels happens here, not in solve; once
+            q = np.asarray(problem.bounds.lower, dtype=float) * 0.0  # per process
+            for integrator in INTEGRATORS:
+                warm = FluidPlanner(dataclasses.replace(opts, integrator=integrator))
+                warm.problem, warm.models = problem, self.models
+                warm._integrate(q, q + 1e-3, max_steps=2)
+            self._inside(q)  # model_distances (solve's inside and escape tests)
+            self.direction(q, q + 1e-3)  # the field kernel called directly (the reactive episodes' step)
+            _kernels_loaded = True
+
+    def _placement(self, q0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(sources, source_images, sinks, sink_images): a sink at the goal and a source source_offset_rad behind q0
+        in every model's S-space (docs/design.md, "The fluid planner")."""
+        assert self.models is not None
+        opts, models = self.options, self.models
+        m = len(models)
+        sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
+        source_images, sink_images = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_)
+        place_sources(models.kinds, models.rows, models.dims, models.table, _padded(q0), _padded(goal),
+                      opts.source_offset_rad, sources, sinks, source_images, sink_images)
+        return sources, source_images, sinks, sink_images
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> float:
+        """Rebuild the S-space models for new obstacle poses (a moving scene's snapshot); returns the time taken, s.
+
+        The problem's arm and bounds stay; a pose no model can represent leaves ``models`` None and the reason in
+        ``not_applicable`` (as :meth:`setup` does). Walls are closed-form (fast); boxes are synthesised on a grid.
+        """
+        if self.problem is None:
+            raise RuntimeError("setup(problem) must be called before set_obstacles")
+        began = time.perf_counter()
+        opts = self.options
+        moved = dataclasses.replace(self.problem, obstacles=tuple(obstacles))
+        try:
+            self.models = build_models(moved, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
+            self.not_applicable = ""
+        except ModelNotApplicable as error:
+            self.models, self.not_applicable = None, str(error)
+        return time.perf_counter() - began
+
+    def direction(self, q: np.ndarray, goal: np.ndarray, origin: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """The field's unit direction at q for a flow from origin towards goal (rad), and the smallest model
+        distance d_min (rad; < 0: q is inside a model).
+
+        The source sits source_offset_rad behind ``origin`` (default: q itself) and the sink at the goal, in every
+        model's S-space, as :meth:`solve` places them for its start; the velocity is the same kernel
+        (:func:`fluidbench.planning.fluid.superposition.field`) the integrator steps along. Following it from origin traces
+        the streamline :meth:`solve` integrates. A vanishing or non-finite velocity (a stagnation point) gives a
+        zero vector.
+        """
+        if self.models is None:
+            raise ModelNotApplicable(self.not_applicable or "setup(problem) must be called before direction")
+        models, opts = self.models, self.options
+        q = np.array(q, dtype=float)
+        goal = np.array(goal, dtype=float)
+        sources, source_images, sinks, sink_images = self._placement(q if origin is None else
+                                                                     np.asarray(origin, dtype=float), goal)
+        m, n = len(models), len(q)
+        out, dists = np.zeros(n), np.zeros(m)
+        field(q, goal, models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
+              opts.source_strength, opts.sink_strength, 0.0, opts.guard_band_rad, out, dists, np.zeros(m),
+              np.zeros((m, 3)), np.zeros((m, maps.AUX)), models.table, np.zeros(m), np.zeros(m, dtype=np.bool_),
+              np.zeros((5, 3)))
+        speed = float(np.linalg.norm(out))
+        unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(n)
+        return unit, float(dists.min())
+
+    def _integrate(self, q0: np.ndarray, goal: np.ndarray,
+                   max_steps: int) -> tuple[np.ndarray, Termination, tuple[int, int, int]]:
+        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space.
+
+        Returns the waypoints, why the kernel stopped, and its cost counters (field evaluations, model inversions,
+        model flow terms)."""
+        assert self.models is not None and self.problem is not None
+        opts, models = self.options, self.models
+        sources, source_images, sinks, sink_images = self._placement(q0, goal)
+        path = np.zeros((max_steps + 1, len(q0)))
+        moving = opts.source_offset_rad if opts.moving_source else 0.0
+        bounds = self.problem.bounds
+        common = (  # fresh writable arrays: numba compiles read-only ones separately
+            np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
+            models.kinds, models.rows, models.dims, models.table, sources, source_images, sinks, sink_images,
+            opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
+            max(opts.max_step_rad, opts.step_rad))
+        if opts.integrator == "bs23":
+            count, code, evals, states, flows = integrate_bs23(
+                *common, opts.error_tol_rad, opts.goal_tolerance_rad, max_steps, opts.max_path_rad,
+                opts.stall_window, opts.max_projections, path)
+        else:
+            count, code, evals, states, flows = integrate(
+                *common, opts.step_gain, opts.goal_tolerance_rad, max_steps, opts.stall_window, opts.max_projections,
+                path)
+        return path[:count].copy(), Termination(code), (evals, states, flows)
+
+    def _escape(self, q: np.ndarray) -> np.ndarray:
+        """q pushed along grad d out of every model that contains it, to escape_rad beyond the surface (or q)."""
+        assert self.models is not None
+        models = self.models
+        out = np.array(q, float)
+        dists, grads = np.zeros(len(models)), np.zeros((len(models), 3))
+        for _ in range(4):
+            model_distances(models.kinds, models.rows, models.dims, models.table, _padded(out), dists, grads)
+            if not np.any(dists < 0.0):  # the usual case: inside no model
+                break
+            moved = False
+            for i in range(len(models)):  # one model at a time, each at the point the previous ones moved
+                model_distances(models.kinds[i : i + 1], models.rows[i : i + 1], models.dims[i : i + 1],
+                                models.table, _padded(out), dists[i : i + 1], grads[i : i + 1])
+                if dists[i] < 0.0:
+                    dim = int(models.dims[i])
+                    grad = grads[i, :dim]
+                    out[:dim] += (self.options.escape_rad - dists[i]) * grad / max(grad @ grad, 1e-12)
+                    moved = True
+            if not moved:
+                break
+        return out
+
+    def _inside(self, q: np.ndarray) -> str:
+        """Name of the first model whose interior contains q, or ''."""
+        models = self.models
+        assert models is not None
+        dists, grads = np.zeros(len(models)), np.zeros((len(models), 3))
+        model_distances(models.kinds, models.rows, models.dims, models.table, _padded(q), dists, grads)
+        inside = np.flatnonzero(dists < 0.0)
+        return models.names[inside[0]] if len(inside) else ""
+
+    def solve(self, query: Query, budget_s: float, seed: int) -> PlanResult:
+        """Integrate the fluid field from query.start to query.goal within budget_s seconds."""
+        if self.problem is None:
+            raise RuntimeError("setup(problem) must be called before solve")
+        began = time.perf_counter()
+        opts, scene = self.options, self.problem.scene
+        start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
+        if not scene.is_valid(start):
+            return PlanResult(Status.INVALID_START, message="start is in collision")
+        if not scene.is_valid(goal):
+            return PlanResult(Status.INVALID_GOAL, message="goal is in collision")
+        if self.models is None:
+            return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {self.not_applicable}")
+        q0 = start.copy()
+        inward = 1.0 if start[0] + opts.symmetry_break_rad <= self.problem.bounds.upper[0] else -1.0
+        q0[0] += inward * opts.symmetry_break_rad
+        approach = goal
+        if opts.escape_rad > 0:  # a valid start/goal inside a conservative model: collision-checked hop out/in
+            q0, approach = self._escape(q0), self._escape(goal)
+            if not (scene.motion_valid(start, q0) and scene.motion_valid(approach, goal)):
+                return PlanResult(Status.INFEASIBLE, message="model not applicable: no valid hop out of a model")
+        for label, q in (("start", q0), ("goal", approach)):
+            inside = self._inside(q)
+            if inside:
+                return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {label} inside {inside}")
+        max_steps = int(math.ceil(opts.max_path_rad / opts.step_rad))
+        rng = np.random.default_rng(seed)
+        pieces = [start[None, :]] if np.any(q0 != start) else []
+        steps = evals = states = flows = recoveries = 0
+        while True:
+            piece, why, used = self._integrate(q0, approach, max_steps - steps)
+            pieces.append(piece)
+            steps, evals, states, flows = steps + len(piece), evals + used[0], states + used[1], flows + used[2]
+            if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
+                break
+            if why == Termination.STALLED:  # drop the oscillation, restart from where it began
+                pieces[-1] = piece[: max(1, len(piece) - opts.stall_window + 1)]
+            q0 = self._kick(pieces[-1][-1], approach, rng)
+            recoveries += 1
+        path = np.concatenate(pieces)
+        info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
+                "model_states": float(states), "model_flows": float(flows), "recoveries": float(recoveries)}
+        if time.perf_counter() - began > budget_s:
+            return PlanResult(Status.TIMEOUT, path, info=info, message="budget exhausted while integrating")
+        if why != Termination.REACHED:
+            return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message=MESSAGES[why])
+        if not scene.motion_valid(path[-1], approach):
+            return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message="final hop to the goal collides")
+        for q in (approach, goal):  # the hop approach -> goal was checked before integrating
+            if np.any(q != path[-1]):
+                path = np.vstack([path, q])
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=time.perf_counter() - began, info=info)
+
+    def _kick(self, q: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A tangential perturbation of recovery_rad at q, perpendicular to the goal direction, outside all models."""
+        toward = (goal - q) / max(np.linalg.norm(goal - q), 1e-12)
+        for _ in range(20):
+            kick = rng.normal(size=len(q))
+            kick -= kick.dot(toward) * toward
+            candidate = q + self.options.recovery_rad * kick / np.linalg.norm(kick)
+            if not self._inside(candidate):
+                return candidate
+        return q

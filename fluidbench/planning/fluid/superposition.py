@@ -1,0 +1,236 @@
+"""The C-space velocity field: every model's S-space flow pushed through its map, blended by the paper's eq. 5.
+
+q_dot = sum_i alpha_i J_i(s_i) v_i(s_i), s_i = f_i^-1(q), alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4), with d_i the
+C-space distance to model i's surface (docs/design.md: combine in C-space, since every model has its own map). Only the
+direction of q_dot is used, so the weights are scaled to a largest weight of 1: the nearest model's weight is at
+least 2^-(m-1), which with a hundred synthesised pieces would otherwise drive |q_dot| below any stagnation test. A model
+living in the first `dim` < n angles (the paper's elliptic column) gets the remaining angles "linearly interpolated":
+v_k = (q_goal,k - q_k) |v_1..dim| / |q_goal,1..dim - q_1..dim| (the paper, after eq. 10).
+Joint limits are models too (maps.PLANE, mirrored flow), so the blended flow stays inside the bounds.
+Optional no-penetration guard: within `band` of a model's surface the inward normal component is removed.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from fluidbench.planning.fluid.flow import obstacle_flow, plane_flow
+from fluidbench.planning.fluid.maps import (
+    AUX,
+    FREE,
+    PLANE,
+    RADIAL_WALL,
+    STAR_TABLE,
+    apply_jacobian,
+    identity_state,
+    model_state,
+)
+
+D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
+D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 5
+CULL = 1e-4  # relative weight below which a model's term is not evaluated (direction error <= ~1e-4)
+FAR = CULL ** -0.25  # a model this many times farther than the nearest has alpha <= CULL
+
+
+@nb.njit(cache=True)
+def field(
+    q: np.ndarray,
+    goal: np.ndarray,
+    kinds: np.ndarray,
+    rows: np.ndarray,
+    dims: np.ndarray,
+    sources: np.ndarray,
+    source_images: np.ndarray,
+    sinks: np.ndarray,
+    sink_images: np.ndarray,
+    q_source: float,
+    q_sink: float,
+    moving_offset: float,
+    band: float,
+    out: np.ndarray,
+    dists: np.ndarray,
+    alphas: np.ndarray,
+    svals: np.ndarray,
+    auxs: np.ndarray,
+    table: np.ndarray,
+    bounds: np.ndarray,
+    skipped: np.ndarray,
+    work: np.ndarray,
+) -> tuple[int, int]:
+    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
+    Returns (models whose map was inverted for an exact d_i, models whose flow term was evaluated): the cost counters.
+
+    sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
+    source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
+    (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho); table: the
+    STAR_TABLE rows (maps module docstring); bounds (m,) and skipped (m,) bool: work arrays of the far-model cull
+    (bounds then holds the clamped d_i^4 of eq. 5); work: a (5, 3) work array, so a call allocates nothing.
+    Models whose weight is below CULL times the largest are skipped: their term cannot change the direction.
+    """
+    n = q.shape[0]
+    m = kinds.shape[0]
+    v = work[0]
+    w = work[1]
+    src = work[2]
+    qq = work[3]
+    scratch = work[4]
+    for k in range(3):
+        qq[k] = q[k] if k < n else 0.0
+    for k in range(n):
+        out[k] = 0.0
+    # d_i exactly only where it can matter: a ball model with |q - c| - R > FAR * d_ref (d_ref: an exact distance
+    # to the nearest candidate) has alpha_i <= FAR^-4 = CULL and is skipped, with the lower bound as its d_i
+    reference = np.inf
+    nearest = -1
+    states = 0
+    flows = 0
+    for i in range(m):
+        bound = -np.inf
+        if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE:
+            r2 = 0.0
+            for k in range(dims[i]):
+                r2 += (qq[k] - rows[i, k]) ** 2
+            bound = np.sqrt(r2) - rows[i, 7]
+        bounds[i] = bound
+        if bound == -np.inf:
+            if kinds[i] == PLANE or kinds[i] == FREE:
+                dists[i] = identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
+            else:
+                dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            states += 1
+            reference = min(reference, dists[i])
+        elif nearest < 0 or bound < bounds[nearest]:
+            nearest = i
+    if nearest >= 0:
+        dists[nearest] = model_state(kinds[nearest], rows[nearest], dims[nearest], qq, svals[nearest],
+                                     auxs[nearest], table)
+        states += 1
+        reference = min(reference, dists[nearest])
+    for i in range(m):
+        if bounds[i] == -np.inf or i == nearest:
+            skipped[i] = False
+        elif bounds[i] > FAR * max(reference, 0.0) and bounds[i] > band:
+            skipped[i] = True
+            dists[i] = bounds[i]
+        else:
+            skipped[i] = False
+            dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            states += 1
+    for i in range(m):  # d_i^4 of eq. 5, clamped
+        bounds[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
+    top = 0.0
+    for i in range(m):  # eq. 5; a skipped model's own weight is never used (nor the largest: the nearest model's)
+        if skipped[i]:
+            alphas[i] = 0.0
+            continue
+        alpha = 1.0
+        di4 = bounds[i]
+        for j in range(m):
+            if j != i:
+                alpha *= bounds[j] / (di4 + bounds[j])
+        alphas[i] = alpha
+        top = max(top, alpha)
+    for i in range(m):  # scale so the largest weight is 1: with m models every weight can be ~2^-(m-1)
+        alphas[i] /= top
+    for i in range(m):
+        if skipped[i] or alphas[i] < CULL:
+            continue
+        flows += 1
+        dim = dims[i]
+        row = rows[i]
+        s = svals[i]
+        image = source_images[i]
+        if moving_offset > 0.0:
+            gap = 0.0
+            for k in range(dim):
+                gap += (sinks[i, k] - s[k]) ** 2
+            gap = np.sqrt(gap)
+            r2 = 0.0
+            for k in range(dim):
+                src[k] = s[k] - moving_offset * (sinks[i, k] - s[k]) / gap
+                r2 += (src[k] - row[k]) ** 2
+            image = kinds[i] != 0 and r2 > row[7] ** 2
+        else:
+            for k in range(dim):
+                src[k] = sources[i, k]
+        if kinds[i] == PLANE:
+            plane_flow(s, int(row[3]), row[5], dim, src, q_source, sinks[i], q_sink, v, scratch)
+        else:
+            obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v,
+                          scratch)
+        apply_jacobian(kinds[i], row, dim, auxs[i], v, w)
+        speed = 0.0
+        gap = 0.0
+        for k in range(dim):
+            out[k] += alphas[i] * w[k]
+            speed += w[k] ** 2
+            gap += (goal[k] - q[k]) ** 2
+        speed = np.sqrt(speed)
+        gap = max(np.sqrt(gap), D_FLOOR)
+        for k in range(dim, n):  # the paper's interpolated angles for a model of fewer dimensions
+            out[k] += alphas[i] * (goal[k] - q[k]) * speed / gap
+    if band > 0.0:  # no-penetration guard: drop the inward normal component near a surface
+        for i in range(m):
+            if not skipped[i] and 0.0 <= dists[i] < band:
+                nn = 0.0
+                for k in range(dims[i]):
+                    nn += auxs[i, 9 + k] ** 2
+                nn = np.sqrt(nn)
+                if nn == 0.0:
+                    continue
+                dot = 0.0
+                for k in range(dims[i]):
+                    dot += out[k] * auxs[i, 9 + k] / nn
+                if dot < 0.0:
+                    for k in range(dims[i]):
+                        out[k] -= dot * auxs[i, 9 + k] / nn
+    return states, flows
+
+
+@nb.njit(cache=True)
+def place_sources(
+    kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q0: np.ndarray, goal: np.ndarray,
+    offset: float, sources: np.ndarray, sinks: np.ndarray, source_images: np.ndarray, sink_images: np.ndarray,
+) -> None:
+    """Eq. 1 in every model's S-space: the sink at s_g = f^-1(goal), the source `offset` behind s_0 = f^-1(q0) on the
+    line s_g -> s_0; a model with a ball images both, the source only if it lies outside the ball (flow.py).
+    Each inversion starts cold (no warm start for rho), as maps.ModelMap.inverse does."""
+    aux = np.zeros(AUX)
+    s0 = np.zeros(3)
+    sg = np.zeros(3)
+    x = np.zeros(3)
+    for i in range(kinds.shape[0]):
+        dim = dims[i]
+        for which in range(2):
+            for k in range(3):
+                x[k] = (q0[k] if which == 0 else goal[k]) if k < dim else 0.0
+            for k in range(AUX):
+                aux[k] = 0.0
+            model_state(kinds[i], rows[i], dim, x, s0 if which == 0 else sg, aux, table)
+        direction = sg[:dim] - s0[:dim]
+        norm = max(np.sqrt(np.dot(direction, direction)), 1e-12)  # np.dot: numpy's norm, bit for bit
+        for k in range(dim):
+            sources[i, k] = s0[k] - offset * direction[k] / norm
+            sinks[i, k] = sg[k]
+        outside = sources[i, :dim] - rows[i, :dim]
+        has_ball = kinds[i] != FREE
+        source_images[i] = has_ball and np.sqrt(np.dot(outside, outside)) > rows[i, 7]
+        sink_images[i] = has_ball
+
+
+@nb.njit(cache=True)
+def model_distances(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray,
+                    dists: np.ndarray, grads: np.ndarray) -> None:
+    """d_i(q) and grad_q d_i (rows of grads) of every model, each inversion cold, as maps.ModelMap.distance."""
+    aux = np.zeros(AUX)
+    s = np.zeros(3)
+    x = np.zeros(3)
+    for i in range(kinds.shape[0]):
+        for k in range(3):
+            x[k] = q[k] if k < dims[i] else 0.0
+        for k in range(AUX):
+            aux[k] = 0.0
+        dists[i] = model_state(kinds[i], rows[i], dims[i], x, s, aux, table)
+        for k in range(3):
+            grads[i, k] = aux[9 + k] if k < dims[i] else 0.0

@@ -1,0 +1,255 @@
+"""Planner presets (planners/*.toml, name = file stem) -> Planner instances.
+
+A preset names either an OMPL geometric planner or a Python class:
+    description = "..."               # what it is; say whether it is anytime or stops at its first solution
+    planner = "og.RRTstar"            # any ompl.geometric planner by name   -- or --
+    impl = "fluidbench.planning.fluid:FluidPlanner"   # module:Class with from_params(name, params)
+    anytime = true                    # OMPL only: run to the budget (unless params.cost_threshold)
+    checker = "exact"                 # OMPL: "fcl" (python-fcl through the Scene, default) or "exact" (compiled
+                                      # planar geometry); impl: a label, "none" (default), "fcl" or "exact"
+    resolution_rad = 0.03             # OMPL only: motion-check resolution, rad, or "ompl" (OMPL's default: 1 % of
+                                      # the space's extent); default: the problem's resolution_rad
+    [params]                          # planner parameters; an unknown one is an error naming it
+Every preset is built (and so validated) before anything runs.
+
+A *resolution variant* ``NAME@RES`` (``rrtconnect_exact@0.03``, ``rrtconnect_exact@ompl``) is preset NAME with its
+resolution_rad replaced by RES; it is accepted wherever a preset name is (``--planners``) and is its own ``preset``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import math
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fluidbench.planning.contract import Planner
+from fluidbench.world.errors import InputError
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+MOVED_MODULES = {  # under fluidbench.
+    "arm": "world.arm", "geometry": "world.geometry", "scene": "world.scene", "problem": "world.problem",
+    "motion": "world.motion", "exact_checker": "world.exact_checker", "errors": "world.errors",
+    "planner": "planning.contract", "registry": "planning.registry", "ompl_space": "planning.ompl.space",
+    "ompl_planners": "planning.ompl.planners", "fluid.profile": "studies.fluid_profile", "fluid": "planning.fluid",
+    "metrics": "bench.metrics", "harness": "bench.harness", "executor": "bench.executor", "store": "bench.store",
+    "provenance": "bench.provenance", "results": "bench.results", "dynamic": "bench.dynamic",
+    "episodes": "bench.episodes", "report": "analysis.report", "plots": "analysis.plots",
+    "export": "analysis.export", "claims": "analysis.claims", "animate": "analysis.animate",
+    "arena": "analysis.arena", "scaling": "studies.scaling", "paper": "studies.paper", "bench": "studies.speed",
+    "resolution": "studies.resolution", "families": "studies.families", "overhead": "studies.overhead",
+    "exact_speed": "studies.exact_speed",
+}
+"""The flat layout's module paths (before the layer subpackages, 2026-12-15) -> today's, relative to fluidbench: a
+preset's ``impl`` (and a result folder's ``planner`` column) written with an old path keeps working."""
+
+
+def current_impl(impl: str) -> str:
+    """``module:Class`` with a moved module's old path (or an old package prefix, fluidbench.fluid.planner) replaced
+    by today's (MOVED_MODULES); a path into today's layers (fluidbench.bench.harness, ...) and anything else unchanged."""
+    module, colon, name = impl.partition(":")
+    parts = module.split(".")
+    if parts[0] == "fluidbench" and parts[1:2] not in (["world"], ["planning"], ["bench"], ["analysis"], ["studies"]):
+        for n in range(len(parts), 1, -1):
+            moved = MOVED_MODULES.get(".".join(parts[1:n]))
+            if moved is not None:
+                module = ".".join(["fluidbench", moved, *parts[n:]])
+                break
+    return f"{module}{colon}{name}"
+
+
+PRESET_FIELDS = ("description", "planner", "impl", "anytime", "checker", "resolution_rad", "params")
+OMPL_CHECKERS = ("fcl", "exact")
+CHECKERS = ("fcl", "exact", "none")
+OMPL_DEFAULT_RESOLUTION = "ompl"
+"""resolution_rad value that keeps OMPL's own default longest valid segment (1 % of the space's maximum extent)."""
+DEFAULT_VARIANTS: tuple[tuple[str, float | str], ...] = (
+    ("rrtconnect", 0.03), ("rrtconnect", OMPL_DEFAULT_RESOLUTION),
+    ("rrtconnect_exact", 0.03), ("rrtconnect_exact", OMPL_DEFAULT_RESOLUTION),
+    ("prm_exact", 0.03), ("prm_exact", OMPL_DEFAULT_RESOLUTION),
+)
+"""Resolution variants the default suite runs beside every preset file: first-solution planners are cheap to run,
+and the strongest baseline of a speed verdict is taken over checkers *and* resolutions (docs/design.md)."""
+
+
+class PresetError(InputError):
+    """A bad planner preset."""
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One planner preset: `name` (file stem, the `preset` column), `algorithm` (the `planner` column)."""
+
+    name: str
+    path: Path
+    description: str
+    algorithm: str
+    anytime: bool
+    params: dict[str, Any] = field(default_factory=dict)
+    checker: str = "fcl"
+    resolution_rad: float | str | None = None
+
+    @property
+    def is_ompl(self) -> bool:
+        """True for an og.* planner (planner = ...), False for a Python class (impl = ...)."""
+        return ":" not in self.algorithm
+
+    def with_resolution(self, resolution: float | str) -> Preset:
+        """The resolution variant NAME@RES of an OMPL preset (PresetError for a Python-class preset)."""
+        value = _resolution_value(self.path, "resolution_rad", resolution)
+        if not self.is_ompl:
+            raise PresetError(self.path, "resolution_rad", "a resolution variant needs an OMPL preset (planner = ...)")
+        return dataclasses.replace(self, name=f"{split_variant(self.name)[0]}@{_resolution_text(value)}",
+                                   resolution_rad=value)
+
+    def motion_resolution(self, problem: Any) -> float:
+        """The motion-check resolution this preset plans with on ``problem``, rad (the ``resolution_rad`` column)."""
+        if not self.is_ompl or self.resolution_rad is None:
+            return float(problem.resolution_rad)
+        from fluidbench.planning.ompl.space import motion_resolution
+
+        return motion_resolution(problem, self.resolution_rad)
+
+    def params_json(self) -> str:
+        """The params as canonical JSON (the `params` column)."""
+        return json.dumps(self.params, sort_keys=True)
+
+    def build(self) -> Planner:
+        """A fresh planner instance for this preset (raises PresetError naming the field)."""
+        if ":" in self.algorithm:
+            module_name, _, class_name = self.algorithm.partition(":")
+            try:
+                cls = getattr(importlib.import_module(module_name), class_name)
+            except Exception as error:  # noqa: BLE001 - any failure to import a user module is bad input
+                raise PresetError(self.path, "impl", f"cannot import {self.algorithm!r}: {error}") from None
+            if not hasattr(cls, "from_params"):
+                raise PresetError(self.path, "impl", f"{self.algorithm!r} has no from_params(name, params)")
+            try:
+                return cls.from_params(self.name, dict(self.params))
+            except (TypeError, ValueError) as error:
+                raise PresetError(self.path, "params", str(error)) from None
+        from fluidbench.planning.ompl.planners import OmplPlanner
+
+        try:
+            return OmplPlanner(planner=self.algorithm, params=dict(self.params), anytime=self.anytime, name=self.name,
+                               checker=self.checker, resolution_rad=self.resolution_rad)
+        except (TypeError, ValueError) as error:
+            where = "params" if "param" in str(error) else "planner"
+            raise PresetError(self.path, where, str(error)) from None
+
+
+def default_preset_dir() -> Path:
+    """planners/ in the current directory if present, else the project's own planners/."""
+    local = Path("planners")
+    return local if local.is_dir() else PROJECT_ROOT / "planners"
+
+
+def load_preset(path: str | Path) -> Preset:
+    """Read and check one preset file (it is also built once, so bad params fail here)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise PresetError(path, "file", "no such preset file") from None
+    except UnicodeDecodeError as error:
+        raise PresetError(path, "file", f"not UTF-8 text ({error.reason})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise PresetError(path, "toml", str(error)) from None
+    unknown = sorted(set(data) - set(PRESET_FIELDS))
+    if unknown:
+        raise PresetError(path, unknown[0], f"unknown field (allowed: {', '.join(PRESET_FIELDS)})")
+    if ("planner" in data) == ("impl" in data):
+        raise PresetError(path, "planner", "give exactly one of `planner` (an og.* name) or `impl` (module:Class)")
+    key = "planner" if "planner" in data else "impl"
+    algorithm = data[key]
+    if not isinstance(algorithm, str) or not algorithm:
+        raise PresetError(path, key, "must be a non-empty string")
+    if key == "impl" and ":" not in algorithm:
+        raise PresetError(path, "impl", f"must look like module:Class, not {algorithm!r}")
+    if key == "planner" and not algorithm.startswith("og."):
+        algorithm = f"og.{algorithm}"
+    if key == "impl":
+        algorithm = current_impl(algorithm)
+    anytime = data.get("anytime", False)
+    if not isinstance(anytime, bool):
+        raise PresetError(path, "anytime", "must be true or false")
+    params = data.get("params", {})
+    if not isinstance(params, dict):
+        raise PresetError(path, "params", "must be a table")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise PresetError(path, "description", "must be a string")
+    allowed = OMPL_CHECKERS if key == "planner" else CHECKERS
+    checker = data.get("checker", "fcl" if key == "planner" else "none")
+    if checker not in allowed:
+        raise PresetError(path, "checker", f"must be one of {', '.join(allowed)}, not {checker!r}")
+    resolution = data.get("resolution_rad")
+    if resolution is not None:
+        if key != "planner":
+            raise PresetError(path, "resolution_rad", "only OMPL presets (planner = ...) take a motion resolution")
+        resolution = _resolution_value(path, "resolution_rad", resolution)
+    preset = Preset(path.stem, path, description, algorithm, anytime, params, checker, resolution)
+    preset.build()
+    return preset
+
+
+def _resolution_value(path: Path, field_name: str, value: Any) -> float | str:
+    """A motion resolution: a finite number of rad > 0, or "ompl" (OMPL's default); PresetError otherwise."""
+    if isinstance(value, str) and value.strip().lower() == OMPL_DEFAULT_RESOLUTION:
+        return OMPL_DEFAULT_RESOLUTION
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if isinstance(value, bool) or not (math.isfinite(number) and number > 0):
+        raise PresetError(path, field_name, f"must be a positive number of rad or \"{OMPL_DEFAULT_RESOLUTION}\", "
+                                            f"not {value!r}")
+    return number
+
+
+def _resolution_text(value: float | str) -> str:
+    return value if isinstance(value, str) else f"{value:g}"
+
+
+def split_variant(name: str) -> tuple[str, str | None]:
+    """"rrtconnect_exact@0.03" -> ("rrtconnect_exact", "0.03"); a plain name -> (name, None)."""
+    base, sep, resolution = str(name).partition("@")
+    return base, (resolution if sep else None)
+
+
+def available_presets(directory: Path | None = None) -> dict[str, Path]:
+    """Preset name -> file, for every *.toml in the preset directory."""
+    directory = directory or default_preset_dir()
+    return {p.stem: p for p in sorted(directory.glob("*.toml"))}
+
+
+def resolve_presets(names: Sequence[str] | None, directory: Path | None = None) -> list[Preset]:
+    """Presets by name, NAME@RES resolution variant or path to a .toml; None = the default suite: every preset file
+    plus DEFAULT_VARIANTS. Unknown names raise PresetError listing the known ones."""
+    known = available_presets(directory)
+    if not names:
+        presets = [load_preset(p) for p in known.values()]
+        by_name = {p.name: p for p in presets}
+        return presets + [by_name[base].with_resolution(res) for base, res in DEFAULT_VARIANTS if base in by_name]
+    presets = []
+    where = directory or default_preset_dir()
+    for name in names:
+        base, resolution = split_variant(name)
+        if base.endswith(".toml"):
+            preset = load_preset(base)
+        elif base in known:
+            preset = load_preset(known[base])
+        else:
+            raise PresetError(where, "--planners", f"unknown preset {base!r} (known: {', '.join(known) or 'none'})")
+        if resolution is not None:
+            try:
+                preset = preset.with_resolution(resolution)
+            except PresetError as error:
+                raise PresetError(where, "--planners", f"{name!r}: {error.reason}") from None
+        presets.append(preset)
+    return presets

@@ -1,0 +1,191 @@
+"""``python -m fluidbench.studies.overhead``: what the harness costs per run beyond the planner's own solve.
+
+Prints the medians of :func:`fluidbench.studies.overhead.measure_overhead` (bookkeeping, metrics, strict re-check screened and
+FCL-only, simplification, worker process cost, round trip, server start) for one preset on one problem's first query.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from fluidbench.bench.executor import ProcessExecutor
+from fluidbench.bench.harness import set_up
+from fluidbench.bench.jobs import Job, SuiteConfig
+from fluidbench.planning.contract import Status
+from fluidbench.planning.registry import Preset
+
+
+class NullPlanner:
+    """A planner that does nothing (INFEASIBLE at once): measures what a run costs beyond its planner."""
+
+    algorithm = "fluidbench.studies.overhead:NullPlanner"
+
+    def __init__(self, name: str = "null") -> None:
+        self.name = name
+
+    @classmethod
+    def from_params(cls, name: str, params: dict[str, Any]) -> NullPlanner:
+        if params:
+            raise ValueError(f"unknown param {sorted(params)[0]!r} (NullPlanner has none)")
+        return cls(name)
+
+    def setup(self, problem: Any) -> None:
+        pass
+
+    def solve(self, query: Any, budget_s: float, seed: int) -> Any:
+        from fluidbench.planning.contract import PlanResult
+
+        return PlanResult(Status.INFEASIBLE, message="null planner")
+
+
+def _median(values: Sequence[float]) -> float:
+    import statistics
+
+    values = [v for v in values if v == v]
+    return statistics.median(values) if values else float("nan")
+
+
+def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name: str = "rrtconnect", runs: int = 20,
+                     store_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+    """What the harness costs per run beyond the planner's own solve (medians over ``runs`` runs, seconds).
+
+    In this process, on the preset's paths for the problem's first query: ``bookkeeping_s`` = timing wrapper
+    (``timing_s``) + row assembly incl. the path (``row_s``) + appending the row to a runs.jsonl with fsync
+    (``append_s``, of which ``encode_s`` is the JSON encoding and the rest write + fsync, in ``store_dir``, default
+    a temporary folder); ``metrics_s`` (metrics.path_metrics, of which
+    ``clearance_min_s`` is the FCL distance part), ``recheck_s`` (screened strict re-check) against
+    ``recheck_fcl_s`` (FCL on every state), ``simplify_s``. Through a worker server with a planner that does
+    nothing: ``process_s`` (fork + reap), ``round_trip_s`` (the rest of a run's wall time in the caller: request,
+    row pickling, pipes) and ``server_start_s`` (once per worker). ``fresh_process_time_s`` / ``in_process_time_s``:
+    the preset's time_s in a fresh forked process and in a warm long-lived one.
+    """
+    import tempfile
+
+    from fluidbench.bench.grading import recheck, recheck_fcl
+    from fluidbench.bench.harness import evaluate, solve_timed
+    from fluidbench.bench.metrics import clearance_min, path_metrics
+    from fluidbench.bench.store import RunStore, encode_row
+    from fluidbench.planning.contract import PlanResult
+    from fluidbench.planning.ompl.space import simplify_path
+    from fluidbench.planning.registry import PROJECT_ROOT, resolve_presets
+    from fluidbench.world.problem import load_problems
+
+    problem = load_problems([problem_file or PROJECT_ROOT / "problems" / "paper_walls.toml"])[0]
+    preset = resolve_presets([preset_name])[0]
+    query = problem.queries[0]
+    config = SuiteConfig(runs=runs, budget_s=1.0)
+    planner, setup_s, error = set_up(preset, problem)
+    if planner is None:
+        raise ValueError(error)
+    out: dict[str, list[float]] = {k: [] for k in (
+        "timing_s", "row_s", "encode_s", "append_s", "metrics_s", "clearance_min_s", "recheck_s", "recheck_fcl_s", "simplify_s",
+        "in_process_time_s", "states")}
+    wrap = problem.bounds.wrap if any(problem.bounds.wrap) else None
+    with tempfile.TemporaryDirectory(dir=store_dir) as tmp:
+        store = RunStore.open(Path(tmp) / "store", {})
+        store.start({"files": {}})
+        for i in range(runs):
+            job = Job(problem, query, preset, i, config.seed + i)
+            began = time.perf_counter()
+            result, timing = solve_timed(planner, job, config.budget_s)
+            out["timing_s"].append(time.perf_counter() - began - timing["time_s"])
+            out["in_process_time_s"].append(timing["time_s"])
+            if result.path is None:
+                continue
+            path = result.path
+            began = time.perf_counter()
+            row = evaluate(job, PlanResult(Status.APPROXIMATE_SOLUTION, path, result.first_solution_s,
+                                           result.progress, result.info), {**timing, "setup_s": setup_s}, config)
+            out["row_s"].append(time.perf_counter() - began)
+            began = time.perf_counter()
+            row.update(path_metrics(problem, path, step=config.metric_step_rad))
+            out["metrics_s"].append(time.perf_counter() - began)
+            began = time.perf_counter()
+            clearance_min(problem.scene, path, config.metric_step_rad, wrap)
+            out["clearance_min_s"].append(time.perf_counter() - began)
+            for name, check in (("recheck_s", recheck), ("recheck_fcl_s", recheck_fcl)):
+                began = time.perf_counter()
+                check(problem, query, path, config.strict_factor)
+                out[name].append(time.perf_counter() - began)
+            from fluidbench.bench.grading import strict_states
+
+            out["states"].append(float(len(strict_states(path, problem.resolution_rad / config.strict_factor)[0])))
+            began = time.perf_counter()
+            simplify_path(problem, path, config.simplify_time_s, seed=job.seed)
+            out["simplify_s"].append(time.perf_counter() - began)
+            began = time.perf_counter()
+            encode_row(row)
+            out["encode_s"].append(time.perf_counter() - began)
+            began = time.perf_counter()
+            store.append(row)
+            out["append_s"].append(time.perf_counter() - began)
+        store.close()
+    result_: dict[str, Any] = {k: _median(v) for k, v in out.items()}
+    result_["bookkeeping_s"] = result_["timing_s"] + result_["row_s"] + result_["append_s"]
+
+    null = Preset("null", Path("<overhead>"), "does nothing", NullPlanner.algorithm, False, {})
+    process, trip, spawn, exit_ = [], [], [], []
+    with ProcessExecutor() as executor:
+        jobs_ = [Job(problem, query, null, i, config.seed + i) for i in range(runs)]
+        list(executor.run(jobs_[:1], config))  # start the server
+        result_["server_start_s"] = executor._servers[0].start_s
+        began = time.perf_counter()
+        for row in executor.run(jobs_, config):
+            now = time.perf_counter()
+            process.append(row["process_s"])
+            spawn.append(row["process_spawn_s"])
+            exit_.append(row["process_exit_s"])
+            trip.append(now - began - row["process_s"] - row["setup_s"] - row["time_s"])
+            began = now
+        fresh = [row["time_s"] for row in executor.run(
+            [Job(problem, query, preset, i, config.seed + i) for i in range(runs)], config)]
+    result_.update(process_s=_median(process), process_spawn_s=_median(spawn), process_exit_s=_median(exit_),
+                   round_trip_s=_median(trip), fresh_process_time_s=_median(fresh))
+    result_.update(problem=problem.name, query=query.name, preset=preset.name, runs=runs)
+    return result_
+
+ROWS = (
+    ("bookkeeping_s", "bookkeeping: timing + row + JSON-lines append with fsync"),
+    ("timing_s", "  timing wrapper (perf_counter, process_time, check counter)"),
+    ("row_s", "  row assembly (incl. the path as a list)"),
+    ("append_s", "  append to runs.jsonl (encode, write, fsync)"),
+    ("encode_s", "    of which encoding the row as JSON"),
+    ("metrics_s", "path metrics (metrics.path_metrics)"),
+    ("clearance_min_s", "  of which clearance_min (FCL distance on the resampled path)"),
+    ("recheck_s", "strict re-check, screened (recheck_s)"),
+    ("recheck_fcl_s", "strict re-check with FCL on every state (for comparison)"),
+    ("simplify_s", "shared simplification stage (simplify_s)"),
+    ("process_s", "fresh process per run: fork + reap (process_s)"),
+    ("process_spawn_s", "  fork() to the run's first statement"),
+    ("process_exit_s", "  the run's last statement to waitpid() returning"),
+    ("round_trip_s", "caller <-> worker round trip beyond process_s"),
+    ("server_start_s", "worker server start, once per worker (imports, kernels)"),
+    ("in_process_time_s", "planner time_s in a warm long-lived process"),
+    ("fresh_process_time_s", "planner time_s in a fresh forked process"),
+)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m fluidbench.studies.overhead", description=__doc__.splitlines()[0])
+    parser.add_argument("--problem", help="problem file (default problems/paper_walls.toml)")
+    parser.add_argument("--planner", default="rrtconnect", help="preset (default rrtconnect)")
+    parser.add_argument("--runs", type=int, default=20, help="runs measured (default 20)")
+    parser.add_argument("--store-dir", help="folder for the append measurement (its file system matters; "
+                        "default: the system's temporary folder)")
+    args = parser.parse_args(argv)
+    m = measure_overhead(args.problem, args.planner, args.runs, args.store_dir)
+    print(f"harness overhead per run: {m['preset']} on {m['problem']} / {m['query']}, median of {m['runs']} runs "
+          f"({m['states']:.0f} strict re-check states per path)")
+    for key, label in ROWS:
+        print(f"  {label:62s} {m[key] * 1e3:9.3f} ms")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

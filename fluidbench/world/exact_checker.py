@@ -1,0 +1,231 @@
+"""The compiled exact validity checker for OMPL planners: state checks and OMPL-ordered segment checks (numba).
+
+Owns the packed obstacle description (:func:`pack_world`), two numba kernels over it and :class:`ExactChecker`,
+the Python face that counts every state it checks in ``problem.scene.checks`` (the one counter the harness reads).
+
+- :func:`state_free` (q rad, world m) -> bool: True iff no link rectangle touches or overlaps any obstacle, the
+  verdict of :func:`fluidbench.world.geometry.collides` (closed sets: touching collides). Walls: the min-corner
+  clearance of :func:`fluidbench.world.geometry.wall_clearance` <= 0 collides. Boxes: a bounding-circle pre-test (as in
+  ``Scene._free``), then the separating-axis test of :func:`fluidbench.world.geometry.box_overlap` (all 4 overlaps >= 0
+  collides). A non-finite angle is invalid. No allocation; it stops at the first hit.
+- :func:`segment_checks`: OMPL's 2-argument ``DiscreteMotionValidator::checkMotion`` (OMPL 2.0.1
+  src/ompl/base/src/DiscreteMotionValidator.cpp) for a ``RealVectorStateSpace``, bit for bit: s2 first, then
+  n = factor * ceil(|s2 - s1|_2 / L) (``StateSpace::validSegmentCount``; OMPL's summation order), then the
+  interior states j = 1..n-1 in OMPL's bisection order (a FIFO queue of index intervals, each checked at its
+  midpoint), each at ``s1 + (s2 - s1) * (j / n)`` (``RealVectorStateSpace::interpolate``). It returns the number
+  of states checked, negated when the motion is invalid, so counts equal a per-state callback's under OMPL.
+
+World layout (float64, m): ``[dof, n_walls, n_boxes, width, l_0 .. l_{dof-1}]``, then per wall ``(n_x, n_y, k)``
+(unit normal into the free side, k = -n . point: obstacle where n . x + k <= 0), then per box
+``(c_x, c_y, e1_x, e1_y, h_1, h_2, r)`` (centre, first axis (cos yaw, sin yaw), half extents, half diagonal).
+One array keeps numba's dispatch to one array argument.
+
+Measured (2-core CPU, paper_walls: 3 links, 2 walls, numba 0.61, OMPL 2.0.1; ``python -m fluidbench.studies.exact_speed``):
+one state 54 ns inside the compiled segment loop, 280 ns through the Python entry point; OMPL's validity callback
+520 ns (FCL Scene: 3.2 us). A motion (77 states on average): 5.6 us with :class:`~fluidbench.planning.ompl.space.ExactMotionValidator`, 36 us with
+OMPL's DiscreteMotionValidator calling the exact callback. og.RRTConnect on the paper query, median of 30 seeds:
+2.80 ms (fcl) vs 0.18 ms (exact) at 0.01 rad, 1608 checks either way; 0.41 vs 0.09 ms at OMPL's default 0.109 rad,
+174 checks. Verdicts equal FCL's except within ~2e-15 m of the boundary (tests/world/test_exact_checker.py).
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+
+from fluidbench.world.arm import PlanarArm
+from fluidbench.world.geometry import _box_axes
+from fluidbench.world.scene import Box, Obstacle, Wall
+
+if TYPE_CHECKING:
+    from fluidbench.world.problem import Problem
+
+__all__ = ["pack_world", "state_free", "segment_checks", "ExactChecker"]
+
+HEADER = 4
+"""Leading fields of a packed world: dof, n_walls, n_boxes, width (m)."""
+WALL_FIELDS = 3
+BOX_FIELDS = 7
+BROAD_MARGIN_M = 1e-6
+"""A link/box pair goes to the separating-axis test unless their bounding circles are this far apart, m."""
+
+
+def pack_world(arm: PlanarArm, obstacles: Sequence[Obstacle]) -> np.ndarray:
+    """The packed float64 description of an arm and its obstacles (layout in the module doc), m."""
+    walls = [ob for ob in obstacles if isinstance(ob, Wall)]
+    boxes = [ob for ob in obstacles if isinstance(ob, Box)]
+    if len(walls) + len(boxes) != len(obstacles):
+        raise ValueError(f"obstacles must be Walls or Boxes, got {obstacles!r}")
+    out = [float(arm.dof), float(len(walls)), float(len(boxes)), arm.width, *arm.links]
+    for wall in walls:
+        n = wall.unit_normal
+        out += [float(n[0]), float(n[1]), wall.offset]
+    for box in boxes:
+        centre, axes, half = _box_axes(box)
+        out += [*centre.tolist(), *axes[0].tolist(), *half.tolist(), float(math.hypot(*half))]
+    return np.asarray(out, dtype=np.float64)
+
+
+@numba.njit(cache=True, nogil=True)
+def state_free(q, world):  # pragma: no cover - compiled
+    """Whether configuration q (absolute link angles, rad; a tuple or an array) is collision-free in ``world``."""
+    dof = int(world[0])
+    n_walls = int(world[1])
+    n_boxes = int(world[2])
+    hw = 0.5 * world[3]
+    walls = HEADER + dof
+    boxes = walls + WALL_FIELDS * n_walls
+    x = 0.0
+    y = 0.0
+    for i in range(dof):
+        th = q[i]
+        if not math.isfinite(th):
+            return False
+        hl = 0.5 * world[HEADER + i]
+        c = math.cos(th)  # u = (c, s), v = (-s, c)
+        s = math.sin(th)
+        cx = x + hl * c  # link centre a_i + (l_i/2) u_i
+        cy = y + hl * s
+        x = cx + hl * c  # next joint
+        y = cy + hl * s
+        for w in range(walls, boxes, WALL_FIELDS):
+            nx = world[w]
+            ny = world[w + 1]
+            # min-corner clearance: s(c) - (l/2)|n.u| - (w/2)|n.v| (a linear function is least at a corner)
+            if nx * cx + ny * cy + world[w + 2] - hl * abs(nx * c + ny * s) - hw * abs(ny * c - nx * s) <= 0.0:
+                return False
+        if n_boxes:
+            r = math.sqrt(hl * hl + hw * hw)  # the link's bounding circle about its centre
+            for b in range(boxes, boxes + BOX_FIELDS * n_boxes, BOX_FIELDS):
+                dx = cx - world[b]
+                dy = cy - world[b + 1]
+                lim = r + world[b + 6] + BROAD_MARGIN_M
+                if dx * dx + dy * dy > lim * lim:  # bounding circles apart
+                    continue
+                # SAT on the edge normals u, v (link) and e1, e2 (box): overlap(a) = r_link(a) + r_box(a) - |d.a|;
+                # disjoint iff some overlap < 0. With e1 = (ex, ey), e2 = (-ey, ex): p = u.e1 = v.e2, m = v.e1 = -u.e2.
+                ex = world[b + 2]
+                ey = world[b + 3]
+                h1 = world[b + 4]
+                h2 = world[b + 5]
+                p = abs(c * ex + s * ey)
+                m = abs(c * ey - s * ex)
+                if hl + h1 * p + h2 * m - abs(dx * c + dy * s) < 0.0:  # axis u
+                    continue
+                if hw + h1 * m + h2 * p - abs(dy * c - dx * s) < 0.0:  # axis v
+                    continue
+                if hl * p + hw * m + h1 - abs(dx * ex + dy * ey) < 0.0:  # axis e1
+                    continue
+                if hl * m + hw * p + h2 - abs(dy * ex - dx * ey) < 0.0:  # axis e2
+                    continue
+                return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def segment_checks(q1, q2, longest, factor, world):  # pragma: no cover - compiled
+    """OMPL's 2-argument discrete motion check of q1 -> q2 (rad; q1 assumed valid, not checked), see the module doc.
+
+    longest: the space's longest valid segment L, rad; factor: its valid-segment count factor (OMPL default 1).
+    Returns k > 0 (valid) or -k (invalid), k = states checked (>= 1: q2 is always checked, first).
+    """
+    if not state_free(q2, world):
+        return -1
+    dof = len(q1)
+    dist = 0.0
+    for i in range(dof):  # RealVectorStateSpace::distance, same summation order
+        diff = q1[i] - q2[i]
+        dist += diff * diff
+    dist = math.sqrt(dist)
+    if not math.isfinite(dist):  # a non-finite q1 (OMPL's count would be undefined): invalid
+        return -1
+    nd = factor * int(math.ceil(dist / longest))
+    if nd < 2:
+        return 1
+    # FIFO of index intervals [lo, hi]: every interval yields one checked midpoint, so <= nd - 1 are ever queued
+    lo = np.empty(nd, np.int64)
+    hi = np.empty(nd, np.int64)
+    lo[0] = 1
+    hi[0] = nd - 1
+    head = 0
+    tail = 1
+    state = np.empty(dof)
+    checks = 1
+    while head < tail:
+        a = lo[head]
+        b = hi[head]
+        mid = (a + b) // 2
+        t = mid / nd
+        for i in range(dof):
+            state[i] = q1[i] + (q2[i] - q1[i]) * t
+        checks += 1
+        if not state_free(state, world):
+            return -checks
+        head += 1
+        if a < mid:
+            lo[tail] = a
+            hi[tail] = mid - 1
+            tail += 1
+        if b > mid:
+            lo[tail] = mid + 1
+            hi[tail] = b
+            tail += 1
+    return checks
+
+
+def state_kernel(dof: int) -> Callable[[tuple, np.ndarray], bool]:
+    """The compiled :func:`state_free` for a ``dof``-tuple of floats, called without numba's type dispatch.
+
+    (``Dispatcher.compile`` returns the specialisation's entry point; calling it skips the ~110 ns per call that
+    resolving argument types costs, a third of an OMPL validity callback.)
+    """
+    return state_free.compile(f"(UniTuple(float64, {dof}), float64[::1])")
+
+
+def segment_kernel(dof: int) -> Callable[[tuple, tuple, float, int, np.ndarray], int]:
+    """The compiled :func:`segment_checks` for ``dof``-tuples of floats (no type dispatch, see :func:`state_kernel`)."""
+    return segment_checks.compile(f"(UniTuple(float64, {dof}), UniTuple(float64, {dof}), float64, int64, float64[::1])")
+
+
+class ExactChecker:
+    """Exact validity of a problem's states and OMPL-ordered segments, counted in ``problem.scene.checks``.
+
+    ``is_valid(q)``: one check; q is any indexable of dof angles (rad): a list, a numpy array, an OMPL
+    RealVector state. ``motion_valid(q0, q1, resolution)``: OMPL's 2-argument DiscreteMotionValidator on R^n with
+    longest valid segment ``resolution`` (rad, Euclidean; q0 not checked), counting each state it checks. This is
+    not ``Scene.motion_valid`` (max-norm spacing, q0 checked, in order from q0).
+
+    Attributes for callers that count themselves (the OMPL callbacks): ``world`` (packed), ``state`` (q -> tuple
+    of its dof entries), ``free`` (:func:`state_kernel`) and ``segment`` (:func:`segment_kernel`).
+    """
+
+    def __init__(self, problem: Problem) -> None:
+        self.scene = problem.scene
+        self.dof = problem.arm.dof
+        self.world = pack_world(problem.arm, problem.obstacles)
+        self.state = operator.itemgetter(*range(self.dof))  # q -> the tuple (q[0], ..., q[dof-1])
+        self.free = state_kernel(self.dof)
+        self.segment = segment_kernel(self.dof)
+
+    def is_valid(self, q: Sequence[float]) -> bool:
+        """Whether q (rad) is collision-free; counts one check."""
+        self.scene.checks += 1
+        return self.free(self._floats(q), self.world)
+
+    def motion_valid(self, q0: Sequence[float], q1: Sequence[float], resolution: float, factor: int = 1) -> bool:
+        """Whether q0 -> q1 passes OMPL's discrete motion check at longest valid segment ``resolution`` (rad)."""
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise ValueError(f"resolution must be finite and positive (rad), got {resolution!r}")
+        k = self.segment(self._floats(q0), self._floats(q1), float(resolution), int(factor), self.world)
+        self.scene.checks += abs(k)
+        return k > 0
+
+    def _floats(self, q: Sequence[float]) -> tuple[float, ...]:
+        if isinstance(q, (list, tuple, np.ndarray)) and np.shape(q) != (self.dof,):
+            raise ValueError(f"a configuration must have shape ({self.dof},), got {np.shape(q)}")
+        return tuple(map(float, self.state(q)))

@@ -1,0 +1,192 @@
+"""Exact, vectorised planar geometry of the arm's links against walls and boxes (numpy, no FCL).
+
+This module owns the *independent truth* the FCL scene is tested against, and the fast batched checks used where
+calling FCL state by state would be too slow (C-space grids, box synthesis).
+
+Model (the planar footprint of the FCL world in :mod:`fluidbench.world.scene`):
+
+- Link i is the closed rectangle ``{a_i + s u_i + t v_i : 0 <= s <= l_i, |t| <= w/2}`` with a_i its start joint,
+  ``u_i = (cos q_i, sin q_i)`` (absolute angle, rad), ``v_i = (-sin q_i, cos q_i)``, length l_i exactly from joint
+  to joint and width w (m). Centre ``c_i = a_i + (l_i/2) u_i``, half extents ``(l_i/2, w/2)``.
+- A :class:`~fluidbench.world.scene.Wall` is the closed half-plane ``{x : s(x) <= 0}`` with ``s(x) = n_hat . x + k``,
+  ``k = -n_hat . point`` (n_hat points into the free side).
+- A :class:`~fluidbench.world.scene.Box` is the closed rectangle with centre c, half extents ``size/2`` and axes
+  ``e1 = (cos yaw, sin yaw)``, ``e2 = (-sin yaw, cos yaw)``.
+
+Signed clearance (m) = Euclidean distance between the link rectangle and the obstacle when they are apart, minus the
+penetration depth (the shortest translation that separates them) when they overlap; 0 when they touch. Touching
+counts as a collision (closed sets), as in FCL.
+
+All functions take configurations ``Q`` of shape ``(..., dof)`` (rad) and broadcast over the leading axes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from fluidbench.world.arm import PlanarArm
+from fluidbench.world.scene import Box, Obstacle, Wall
+
+__all__ = [
+    "link_frames",
+    "link_corners",
+    "wall_clearance",
+    "box_overlap",
+    "box_clearance",
+    "clearance",
+    "collides",
+]
+
+
+def _check_q(arm: PlanarArm, Q: np.ndarray) -> np.ndarray:
+    Q = np.asarray(Q, dtype=float)
+    if Q.ndim == 0 or Q.shape[-1] != arm.dof:
+        raise ValueError(f"configurations must have shape (..., {arm.dof}), got {Q.shape}")
+    return Q
+
+
+def link_frames(arm: PlanarArm, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres c_i (m), unit directions u_i and half extents of each link rectangle.
+
+    Returns ``(centres, u, half)`` with shapes ``(..., dof, 2)``, ``(..., dof, 2)`` and ``(dof, 2)``;
+    ``half[i] = (l_i/2, w/2)``. The normal is ``v_i = (-u_iy, u_ix)``.
+    """
+    Q = _check_q(arm, Q)
+    links = np.asarray(arm.links)
+    u = np.stack([np.cos(Q), np.sin(Q)], axis=-1)  # (..., dof, 2)
+    steps = u * links[:, None]
+    ends = np.cumsum(steps, axis=-2)  # joint positions after each link
+    centres = ends - 0.5 * steps  # c_i = a_i + (l_i/2) u_i = b_i - (l_i/2) u_i
+    half = np.stack([0.5 * links, np.full_like(links, 0.5 * arm.width)], axis=-1)
+    return centres, u, half
+
+
+def _perp(u: np.ndarray) -> np.ndarray:
+    """Rotate vectors by +90 degrees: (x, y) -> (-y, x)."""
+    return np.stack([-u[..., 1], u[..., 0]], axis=-1)
+
+
+# Corner signs in the local (u, v) frame, counter-clockwise starting at the start joint's right-hand side.
+_SIGNS = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+
+
+def link_corners(arm: PlanarArm, Q: np.ndarray) -> np.ndarray:
+    """The 4 corners of each link rectangle, m: shape ``(..., dof, 4, 2)``, counter-clockwise.
+
+    Corner order: a - (w/2) v, b - (w/2) v, b + (w/2) v, a + (w/2) v (a = start joint, b = end joint).
+    """
+    c, u, half = link_frames(arm, Q)
+    v = _perp(u)
+    su = _SIGNS[:, 0, None] * half[:, None, 0, None]  # (dof, 4, 1)
+    sv = _SIGNS[:, 1, None] * half[:, None, 1, None]
+    return c[..., None, :] + su * u[..., None, :] + sv * v[..., None, :]
+
+
+def wall_clearance(arm: PlanarArm, wall: Wall, Q: np.ndarray) -> np.ndarray:
+    """Signed clearance of each link from a wall, m: shape ``(..., dof)``.
+
+    A linear function attains its minimum over a convex polygon at a corner, so the clearance is
+    ``min_corners s(x) = s(c_i) - (l_i/2)|n_hat . u_i| - (w/2)|n_hat . v_i|``; the link crosses the line iff this is
+    <= 0. For a half-plane this is exact on both sides: the distance when positive, minus the penetration depth
+    (the depth of the deepest corner) when negative.
+    """
+    c, u, half = link_frames(arm, Q)
+    n = np.asarray(wall.unit_normal, dtype=float)
+    nu = u @ n  # n . u_i
+    nv = u[..., 0] * n[1] - u[..., 1] * n[0]  # n . v_i with v = (-u_y, u_x)
+    return c @ n + wall.offset - half[:, 0] * np.abs(nu) - half[:, 1] * np.abs(nv)
+
+
+def _box_axes(box: Box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centre, axes (rows e1, e2) and half extents of a Box."""
+    cy, sy = np.cos(box.yaw), np.sin(box.yaw)
+    axes = np.array([[cy, sy], [-sy, cy]])
+    return np.asarray(box.center, dtype=float), axes, 0.5 * np.asarray(box.size, dtype=float)
+
+
+def _sat_overlaps(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
+    """Per-axis overlap ``r_link + r_box - |d . a|`` on the 4 separating axes, m: shape ``(..., dof, 4)``.
+
+    Separating-axis theorem for two rectangles: they are disjoint iff some edge normal (u, v of the link, e1, e2 of
+    the box) has a negative overlap; when all are >= 0, the smallest is the penetration depth.
+    """
+    c, u, half = link_frames(arm, Q)
+    v = _perp(u)
+    bc, be, bh = _box_axes(box)
+    d = c - bc  # (..., dof, 2)
+    axes = np.stack([u, v, np.broadcast_to(be[0], u.shape), np.broadcast_to(be[1], u.shape)], axis=-2)  # (...,dof,4,2)
+    # projection radii: link (l/2)|u.a| + (w/2)|v.a|, box hx|e1.a| + hy|e2.a|
+    r_link = half[:, 0, None] * np.abs(np.einsum("...k,...ak->...a", u, axes)) + half[:, 1, None] * np.abs(
+        np.einsum("...k,...ak->...a", v, axes)
+    )
+    r_box = bh[0] * np.abs(axes @ be[0]) + bh[1] * np.abs(axes @ be[1])
+    return r_link + r_box - np.abs(np.einsum("...k,...ak->...a", d, axes))
+
+
+def box_overlap(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
+    """Whether each link rectangle touches or overlaps a box (separating-axis test): bool ``(..., dof)``."""
+    return np.all(_sat_overlaps(arm, box, Q) >= 0.0, axis=-1)
+
+
+def _point_rect_distance(p: np.ndarray, centre: np.ndarray, ex: np.ndarray, ey: np.ndarray, half: np.ndarray):
+    """Distance from points p to a rectangle (centre, unit axes ex, ey, half extents), 0 inside; broadcasts."""
+    d = p - centre
+    lx = np.abs(np.sum(d * ex, axis=-1)) - half[..., 0]
+    ly = np.abs(np.sum(d * ey, axis=-1)) - half[..., 1]
+    return np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+
+
+def box_clearance(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
+    """Signed clearance of each link from a box, m: shape ``(..., dof)``.
+
+    Apart: the distance between two disjoint convex polygons is attained at a vertex of one of them, so it is the
+    minimum of the link corners' distances to the box and the box corners' distances to the link. Overlapping:
+    minus the penetration depth, the smallest SAT overlap (exact for convex polygons in 2-D: the edge normals of
+    both are the edge normals of their Minkowski difference).
+    """
+    overlaps = _sat_overlaps(arm, box, Q)
+    depth = overlaps.min(axis=-1)
+    c, u, half = link_frames(arm, Q)
+    v = _perp(u)
+    bc, be, bh = _box_axes(box)
+    corners = link_corners(arm, Q)  # (..., dof, 4, 2)
+    d_link = _point_rect_distance(corners, bc, be[0], be[1], bh).min(axis=-1)
+    box_corners = bc + (_SIGNS * bh) @ be  # (4, 2)
+    d_box = _point_rect_distance(
+        box_corners, c[..., None, :], u[..., None, :], v[..., None, :], half[:, None, :]
+    ).min(axis=-1)
+    return np.where(depth >= 0.0, -depth, np.minimum(d_link, d_box))
+
+
+def _is_wall(obstacle: Obstacle) -> bool:
+    if isinstance(obstacle, Wall):
+        return True
+    if isinstance(obstacle, Box):
+        return False
+    raise ValueError(f"not an obstacle (Wall or Box): {obstacle!r}")
+
+
+def clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> np.ndarray:
+    """Signed clearance of the arm, m: min over links and obstacles, shape ``(...,)``; +inf without obstacles."""
+    Q = _check_q(arm, Q)
+    out = np.full(Q.shape[:-1], np.inf)
+    for ob in obstacles:
+        per_link = wall_clearance(arm, ob, Q) if _is_wall(ob) else box_clearance(arm, ob, Q)
+        out = np.minimum(out, per_link.min(axis=-1))
+    return out
+
+
+def collides(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> np.ndarray:
+    """Whether any link touches or overlaps any obstacle: bool, shape ``(...,)`` for Q of shape ``(..., dof)``.
+
+    Walls: the min-corner test of :func:`wall_clearance` (<= 0). Boxes: the separating-axis test. Memory is
+    O(size(Q) * 16) floats: chunk very large grids.
+    """
+    Q = _check_q(arm, Q)
+    out = np.zeros(Q.shape[:-1], dtype=bool)
+    for ob in obstacles:
+        hit = wall_clearance(arm, ob, Q) <= 0.0 if _is_wall(ob) else box_overlap(arm, ob, Q)
+        out |= hit.any(axis=-1)
+    return out

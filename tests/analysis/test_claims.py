@@ -1,0 +1,281 @@
+"""fluidbench.analysis.claims: verdict logic on synthetic run tables (separated vs overlapping intervals, missing inputs)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fluidbench.analysis import claims as C
+
+PLANNERS = {"fluid": "fluidbench.planning.fluid:FluidPlanner", "rrtconnect": "og.RRTConnect", "rrtstar": "og.RRTstar",
+            "prm": "og.PRM", "rrtconnect_exact": "og.RRTConnect", "rrtconnect_x@ompl": "og.RRTConnect",
+            "rrtconnect_dead": "og.RRTConnect"}
+
+
+def _runs(spec, n=10, seed=0, problems=(("p", "q"),)):
+    """spec: preset -> dict of column -> (centre, spread) or a scalar; times in s."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for problem, query in problems:
+        for preset, cols in spec.items():
+            for run in range(n):
+                row = {"suite": "t", "family": "f", "problem": problem, "query": query, "solvable": True,
+                       "preset": preset, "planner": PLANNERS[preset], "run": run, "seed": run + 1,
+                       "status": "EXACT_SOLUTION", "solved": True, "valid": True, "message": "",
+                       "budget_s": 1.0, "strict_resolution_rad": 0.001, "recheck_message": "",
+                       "time_s": 0.005, "recheck_s": 0.001, "setup_s": 0.0005, "first_solution_s": np.nan,
+                       "smoothness": 100.0}
+                for col, value in cols.items():
+                    if isinstance(value, tuple):
+                        centre, spread = value
+                        row[col] = centre * (1.0 + spread * rng.uniform(-1, 1))
+                    else:
+                        row[col] = value
+                rows.append(row)
+    frame = pd.DataFrame(rows)
+    for col in ("solvable", "solved", "valid"):
+        frame[col] = frame[col].astype("boolean")
+    return frame
+
+
+def _verdict(table, key, preset="fluid"):
+    row = table[(table["key"] == key) & (table["preset"] == preset)]
+    assert len(row) == 1, table[["key", "preset"]]
+    return row.iloc[0]["verdict"]
+
+
+def test_compare_needs_separated_intervals_and_enough_runs():
+    a, b = C.Stat(1.0, 0.9, 1.1, 10), C.Stat(2.0, 1.8, 2.2, 10)
+    assert C.compare(a, b) == "lower" and C.compare(b, a) == "higher"
+    assert C.compare(a, C.Stat(1.2, 1.05, 1.3, 10)) == "same"  # overlapping intervals: no difference
+    assert C.compare(C.Stat(1.0, 1.0, 1.0, 4), b) == "few"
+
+
+def test_separated_faster_and_smoother_holds():
+    runs = _runs({"fluid": {"time_s": (0.001, 0.1), "recheck_s": (0.0005, 0.1), "smoothness": (10.0, 0.1)},
+                  "rrtconnect": {"time_s": (0.02, 0.1), "recheck_s": (0.0005, 0.1), "smoothness": (500.0, 0.1)},
+                  "rrtstar": {"time_s": 1.0, "first_solution_s": (0.05, 0.1), "smoothness": (300.0, 0.1)}})
+    table = C.claims_table(runs)
+    assert _verdict(table, "efficient_first") == C.HOLDS
+    assert _verdict(table, "efficient_anytime") == C.HOLDS  # fluid time_s vs RRT*'s first_solution_s
+    assert _verdict(table, "smooth_first") == C.HOLDS
+    assert _verdict(table, "smooth_anytime") == C.HOLDS
+    assert _verdict(table, "collision_free") == C.HOLDS
+    assert _verdict(table, "real_time") == C.HOLDS  # ~1.5 ms with the re-check
+    assert _verdict(table, "scaling") == C.NOT_MEASURED  # no scaling run given
+    assert "no scaling run" in table.loc[table["key"] == "scaling", "evidence"].iloc[0]
+
+
+def test_overlapping_intervals_do_not_count():
+    same = {"time_s": (0.01, 0.5), "smoothness": (100.0, 0.5)}
+    runs = _runs({"fluid": dict(same), "rrtconnect": dict(same)}, seed=3)
+    table = C.claims_table(runs)
+    assert _verdict(table, "efficient_first") == C.FAILS  # never faster: no separated interval
+    assert "indistinguishable on 1" in table.loc[table["key"] == "efficient_first", "evidence"].iloc[0]
+    assert _verdict(table, "smooth_first") == C.FAILS
+
+
+def test_faster_only_without_the_recheck_is_a_caveat():
+    runs = _runs({"fluid": {"time_s": (0.001, 0.05), "recheck_s": (0.05, 0.05)},
+                  "rrtconnect": {"time_s": (0.01, 0.05), "recheck_s": (0.001, 0.05)}})
+    table = C.claims_table(runs)
+    assert _verdict(table, "efficient_first") == C.CAVEATS
+    # real time: 1 ms plan passes, 51 ms verified does not: caveat, not a pass
+    assert _verdict(table, "real_time") == C.CAVEATS
+
+
+def test_missing_inputs_are_not_measured():
+    runs = _runs({"fluid": {}, "rrtconnect": {}})  # no anytime planner
+    table = C.claims_table(runs)
+    assert _verdict(table, "smooth_anytime") == C.NOT_MEASURED
+    assert _verdict(table, "efficient_anytime") == C.NOT_MEASURED
+    assert "no anytime" in table.loc[table["key"] == "efficient_anytime", "evidence"].iloc[0]
+    few = C.claims_table(_runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.1, 0.1)}}, n=3))
+    assert _verdict(few, "efficient_first") == C.NOT_MEASURED  # 3 runs per side < MIN_RUNS
+    none = C.claims_table(_runs({"rrtconnect": {}}))
+    assert set(none["verdict"]) == {C.NOT_MEASURED} and set(none["preset"]) == {"-"}
+
+
+def test_collision_and_unsolved_runs():
+    runs = _runs({"fluid": {}, "rrtconnect": {}})
+    bad = runs.index[(runs["preset"] == "fluid")][0]
+    runs.loc[bad, "valid"] = False
+    runs.loc[bad, "recheck_message"] = "collision on segment 3 at the strict resolution"
+    assert _verdict(C.claims_table(runs), "collision_free") == C.FAILS
+    runs = _runs({"fluid": {}, "rrtconnect": {}})
+    miss = runs.index[(runs["preset"] == "fluid")][:2]
+    runs.loc[miss, ["solved", "valid", "status", "message"]] = [False, pd.NA, "INFEASIBLE", "model not applicable"]
+    table = C.claims_table(runs)
+    assert _verdict(table, "collision_free") == C.CAVEATS
+    assert "8/10 runs solved" in table.loc[table["key"] == "collision_free", "evidence"].iloc[0]
+
+
+def test_a_query_without_a_fluid_path_counts_against_it():
+    two = (("p", "a"), ("p", "b"))
+    runs = _runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.01, 0.1)}}, problems=two)
+    lost = (runs["preset"] == "fluid") & (runs["query"] == "b")
+    runs.loc[lost, ["solved", "valid", "status"]] = [False, pd.NA, "INFEASIBLE"]
+    table = C.claims_table(runs)
+    assert _verdict(table, "efficient_first") == C.FAILS  # 1 win, 1 loss (no fluid path)
+    assert _verdict(table, "real_time") == C.FAILS  # 1 query passes, 1 has no valid path
+
+
+def test_real_time_threshold():
+    slow = _runs({"fluid": {"time_s": (0.05, 0.1)}, "rrtconnect": {}})
+    assert _verdict(C.claims_table(slow), "real_time") == C.FAILS
+    assert _verdict(C.claims_table(slow, real_time_s=1.0), "real_time") == C.HOLDS
+
+
+def _scaling_table(slope_eval, slope_query, eval_ci=0.05, query_ci=0.05):
+    counts = [1, 2, 4, 8]
+    rows = []
+    for preset, planner in (("fluid", "fluidbench.planning.fluid:FluidPlanner"), ("rrtconnect", "og.RRTConnect")):
+        for n in counts:
+            rows.append({"preset": preset, "planner": planner, "obstacles": n, "runs": 5, "solved": 5,
+                         "success_rate": 1.0, "models_median": 2.0 * n, "field_evals_median": 700.0,
+                         "eval_s_median": 1e-6 * n ** slope_eval if preset == "fluid" else np.nan,
+                         "time_s_median": 1e-3 * n ** slope_query,
+                         "eval_s_slope": slope_eval if preset == "fluid" else np.nan,
+                         "eval_s_slope_lo": slope_eval - eval_ci, "eval_s_slope_hi": slope_eval + eval_ci,
+                         **({"time_s_slope": slope_query, "time_s_slope_lo": slope_query - query_ci,
+                             "time_s_slope_hi": slope_query + query_ci} if preset == "fluid" else
+                            {"time_s_slope": 0.4, "time_s_slope_lo": 0.3, "time_s_slope_hi": 0.5})})
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("eval_slope,query_slope,expected", [
+    (1.0, 1.0, C.HOLDS), (0.8, 1.0, C.HOLDS), (1.5, 1.0, C.FAILS), (1.0, 1.6, C.FAILS), (0.5, 0.6, C.CAVEATS),
+    (1.0, float("nan"), C.CAVEATS)])
+def test_scaling_verdicts(eval_slope, query_slope, expected):
+    runs = _runs({"fluid": {}, "rrtconnect": {}})
+    table = C.claims_table(runs, scaling=_scaling_table(eval_slope, query_slope))
+    assert _verdict(table, "scaling") == expected
+    evidence = table.loc[table["key"] == "scaling", "evidence"].iloc[0]
+    assert f"slope {eval_slope:.2f}" in evidence and "rrtconnect per query" in evidence
+
+
+def test_scaling_without_the_preset_is_not_measured():
+    scaling = _scaling_table(1.0, 1.0)
+    scaling = scaling[scaling["preset"] != "fluid"]
+    table = C.claims_table(_runs({"fluid": {}, "rrtconnect": {}}), scaling=scaling)
+    assert _verdict(table, "scaling") == C.NOT_MEASURED
+
+
+def test_render_and_write(tmp_path):
+    runs = _runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.01, 0.1)}})
+    table = C.claims_table(runs)
+    md = C.render_claims(table, "md")
+    assert md.startswith("| claim | preset | verdict | evidence |") and "**holds**" in md and "Rule:" in md
+    assert len(table) == len(C.CLAIMS)
+    assert r"\toprule" in C.render_claims(table, "latex")
+    assert C.render_claims(table, "csv").splitlines()[0].startswith("claim,preset,verdict")
+    with pytest.raises(ValueError):
+        C.render_claims(table, "html")
+    runs.to_parquet(tmp_path / "runs.parquet")
+    text = C.write_claims(tmp_path)
+    assert text == md and (tmp_path / "claims.md").is_file() and (tmp_path / "claims.csv").is_file()
+    # deterministic: the same input gives the same table
+    pd.testing.assert_frame_equal(C.claims_table(tmp_path), table)
+
+
+def test_compare_needs_an_effect_and_is_symmetric():
+    a = C.Stat(1.0, 0.99, 1.01, 10)
+    near = C.Stat(1.05, 1.04, 1.06, 10)  # separated intervals, 5 % apart: no difference
+    far = C.Stat(1.2, 1.15, 1.25, 10)
+    assert C.compare(a, near) == "same" and C.compare(near, a) == "same"
+    assert C.compare(a, far) == "lower" and C.compare(far, a) == "higher"
+    assert C.compare(a, C.Stat(1.1, 1.09, 1.11, 10)) == "lower"  # exactly MIN_RATIO counts
+    straight = C.Stat(8e-12, 7e-12, 9e-12, 10)
+    almost = C.Stat(0.11, 0.10, 0.12, 10)
+    assert C.compare(straight, almost, floor=C.SMOOTHNESS_FLOOR) == "same"
+    assert C.compare(straight, almost) == "lower"  # without the floor: 0.11 is "rougher"
+
+
+def test_free_space_straight_lines_are_equally_smooth():
+    runs = _runs({"fluid": {"smoothness": (0.11, 0.1)}, "rrtconnect": {"smoothness": (8e-12, 0.1)}})
+    assert _verdict(C.claims_table(runs), "smooth_first") == C.FAILS  # never smoother ...
+    evidence = C.claims_table(runs).set_index("key").loc["smooth_first", "evidence"]
+    assert "indistinguishable on 1" in evidence and "rougher" not in evidence  # ... but not rougher either
+
+
+def test_the_strongest_baseline_is_the_fastest_at_least_as_valid():
+    runs = _runs({"fluid": {"time_s": (0.003, 0.05)}, "rrtconnect": {"time_s": (0.01, 0.05)},
+                  "rrtconnect_exact": {"time_s": (0.0007, 0.05)}, "rrtconnect_x@ompl": {"time_s": (0.0002, 0.05)},
+                  "rrtconnect_dead": {"time_s": (1e-5, 0.05)}})
+    coarse = runs.index[runs["preset"] == "rrtconnect_x@ompl"][:3]
+    runs.loc[coarse, "valid"] = False  # faster, but 3/10 paths fail the strict re-check
+    dead = runs["preset"] == "rrtconnect_dead"
+    runs.loc[dead, ["solved", "valid", "status"]] = [False, pd.NA, "TIMEOUT"]  # fastest, solved nothing
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["efficient_first", "verdict"] == C.FAILS  # 3 ms vs 0.7 ms: slower
+    assert table.loc["efficient_first", "compared"] == "rrtconnect_exact"
+    evidence = table.loc["efficient_first", "evidence"]
+    assert evidence.startswith("baseline rrtconnect_exact") and "rrtconnect_x@ompl" in evidence
+    assert "(less valid or incomplete)" in evidence and "slower" in evidence
+    # all valid: the coarse configuration becomes the baseline
+    runs.loc[coarse, "valid"] = True
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrtconnect_x@ompl"
+
+
+def test_setup_is_counted():
+    runs = _runs({"fluid": {"time_s": (0.001, 0.05), "setup_s": (0.010, 0.05)},
+                  "rrtconnect": {"time_s": (0.005, 0.05), "setup_s": (0.0005, 0.05)}})
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["efficient_first", "verdict"] == C.HOLDS  # 1 ms vs 5 ms
+    assert table.loc["efficient_first_setup10", "verdict"] == C.HOLDS  # 2 ms vs 5.05 ms
+    assert table.loc["efficient_first_setup1", "verdict"] == C.FAILS  # 11 ms vs 5.5 ms
+    assert "time_s + setup_s" in table.loc["efficient_first_setup1", "evidence"]
+
+
+def test_real_time_rests_on_medians_not_on_the_slowest_run():
+    runs = _runs({"fluid": {"time_s": (0.002, 0.05)}, "rrtconnect": {}})
+    runs.loc[runs.index[runs["preset"] == "fluid"][0], "time_s"] = 0.050  # one slow run
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["real_time", "verdict"] == C.HOLDS
+    assert "1 valid runs above 10 ms" in table.loc["real_time", "evidence"]
+    heavy = _runs({"fluid": {"time_s": (0.002, 0.05), "setup_s": (0.02, 0.05)}, "rrtconnect": {}})
+    assert C.claims_table(heavy).set_index("key").loc["real_time", "verdict"] == C.CAVEATS  # not with setup
+
+
+def test_identical_inputs_give_identical_verdicts():
+    spec = {"fluid": {"time_s": (0.002, 0.3)}, "rrtconnect": {"time_s": (0.0021, 0.3)}}
+    first = C.claims_table(_runs(spec, seed=1))["verdict"].tolist()
+    # the same population drawn again: a near-tie stays a near-tie (the 10 % effect size rule)
+    for seed in range(2, 8):
+        assert C.claims_table(_runs(spec, seed=seed))["verdict"].tolist() == first
+
+
+@pytest.mark.parametrize("tail_query,tail_eval,expected", [
+    ((1.48, 1.3, 1.7), (0.9, 0.8, 1.0), C.FAILS), ((0.98, 0.9, 1.06), (0.9, 0.85, 0.95), C.HOLDS),
+    ((0.6, 0.5, 0.7), (0.6, 0.5, 0.7), C.CAVEATS)])
+def test_scaling_looks_at_the_tail(tail_query, tail_eval, expected):
+    scaling = _scaling_table(0.5, 0.6)  # sub-linear over all N
+    for metric, (s, lo, hi) in (("time_s", tail_query), ("eval_s", tail_eval)):
+        scaling[f"{metric}_tail_slope"], scaling[f"{metric}_tail_slope_lo"] = s, lo
+        scaling[f"{metric}_tail_slope_hi"] = hi
+    table = C.claims_table(_runs({"fluid": {}, "rrtconnect": {}}), scaling=scaling)
+    assert _verdict(table, "scaling") == expected
+
+
+def test_compare_verdicts_and_the_cli(tmp_path, capsys):
+    from fluidbench.cli import main
+
+    fast = _runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.01, 0.1)}})
+    slow = _runs({"fluid": {"time_s": (0.1, 0.1)}, "rrtconnect": {"time_s": (0.01, 0.1)}})
+    both = C.compare_verdicts(C.claims_table(fast), C.claims_table(fast))
+    assert both["same"].all() and list(both["claim"]) == list(C.claims_table(fast)["claim"])
+    differ = C.compare_verdicts(C.claims_table(fast), C.claims_table(slow))
+    row = differ[differ["claim"] == C.CLAIMS["efficient_first"][0]].iloc[0]
+    assert (row["verdict_first"], row["verdict_second"], row["same"]) == (C.HOLDS, C.FAILS, False)
+    for name, runs in (("a", fast), ("b", fast), ("c", slow)):
+        (tmp_path / name).mkdir()
+        runs.to_parquet(tmp_path / name / "runs.parquet")
+    assert main(["claims", str(tmp_path / "a"), "--compare", str(tmp_path / "b")]) == 0
+    assert f"{len(C.CLAIMS)} of {len(C.CLAIMS)} verdicts identical" in capsys.readouterr().out
+    assert main(["claims", str(tmp_path / "a"), "--compare", str(tmp_path / "c")]) == 1
+    assert "differ" in capsys.readouterr().out
+
+
+def test_a_result_folder_from_the_flat_layout_is_still_read_as_fluid():
+    runs = _runs({"fluid": {}, "rrtconnect": {}}, n=2)
+    runs.loc[runs["preset"] == "fluid", "planner"] = "fluidbench.fluid:FluidPlanner"  # the column before 2026-12-15
+    assert C.classify_presets(runs) == {"fluid": "fluid", "rrtconnect": "first"}

@@ -1,0 +1,200 @@
+"""Episodes (fluidbench.bench.dynamic) against independent truth: analytic collision times, the speed limit on every tick,
+a static problem reached by the fluid preset, a re-check with freshly built FCL scenes, latency, and errors."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from fluidbench.bench.dynamic import (
+    Command,
+    EpisodeOptions,
+    FluidPolicy,
+    Outcome,
+    private_problem,
+    recheck_trajectory,
+    simulate,
+)
+from fluidbench.planning.registry import resolve_presets
+from fluidbench.world.problem import load_problem, parse_problem
+from fluidbench.world.scene import Scene
+from tests import ROOT
+
+NONE = EpisodeOptions(latency="none")
+
+
+class Hold:
+    """Holds still (zero step) every tick."""
+
+    name = "hold"
+
+    def act(self, t, q, snapshot):
+        return Command(step=np.zeros(len(q)))
+
+
+class Constant:
+    """Commands the same step every tick, after sleeping `sleep` s (a known compute time)."""
+
+    name = "constant"
+
+    def __init__(self, step, sleep=0.0):
+        self.step, self.sleep, self.called = np.asarray(step, float), sleep, []
+
+    def act(self, t, q, snapshot):
+        self.called.append(t)
+        if self.sleep:
+            time.sleep(self.sleep)
+        return Command(step=self.step)
+
+
+def _problem(obstacle: dict, horizon: float = 20.0) -> object:
+    """The arm starts along +x (links over x in [0, 3], half width 0.02 m); the goal points slightly down."""
+    return parse_problem({
+        "name": "drive", "arm": {"links": [1.0, 1.0, 1.0]}, "obstacles": [obstacle],
+        "dynamics": {"horizon": horizon},
+        "queries": [{"name": "q", "start": [0.0, 0.0, 0.0], "goal": [-0.3, -0.3, -0.3]}],
+    })
+
+
+def test_box_driven_into_a_still_arm_collides_at_the_analytic_time():
+    # arm along +x (links x in [0, 3], half width 0.02 m); box bottom face at y = 1 - 0.1 - 0.25 t reaches
+    # y = 0.02 at t = 0.88 / 0.25 = 3.52 s; samples are <= 1 mm / 0.25 m/s = 4 ms apart
+    p = _problem({"type": "box", "center": [1.5, 1.0], "size": [0.2, 0.2],
+                  "motion": {"type": "linear", "velocity": [0.0, -0.25]}})
+    ep = simulate(p, p.queries[0], Hold(), NONE)
+    assert ep.outcome == Outcome.COLLISION
+    assert 3.52 - 1e-9 <= ep.collision_time_s <= 3.52 + 1e-3 / 0.25 + 1e-9
+    assert ep.sim_time_s == ep.collision_time_s and math.isnan(ep.time_to_goal_s)
+
+
+def test_wall_driven_into_a_still_arm_collides_at_the_analytic_time():
+    # the line y = 1.5 - 0.5 t reaches the link's top face y = 0.02 at t = 2.96 s (horizon 2.99 s: the base is
+    # never covered); wall points within reach move at 0.5 m/s: samples <= 2 ms apart
+    p = _problem({"type": "wall", "point": [0.0, 1.5], "normal": [0.0, -1.0],
+                  "motion": {"type": "linear", "velocity": [0.0, -0.5]}}, horizon=2.99)
+    ep = simulate(p, p.queries[0], Hold(), NONE)
+    assert ep.outcome == Outcome.COLLISION
+    assert 2.96 - 1e-9 <= ep.collision_time_s <= 2.96 + 1e-3 / 0.5 + 1e-9
+
+
+def test_turning_box_hits_at_the_bisected_time():
+    # a 1.0 x 0.1 box centred (2, 0.5) turning about its centre at 0.5 rad/s from yaw 0: its lowest corner,
+    # y = 0.5 - 0.5 sin a - 0.05 cos a, reaches the link's top face y = 0.02 near a = 1.02 rad; the truth is found
+    # by bisection with a freshly built Scene per time (independent of the episode's sampling rule)
+    p = _problem({"type": "box", "center": [2.0, 0.5], "size": [1.0, 0.1],
+                  "motion": {"type": "linear", "velocity": [0.0, 0.0], "yaw_rate": 0.5}}, horizon=4.0)
+    ep = simulate(p, p.queries[0], Hold(), NONE)
+    assert ep.outcome == Outcome.COLLISION
+    q = np.zeros(3)
+
+    def hit(t):
+        return not Scene(p.arm, p.obstacles_at(t)).is_valid(q)
+
+    lo, hi = 0.0, ep.collision_time_s
+    assert hit(hi) and not hit(lo)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if hit(mid) else (mid, hi)
+    a = 0.5 * hi  # the bisected contact angle satisfies the corner equation
+    assert 0.5 - 0.5 * math.sin(a) - 0.05 * math.cos(a) == pytest.approx(0.02, abs=1e-6)
+    # corner speed <= 0.5 rad/s * half diagonal: the sampled time is at most 1 mm / that late
+    assert hi - 1e-9 <= ep.collision_time_s <= hi + 1e-3 / (0.5 * math.hypot(0.5, 0.05)) + 1e-9
+
+
+@pytest.fixture(scope="module")
+def paper_episode():
+    p = private_problem(load_problem(ROOT / "problems" / "paper_walls.toml"))
+    planner = resolve_presets(["fluid"])[0].build()
+    planner.setup(p)
+    query = p.query("paper")
+    return p, simulate(p, query, FluidPolicy(planner, p, query), NONE)
+
+
+def test_static_problem_as_an_episode_reaches_the_goal_within_the_speed_limit(paper_episode):
+    p, ep = paper_episode
+    assert ep.outcome == Outcome.REACHED and ep.time_to_goal_s == ep.sim_time_s
+    assert np.max(np.abs(ep.q[-1] - p.query("paper").goal)) <= p.dynamics.goal_tolerance
+    steps = np.max(np.abs(np.diff(ep.q, axis=0)), axis=1)
+    assert np.all(steps <= p.dynamics.max_step + 1e-12)
+    assert np.allclose(np.diff(ep.t), p.dynamics.period)
+    # a lower bound: every joint must travel pi rad at <= 1 rad/s
+    assert ep.time_to_goal_s >= math.pi / p.dynamics.max_joint_speed - p.dynamics.goal_tolerance
+
+
+def test_commands_beyond_the_speed_limit_are_clipped_per_joint():
+    p = _problem({"type": "wall", "point": [-2.0, 0.0], "normal": [1.0, 0.0]}, horizon=0.2)
+    ep = simulate(p, p.queries[0], Constant([5.0, -0.003, 0.0]), NONE)
+    steps = np.diff(ep.q, axis=0)
+    assert np.allclose(steps[:, 0], p.dynamics.max_step) and np.allclose(steps[:, 1], -0.003)
+
+
+def _fresh_recheck(p, t, q, per_tick=20):
+    """Independent re-check: a freshly built Scene at every sample time, per_tick uniform samples per interval."""
+    first = None
+    for i in range(len(t) - 1):
+        for j in range(1, per_tick + 1):
+            f = j / per_tick
+            s = t[i] + f * (t[i + 1] - t[i])
+            if not Scene(p.arm, p.obstacles_at(s)).is_valid(q[i] + f * (q[i + 1] - q[i])):
+                return s
+    return first
+
+
+def test_recorded_trajectories_agree_with_fresh_scenes(paper_episode):
+    p, ep = paper_episode
+    assert recheck_trajectory(p, ep.t, ep.q) is None
+    scene = Scene(p.arm, p.obstacles)  # static: one fresh scene, 30 samples per tick (<= 1 mm for 3 m of arm)
+    for i in range(len(ep.t) - 1):
+        for f in np.linspace(0, 1, 31)[1:]:
+            assert scene.is_valid(ep.q[i] + f * (ep.q[i + 1] - ep.q[i]))
+    moving = _problem({"type": "box", "center": [1.5, 1.0], "size": [0.2, 0.2],
+                       "motion": {"type": "linear", "velocity": [0.0, -0.25]}})
+    hit = simulate(moving, moving.queries[0], Constant([0.0, 0.002, -0.002]), NONE)
+    assert hit.outcome == Outcome.COLLISION
+    fresh = _fresh_recheck(moving, hit.t, hit.q)
+    assert fresh is not None and abs(fresh - hit.collision_time_s) <= 1e-3 / 0.25
+    assert recheck_trajectory(moving, hit.t, hit.q) == pytest.approx(hit.collision_time_s)
+
+
+def test_measured_latency_delivers_ceil_c_over_dt_ticks_late():
+    p = _problem({"type": "wall", "point": [-2.0, 0.0], "normal": [1.0, 0.0]}, horizon=0.3)
+    policy = Constant([0.01, 0.0, 0.0], sleep=0.025)  # 2.5 periods of 0.01 s
+    ep = simulate(p, p.queries[0], policy, EpisodeOptions(latency="measured"))
+    dt = p.dynamics.period
+    delays = [deliver - called for called, deliver in ep.calls]
+    assert delays == [max(1, math.ceil(c / dt)) for c in ep.compute_s] and min(delays) >= 3
+    # not called again before the previous call was delivered
+    assert [round(t / dt) for t in policy.called] == [called for called, _ in ep.calls]
+    assert all(b == c for (_, b), (c, _) in zip(ep.calls, ep.calls[1:]))
+    first = ep.calls[0][1]  # until the first command arrives the arm holds still (its previous command: none)
+    assert np.all(ep.q[: first + 1] == ep.q[0]) and ep.q[first + 1][0] == pytest.approx(ep.q[0][0] + 0.01)
+    immediate = simulate(p, p.queries[0], Constant([0.01, 0.0, 0.0]), NONE)
+    assert immediate.q[1][0] == pytest.approx(immediate.q[0][0] + 0.01) and len(immediate.calls) == len(immediate.t) - 1
+
+
+def test_policy_errors_end_the_episode_with_their_text():
+    class Broken:
+        name = "broken"
+
+        def act(self, t, q, snapshot):
+            raise RuntimeError("no plan today")
+
+    p = _problem({"type": "wall", "point": [-2.0, 0.0], "normal": [1.0, 0.0]}, horizon=0.2)
+    ep = simulate(p, p.queries[0], Broken(), NONE)
+    assert ep.outcome == Outcome.ERROR and ep.message == "RuntimeError: no plan today"
+    # a wall closing in until link 1 can reach it: the fluid preset's wall model no longer exists
+    closing = parse_problem({
+        "name": "closing", "arm": {"links": [1.0, 1.0, 1.0]},
+        "obstacles": [{"type": "wall", "point": [1.6, 0.0], "normal": [-1.0, 0.0],
+                       "motion": {"type": "waypoints", "times": [0.0, 0.5], "points": [[1.6, 0.0], [0.9, 0.0]]}}],
+        "dynamics": {"horizon": 1.0},
+        "queries": [{"name": "q", "start": [-1.5708, -1.5708, -1.5708], "goal": [1.4, 1.4, 1.4]}],
+    })
+    p = private_problem(closing)
+    planner = resolve_presets(["fluid"])[0].build()
+    planner.setup(p)
+    ep = simulate(p, p.queries[0], FluidPolicy(planner, p, p.queries[0]), NONE)
+    assert ep.outcome == Outcome.ERROR and ep.message.startswith("model not applicable: ")

@@ -1,0 +1,230 @@
+"""fluidbench.bench.executor: every run in a fresh forked worker process; faults become rows; --jobs and Dask give the
+same table as the sequential executor apart from timings."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fluidbench.bench.executor import (
+    PIN_ENV,
+    DaskExecutor,
+    InlineExecutor,
+    ProcessExecutor,
+    WorkerServer,
+    make_executor,
+    make_specs,
+)
+from fluidbench.bench.jobs import TIMING_COLUMNS, SuiteConfig, jobs
+from fluidbench.bench.results import to_frame
+from fluidbench.bench.suite import run_suite
+from fluidbench.planning.registry import load_preset, resolve_presets
+from fluidbench.world.problem import load_problems
+from tests import ROOT
+
+PAPER = ROOT / "problems" / "paper_walls.toml"
+FREE = ROOT / "problems" / "free_space.toml"
+FAULTY = ("Straight", "RaisesInSolve", "RaisesInSetup", "Aborts", "Segfaults", "ExitsQuietly", "SleepsForever",
+          "SpinsIgnoringSignals", "Noisy", "WrongReturn", "HangsInSetup")
+
+
+def write_preset(directory: Path, cls: str, name: str | None = None) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{(name or cls).lower()}.toml"
+    path.write_text(f'description = "faulty test planner {cls}"\nimpl = "tests.faulty_planners:{cls}"\n',
+                    encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def executor():
+    with ProcessExecutor() as ex:
+        yield ex
+
+
+@pytest.fixture(scope="module")
+def fault_rows(tmp_path_factory, executor):
+    presets_dir = tmp_path_factory.mktemp("presets")
+    presets = [load_preset(write_preset(presets_dir, cls)) for cls in FAULTY] + [
+        load_preset(write_preset(presets_dir, "Straight", "straight_again"))]
+    problems = load_problems([FREE])
+    config = SuiteConfig(runs=1, budget_s=0.2, grace_s=0.3, setup_timeout_s=1.0)
+    rows = run_suite(problems, presets, config, executor=executor)
+    return {row["preset"]: row for row in rows}, config
+
+
+def test_every_fault_becomes_a_row_and_the_suite_goes_on(fault_rows):
+    rows, _ = fault_rows
+    assert len(rows) == len(FAULTY) + 1
+    for name in ("straight", "noisy", "straight_again"):
+        assert rows[name]["status"] == "EXACT_SOLUTION", rows[name]
+        assert rows[name]["valid"] is True
+        assert rows[name]["path_length"] == pytest.approx(math.sqrt(3) * math.pi)
+    for row in rows.values():
+        assert row["process_s"] > 0 and math.isfinite(row["process_s"])
+
+
+def test_exceptions_are_abort_rows(fault_rows):
+    rows, _ = fault_rows
+    assert rows["raisesinsolve"]["status"] == "ABORT"
+    assert rows["raisesinsolve"]["message"] == "RuntimeError: deliberate failure in solve"
+    assert rows["raisesinsetup"]["status"] == "ABORT"
+    assert rows["raisesinsetup"]["message"] == "setup failed: ValueError: deliberate failure in setup"
+    assert rows["wrongreturn"]["status"] == "ABORT"
+    assert "TypeError: solve returned str, not a PlanResult" in rows["wrongreturn"]["message"]
+    for name in ("raisesinsolve", "raisesinsetup", "wrongreturn"):
+        row = rows[name]
+        assert row["solved"] is False and row["path"] is None and "valid" not in row and "path_length" not in row
+
+
+def test_crashes_are_crash_rows_naming_signal_and_line(fault_rows):
+    rows, _ = fault_rows
+    seg, abort, quiet = rows["segfaults"], rows["aborts"], rows["exitsquietly"]
+    assert seg["status"] == "CRASH" and abort["status"] == "CRASH" and quiet["status"] == "CRASH"
+    assert seg["message"].startswith("worker process crashed in solve: killed by SIGSEGV"), seg["message"]
+    assert "faulty_planners.py:" in seg["message"] and "in solve" in seg["message"]
+    assert abort["message"].startswith("worker process crashed in solve: killed by SIGABRT"), abort["message"]
+    assert quiet["message"] == "worker process crashed in solve: exited with status 0 without a result"
+    assert seg["time_s"] >= 0 and seg["setup_s"] >= 0
+
+
+def test_hangs_are_killed_at_budget_plus_grace(fault_rows):
+    rows, config = fault_rows
+    for name in ("sleepsforever", "spinsignoringsignals"):
+        row = rows[name]
+        assert row["status"] == "TIMEOUT", row
+        assert row["message"].startswith("killed after ") and "solve exceeded budget 0.2 s + grace 0.3 s" in row["message"]
+        assert config.solve_limit_s <= row["time_s"] < config.solve_limit_s + 0.5
+    hang = rows["hangsinsetup"]
+    assert hang["status"] == "TIMEOUT" and hang["message"] == "killed: setup exceeded setup_timeout_s = 1 s"
+
+
+def test_grace_default():
+    assert SuiteConfig(budget_s=0.5).grace == 2.0
+    assert SuiteConfig(budget_s=5.0).grace == 5.0
+    assert SuiteConfig(budget_s=5.0, grace_s=0.0).solve_limit_s == 5.0
+
+
+def test_worker_env_is_pinned_and_each_run_is_a_fresh_process(tmp_path, executor):
+    """The run's process sees the pinned environment (set before imports in the server)."""
+    code = ("import os, json\nfrom fluidbench.planning.contract import PlanResult, Status\n"
+            "class EnvReport:\n"
+            "    name = 'env'\n"
+            "    @classmethod\n"
+            "    def from_params(cls, name, params): return cls()\n"
+            "    def setup(self, problem): pass\n"
+            "    def solve(self, query, budget_s, seed):\n"
+            "        keys = " + repr(sorted(PIN_ENV)) + "\n"
+            "        import numba\n"
+            "        return PlanResult(Status.INFEASIBLE, message=json.dumps([os.environ.get(k) for k in keys] + "
+            "[numba.config.NUMBA_NUM_THREADS, os.getpid()]))\n")
+    module = tmp_path / "envreport_mod.py"
+    module.write_text(code, encoding="utf-8")
+    preset = tmp_path / "envreport.toml"
+    preset.write_text('impl = "envreport_mod:EnvReport"\n', encoding="utf-8")
+    import json
+    import sys
+
+    sys.path.insert(0, str(tmp_path))
+    try:
+        rows = run_suite(load_problems([FREE]), [load_preset(preset)], SuiteConfig(runs=2, budget_s=0.2),
+                         executor=executor)
+    finally:
+        sys.path.remove(str(tmp_path))
+    reports = [json.loads(r["message"]) for r in rows]
+    for report in reports:
+        assert report[:-2] == [PIN_ENV[k] for k in sorted(PIN_ENV)]
+        assert report[-2] == 1
+    assert reports[0][-1] != reports[1][-1] != os.getpid()  # a fresh process per run
+
+
+def test_a_dead_server_is_a_crash_row_and_is_restarted(tmp_path):
+    import threading
+
+    problems = load_problems([FREE])
+    presets = [load_preset(write_preset(tmp_path, "SleepsForever")), load_preset(write_preset(tmp_path, "Straight"))]
+    config = SuiteConfig(runs=1, budget_s=30.0)
+    hang, straight = make_specs(list(jobs(problems, presets, config)), config)
+    server = WorkerServer()
+    try:
+        server.start()
+        first = server._proc.pid
+        threading.Timer(0.5, server._proc.kill).start()
+        row = server.run(hang)
+        assert row["status"] == "CRASH" and "worker server died" in row["message"], row
+        row = server.run(straight)
+        assert row["status"] == "EXACT_SOLUTION" and server._proc.pid != first
+    finally:
+        server.close()
+
+
+def test_make_executor():
+    assert isinstance(make_executor("process", 2), ProcessExecutor)
+    assert isinstance(make_executor("inline"), InlineExecutor)
+    with pytest.raises(ValueError):
+        make_executor("inline", 2)
+    with pytest.raises(ValueError):
+        make_executor("nope")
+    with pytest.raises(ValueError):
+        ProcessExecutor(0)
+
+
+# --- same table everywhere ----------------------------------------------------------------------------------------
+
+
+def _comparable(rows) -> pd.DataFrame:
+    frame = to_frame(rows).drop(columns=[c for c in TIMING_COLUMNS if c in to_frame(rows).columns])
+    return frame.sort_values(["problem", "preset", "query", "run"]).reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def reference(executor):
+    problems, presets = load_problems([PAPER]), resolve_presets(["rrtconnect", "fluid"])
+    config = SuiteConfig(runs=2, budget_s=0.5)
+    return problems, presets, config, run_suite(problems, presets, config, executor=executor)
+
+
+def test_reference_rows_are_solved_and_seeded(reference):
+    _, _, config, rows = reference
+    assert len(rows) == 8
+    assert [r["seed"] for r in rows] == [config.seed + r["run"] for r in rows]
+    assert all(r["status"] == "EXACT_SOLUTION" and r["valid"] for r in rows)
+    rrt = [r for r in rows if r["preset"] == "rrtconnect" and r["query"] == "paper"]
+    assert rrt[0]["path"] != rrt[1]["path"]  # different seeds, different trees
+
+
+def test_jobs_2_gives_the_same_table(reference):
+    problems, presets, config, rows = reference
+    with ProcessExecutor(workers=2) as ex:
+        parallel = run_suite(problems, presets, config, executor=ex)
+        assert len(ex._servers) == 2
+    pd.testing.assert_frame_equal(_comparable(parallel), _comparable(rows))
+    assert [r["path"] for r in parallel] == [r["path"] for r in rows]
+
+
+def test_dask_local_cluster_gives_the_same_table(reference):
+    pytest.importorskip("distributed")
+    problems, presets, config, rows = reference
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with DaskExecutor(cluster.scheduler_address) as ex:
+            described = ex.describe()
+            streamed = []
+            out = run_suite(problems, presets, config, on_row=streamed.append, executor=ex)
+    assert described["executor"] == "dask" and len(described["workers"]) == 2
+    assert len(streamed) == len(out) == len(rows)
+    pd.testing.assert_frame_equal(_comparable(out), _comparable(rows))
+    assert all(r["process_s"] > 0 for r in out)
+
+
+def test_inline_executor_runs_in_this_process():
+    problems, presets = load_problems([FREE]), resolve_presets(["rrtconnect"])
+    rows = run_suite(problems, presets, SuiteConfig(runs=2, budget_s=0.2), executor=InlineExecutor())
+    assert [r["status"] for r in rows] == ["EXACT_SOLUTION"] * 2
+    assert np.allclose(rows[0]["path"][0], problems[0].queries[0].start)

@@ -1,0 +1,58 @@
+"""One conformance suite over every preset in planners/ (scikit-learn's check-suite idea): the contract of
+fluidbench.planning.contract holds for OMPL's planners and the fluid planner alike."""
+
+
+import numpy as np
+import pytest
+
+from fluidbench.planning.contract import PlanResult, Status
+from fluidbench.planning.registry import available_presets, load_preset
+from fluidbench.world.problem import Query, load_problem
+from tests import ROOT
+
+PRESETS = sorted(available_presets(ROOT / "planners"))
+BUDGET_S = 0.3
+
+
+@pytest.fixture(scope="module")
+def walls():
+    return load_problem(ROOT / "problems" / "paper_walls.toml")
+
+
+@pytest.fixture(scope="module", params=PRESETS)
+def planner(request, walls):
+    planner = load_preset(ROOT / "planners" / f"{request.param}.toml").build()
+    planner.setup(walls)
+    return planner
+
+
+def test_every_preset_is_found():
+    assert {"fluid", "fluid_paper", "rrtconnect", "rrtstar", "prm", "prmstar", "bitstar"} <= set(PRESETS)
+
+
+def test_solve_returns_a_well_formed_result(planner, walls):
+    query = walls.query("paper")
+    result = planner.solve(query, BUDGET_S, 1)
+    assert isinstance(result, PlanResult) and isinstance(result.status, Status)
+    assert isinstance(result.message, str) and isinstance(result.info, dict)
+    assert all(isinstance(v, float) for v in result.info.values())
+    assert all(len(sample) == 2 for sample in result.progress)
+    assert result.first_solution_s is None or result.first_solution_s >= 0
+    assert result.status == Status.EXACT_SOLUTION, result.message
+    path = np.asarray(result.path)
+    assert path.ndim == 2 and path.shape[1] == walls.dof
+    np.testing.assert_allclose(path[0], query.start, atol=1e-9)
+    np.testing.assert_allclose(path[-1], query.goal, atol=1e-9)
+    assert np.all(path >= walls.bounds.lower - 1e-9) and np.all(path <= walls.bounds.upper + 1e-9)
+
+
+def test_start_in_collision_is_invalid_start(planner, walls):
+    stretched = np.zeros(3)  # the arm along +x reaches x = 3 m, through the wall at x = 1.25 m
+    result = planner.solve(Query("bad", stretched, walls.query("paper").goal), BUDGET_S, 1)
+    assert result.status == Status.INVALID_START
+    assert not result.solved
+
+
+def test_goal_in_collision_is_invalid_goal(planner, walls):
+    result = planner.solve(Query("bad", walls.query("paper").start, np.zeros(3)), BUDGET_S, 1)
+    assert result.status == Status.INVALID_GOAL
