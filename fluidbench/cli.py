@@ -71,7 +71,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError(where, "--jobs", "the inline executor runs one run at a time")
     if args.scheduler and args.executor not in ("process", "dask"):
         raise InputError(where, "--scheduler", f"needs --executor dask, not {args.executor}")
-    config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite, grace_s=args.grace)
+    config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite, grace_s=args.grace,
+                         share_setup=not args.setup_per_run)
     problems = load_problems(args.problems or _default_problem_paths())
     presets = resolve_presets(_names(args.planners, "--planners") if args.planners is not None else None)
     command = ["fluidbench", "run", "--problems", *[str(p.source) for p in problems],
@@ -79,7 +80,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                "--runs", str(args.runs), "--budget", repr(args.budget), "--seed", str(args.seed),
                "--suite", args.suite, "--out", args.out, "--executor", args.executor, "--jobs", str(args.jobs)]
     command += (["--scheduler", args.scheduler] if args.scheduler else []) + (
-        ["--grace", repr(args.grace)] if args.grace is not None else [])
+        ["--grace", repr(args.grace)] if args.grace is not None else []) + (
+        ["--setup-per-run"] if args.setup_per_run else [])
     suite = SuiteRun.prepare(Path(args.out), problems, presets, config, resume=args.resume, force=args.force,
                              command=shlex.join(command))
     try:
@@ -443,8 +445,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="runs at a time (default 1: sequential, honest timings); with --executor dask and "
                           "no --scheduler: the local cluster's worker processes")
     run.add_argument("--executor", choices=("process", "dask", "inline"), default="process",
-                     help="process: each run in a fresh forked worker (default); dask: on a Dask cluster; "
-                          "inline: in this process, no isolation (debugging)")
+                     help="process: each run in a fresh forked worker, forked after the preset's setup shared per "
+                          "problem (default); dask: the same on a Dask cluster; inline: in this process, no isolation")
+    run.add_argument("--setup-per-run", action="store_true",
+                     help="process/dask: set the planner up in every run's own process instead of once per "
+                          "(problem, preset) (setup_s is then each run's own)")
     run.add_argument("--scheduler", metavar="ADDRESS",
                      help="Dask scheduler address, e.g. tcp://host:8786 (implies --executor dask; without it "
                           "--executor dask starts a local cluster)")

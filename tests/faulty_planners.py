@@ -209,3 +209,37 @@ class IntegerPath(_Base):
     def solve(self, query, budget_s, seed):
         path = [[int(x) for x in query.start], [int(x) for x in query.goal]]
         return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)
+
+
+# --- shared setups (tests/bench/test_executor.py) ------------------------------------------------------------------
+class LogsProcesses(_Base):
+    """The straight line; appends "setup PID" / "solve PID" to the file params["note"] names."""
+
+    def _log(self, what: str) -> None:
+        with open(self.params["note"], "a", encoding="utf-8") as log:
+            log.write(f"{what} {os.getpid()}\n")
+
+    def setup(self, problem):
+        super().setup(problem)
+        self._log("setup")
+
+    def solve(self, query, budget_s, seed):
+        self._log("solve")
+        return super().solve(query, budget_s, seed)
+
+
+class DrawsOmplRngInSetup(_Base):
+    """Draws from OMPL's RNG in setup (a process forked after it could not be seeded any more) and reports the
+    solve's first draw in info["draw"]."""
+
+    def setup(self, problem):
+        from ompl import util as ou
+
+        super().setup(problem)
+        ou.RNG().uniform01()
+
+    def solve(self, query, budget_s, seed):
+        from ompl import util as ou
+
+        result = super().solve(query, budget_s, seed)
+        return PlanResult(result.status, result.path, 0.0, info={"draw": ou.RNG().uniform01()})

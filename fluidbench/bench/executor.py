@@ -187,13 +187,13 @@ def _warm_kernels() -> None:
         planner = FluidPlanner.from_params("warm-up", {"model": model})
         planner.setup(problem)
         planner.solve(problem.queries[0], 1.0, 1)
-    from fluidbench.bench.grading import screen_clearance
+    from fluidbench.bench.grading import recheck
     from fluidbench.world.exact_checker import ExactChecker
 
     exact = ExactChecker(problem)
     exact.motion_valid([-half_pi] * 3, [half_pi] * 3, 0.01)
-
-    screen_clearance(problem, np.zeros((2, 3)))
+    query = problem.queries[0]
+    recheck(problem, query, np.array([query.start, query.goal]), 10.0)  # the screen's batch kernel
 
 
 def _set_pdeathsig() -> None:
@@ -231,9 +231,11 @@ def server_main() -> None:
     _send(proto_out, ("ready", {"pid": os.getpid(), "start_s": time.perf_counter() - began,
                                 "warm_error": warm_error}))
     problems: dict[str, Any] = {}
+    setups = SharedSetups(proto_in, proto_out)
     while True:
         message = _recv(proto_in)
         if message is None or message[0] == "close":
+            setups.close()
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(0)  # no interpreter teardown: nothing to clean up, and it is quiet and fast
@@ -245,11 +247,13 @@ def server_main() -> None:
         except Exception as error:  # noqa: BLE001
             _send(proto_out, ("error", f"worker server cannot read the run: {type(error).__name__}: {error}"))
             continue
-        _send(proto_out, ("row", _fork_run(job, spec, proto_in, proto_out)))
+        _send(proto_out, ("row", setups.run(job, spec)))
 
 
-def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int) -> Row:
-    """Fork one run, watch it (limits, crash), return its row with process_s."""
+def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int,
+              planner: tuple[Any, float, str] | None = None) -> Row:
+    """Fork one run, watch it (limits, crash), return its row with process_s. ``planner``: (planner, setup_s, "")
+    set up before the fork (the run then only solves and is graded); None: the run sets its planner up itself."""
     config = spec.config
     msg_r, msg_w = os.pipe()
     err_r, err_w = os.pipe()
@@ -275,7 +279,7 @@ def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int) -> Row:
 
             faulthandler.enable(all_threads=False)
             sys.path.extend(p for p in spec.sys_path if p not in sys.path)
-            row = execute(job, config, phase=lambda name, data: _send(msg_w, ("phase", name, data)))
+            row = execute(job, config, phase=lambda name, data: _send(msg_w, ("phase", name, data)), planner=planner)
             sys.stdout.flush()
             sys.stderr.flush()
             _send(msg_w, ("row", row, time.perf_counter()))
@@ -461,6 +465,166 @@ def _fault_location(text: str) -> str:
     return where if own is inner else f"{where} (inside {inner[2]} at {os.path.basename(inner[0])}:{inner[1]})"
 
 
+# ----------------------------------------------------------------------------------------------- shared setups
+def ompl_rng_unused() -> bool:
+    """True if nothing in this process has drawn a seed from OMPL's seed generator yet, so that a process forked from
+    it can still seed OMPL reproducibly: RNG.setSeed only takes effect before the first seed is drawn
+    (ompl/util/src/RandomNumbers.cpp), which getSeed() then shows."""
+    from ompl import util as ou
+
+    probe = ou.RNG.getSeed() % 2_147_483_646 + 1  # != the current seed
+    ou.RNG.setSeed(probe)
+    return ou.RNG.getSeed() == probe
+
+
+def _preset_key(preset: Preset) -> str:
+    return hashlib.sha256(pickle.dumps(preset, protocol=pickle.HIGHEST_PROTOCOL)).hexdigest()
+
+
+class _Holder:
+    """A process forked from the server that has set one preset up on one problem and forks that group's runs
+    (:func:`_holder_main`); the server talks to it through two pipes."""
+
+    def __init__(self, pid: int, to_holder: int, from_holder: int) -> None:
+        self.pid, self.to_holder, self.from_holder = pid, to_holder, from_holder
+
+    def fds(self) -> tuple[int, int]:
+        return self.to_holder, self.from_holder
+
+    def run(self, spec: RunSpec, proto_in: int) -> Row | None:
+        """The row of one run forked from this holder; None if the holder died or stopped answering. Exits the
+        server (the caller went away) if proto_in becomes readable meanwhile."""
+        c = spec.config
+        try:
+            _send(self.to_holder, ("run", replace(spec, problem=None)))
+        except OSError:
+            return None
+        ready = select.select([self.from_holder, proto_in], [], [],
+                              c.setup_timeout_s + c.solve_limit_s + c.evaluate_timeout_s + 60.0)[0]
+        if proto_in in ready:  # EOF or close from the caller: the holder's run dies with it (PR_SET_PDEATHSIG)
+            os._exit(0)
+        reply = _recv(self.from_holder) if ready else None
+        return reply[1] if isinstance(reply, tuple) and reply[0] == "row" else None
+
+    def close(self) -> None:
+        for fd in self.fds():
+            try:
+                os.close(fd)  # EOF: the holder exits
+            except OSError:
+                pass
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        os.waitpid(self.pid, 0)
+
+
+def _holder_main(job: Job, spec: RunSpec, requests: int, replies: int) -> None:
+    """A holder's life: set the preset up (timed: setup_s), tell the server whether runs can be forked from here
+    (set up, and OMPL's RNG still unseeded), then fork one run per request with the set-up planner until EOF."""
+    _set_pdeathsig()
+    sys.path.extend(p for p in spec.sys_path if p not in sys.path)
+    planner = set_up(job.preset, job.problem)
+    if planner[0] is None:
+        _send(replies, ("ready", "setup failed"))
+        return
+    if not ompl_rng_unused():
+        _send(replies, ("ready", "draws from OMPL's RNG"))
+        return
+    _send(replies, ("ready", ""))
+    while True:
+        message = _recv(requests)
+        if message is None or message[0] != "run":
+            return
+        run_spec: RunSpec = message[1]
+        row = _fork_run(_job(run_spec, job.problem), run_spec, requests, replies, planner=planner)
+        _send(replies, ("row", row))
+
+
+class SharedSetups:
+    """The worker server's set-up planners: runs of one (problem, preset) are forked from one holder process that
+    did the preset's setup once, so setup_s is paid once per problem and preset, and every run is still a fresh
+    process (its own OMPL seed, crash and time limits as before). Holders live while their problem is being run (the
+    jobs are problem-major) and are closed when the next problem comes. A setup that fails, crashes or exceeds
+    setup_timeout_s makes its group run the old way (setup in every run's own process, which reports the failure in
+    its row). So does a preset whose setup draws from OMPL's RNG (every OMPL preset: SpaceInformation.setup samples
+    states), on every problem: a process forked after that could not be seeded per run. Rows say which way they
+    ran (``setup_shared``)."""
+
+    def __init__(self, proto_in: int, proto_out: int) -> None:
+        self.proto_in, self.proto_out = proto_in, proto_out
+        self.holders: dict[tuple[str, str], _Holder] = {}
+        self.unshared: set[tuple[str, str]] = set()  # (problem token, preset key) whose setup failed
+        self.draws_rng: set[str] = set()  # preset keys
+        self.token: str | None = None
+
+    def run(self, job: Job, spec: RunSpec) -> Row:
+        """One run of ``job``: forked from its group's holder (started on first use) or, unshared, on its own."""
+        preset = _preset_key(spec.preset)
+        key = (spec.token, preset)
+        if spec.config.share_setup and key not in self.unshared and preset not in self.draws_rng:
+            if spec.token != self.token:
+                self.close()
+                self.token = spec.token
+            if key not in self.holders:
+                holder, why = self._start(job, spec)
+                if holder is not None:
+                    self.holders[key] = holder
+                elif why == "draws from OMPL's RNG":
+                    self.draws_rng.add(preset)
+                else:
+                    self.unshared.add(key)
+            holder = self.holders.get(key)
+            if holder is not None:
+                row = holder.run(spec, self.proto_in)
+                if row is not None:
+                    row["setup_shared"] = True
+                    return row
+                self.holders.pop(key).close()  # the holder itself failed: this group runs unshared from now on
+                self.unshared.add(key)
+        row = _fork_run(job, spec, self.proto_in, self.proto_out)
+        row["setup_shared"] = False
+        return row
+
+    def _start(self, job: Job, spec: RunSpec) -> tuple[_Holder | None, str]:
+        """A holder set up for ``job``'s group, or (None, why not)."""
+        requests_r, requests_w = os.pipe()
+        replies_r, replies_w = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        server = os.getpid()
+        pid = os.fork()
+        if pid == 0:  # ------------------------------------------------------------- the holder
+            try:
+                for fd in (self.proto_in, self.proto_out, requests_w, replies_r,
+                           *(fd for h in self.holders.values() for fd in h.fds())):
+                    os.close(fd)
+                if os.getppid() == server:
+                    _holder_main(job, spec, requests_r, replies_w)
+            except BaseException:  # noqa: BLE001 - the server sees EOF and runs the group unshared
+                pass
+            finally:
+                os._exit(0)
+        os.close(requests_r)
+        os.close(replies_w)
+        holder = _Holder(pid, requests_w, replies_r)
+        ready = select.select([replies_r, self.proto_in], [], [], spec.config.setup_timeout_s)[0]
+        if self.proto_in in ready:
+            holder.close()
+            os._exit(0)
+        reply = _recv(replies_r) if ready else None
+        if not (isinstance(reply, tuple) and reply[0] == "ready" and reply[1] == ""):
+            holder.close()
+            return None, reply[1] if isinstance(reply, tuple) else "no answer within setup_timeout_s"
+        return holder, ""
+
+    def close(self) -> None:
+        """End every holder (their problem is done)."""
+        for holder in self.holders.values():
+            holder.close()
+        self.holders.clear()
+
+
 # ----------------------------------------------------------------------------------------------- the caller's side
 class WorkerServer:
     """The caller's handle on one worker server (started on first use, restarted after it dies)."""
@@ -620,7 +784,8 @@ class ProcessExecutor:
         self._idle = queue.SimpleQueue()
 
     def describe(self) -> dict[str, Any]:
-        return {"executor": "process", "workers": self.workers, "isolation": "one forked process per run",
+        return {"executor": "process", "workers": self.workers,
+                "isolation": "one forked process per run, forked after the setup shared per (problem, preset)",
                 "worker_env": dict(PIN_ENV)}
 
 
@@ -640,7 +805,7 @@ class InlineExecutor:
             if key not in self._planners:
                 self._planners[key] = set_up(job.preset, job.problem)
             row = execute(job, config, planner=self._planners[key])
-            row["process_s"] = 0.0
+            row["process_s"], row["setup_shared"] = 0.0, True
             yield row
 
     def close(self) -> None:

@@ -1,28 +1,22 @@
 """The strict re-check: every returned path is graded by the harness, never by the planner.
 
 :func:`recheck`: the states FCL would check (every segment interpolated at the strict resolution, exactly
-:meth:`fluidbench.world.scene.Scene.first_invalid`'s states) are screened with the exact planar clearance of
-:mod:`fluidbench.world.geometry` (:func:`screen_clearance`: the same formulas, walls in a compiled loop); every state whose
-clearance is below ``band_m`` (1e-4 m: 100x the band in which geometry and FCL are tested to agree) or not finite goes
-to FCL, in path order, and FCL's verdict is final. Same states, verdicts and messages as :func:`recheck_fcl`, the plain
-FCL-only re-check it is tested against, at ~1/20 of its cost (1.5 ms instead of 35 ms for an RRTConnect path of the
-paper query: ~8600 states).
+:meth:`fluidbench.world.scene.Scene.first_invalid`'s states) are screened in one compiled call: a state that is free
+with every obstacle grown by ``band_m`` (1e-4 m: 100x the band in which the exact planar geometry and FCL are tested
+to agree) is clear by more than band_m and skips FCL; every other state goes to FCL, in path order, and FCL's
+verdict is final. Same states, verdicts and messages as :func:`recheck_fcl`, the plain FCL-only re-check it is tested
+against, at a fraction of its cost (``python -m fluidbench.studies.overhead``).
 """
 
 from __future__ import annotations
 
-import math
-
-import numba
 import numpy as np
 
 from fluidbench.bench.jobs import RECHECK_BAND_M
-from fluidbench.world.geometry import box_clearance
+from fluidbench.world.exact_checker import pack_world, states_free
 from fluidbench.world.problem import Problem, Query
-from fluidbench.world.scene import Wall
 
 ENDPOINT_TOL_RAD = 1e-6
-_RECHECK_CHUNK = 20_000
 
 
 def _preconditions(problem: Problem, query: Query, path: np.ndarray | None) -> str:
@@ -80,9 +74,10 @@ def recheck(
 ) -> tuple[bool, str]:
     """Strict re-check: endpoints, bounds, collisions every resolution_rad / strict_factor; FCL judges near contact.
 
-    Same states, same verdicts and messages as :func:`recheck_fcl`; states whose exact planar clearance
-    (:func:`screen_clearance` = :func:`fluidbench.world.geometry.clearance`) is >= band_m are not handed to FCL (geometry and FCL are tested to agree
-    outside a 1e-6 m band). Non-finite paths are rejected by the preconditions.
+    Same states, same verdicts and messages as :func:`recheck_fcl`. The screen: a state free in the world with every
+    obstacle grown by band_m (:func:`fluidbench.world.exact_checker.states_free`, compiled) has exact planar
+    clearance > band_m and is not handed to FCL (geometry and FCL are tested to agree outside a 1e-6 m band); every
+    other state is, in path order, and FCL's verdict is final. Non-finite paths are rejected by the preconditions.
     """
     path = None if path is None else np.asarray(path, dtype=float)
     reason = _preconditions(problem, query, path)
@@ -92,57 +87,10 @@ def recheck(
         return True, ""
     states, segment = strict_states(path, problem.resolution_rad / strict_factor)
     scene = problem.scene
-    for lo in range(0, len(states), _RECHECK_CHUNK):
-        chunk = states[lo: lo + _RECHECK_CHUNK]
-        near = np.flatnonzero(~(screen_clearance(problem, chunk) >= band_m))
-        for i in near:
-            if not scene.is_valid(chunk[i].tolist()):
-                return False, _collision_message(int(segment[lo + i]))
+    grown = pack_world(problem.arm, problem.obstacles, grow_m=band_m)
+    free = np.empty(len(states), dtype=np.bool_)
+    states_free(states, grown, free)
+    for i in np.flatnonzero(~free):
+        if not scene.is_valid(states[i].tolist()):
+            return False, _collision_message(int(segment[i]))
     return True, ""
-
-
-def screen_clearance(problem: Problem, Q: np.ndarray) -> np.ndarray:
-    """Exact planar signed clearance of the arm (m) at states Q (n, dof): :func:`fluidbench.world.geometry.clearance`.
-
-    Walls: the same formula as geometry.wall_clearance (min over a link's corners of the line's signed distance),
-    in a compiled loop (~10x faster than numpy for the few thousand states of a path); boxes: geometry.box_clearance.
-    +inf without obstacles.
-    """
-    arm = problem.arm
-    Q = np.ascontiguousarray(Q, dtype=float)
-    out = np.full(len(Q), np.inf)
-    walls = [o for o in problem.obstacles if isinstance(o, Wall)]
-    if walls:
-        normals = np.array([w.unit_normal for w in walls], dtype=float)
-        offsets = np.array([w.offset for w in walls], dtype=float)
-        _wall_clearance_min(Q, np.asarray(arm.links, dtype=float), float(arm.width), normals, offsets, out)
-    for box in problem.obstacles:
-        if not isinstance(box, Wall):
-            out = np.minimum(out, box_clearance(arm, box, Q).min(axis=-1))
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _wall_clearance_min(Q, links, width, normals, offsets, out):  # pragma: no cover - compiled
-    """out[i] = min(out[i], min over links j and walls w of wall w's clearance of link j at state Q[i]), m."""
-    for i in range(Q.shape[0]):
-        x = 0.0
-        y = 0.0
-        best = out[i]
-        for j in range(Q.shape[1]):
-            c = math.cos(Q[i, j])
-            s = math.sin(Q[i, j])
-            hx = 0.5 * links[j] * c
-            hy = 0.5 * links[j] * s
-            cx = x + hx  # link centre
-            cy = y + hy
-            x = cx + hx  # next joint
-            y = cy + hy
-            for w in range(normals.shape[0]):
-                nx = normals[w, 0]
-                ny = normals[w, 1]
-                v = (nx * cx + ny * cy + offsets[w] - 0.5 * links[j] * abs(nx * c + ny * s)
-                     - 0.5 * width * abs(ny * c - nx * s))
-                if v < best:
-                    best = v
-        out[i] = best

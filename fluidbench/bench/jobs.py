@@ -30,7 +30,10 @@ class SuiteConfig:
 
     grace_s: a solve still running at budget_s + grace_s is killed (TIMEOUT row); None = max(2 s, budget_s).
     setup_timeout_s / evaluate_timeout_s: the same limit for a planner's setup and for the harness's grading.
-    strict_factor: the re-check runs at resolution_rad / strict_factor. recheck_band_m: see :func:`recheck`.
+    strict_factor: the re-check runs at resolution_rad / strict_factor. recheck_band_m: see
+    :func:`fluidbench.bench.grading.recheck`. share_setup: the process executor sets a preset up once per problem
+    and forks that group's runs from the set-up state (:class:`fluidbench.bench.executor.SharedSetups`); False:
+    every run sets its planner up in its own process.
     """
 
     runs: int = 10
@@ -44,6 +47,7 @@ class SuiteConfig:
     setup_timeout_s: float = 300.0
     evaluate_timeout_s: float = 300.0
     recheck_band_m: float = RECHECK_BAND_M
+    share_setup: bool = True
 
     def __post_init__(self) -> None:
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:

@@ -22,6 +22,7 @@ COLUMNS: tuple[str, ...] = (
     "checker", "field_evals", "models",
     # beyond the original run schema (all documented in docs/results.md)
     "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
+    "setup_shared",
 )
 PATH_KEYS = ("suite", "problem", "query", "preset", "run")
 
@@ -41,9 +42,11 @@ COLUMN_DOCS: dict[str, str] = {
     "info": "planner counters as JSON (iterations, graph states, integration steps)",
     "progress": "JSON list of [time_s, best_cost_rad] samples recorded during solve (anytime planners)",
     "process_s": "the run's own worker process: fork to first statement + last statement to reaped, s (not in time_s)",
+    "setup_shared": "the run was forked from (or, inline, reused) a setup done once per (problem, preset): setup_s is "
+                    "that setup's time, not paid by this run alone",
 }
 
-BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified")
+BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified", "setup_shared")
 INT_COLUMNS = ("seed", "run", "checks", "waypoints")
 TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message", "checker",
                 "recheck_message", "info", "progress", "problem_file")

@@ -1,8 +1,10 @@
 """The append-only run store of a result folder: DIR/runs.jsonl (one JSON row per finished run) and resume.
 
-Every finished run is appended as one line (the full row; the path packed as base64 float64, exact), flushed and
-fsynced before the next run starts, so a suite killed at any moment (even ``kill -9`` of its process group) loses at most the runs in progress.
-A torn last line (the kill came mid-write) is ignored and cut off on resume, and that run is done again.
+Every finished run is appended as one line (the full row; the path packed as base64 float64, exact), written to the
+file (unbuffered: in the kernel) before the next run starts, so a suite killed at any moment (even ``kill -9`` of
+its process group) loses at most the runs in progress. The file is fsynced at most every FSYNC_INTERVAL_S and when
+the store closes (group commit: a per-row fsync cost ~3 ms a run on this machine's disk, more than the rest of the
+harness), so a crash of the machine itself loses at most the last second of runs. A torn last line (the kill came mid-write) is ignored and cut off on resume, and that run is done again.
 
 Layout of DIR: runs.jsonl (the store), meta.json (provenance, written when the suite starts and again when it ends;
 ``finished`` is null while it runs), and at the end runs.parquet / runs.csv (one row per run, no paths),
@@ -27,6 +29,7 @@ import math
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -41,6 +44,8 @@ META = "meta.json"
 OUTPUTS = ("runs.parquet", "runs.csv", "paths.parquet", "summary.md")
 DERIVED = ("figures", "summary*.md", "claims.*", "*.log", "*.db")
 """Files (globs) in a result folder derived from its run table by report, plot, claims and export."""
+FSYNC_INTERVAL_S = 1.0
+"""runs.jsonl is fsynced when this long has passed since its last fsync (and on close), s."""
 RESULT_SETTINGS = ("budget_s", "seed", "strict_factor", "simplify_time_s", "metric_step_rad", "recheck_band_m")
 """SuiteConfig fields a resumed suite must share with the stored one (they change the numbers)."""
 
@@ -155,6 +160,7 @@ class RunStore:
                 self._rows.append(row)
         self._good = good_bytes
         self._handle = None
+        self._synced = 0.0  # time.monotonic() of the last fsync
 
     # ------------------------------------------------------------------------------------------- opening
     @classmethod
@@ -224,11 +230,13 @@ class RunStore:
         self.write_meta(meta)
 
     def append(self, row: Row) -> None:
-        """Append one finished row (flushed and fsynced before returning)."""
+        """Append one finished row: in the file before returning (fsynced every FSYNC_INTERVAL_S)."""
         if self._handle is None:
             raise RuntimeError("RunStore.start() first")
         self._handle.write(encode_row(row).encode("utf-8"))
-        os.fsync(self._handle.fileno())
+        if time.monotonic() - self._synced >= FSYNC_INTERVAL_S:
+            os.fsync(self._handle.fileno())
+            self._synced = time.monotonic()
         key = self.key(row)
         if key not in self._keys:
             self._keys.add(key)
@@ -250,7 +258,9 @@ class RunStore:
         _fsync_dir(self.directory)
 
     def close(self) -> None:
+        """fsync and close runs.jsonl."""
         if self._handle is not None:
+            os.fsync(self._handle.fileno())
             self._handle.close()
             self._handle = None
 

@@ -44,6 +44,70 @@ class NullPlanner:
         return PlanResult(Status.INFEASIBLE, message="null planner")
 
 
+class StraightLine:
+    """The trivial planner of the marginal-cost measurement: the straight C-space line from start to goal (valid on
+    free space), so every stage of a run (re-check, metrics, simplification, storage) runs on a real path."""
+
+    algorithm = "fluidbench.studies.overhead:StraightLine"
+
+    def __init__(self, name: str = "straight") -> None:
+        self.name = name
+
+    @classmethod
+    def from_params(cls, name: str, params: dict[str, Any]) -> StraightLine:
+        if params:
+            raise ValueError(f"unknown param {sorted(params)[0]!r} (StraightLine has none)")
+        return cls(name)
+
+    def setup(self, problem: Any) -> None:
+        pass
+
+    def solve(self, query: Any, budget_s: float, seed: int) -> Any:
+        import numpy as np
+
+        from fluidbench.planning.contract import PlanResult
+
+        return PlanResult(Status.EXACT_SOLUTION, np.vstack([query.start, query.goal]), first_solution_s=0.0)
+
+
+MARGINAL_RUNS = (100, 300)
+
+
+def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RUNS,
+                  store_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+    """What one more run costs a whole ``fluidbench run``-style suite: :class:`StraightLine` on free space, SuiteRun
+    into a fresh result folder (every stage: fork, re-check, metrics, simplification, runs.jsonl, final tables),
+    wall time T(n) for n = runs[0] and runs[1]; marginal_s = (T(runs[1]) - T(runs[0])) / (runs[1] - runs[0]), s.
+    Fixed costs (worker start, setup, the folder's files) cancel in the difference."""
+    import tempfile
+
+    from fluidbench.bench.executor import make_executor
+    from fluidbench.bench.suite import SuiteRun
+    from fluidbench.planning.registry import PROJECT_ROOT, load_preset
+    from fluidbench.world.problem import load_problems
+
+    low, high = runs
+    if not 1 <= low < high:
+        raise ValueError(f"runs must be two counts 1 <= a < b, got {runs!r}")
+    problems = load_problems([PROJECT_ROOT / "problems" / "free_space.toml"])
+    times = {}
+    with tempfile.TemporaryDirectory(dir=store_dir) as tmp:
+        preset_file = Path(tmp) / "straight.toml"
+        preset_file.write_text(f'impl = "{StraightLine.algorithm}"\n', encoding="utf-8")
+        preset = load_preset(preset_file)
+        for n in (low, *runs):  # the first suite warms this process (imports, caches) and is not counted
+            config = SuiteConfig(runs=n, budget_s=1.0, suite="overhead")
+            ex = make_executor(executor)
+            try:
+                began = time.perf_counter()
+                SuiteRun.prepare(Path(tmp) / f"out_{n}", problems, [preset], config, force=True).execute(ex)
+                times[n] = time.perf_counter() - began
+            finally:
+                ex.close()
+    return {"executor": executor, "runs": runs, "total_s": times,
+            "marginal_s": (times[high] - times[low]) / (high - low)}
+
+
 def _median(values: Sequence[float]) -> float:
     import statistics
 
@@ -141,7 +205,7 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
             process.append(row["process_s"])
             spawn.append(row["process_spawn_s"])
             exit_.append(row["process_exit_s"])
-            trip.append(now - began - row["process_s"] - row["setup_s"] - row["time_s"])
+            trip.append(now - began - row["process_s"] - row["time_s"] - (0.0 if row["setup_shared"] else row["setup_s"]))
             began = now
         fresh = [row["time_s"] for row in executor.run(
             [Job(problem, query, preset, i, config.seed + i) for i in range(runs)], config)]
@@ -178,12 +242,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=20, help="runs measured (default 20)")
     parser.add_argument("--store-dir", help="folder for the append measurement (its file system matters; "
                         "default: the system's temporary folder)")
+    parser.add_argument("--marginal-runs", default=",".join(map(str, MARGINAL_RUNS)), metavar="A,B",
+                        help="suite sizes of the marginal-cost measurement (default 100,300)")
     args = parser.parse_args(argv)
+    marginal_runs = tuple(int(n) for n in args.marginal_runs.split(","))
     m = measure_overhead(args.problem, args.planner, args.runs, args.store_dir)
     print(f"harness overhead per run: {m['preset']} on {m['problem']} / {m['query']}, median of {m['runs']} runs "
           f"({m['states']:.0f} strict re-check states per path)")
     for key, label in ROWS:
         print(f"  {label:62s} {m[key] * 1e3:9.3f} ms")
+    print(f"marginal cost of one run of a whole suite (straight line on free space, every stage; "
+          f"(T({marginal_runs[1]}) - T({marginal_runs[0]})) / {marginal_runs[1] - marginal_runs[0]}):")
+    for executor in ("inline", "process"):
+        cost = marginal_cost(executor, marginal_runs, args.store_dir)
+        totals = ", ".join(f"T({n}) = {t:.2f} s" for n, t in cost["total_s"].items())
+        print(f"  {executor:8s} {cost['marginal_s'] * 1e3:7.3f} ms per run   ({totals})")
     return 0
 
 

@@ -8,6 +8,8 @@ the Python face that counts every state it checks in ``problem.scene.checks`` (t
   clearance of :func:`fluidbench.world.geometry.wall_clearance` <= 0 collides. Boxes: a bounding-circle pre-test (as in
   ``Scene._free``), then the separating-axis test of :func:`fluidbench.world.geometry.box_overlap` (all 4 overlaps >= 0
   collides). A non-finite angle is invalid. No allocation; it stops at the first hit.
+- :func:`states_free`: :func:`state_free` over the rows of an array (the harness's re-check screen, on a world
+  grown by the screen's band: :func:`pack_world` ``grow_m``).
 - :func:`segment_checks`: OMPL's 2-argument ``DiscreteMotionValidator::checkMotion`` (OMPL 2.0.1
   src/ompl/base/src/DiscreteMotionValidator.cpp) for a ``RealVectorStateSpace``, bit for bit: s2 first, then
   n = factor * ceil(|s2 - s1|_2 / L) (``StateSpace::validSegmentCount``; OMPL's summation order), then the
@@ -45,7 +47,7 @@ from fluidbench.world.scene import Box, Obstacle, Wall
 if TYPE_CHECKING:
     from fluidbench.world.problem import Problem
 
-__all__ = ["pack_world", "state_free", "segment_checks", "ExactChecker"]
+__all__ = ["pack_world", "state_free", "states_free", "segment_checks", "ExactChecker"]
 
 HEADER = 4
 """Leading fields of a packed world: dof, n_walls, n_boxes, width (m)."""
@@ -55,8 +57,15 @@ BROAD_MARGIN_M = 1e-6
 """A link/box pair goes to the separating-axis test unless their bounding circles are this far apart, m."""
 
 
-def pack_world(arm: PlanarArm, obstacles: Sequence[Obstacle]) -> np.ndarray:
-    """The packed float64 description of an arm and its obstacles (layout in the module doc), m."""
+def pack_world(arm: PlanarArm, obstacles: Sequence[Obstacle], grow_m: float = 0.0) -> np.ndarray:
+    """The packed float64 description of an arm and its obstacles (layout in the module doc), m.
+
+    grow_m >= 0: every obstacle grown by this much (a wall's line moved grow_m towards the free side, a box's half
+    extents enlarged by grow_m), so that the grown obstacle covers every point within grow_m of the obstacle: a
+    state free in the grown world has clearance > grow_m (corners of a grown box reach a little further: it is a
+    superset, never a subset, of the grow_m neighbourhood)."""
+    if not grow_m >= 0.0:
+        raise ValueError(f"grow_m must be >= 0 (m), got {grow_m!r}")
     walls = [ob for ob in obstacles if isinstance(ob, Wall)]
     boxes = [ob for ob in obstacles if isinstance(ob, Box)]
     if len(walls) + len(boxes) != len(obstacles):
@@ -64,9 +73,10 @@ def pack_world(arm: PlanarArm, obstacles: Sequence[Obstacle]) -> np.ndarray:
     out = [float(arm.dof), float(len(walls)), float(len(boxes)), arm.width, *arm.links]
     for wall in walls:
         n = wall.unit_normal
-        out += [float(n[0]), float(n[1]), wall.offset]
+        out += [float(n[0]), float(n[1]), wall.offset - grow_m]  # obstacle where n . x + k <= grow_m
     for box in boxes:
         centre, axes, half = _box_axes(box)
+        half = half + grow_m
         out += [*centre.tolist(), *axes[0].tolist(), *half.tolist(), float(math.hypot(*half))]
     return np.asarray(out, dtype=np.float64)
 
@@ -125,6 +135,13 @@ def state_free(q, world):  # pragma: no cover - compiled
                     continue
                 return False
     return True
+
+
+@numba.njit(cache=True, nogil=True)
+def states_free(Q, world, out):  # pragma: no cover - compiled
+    """out[i] = state_free(Q[i], world) for the rows of Q (n, dof), rad: a batch in one compiled call."""
+    for i in range(Q.shape[0]):
+        out[i] = state_free(Q[i], world)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -3,8 +3,11 @@ same table as the sequential executor apart from timings."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -127,8 +130,6 @@ def test_worker_env_is_pinned_and_each_run_is_a_fresh_process(tmp_path, executor
     module.write_text(code, encoding="utf-8")
     preset = tmp_path / "envreport.toml"
     preset.write_text('impl = "envreport_mod:EnvReport"\n', encoding="utf-8")
-    import json
-    import sys
 
     sys.path.insert(0, str(tmp_path))
     try:
@@ -228,3 +229,75 @@ def test_inline_executor_runs_in_this_process():
     rows = run_suite(problems, presets, SuiteConfig(runs=2, budget_s=0.2), executor=InlineExecutor())
     assert [r["status"] for r in rows] == ["EXACT_SOLUTION"] * 2
     assert np.allclose(rows[0]["path"][0], problems[0].queries[0].start)
+
+
+# --- setup shared per (problem, preset) ---------------------------------------------------------------------------
+def _logged_suite(tmp_path, share_setup: bool, runs: int = 3):
+    log = tmp_path / f"log_{share_setup}.txt"
+    preset = tmp_path / "logs.toml"
+    preset.write_text(f'impl = "tests.faulty_planners:LogsProcesses"\n[params]\nnote = "{log}"\n', encoding="utf-8")
+    problems = load_problems([FREE, PAPER])
+    rows = run_suite(problems, [load_preset(preset)], SuiteConfig(runs=runs, budget_s=0.5, share_setup=share_setup))
+    lines = [line.split() for line in log.read_text().splitlines()]
+    return rows, [int(p) for w, p in lines if w == "setup"], [int(p) for w, p in lines if w == "solve"]
+
+
+def test_the_setup_is_done_once_per_problem_and_preset_and_every_run_is_its_own_process(tmp_path):
+    rows, setups, solves = _logged_suite(tmp_path, share_setup=True)
+    queries = sum(len(p.queries) for p in load_problems([FREE, PAPER]))
+    assert len(rows) == len(solves) == 3 * queries
+    assert len(setups) == 2  # one per problem
+    assert len(set(solves)) == len(solves) and not set(solves) & set(setups) and os.getpid() not in solves
+    assert all(r["setup_shared"] is True and r["status"] == "EXACT_SOLUTION" for r in rows)
+    per_problem = {p: {r["setup_s"] for r in rows if r["problem"] == p} for p in ("free_space", "paper_walls")}
+    assert all(len(s) == 1 for s in per_problem.values())  # every run reports its problem's one setup
+
+
+def test_setup_per_run_sets_up_in_every_run(tmp_path):
+    rows, setups, solves = _logged_suite(tmp_path, share_setup=False, runs=2)
+    assert sorted(setups) == sorted(solves) and len(set(setups)) == len(rows)  # set up and solved in one process
+    assert all(r["setup_shared"] is False for r in rows)
+
+
+def test_shared_setup_gives_the_same_rows_as_setup_per_run():
+    """The fluid planner's models set up once and OMPL's seeding per run process are the same either way: every
+    non-timing column agrees, path for path."""
+    problems, presets = load_problems([PAPER]), resolve_presets(["rrtconnect_exact", "fluid"])
+    tables = [_comparable(run_suite(problems, presets, SuiteConfig(runs=2, budget_s=0.5, share_setup=share)))
+              for share in (True, False)]
+    fluid = tables[0]["preset"] == "fluid"
+    assert tables[0]["setup_shared"].eq(fluid).all()  # OMPL's setup draws from its RNG: never shared
+    assert not tables[1]["setup_shared"].any()
+    pd.testing.assert_frame_equal(tables[0].drop(columns="setup_shared"), tables[1].drop(columns="setup_shared"))
+
+
+def test_a_setup_that_draws_from_ompls_rng_is_not_shared_and_stays_seeded(tmp_path):
+    preset = load_preset(write_preset(tmp_path, "DrawsOmplRngInSetup"))
+    problems = load_problems([FREE])
+    config = SuiteConfig(runs=2, budget_s=0.5)
+    first, again = (run_suite(problems, [preset], config) for _ in range(2))
+    assert all(r["setup_shared"] is False for r in first + again)
+    draws = [[json.loads(r["info"])["draw"] for r in rows] for rows in (first, again)]
+    assert draws[0] == draws[1] and draws[0][0] != draws[0][1]  # seeded per run, reproducibly
+
+
+def test_failures_in_a_shared_group_are_each_runs_own_rows(tmp_path):
+    """A run that crashes leaves its group's holder alive for the next run; a setup that raises makes its group
+    run unshared, each row carrying the setup's error."""
+    presets = [load_preset(write_preset(tmp_path, cls)) for cls in ("Segfaults", "RaisesInSetup", "Straight")]
+    rows = run_suite(load_problems([FREE]), presets, SuiteConfig(runs=2, budget_s=0.5))
+    by = {p: [r for r in rows if r["preset"] == p] for p in ("segfaults", "raisesinsetup", "straight")}
+    assert [r["status"] for r in by["segfaults"]] == ["CRASH", "CRASH"]
+    assert all(r["setup_shared"] is True for r in by["segfaults"] + by["straight"])
+    assert all(r["status"] == "ABORT" and "setup failed" in r["message"] and r["setup_shared"] is False
+               for r in by["raisesinsetup"])
+    assert all(r["status"] == "EXACT_SOLUTION" for r in by["straight"])
+
+
+def test_the_rng_probe_sees_a_drawn_seed_and_leaves_seeding_working():
+    code = ("from ompl import util as ou\nfrom fluidbench.bench.executor import ompl_rng_unused\n"
+            "a = ompl_rng_unused(); ou.RNG.setSeed(42); x = ou.RNG().uniform01()\n"
+            "print(a, ompl_rng_unused(), ou.RNG.getSeed(), x)")
+    out = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+           for _ in range(2)]
+    assert out[0][:3] == ["True", "False", "42"] and out[0] == out[1]  # seeded after the probe: the same draw

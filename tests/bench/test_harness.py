@@ -12,16 +12,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fluidbench.bench.grading import recheck, recheck_fcl, screen_clearance, strict_states
+from fluidbench.bench.grading import recheck, recheck_fcl, strict_states
 from fluidbench.bench.harness import failed_row
 from fluidbench.bench.jobs import TIMING_COLUMNS, Job, SuiteConfig, jobs
 from fluidbench.bench.results import to_frame
 from fluidbench.cli import main
 from fluidbench.planning.contract import Status
 from fluidbench.planning.registry import resolve_presets
+from fluidbench.world.exact_checker import pack_world, states_free
 from fluidbench.world.geometry import clearance
 from fluidbench.world.problem import Query, load_problem, load_problems, parse_problem
-from fluidbench.world.scene import Scene
+from fluidbench.world.scene import Scene, Wall
 from tests import ROOT
 
 PAPER_FILE = ROOT / "problems" / "paper_walls.toml"
@@ -29,8 +30,8 @@ PAPER = load_problem(PAPER_FILE)
 BOX = load_problem(ROOT / "problems" / "examples" / "box_above.toml")
 STRICT = 10.0
 # three walls whose normals have both components (the paper's two walls are vertical: their y-normal is 0, and two
-# walls make the normals array square, so mutations of the y coordinates or of the wall loop's bound in
-# harness._wall_clearance_min would pass a test on them alone), an unequal-link arm
+# walls make the normals array square, so mutations of the y coordinates or of a wall loop's bound would pass a
+# test on them alone), an unequal-link arm
 SLANTED = parse_problem({
     "name": "slanted", "arm": {"links": [1.0, 0.8, 0.6], "width": 0.05},
     "obstacles": [{"type": "wall", "point": [0.0, -1.2], "normal": [0.3, 1.0]},
@@ -82,13 +83,28 @@ def test_strict_states_are_the_scenes_states_bit_for_bit():
         assert np.array_equal(states, np.array(expected)) and np.array_equal(segment, seg)
 
 
+def _clearance(problem, Q):
+    """The exact planar clearance (m): the independent truth the screen is held against."""
+    return clearance(problem.arm, problem.obstacles, Q)
+
+
 @pytest.mark.parametrize("problem", [PAPER, BOX, SLANTED], ids=["walls", "box", "slanted"])
-def test_screen_clearance_is_geometry_clearance(problem):
+@pytest.mark.parametrize("band", [0.02, 0.005])  # the re-check's own 1e-4: the grazing-path tests below
+def test_the_screen_passes_only_states_clear_by_more_than_the_band(problem, band):
+    """A state free in the world grown by ``band`` has clearance > band; one clear by more than band * sqrt(2) (a
+    grown box's corner reaches that far; a grown wall exactly band) is free in it, so FCL sees only the rest."""
     rng = np.random.default_rng(1)
-    states = _random_states(rng, problem, 2000)
-    screened = screen_clearance(problem, states)
-    np.testing.assert_allclose(screened, clearance(problem.arm, problem.obstacles, states), rtol=0, atol=1e-12)
-    assert (screened < 0).any() and (screened > 0).any()  # states on both sides of contact
+    states = _random_states(rng, problem, 4000)
+    c = _clearance(problem, states)
+    near = states[np.abs(c) < 4 * band]  # more states around the band, from small steps off the near ones
+    states = np.vstack([states, near + rng.normal(scale=band, size=near.shape)])
+    c = _clearance(problem, states)
+    free = np.empty(len(states), dtype=np.bool_)
+    states_free(states, pack_world(problem.arm, problem.obstacles, grow_m=band), free)
+    assert np.all(c[free] > band)
+    reach = band if all(isinstance(o, Wall) for o in problem.obstacles) else band * math.sqrt(2)
+    assert np.all(free[c > reach + 1e-12])
+    assert free.any() and (~free & (c > 0)).any()  # both sides of the band are in the sample
 
 
 def _agree(problem, path):
@@ -103,7 +119,7 @@ def _agree(problem, path):
 def test_screened_recheck_agrees_with_fcl_on_random_paths(problem, count):
     rng = np.random.default_rng(2)
     pool = _random_states(rng, problem, 4000)
-    near = pool[np.abs(screen_clearance(problem, pool)) < 0.05]  # states near contact
+    near = pool[np.abs(_clearance(problem, pool)) < 0.05]  # states near contact
     verdicts = []
     for i in range(count):
         centre = near[i] if i % 2 else _random_states(rng, problem, 1)[0]
@@ -120,7 +136,7 @@ def _graze(problem, q0, q1, target):
     lo, hi = 0.0, 1.0
     for _ in range(64):
         mid = 0.5 * (lo + hi)
-        if screen_clearance(problem, (q0 + mid * (q1 - q0))[None])[0] > target:
+        if _clearance(problem, (q0 + mid * (q1 - q0))[None])[0] > target:
             lo = mid
         else:
             hi = mid
@@ -129,10 +145,10 @@ def _graze(problem, q0, q1, target):
 
 def _near_pair(rng, problem, pool):
     """(q0 clear by 1-5 cm, q1 colliding, q2 clear) within a few tenths of a radian of each other."""
-    c = screen_clearance(problem, pool)
+    c = _clearance(problem, pool)
     for q0 in pool[(c > 0.01) & (c < 0.05)]:
         tries = q0 + rng.normal(scale=0.3, size=(50, problem.dof))
-        ct = screen_clearance(problem, tries)
+        ct = _clearance(problem, tries)
         if (ct < -0.005).any() and (ct > 0.01).any():
             return q0, tries[ct < -0.005][0], tries[ct > 0.01][0]
     raise AssertionError("no pair found")
@@ -148,7 +164,7 @@ def test_screened_recheck_agrees_with_fcl_on_grazing_paths(problem):
         q0, q1, q2 = _near_pair(rng, problem, pool)
         for target in targets:
             g = _graze(problem, q0, q1, target)
-            assert abs(screen_clearance(problem, g[None])[0] - target) < 1e-9
+            assert abs(_clearance(problem, g[None])[0] - target) < 1e-9
             for path in ([q0, g, q2], [q0, g], [g, q2], [q0, g, q0]):
                 ok, _ = _agree(problem, path)
                 valid_near += ok and target < 1e-4
