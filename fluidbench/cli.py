@@ -185,14 +185,23 @@ def group_by_family(problems: Sequence[Problem]) -> dict[str, list[Problem]]:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md)."""
+    """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md); on a folder written by
+    `fluidbench dynamic`, the episode summary (fluidbench.analysis.episode_report)."""
+    from fluidbench.analysis.episode_report import result_kind, write_episode_report
+
+    if result_kind(args.dir) == "episodes":
+        if args.metrics is not None:
+            raise InputError("command line", "--metrics", "applies to a folder written by `fluidbench run`; "
+                                                          f"{args.dir} holds episodes")
+        print(write_episode_report(Path(args.dir), args.format, by=args.by or "all"))
+        return 0
     metrics = None
     if args.metrics is not None:
         metrics = tuple(_names(args.metrics, "--metrics"))
         unknown = [m for m in metrics if m not in METRICS]
         if unknown:
             raise InputError("command line", "--metrics", f"unknown metric {unknown[0]!r} (known: {', '.join(METRICS)})")
-    print(write_report(_result_dir(args.dir), args.format, by=args.by, metrics=metrics))
+    print(write_report(_result_dir(args.dir), args.format, by=args.by or "problem", metrics=metrics))
     return 0
 
 
@@ -508,10 +517,11 @@ def build_parser() -> argparse.ArgumentParser:
     lst.set_defaults(func=cmd_list)
 
     report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
-    report.add_argument("dir", help="a folder written by `fluidbench run`")
+    report.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
     report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
-    report.add_argument("--by", choices=tuple(GROUPINGS), default="problem",
-                        help="one row per family, problem (default) or query, and preset")
+    report.add_argument("--by", choices=tuple(GROUPINGS), default=None,
+                        help="one row per family, problem (default for runs) or query, and preset; a dynamic folder "
+                             "pools its problems by default")
     report.add_argument("--metrics", metavar="a,b,...",
                         help=f"metric columns to show, comma-separated, of {','.join(METRICS)} (default: all for md; "
                              "time_s,path_length,smoothness for latex)")
