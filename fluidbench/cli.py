@@ -325,10 +325,18 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
-    from fluidbench.analysis.plots import plot_all
+    """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures (a dynamic folder: the episode figures)."""
+    from fluidbench.analysis.episode_report import result_kind
 
-    for path in plot_all(_result_dir(args.dir)):
+    if result_kind(args.dir) == "episodes":
+        from fluidbench.analysis.episode_plots import plot_episodes
+
+        written = plot_episodes(Path(args.dir))
+    else:
+        from fluidbench.analysis.plots import plot_all
+
+        written = plot_all(_result_dir(args.dir))
+    for path in written:
         print(path)
     return 0
 
@@ -583,7 +591,7 @@ def build_parser() -> argparse.ArgumentParser:
     animate.set_defaults(func=cmd_animate)
 
     plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
-    plot.add_argument("dir", help="a folder written by `fluidbench run`")
+    plot.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
     plot.set_defaults(func=cmd_plot)
 
     export = sub.add_parser("export", help="OMPL benchmark .log and Planner Arena database")
