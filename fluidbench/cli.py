@@ -282,9 +282,28 @@ def cmd_paper(args: argparse.Namespace) -> int:
 def cmd_claims(args: argparse.Namespace) -> int:
     """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts; with --compare DIR2,
     the verdicts of two runs side by side (exit 1 if any differs)."""
-    from fluidbench.analysis.claims import claims_table, compare_verdicts, write_claims
+    from fluidbench.analysis.claims import claims_table, compare_verdicts, dynamic_claims_table, write_claims
+    from fluidbench.analysis.episode_report import finished_episodes_dir, result_kind
 
+    if result_kind(args.dir) == "episodes":  # a dynamic folder alone: the dynamic claim only
+        for flag, value in (("--scaling", args.scaling), ("--dynamic", args.dynamic)):
+            if value:
+                raise InputError("command line", flag, f"{args.dir} is a dynamic folder; give a folder written by "
+                                                       f"`fluidbench run` as DIR and this one as --dynamic")
+        result_dir = finished_episodes_dir(args.dir)
+        if args.compare:
+            both = compare_verdicts(dynamic_claims_table(result_dir),
+                                    dynamic_claims_table(finished_episodes_dir(args.compare)))
+            return _print_compared(both)
+        print(write_claims(result_dir, fmt=args.format))
+        return 0
     result_dir = _result_dir(args.dir)
+    dynamic = None
+    if args.dynamic:
+        try:
+            dynamic = finished_episodes_dir(args.dynamic)
+        except InputError as error:
+            raise InputError(error.file, "--dynamic", error.reason) from None
     scaling = None
     if args.scaling:
         from fluidbench.bench.store import finished_result_dir
@@ -295,13 +314,19 @@ def cmd_claims(args: argparse.Namespace) -> int:
             raise InputError(error.file, "--scaling", f"{error.reason.replace('fluidbench run', 'fluidbench scaling')}") \
                 from None
     if args.compare:
-        both = compare_verdicts(claims_table(result_dir, scaling), claims_table(_result_dir(args.compare), scaling))
-        print(both.to_markdown(index=False))
-        differ = int((~both["same"]).sum())
-        print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
-        return 1 if differ else 0
-    print(write_claims(result_dir, scaling=scaling, fmt=args.format))
+        both = compare_verdicts(claims_table(result_dir, scaling, dynamic=dynamic),
+                                claims_table(_result_dir(args.compare), scaling, dynamic=dynamic))
+        return _print_compared(both)
+    print(write_claims(result_dir, scaling=scaling, fmt=args.format, dynamic=dynamic))
     return 0
+
+
+def _print_compared(both) -> int:
+    """Print two claims tables' verdicts side by side; 1 if any differs."""
+    print(both.to_markdown(index=False))
+    differ = int((~both["same"]).sum())
+    print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
+    return 1 if differ else 0
 
 
 def cmd_scaling(args: argparse.Namespace) -> int:
@@ -568,8 +593,11 @@ def build_parser() -> argparse.ArgumentParser:
     paper.set_defaults(func=cmd_paper)
 
     claims = sub.add_parser("claims", help="the paper's claims: evidence and verdicts from a result folder")
-    claims.add_argument("dir", help="a folder written by `fluidbench run`")
+    claims.add_argument("dir", help="a folder written by `fluidbench run` (or by `fluidbench dynamic`: the dynamic "
+                                    "claim alone)")
     claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
+    claims.add_argument("--dynamic", metavar="DYNDIR", help="a folder written by `fluidbench dynamic` (for the "
+                                                            "dynamic-environments claim)")
     claims.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
     claims.add_argument("--compare", metavar="DIR2", help="print the verdicts of DIR and DIR2 side by side (a second "
                                                          "run of the same command); exit 1 if any differs")

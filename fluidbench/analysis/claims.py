@@ -43,6 +43,15 @@ The rules, all in code below, the same in both directions:
   or the queries above it (lower bound of the median of time_s, or no valid path) are at least as many; holds with
   caveats otherwise. Medians only: the slowest single run moves between identical runs and is evidence,
   not a rule.
+- **Dynamic environments**: from a dynamic folder (``fluidbench dynamic``, ``claims DIR --dynamic DYNDIR``, or
+  ``claims DYNDIR`` alone: that table has only this claim). The fluid preset's success rate (reached / episodes, all
+  its episodes in the folder pooled, with its Wilson 95 % interval) against the strongest OMPL configuration
+  (preset, policy) of the folder, the one with the highest success rate (ties: fewer collisions, then name); worse
+  only when the intervals are separated. Real time = the share of the fluid preset's episodes whose compute p99 is
+  at most the control period dt (an episode without a call is not real time). Holds when not separated-worse and
+  real time in >= DYNAMIC_REAL_TIME_HOLDS (95 %) of the episodes; does not hold when separated-worse or real time
+  in < DYNAMIC_REAL_TIME_FAILS (50 %); holds with caveats otherwise; not measured without episodes of the preset or
+  without an OMPL configuration to compare with.
 - **Cost proportional to the number of obstacles**: from the scaling run, the log-log slopes (bootstrap 95 %
   intervals) of the fluid preset's median time per query and per velocity evaluation against N, over all N and over
   the tail N >= 8. Does not hold when any of these intervals lies above 1 (super-linear); holds when the per-query
@@ -66,6 +75,8 @@ from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
 __all__ = [
     "CAVEATS",
     "CLAIMS",
+    "DYNAMIC_REAL_TIME_FAILS",
+    "DYNAMIC_REAL_TIME_HOLDS",
     "FAILS",
     "HOLDS",
     "MIN_RUNS",
@@ -76,6 +87,9 @@ __all__ = [
     "classify_presets",
     "compare",
     "compare_verdicts",
+    "dynamic_claims_table",
+    "dynamic_verdict",
+    "episode_kinds",
     "render_claims",
     "write_claims",
 ]
@@ -96,6 +110,10 @@ TIME_FLOOR_S = 1e-6
 """Times below 1 us are not told apart when a baseline is scored (perf_counter around a Python call)."""
 SETUP_QUERIES = (10, 1)
 """Queries per scene over which setup_s is shared in the setup-counted efficiency claims."""
+DYNAMIC_REAL_TIME_HOLDS = 0.95
+"""Dynamic claim: the share of the fluid preset's episodes with compute p99 <= dt needed for "holds"."""
+DYNAMIC_REAL_TIME_FAILS = 0.5
+"""Dynamic claim: below this share of real-time episodes the claim does not hold."""
 LINEAR_SLOPE = 1.0
 """The log-log slope of 'proportional to the number of obstacles'."""
 MAX_DETAILS = 6
@@ -120,6 +138,9 @@ CLAIMS: dict[str, tuple[str, str]] = {
     "efficient_anytime_setup1": ("computationally efficient: vs anytime planners, setup per query", _EFFICIENT),
     "real_time": ("suitable for real time",
                   "\"designed to be computationally efficient for real-time implementation\" (Abstract)"),
+    "dynamic": ("dynamic environments",
+                "\"designed to be computationally efficient for real-time implementation and dynamic environments\" "
+                "(Abstract)"),
     "scaling": ("cost proportional to the number of obstacles",
                 "\"the computational cost of the algorithm is proportional to the number of obstacles\" (Sec. 5)"),
 }
@@ -145,6 +166,12 @@ RULES: dict[str, str] = {
                  "upper bound of time_s + recheck_s, and of time_s + recheck_s + setup_s, is below; does not hold if "
                  "no query's upper bound of time_s is below, or queries above (lower bound of time_s, or no valid "
                  "path) are at least as many; caveats otherwise; medians only, never a single run",
+    "dynamic": "closed-loop episodes (fluidbench dynamic): the fluid preset's success rate (reached / episodes, "
+               "Wilson 95 %) against the strongest OMPL (preset, policy) configuration of the same folder (the highest "
+               "success rate; ties: fewer collisions, then name); a difference needs separated intervals; real time = "
+               "share of the fluid episodes whose compute p99 <= the control period dt; holds if not separated-worse "
+               "and real time in >= 95 % of its episodes; does not hold if separated-worse or real time in < 50 %; "
+               "caveats otherwise; not measured without episodes or without an OMPL configuration",
     "scaling": "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and "
                "over N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over "
                "N >= 8 (else over all N) containing 1 = linear (holds); otherwise caveats",
@@ -684,15 +711,144 @@ def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
     return _row("scaling", preset, verdict, "; ".join(parts), compared, problems)
 
 
+# --------------------------------------------------------------------------------------------- dynamic environments
+def _rate_text(row: Any) -> str:
+    """'k/n = rate [lo, hi]' of a summarise() row."""
+    return (f"{int(row['reached'])}/{int(row['episodes'])} = {row['success_rate']:.2f} "
+            f"[{row['success_lo']:.2f}, {row['success_hi']:.2f}]")
+
+
+def _outcomes_text(row: Any) -> str:
+    """'2 collisions, 1 timeout, 0 errors' of a summarise() row."""
+    return ", ".join(f"{int(row[o])} {o}{'' if int(row[o]) == 1 else 's'}" for o in ("collision", "timeout", "error"))
+
+
+def episode_kinds(episodes: pd.DataFrame) -> dict[str, str]:
+    """preset -> 'fluid' (planner fluidbench.planning.fluid:*, old module paths included), 'ompl' (og.*) or 'other'."""
+    from fluidbench.planning.registry import current_impl
+
+    out: dict[str, str] = {}
+    for preset, group in episodes.groupby(episodes["preset"].astype(str), sort=True):
+        planner = str(group["planner"].dropna().iloc[0]) if group["planner"].notna().any() else ""
+        out[str(preset)] = ("fluid" if current_impl(planner).startswith("fluidbench.planning.fluid")
+                            else "ompl" if planner.startswith("og.") else "other")
+    return out
+
+
+def dynamic_verdict(fluid: tuple[int, int], baseline: tuple[int, int] | None, real_time_share: float,
+                    holds_share: float = DYNAMIC_REAL_TIME_HOLDS, fails_share: float = DYNAMIC_REAL_TIME_FAILS) -> str:
+    """The dynamic claim's verdict from (reached, episodes) of the fluid preset and of the strongest baseline and the
+    fluid preset's real-time share (episodes with compute p99 <= dt / episodes): NOT_MEASURED without episodes or
+    without a baseline; FAILS when the fluid rate's Wilson interval lies entirely below the baseline's, or the share
+    is below fails_share; HOLDS when not separated-worse and the share is at least holds_share; CAVEATS otherwise."""
+    if fluid[1] == 0 or baseline is None or baseline[1] == 0:
+        return NOT_MEASURED
+    _, fluid_hi = wilson_interval(*fluid)
+    base_lo, _ = wilson_interval(*baseline)
+    worse = fluid_hi < base_lo
+    if worse or not real_time_share >= fails_share:
+        return FAILS
+    return HOLDS if real_time_share >= holds_share else CAVEATS
+
+
+def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """The "dynamic environments" row of one fluid preset from an episodes table (None: not measured)."""
+    from fluidbench.analysis.episode_report import configuration_label, real_time_mask, summarise
+
+    if episodes is None:
+        return _row("dynamic", preset, NOT_MEASURED, "no dynamic folder given (fluidbench dynamic; claims DIR "
+                                                     "--dynamic DYNDIR)")
+    mine = episodes[episodes["preset"].astype(str) == preset]
+    if mine.empty:
+        return _row("dynamic", preset, NOT_MEASURED, f"{preset} has no episodes in the dynamic folder")
+    kinds = episode_kinds(episodes)
+    configs = summarise(episodes, ("preset", "policy"), n_boot=n_boot, seed=seed)
+    configs["label"] = [configuration_label(p, q) for p, q in zip(configs["preset"], configs["policy"])]
+    fluid = summarise(mine, ("preset",), n_boot=n_boot, seed=seed).iloc[0]
+    ompl = configs[configs["preset"].map(kinds).eq("ompl").to_numpy(dtype=bool)]
+    ompl = ompl.sort_values(["success_rate", "collision", "label"], ascending=[False, True, True], kind="stable")
+    rt = real_time_mask(mine)
+    share = float(rt.mean())
+    policies = ",".join(sorted(mine["policy"].astype(str).unique()))
+    parts = [f"{preset} ({policies}): reached {_rate_text(fluid)}, {_outcomes_text(fluid)}"]
+    baseline = ompl.iloc[0] if len(ompl) else None
+    if baseline is not None:
+        checker = episodes.loc[episodes["preset"].astype(str) == baseline["preset"], "checker"].dropna()
+        parts.append(f"strongest OMPL configuration {baseline['label']}"
+                     + (f" ({checker.iloc[0]} checker)" if len(checker) else "")
+                     + f": reached {_rate_text(baseline)}, {_outcomes_text(baseline)}")
+        if fluid["success_hi"] < baseline["success_lo"]:
+            parts.append("intervals separated: the fluid preset is worse")
+        elif baseline["success_hi"] < fluid["success_lo"]:
+            parts.append("intervals separated: the fluid preset is better")
+        else:
+            parts.append("intervals overlap: no difference shown")
+    else:
+        parts.append("no OMPL configuration in the folder to compare with")
+    ms = lambda v: _fmt(v * 1e3)  # noqa: E731
+    periods = sorted(set(pd.to_numeric(mine["period_s"], errors="coerce").dropna().astype(float)))
+    parts.append(f"real time: compute p99 <= dt in {int(rt.sum())}/{len(mine)} episodes ({100 * share:.0f} %); "
+                 f"median p99 {ms(fluid['compute_p99_s_median'])} ms [{ms(fluid['compute_p99_s_lo'])}, "
+                 f"{ms(fluid['compute_p99_s_hi'])}], slowest call {ms(fluid['compute_max_s_max'])} ms, dt "
+                 + ", ".join(f"{ms(p)}" for p in periods) + " ms")
+    if baseline is not None:
+        parts.append(f"{baseline['label']}: p99 <= dt in {int(baseline['real_time'])}/{int(baseline['episodes'])}, "
+                     f"median p99 {ms(baseline['compute_p99_s_median'])} ms")
+    others = ompl.iloc[1:]
+    if len(others):
+        parts.append("other OMPL configurations: " + "; ".join(f"{r['label']} {_rate_text(r)}"
+                                                               for _, r in others.iterrows()))
+    scales = sorted(mine["speed_scale"].astype(float).unique())
+    if len(scales) > 1:
+        per = summarise(episodes, ("preset", "policy", "speed_scale"), n_boot=n_boot, seed=seed)
+        cells = []
+        for scale in scales:
+            at = per[per["speed_scale"] == scale]
+            f = at[at["preset"] == preset]
+            b = at[(at["preset"] == baseline["preset"]) & (at["policy"] == baseline["policy"])] \
+                if baseline is not None else at.iloc[0:0]
+            cells.append(f"x{scale:g} {int(f['reached'].sum())}/{int(f['episodes'].sum())}"
+                         + (f" vs {int(b['reached'].sum())}/{int(b['episodes'].sum())}" if len(b) else ""))
+        parts.append("reached per speed scale (fluid vs baseline): " + "; ".join(cells))
+    latencies = sorted(mine["latency"].astype(str).unique())
+    problems = sorted({f"{p}/{q}" for p, q in mine[["problem", "query"]].astype(str).to_numpy()})
+    parts.append(f"{len(mine)} episodes of {preset} on {len(problems)} queries, latency {','.join(latencies)}, "
+                 f"speed scales {','.join(f'{s:g}' for s in scales)}")
+    if "none" in latencies:
+        parts.append("latency none: commands act at once whatever their compute time, so success there does not "
+                     "depend on it")
+    verdict = dynamic_verdict((int(fluid["reached"]), int(fluid["episodes"])),
+                              None if baseline is None else (int(baseline["reached"]), int(baseline["episodes"])),
+                              share)
+    return _row("dynamic", preset, verdict, "; ".join(parts), [] if baseline is None else [baseline["label"]],
+                problems)
+
+
+def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: Sequence[str] | None = None,
+                         n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """The claims table of a dynamic folder alone: one "dynamic environments" row per fluid preset of its episodes
+    (or per given preset), columns COLUMNS; the static claims need a run folder (``claims_table``)."""
+    from fluidbench.analysis.episode_report import load_episodes
+
+    episodes = load_episodes(dynamic)
+    kinds = episode_kinds(episodes) if len(episodes) else {}
+    chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
+    rows = [_dynamic(episodes, preset, n_boot, seed) for preset in chosen] or [
+        _row("dynamic", "-", NOT_MEASURED, "no fluid preset in the episodes")]
+    return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
 # --------------------------------------------------------------------------------------------- the table
 def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.DataFrame | None = None, *,
-                 fluid_presets: Sequence[str] | None = None, n_boot: int = 2000, seed: int = 0,
-                 real_time_s: float = REAL_TIME_S, min_runs: int = MIN_RUNS) -> pd.DataFrame:
+                 dynamic: str | Path | pd.DataFrame | None = None, fluid_presets: Sequence[str] | None = None,
+                 n_boot: int = 2000, seed: int = 0, real_time_s: float = REAL_TIME_S,
+                 min_runs: int = MIN_RUNS) -> pd.DataFrame:
     """The claims table of a run: one row per (claim, fluid preset), columns COLUMNS.
 
     source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
     scaling: the scaling run (its folder, its run table, or the :func:`fluidbench.analysis.scaling_fit.scaling_table`), or None
-    (the last claim is then "not measured"). fluid_presets: the presets judged (default: every preset whose
+    (the last claim is then "not measured"). dynamic: a dynamic folder (``fluidbench dynamic``), its episodes table
+    or None (the "dynamic environments" claim is then "not measured"). fluid_presets: the presets judged (default: every preset whose
     planner is fluidbench.planning.fluid:*). Queries labelled unsolvable are left out. Bootstrap intervals are seeded
     (n_boot, seed), so the same input gives the same table.
     """
@@ -705,6 +861,12 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
     chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
     ctx = _Ctx(runs, kinds, n_boot, seed, min_runs)
     table = _scaling_frame(scaling, n_boot, seed)
+    if dynamic is not None:
+        from fluidbench.analysis.episode_report import load_episodes
+
+        episodes = load_episodes(dynamic)
+    else:
+        episodes = None
     rows = []
     if not chosen:
         for key in CLAIMS:
@@ -712,14 +874,15 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
     for preset in chosen:
         if preset not in kinds:
             for key in CLAIMS:
-                if key != "scaling":
+                if key not in ("scaling", "dynamic"):
                     rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
-            rows.append(_scaling(table, preset))
+            rows += [_dynamic(episodes, preset, n_boot, seed), _scaling(table, preset)]
             continue
         rows += [_collision_free(ctx, preset), _smooth(ctx, preset, "first"), _smooth(ctx, preset, "anytime")]
         rows += [_efficient(ctx, preset, kind, queries) for kind in ("first", "anytime")
                  for queries in (None, *SETUP_QUERIES)]
-        rows += [_real_time(ctx, preset, real_time_s), _scaling(table, preset)]
+        rows += [_real_time(ctx, preset, real_time_s), _dynamic(episodes, preset, n_boot, seed),
+                 _scaling(table, preset)]
     order = {k: i for i, k in enumerate(CLAIMS)}
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["_o"] = frame["key"].map(order)
@@ -742,8 +905,13 @@ def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
         for _, r in table.iterrows():
             verdict = f"**{r['verdict']}**"
             lines.append(f"| {_md_cell(r['claim'])} | {_md_cell(r['preset'])} | {verdict} | {_md_cell(r['evidence'])} |")
-        lines += ["", "Rules (fluidbench/analysis/claims.py; a difference needs separated 95 % intervals and a >= 10 % ratio of "
-                  "medians; each comparison is against the strongest baseline named in the evidence):", ""]
+        if set(table["key"]) <= {"dynamic"}:
+            intro = ("Rules (fluidbench/analysis/claims.py; a difference of success rates needs separated Wilson 95 % "
+                     "intervals; the comparison is against the strongest OMPL configuration named in the evidence):")
+        else:
+            intro = ("Rules (fluidbench/analysis/claims.py; a difference needs separated 95 % intervals and a >= 10 % "
+                     "ratio of medians; each comparison is against the strongest baseline named in the evidence):")
+        lines += ["", intro, ""]
         seen = set()
         for _, r in table.iterrows():
             if r["key"] in seen:
@@ -776,14 +944,26 @@ def compare_verdicts(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:
 
 
 def write_claims(result_dir: str | Path, scaling: str | Path | pd.DataFrame | None = None, fmt: str = "md",
-                 **options: Any) -> str:
-    """claims_table of DIR rendered in fmt; md is also written to DIR/claims.md (csv to DIR/claims.csv)."""
+                 dynamic: str | Path | pd.DataFrame | None = None, **options: Any) -> str:
+    """claims_table of DIR rendered in fmt; md is also written to DIR/claims.md (csv to DIR/claims.csv).
+
+    DIR may be a dynamic folder (episodes.parquet, no runs.parquet): its table is :func:`dynamic_claims_table`
+    (the dynamic claim only; scaling and dynamic must then be None)."""
     result_dir = Path(result_dir)
-    table = claims_table(result_dir, scaling, **options)
+    alone = (result_dir / "episodes.parquet").is_file() and not (result_dir / "runs.parquet").is_file()
+    if alone:
+        if scaling is not None or dynamic is not None:
+            raise ValueError(f"{result_dir} is a dynamic folder: give a run folder as DIR to add a scaling or "
+                             "dynamic run")
+        table = dynamic_claims_table(result_dir, **{k: v for k, v in options.items() if k in ("fluid_presets",
+                                                                                             "n_boot", "seed")})
+    else:
+        table = claims_table(result_dir, scaling, dynamic=dynamic, **options)
     text = render_claims(table, fmt)
     if fmt == "md":
-        header = ("# The paper's claims, measured\n\nFrom the run in this folder"
+        header = ("# The paper's claims, measured\n\nFrom the " + ("episodes" if alone else "run") + " in this folder"
                   + (f" and the scaling run {scaling}" if isinstance(scaling, (str, Path)) else "")
+                  + (f" and the dynamic run {dynamic}" if isinstance(dynamic, (str, Path)) else "")
                   + ". Verdicts: holds / holds with caveats / does not hold / not measured.\n\n")
         (result_dir / "claims.md").write_text(header + text + "\n", encoding="utf-8")
         table.to_csv(result_dir / "claims.csv", index=False)
