@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.report import _decimals, _num, bootstrap_median_ci, latex_escape, wilson_interval
+from fluidbench.analysis.report import _num, bootstrap_median_ci, latex_escape, wilson_interval
 from fluidbench.world.errors import InputError
 
 __all__ = [
@@ -220,12 +220,12 @@ HEADERS: dict[str, str] = {
 
 
 def _interval(point: float, lo: float, hi: float, scale: float = 1.0, missing: str = "-") -> str:
-    """'point [lo, hi]' (3 significant digits, the interval to the point's precision); missing without a point."""
+    """'point [lo, hi]', each number to 3 significant digits (compute intervals can span decades); missing without
+    a point."""
     text = _num(point * scale)
     if not text:
         return missing
-    d = _decimals(point * scale)
-    a, b = _num(lo * scale, d), _num(hi * scale, d)
+    a, b = _num(lo * scale), _num(hi * scale)
     return f"{text} [{a}, {b}]" if a and b else text
 
 
