@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fluidbench.analysis.episode_report import COLUMNS as EPISODE_SUMMARY_COLUMNS
 from fluidbench.bench.episodes import EPISODE_COLUMNS
 from fluidbench.bench.results import COLUMNS
 from fluidbench.planning.registry import available_presets
@@ -40,11 +41,17 @@ def test_every_episode_column_is_documented(column):
     assert column in _table_names(_text("results.md")), f"{column} has no row in docs/results.md"
 
 
+@pytest.mark.parametrize("column", EPISODE_SUMMARY_COLUMNS)
+def test_every_episode_summary_column_is_documented(column):
+    section = _text("results.md").split("## Episode summaries", 1)[1]
+    assert f"`{column}`" in section, f"{column} is not in the episode summary section of docs/results.md"
+
+
 def test_results_doc_has_no_column_the_tables_lack():
     documented = {name for name in _table_names(_text("results.md")) if "." not in name and "/" not in name}
     files = {"runs.jsonl", "meta.json", "runs.parquet, runs.csv", "paths.parquet", "summary.md",
              "summary_by_query.md", "figures/", "claims.md", "arena.db", "runs", "checker", "success", "valid"}
-    assert documented - set(COLUMNS) - set(EPISODE_COLUMNS) - files == set()
+    assert documented - set(COLUMNS) - set(EPISODE_COLUMNS) - set(EPISODE_SUMMARY_COLUMNS) - files == set()
 
 
 def test_every_preset_is_documented():
