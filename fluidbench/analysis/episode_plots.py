@@ -45,7 +45,7 @@ POLICY_STYLES: dict[str, tuple[str, str]] = {
     "every-tick": (":", "^"),
 }
 _OTHER_STYLE = ("-.", "D")
-DODGE = 0.03
+DODGE = 0.07
 """Horizontal offset between configurations at one speed scale, as a fraction of a factor of 2 (log axis)."""
 
 
@@ -202,21 +202,24 @@ def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
     for ax, latency in zip(axes, latencies):
         mine = episodes[episodes["latency"].astype(str) == latency]
         table = summarise(mine, ("preset", "policy", "speed_scale"))
+        handles, labels = [], []  # in configuration order (a legend would put plain lines before error bars)
         for i, (preset, policy) in enumerate(configs):
             rows = table[(table["preset"] == preset) & (table["policy"] == policy)].sort_values("speed_scale")
             rows = rows[rows["reached"] > 0]
             ls, marker = _style(policy)
             label = configuration_label(preset, policy)
             if rows.empty:
-                ax.plot([], [], color=colors[preset], ls=ls, marker=marker, label=f"{label} (0 reached)")
+                handles.append(ax.plot([], [], color=colors[preset], ls=ls, marker=marker)[0])
+                labels.append(f"{label} (0 reached)")
                 continue
             factor = _dodge(i, len(configs))
             x = rows["speed_scale"].to_numpy(float) * factor
             y = rows["time_to_goal_s_median"].to_numpy(float)
             err = [np.maximum(0.0, y - rows["time_to_goal_s_lo"].to_numpy(float)),
                    np.maximum(0.0, rows["time_to_goal_s_hi"].to_numpy(float) - y)]
-            ax.errorbar(x, y, yerr=err, color=colors[preset], ls=ls, marker=marker, ms=6, lw=1.6, capsize=3,
-                        label=label)
+            handles.append(ax.errorbar(x, y, yerr=err, color=colors[preset], ls=ls, marker=marker, ms=6, lw=1.6,
+                                       capsize=3, label=label))
+            labels.append(label)
             dots = mine[(mine["preset"].astype(str) == preset) & (mine["policy"].astype(str) == policy)
                         & (mine["outcome"].astype(str) == "reached")]
             ax.plot(dots["speed_scale"].to_numpy(float) * factor, dots["time_to_goal_s"].to_numpy(float), marker,
@@ -225,7 +228,7 @@ def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
         ax.set_ylabel("time to goal (s, simulated; reached episodes)")
         ax.set_title(f"latency {latency}", fontsize=10)
         ax.grid(alpha=0.3)
-    axes[-1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8, frameon=False)
+    axes[-1].legend(handles, labels, loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8, frameon=False)
     fig.suptitle("Time to goal against obstacle speed (median, bootstrap 95 %; dots: episodes)", fontsize=11)
     fig.tight_layout()
     return fig

@@ -86,8 +86,8 @@ def test_time_to_goal_figure_uses_reached_episodes_only():
     ax = [a for a in fig.axes if a.get_title() == "latency none"][0]
     bars = {c.get_label(): c for c in ax.containers}
     assert np.allclose(bars["fluid/reactive"].lines[0].get_ydata(), [5.15, 5.1, 5.0])  # medians of reached
-    labels = ax.get_legend_handles_labels()[1]
-    assert "rrtconnect_exact/every-tick (0 reached)" in labels
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["fluid/reactive", "rrtconnect_exact/every-tick (0 reached)", "rrtconnect_exact/on-invalid"]
     plt.close(fig)
 
 
