@@ -785,7 +785,9 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
             parts.append("intervals overlap: no difference shown")
     else:
         parts.append("no OMPL configuration in the folder to compare with")
-    ms = lambda v: _fmt(v * 1e3)  # noqa: E731
+    def ms(v: float) -> str:
+        return _fmt(v * 1e3)
+
     periods = sorted(set(pd.to_numeric(mine["period_s"], errors="coerce").dropna().astype(float)))
     parts.append(f"real time: compute p99 <= dt in {int(rt.sum())}/{len(mine)} episodes ({100 * share:.0f} %); "
                  f"median p99 {ms(fluid['compute_p99_s_median'])} ms [{ms(fluid['compute_p99_s_lo'])}, "

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.lines import Line2D
 
 from fluidbench.analysis.episode_report import (
     configuration_label,
@@ -31,8 +32,6 @@ from fluidbench.analysis.episode_report import (
     real_time_mask,
     summarise,
 )
-from matplotlib.lines import Line2D
-
 from fluidbench.analysis.plots import FORMATS, plt, preset_colors, save_figure
 
 __all__ = ["POLICY_STYLES", "compute_figure", "plot_compute_vs_period", "plot_episodes", "plot_success_vs_speed",
@@ -56,16 +55,18 @@ def _configurations(episodes: pd.DataFrame) -> list[tuple[str, str]]:
 
 
 def _style(policy: str) -> tuple[str, str]:
+    """(line style, marker) of a policy (POLICY_STYLES; another policy: dash-dot, diamond)."""
     return POLICY_STYLES.get(str(policy), _OTHER_STYLE)
 
 
 def _latencies(episodes: pd.DataFrame) -> list[str]:
+    """The latency modes of the table, sorted (one panel each)."""
     return sorted(episodes["latency"].astype(str).unique())
 
 
 def _speed_axis(ax: plt.Axes, scales: Sequence[float]) -> None:
     """A log2 axis of the speed scales with a tick at each one, labelled x0.5, x1, ..."""
-    scales = sorted(set(float(s) for s in scales))
+    scales = sorted({float(s) for s in scales})
     ax.set_xscale("log", base=2)
     ax.set_xticks(scales, [f"x{s:g}" for s in scales])
     ax.minorticks_off()
@@ -80,6 +81,7 @@ def _dodge(i: int, count: int) -> float:
 
 
 def _panels(latencies: Sequence[str], height: float = 4.2) -> tuple[plt.Figure, np.ndarray]:
+    """A figure with one axes per latency mode side by side (height in inches) and its axes."""
     fig, axes = plt.subplots(1, len(latencies), figsize=(5.6 * len(latencies) + 1.8, height), squeeze=False)
     return fig, axes[0]
 

@@ -28,8 +28,8 @@ from fluidbench.world.errors import InputError
 
 __all__ = [
     "COLUMNS",
-    "GROUP_KEYS",
     "GROUPINGS",
+    "GROUP_KEYS",
     "OUTCOMES",
     "SUMMARY_FILES",
     "configuration_label",
@@ -135,6 +135,7 @@ def real_time_mask(episodes: pd.DataFrame) -> np.ndarray:
 
 
 def _values(series: pd.Series) -> np.ndarray:
+    """The finite values of a column as floats (NaN / NA dropped)."""
     x = pd.to_numeric(series, errors="coerce").to_numpy(dtype=float, na_value=np.nan)
     return x[np.isfinite(x)]
 
@@ -230,6 +231,7 @@ def _interval(point: float, lo: float, hi: float, scale: float = 1.0, missing: s
 
 
 def _rate_cell(k: int, n: int, lo: float, hi: float) -> str:
+    """'k/n = rate [lo, hi]' (two decimals), '-' for no episodes."""
     return f"{k}/{n} = {k / n:.2f} [{lo:.2f}, {hi:.2f}]" if n else "-"
 
 

@@ -21,7 +21,8 @@ def test_plot_on_a_dynamic_folder_writes_the_figures(dynamic_dir, capsys):
     expected = [str(dynamic_dir / "figures" / f"{stem}.{fmt}") for stem in STEMS for fmt in ("png", "pdf")]
     assert printed == expected
     for name in expected:
-        head = open(name, "rb").read()
+        with open(name, "rb") as handle:
+            head = handle.read()
         assert len(head) > 1000 and head[:8].startswith(b"\x89PNG" if name.endswith(".png") else b"%PDF")
 
 
@@ -69,7 +70,7 @@ def test_success_figure_plots_the_wilson_intervals():
 def test_compute_figure_draws_every_episode_and_the_period():
     episodes = _sweep()
     fig = P.compute_figure(episodes)
-    ax = [a for a in fig.axes if a.get_title() == "latency none"][0]
+    ax = next(a for a in fig.axes if a.get_title() == "latency none")
     assert ax.get_yscale() == "log"
     assert any(np.allclose(line.get_ydata(), [0.01, 0.01]) for line in ax.get_lines())  # dt as a line
     texts = [t.get_text() for t in ax.texts]
@@ -83,7 +84,7 @@ def test_compute_figure_draws_every_episode_and_the_period():
 def test_time_to_goal_figure_uses_reached_episodes_only():
     episodes = _sweep()
     fig = P.time_to_goal_figure(episodes)
-    ax = [a for a in fig.axes if a.get_title() == "latency none"][0]
+    ax = next(a for a in fig.axes if a.get_title() == "latency none")
     bars = {c.get_label(): c for c in ax.containers}
     assert np.allclose(bars["fluid/reactive"].lines[0].get_ydata(), [5.15, 5.1, 5.0])  # medians of reached
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
