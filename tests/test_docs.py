@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fluidbench.problem import load_problem
-from fluidbench.registry import available_presets
-from fluidbench.episodes import EPISODE_COLUMNS
-from fluidbench.results import COLUMNS
-from fluidbench.scene import Box, Wall
+from fluidbench.analysis.episode_report import COLUMNS as EPISODE_SUMMARY_COLUMNS
+from fluidbench.bench.episodes import EPISODE_COLUMNS
+from fluidbench.bench.results import COLUMNS
+from fluidbench.planning.registry import available_presets
+from fluidbench.world.problem import load_problem
+from fluidbench.world.scene import Box, Wall
+from tests import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 EXAMPLE = DOCS / "examples" / "wall_and_box.toml"
 
@@ -40,11 +41,17 @@ def test_every_episode_column_is_documented(column):
     assert column in _table_names(_text("results.md")), f"{column} has no row in docs/results.md"
 
 
+@pytest.mark.parametrize("column", EPISODE_SUMMARY_COLUMNS)
+def test_every_episode_summary_column_is_documented(column):
+    section = _text("results.md").split("## Episode summaries", 1)[1]
+    assert f"`{column}`" in section, f"{column} is not in the episode summary section of docs/results.md"
+
+
 def test_results_doc_has_no_column_the_tables_lack():
     documented = {name for name in _table_names(_text("results.md")) if "." not in name and "/" not in name}
     files = {"runs.jsonl", "meta.json", "runs.parquet, runs.csv", "paths.parquet", "summary.md",
              "summary_by_query.md", "figures/", "claims.md", "arena.db", "runs", "checker", "success", "valid"}
-    assert documented - set(COLUMNS) - set(EPISODE_COLUMNS) - files == set()
+    assert documented - set(COLUMNS) - set(EPISODE_COLUMNS) - set(EPISODE_SUMMARY_COLUMNS) - files == set()
 
 
 def test_every_preset_is_documented():
@@ -53,7 +60,7 @@ def test_every_preset_is_documented():
 
 
 def test_every_problem_field_is_documented():
-    from fluidbench import problem
+    from fluidbench.world import problem
 
     names = _table_names(_text("problems.md"))
     motion = sorted({name for allowed, _ in problem._MOTION_FIELDS.values() for name in allowed})
