@@ -185,7 +185,8 @@ def test_policy_errors_end_the_episode_with_their_text():
     p = _problem({"type": "wall", "point": [-2.0, 0.0], "normal": [1.0, 0.0]}, horizon=0.2)
     ep = simulate(p, p.queries[0], Broken(), NONE)
     assert ep.outcome == Outcome.ERROR and ep.message == "RuntimeError: no plan today"
-    # a wall closing in until link 1 can reach it: the fluid preset's wall model no longer exists
+    # a wall closing in until link 1 can reach it: the paper preset's wall model no longer exists (the fluid preset
+    # models link 1's reach as a slab of theta_1 since issue 9, docs/design.md item 8)
     closing = parse_problem({
         "name": "closing", "arm": {"links": [1.0, 1.0, 1.0]},
         "obstacles": [{"type": "wall", "point": [1.6, 0.0], "normal": [-1.0, 0.0],
@@ -194,7 +195,7 @@ def test_policy_errors_end_the_episode_with_their_text():
         "queries": [{"name": "q", "start": [-1.5708, -1.5708, -1.5708], "goal": [1.4, 1.4, 1.4]}],
     })
     p = private_problem(closing)
-    planner = resolve_presets(["fluid"])[0].build()
+    planner = resolve_presets(["fluid_paper"])[0].build()
     planner.setup(p)
     ep = simulate(p, p.queries[0], FluidPolicy(planner, p, p.queries[0]), NONE)
     assert ep.outcome == Outcome.ERROR and ep.message.startswith("model not applicable: ")
