@@ -1,9 +1,9 @@
 """Ray-cast star models of an obstacle built from its pose (docs/design.md, item 8): no C-space grid hull.
 
 For a box (or a wall no radial wall map applies to) and a planar arm with absolute link angles:
-- link 1: the set of theta_1 whose link-1 capsule meets the obstacle is one interval of directions (a convex set
-  seen from the base) -> a SLAB model (maps.SLAB), endpoints found by bisection on the exact clearance after a
-  Lipschitz-safe scan (an interval narrower than the scan step is still found);
+- link 1: the set of theta_1 whose link-1 rectangle comes within the margin of the obstacle is one interval of
+  directions (a convex set seen from the base) -> a SLAB model (maps.SLAB), endpoints found by bisection on the
+  exact rectangle clearance after a Lipschitz-safe scan (an interval narrower than the scan step is still found);
 - link 2: in (theta_1, theta_2), for fixed theta_1 the set of theta_2 is an interval (directions from the elbow to a
   convex set within reach) -> 2-D RAY_LINK pieces (extruded along theta_3), centred at the middle of those
   intervals;
@@ -11,10 +11,10 @@ For a box (or a wall no radial wall map applies to) and a planar arm with absolu
   winds around: link 3's interval of theta_3 turns with the bearing from the elbow to the box) -> 3-D RAY_LINK
   pieces centred at the middle of link 3's theta_3 intervals.
 Centres are chosen greedily on a coarse lattice of those interval midpoints: the deepest (longest interval) first,
-a candidate becomes a new piece only if no earlier piece contains it or its interval's quarter points. Every piece's
-radius is the exact first exit of the ray (fluid.linkset), so a piece holds no free configuration beyond the
-capsule margin; coverage of the whole set by the union of pieces is what tests/planning/fluid/test_raycast.py checks against
-FCL (it is not a proof: a point no lattice centre sees is not covered).
+a candidate becomes a new piece only if no earlier piece already sees its check points (CHECKS; docs/design.md
+item 8). Every piece's radius is the exact first exit of the ray (planning.fluid.linkset), so a piece holds no free configuration beyond the
+capsule margin; coverage of the whole set by the union of pieces is what tests/planning/fluid/test_raycast.py
+checks against FCL (it is not a proof: a point no lattice centre sees is not covered).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import numpy as np
 from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.linkset import BOX, TABLE_ROWS, WALL, _gap_at, link_gap, ray_rho
 from fluidbench.world.arm import PlanarArm
+from fluidbench.world.geometry import box_clearance, wall_clearance
 from fluidbench.world.scene import Box, Obstacle, Wall
 
 
@@ -249,19 +250,26 @@ def _runs(inside: np.ndarray) -> list[tuple[int, int]]:
 
 def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: float, r: float,
                     opts: RayOptions) -> list[tuple[float, float]]:
-    """Intervals [a, b] of theta_1 (within [lower, upper]) whose link-1 capsule meets the obstacle: cells flagged
-    with the Lipschitz slack l_1 * half a cell (none is missed), endpoints refined by bisection on the exact gap."""
-    table = _table_block(arm, obstacle, 1, 1, r, opts)
+    """Intervals [a, b] of theta_1 (within [lower, upper]) in which link 1's FCL rectangle comes within the margin
+    r - width / 2 of the obstacle (the exact rectangle clearance of fluidbench.world.geometry, not the capsule: a
+    slab spans all of theta_2, theta_3, so the capsule's rounded end would cost ~1-2 % of C-space per slab): cells
+    flagged with the Lipschitz slack l_1 * a cell (none is missed), endpoints refined by bisection."""
+    margin = r - 0.5 * arm.width
     q1 = np.linspace(lower, upper, opts.slab_cells + 1)
-    points = np.zeros((len(q1), 3))
-    points[:, 0] = q1
-    gap = _gaps(points, table)
+
+    def gaps(t: np.ndarray) -> np.ndarray:
+        q = np.zeros((len(t), arm.dof))
+        q[:, 0] = t
+        clear = wall_clearance(arm, obstacle, q) if isinstance(obstacle, Wall) else box_clearance(arm, obstacle, q)
+        return clear[:, 0] - margin
+
+    gap = gaps(q1)
     slack = arm.links[0] * (q1[1] - q1[0])
     flagged = gap < slack
     out = []
 
     def exact(t: float) -> float:
-        return float(_gaps(np.array([[t, 0.0, 0.0]]), table)[0])
+        return float(gaps(np.array([t]))[0])
 
     def bisect(a: float, b: float) -> float:  # exact(a) >= 0 > exact(b) or the reverse: the crossing
         fa = exact(a) < 0
@@ -276,9 +284,7 @@ def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: flo
     for first, last in _runs(flagged):
         lo_i, hi_i = max(first - 1, 0), min(last + 1, len(q1) - 1)
         segment = np.linspace(q1[lo_i], q1[hi_i], 64 * (hi_i - lo_i) + 1)
-        pts = np.zeros((len(segment), 3))
-        pts[:, 0] = segment
-        inside = _gaps(pts, table) < 0.0
+        inside = gaps(segment) < 0.0
         if not inside.any():
             continue
         for a_i, b_i in _runs(inside):

@@ -195,6 +195,29 @@ def test_ray_link_map_round_trip_and_jacobian():
             np.testing.assert_allclose(view.jacobian(s), fd, atol=1e-5)
 
 
+def _link1_clearance(arm, obstacle, t: float) -> float:
+    """Independent truth: the clearance of link 1's rectangle (angle t) from the obstacle, m (< 0: they overlap,
+    its value then unused): walls by the deepest corner, boxes by the vertex distances of two disjoint convex
+    polygons, each written out here."""
+    u, v = np.array([np.cos(t), np.sin(t)]), np.array([-np.sin(t), np.cos(t)])
+    l1, w = arm.links[0], arm.width
+    corners = [s * l1 * u + h * 0.5 * w * v for s in (0.0, 1.0) for h in (-1.0, 1.0)]
+    if isinstance(obstacle, Wall):
+        return min(float(c @ obstacle.unit_normal + obstacle.offset) for c in corners)
+    c, sn = np.cos(obstacle.yaw), np.sin(obstacle.yaw)
+    e1, e2, half = np.array([c, sn]), np.array([-sn, c]), 0.5 * np.asarray(obstacle.size)
+
+    def to_rect(p, centre, a1, a2, h):
+        d = p - centre
+        return float(np.hypot(max(abs(d @ a1) - h[0], 0.0), max(abs(d @ a2) - h[1], 0.0)))
+
+    box_corners = [np.asarray(obstacle.center) + s1 * half[0] * e1 + s2 * half[1] * e2
+                   for s1 in (-1, 1) for s2 in (-1, 1)]
+    link = (0.5 * l1 * u, u, v, np.array([0.5 * l1, 0.5 * w]))
+    return min(min(to_rect(p, np.asarray(obstacle.center), e1, e2, half) for p in corners),
+               min(to_rect(p, *link) for p in box_corners))
+
+
 def test_slab_endpoints_are_where_link_1_meets_the_obstacle():
     problem = SCENES["slab-box-and-floor"]()
     arm, r = problem.arm, problem.arm.width / 2 + MARGIN
@@ -206,12 +229,8 @@ def test_slab_endpoints_are_where_link_1_meets_the_obstacle():
                 if abs(edge) >= np.pi - 1e-6:
                     continue  # the interval runs into a joint bound
                 for t, inside in ((edge - outward * 1e-5, True), (edge + outward * 1e-5, False)):
-                    tip = arm.links[0] * np.array([np.cos(t), np.sin(t)])
-                    if isinstance(obstacle, Box):
-                        dist = _segment_distance(np.zeros(2), tip, obstacle)
-                    else:
-                        dist = max(0.0, min(0.0 + obstacle.offset, tip @ obstacle.unit_normal + obstacle.offset))
-                    assert (dist <= r) == inside, (obstacle, edge, t, dist)
+                    clear = _link1_clearance(arm, obstacle, t)
+                    assert (clear < MARGIN) == inside, (obstacle, edge, t, clear)
     # the slab model's distance is signed from either side and its normal points away from the slab
     models = build_models(problem, "exact", MARGIN, 1.0)
     for i in np.flatnonzero(models.kinds == maps.SLAB):
@@ -242,7 +261,8 @@ def test_a_wall_model_of_link_1_alone_is_a_slab_and_walls_on_any_line_are_modell
     models = build_models(floor)
     assert (models.kinds == maps.SLAB).sum() == 1
     low, high = models.rows[models.kinds == maps.SLAB][0, 5:7]
-    # link 1 (1 m) meets the floor 0.5 m below within r: theta_1 in about [-pi + asin(0.475), -asin(0.475)]
-    assert low == pytest.approx(-np.pi + np.arcsin(0.475), abs=1e-6)
-    assert high == pytest.approx(-np.arcsin(0.475), abs=1e-6)
+    # link 1's rectangle (1 m x 4 cm) comes within 5 mm of the floor 0.5 m below where its lower corner at the tip,
+    # sin(t) - 0.02 |cos(t)|, reaches -0.495: the slab's edges solve that equation
+    for edge in (low, high):
+        assert np.sin(edge) - 0.02 * abs(np.cos(edge)) == pytest.approx(-0.495, abs=1e-8)
     assert isinstance(floor.obstacles[0], Wall)
