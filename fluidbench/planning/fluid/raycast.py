@@ -12,9 +12,10 @@ For a box (or a wall no radial wall map applies to) and a planar arm with absolu
   pieces centred at the middle of link 3's theta_3 intervals.
 Centres are chosen greedily on a coarse lattice of those interval midpoints: the deepest (longest interval) first,
 a candidate becomes a new piece only if no earlier piece already sees its check points (CHECKS; docs/design.md
-item 8). Every piece's radius is the exact first exit of the ray (planning.fluid.linkset), so a piece holds no free configuration beyond the
-capsule margin; coverage of the whole set by the union of pieces is what tests/planning/fluid/test_raycast.py
-checks against FCL (it is not a proof: a point no lattice centre sees is not covered).
+item 8). Every piece's radius is the exact first exit of the ray (planning.fluid.linkset), so a piece holds no
+free configuration beyond the capsule margin; coverage of the whole set by the union of pieces is what
+tests/planning/fluid/test_raycast.py checks against FCL (it is not a proof: a point no lattice centre sees is not
+covered).
 """
 
 from __future__ import annotations
