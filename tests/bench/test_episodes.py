@@ -97,11 +97,13 @@ def test_resume_runs_nothing_twice(result):
 
 
 def test_a_failing_episode_is_a_row(tmp_path):
-    scene = tmp_path / "closing.toml"  # the wall closes in until link 1 reaches it: the fluid model fails
+    # the wall closes in until link 1 reaches it: the paper preset's model fails (the fluid preset models link 1's
+    # reach as a slab of theta_1 since issue 9, and reaches the goal here)
+    scene = tmp_path / "closing.toml"
     scene.write_text(SCENE.replace('type = "oscillate"\naxis = [1.0, 0.0]\namplitude = 0.2\nperiod = 2.0',
                                    'type = "waypoints"\ntimes = [0.0, 0.2]\npoints = [[1.6, 0.0], [0.9, 0.0]]'))
     out = tmp_path / "out"
-    assert main(["dynamic", "--problems", str(scene), "--planners", "fluid", "--latency", "none", "--out",
+    assert main(["dynamic", "--problems", str(scene), "--planners", "fluid_paper", "--latency", "none", "--out",
                  str(out)]) == 0
     row = pd.read_parquet(out / "episodes.parquet").iloc[0]
     assert row.outcome == "error" and row.message.startswith("model not applicable: ")
