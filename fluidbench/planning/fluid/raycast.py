@@ -20,6 +20,7 @@ covered).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba as nb
@@ -37,6 +38,7 @@ SEE_MARGIN = 0.0  # rad a check point must lie inside a piece (0.03 made 5x more
 # a joint limit is checked at the limit itself; the ends proper are not: they made ~10x more pieces on narrow scenes)
 CHECKS = (0.5, 0.1, 0.9, 0.03, 0.97)
 END_INSET = 0.01  # rad: the exact ends of an interval are checked this far inside it
+SLAB_SIDE = (1e-3, 0.01, 0.03, 0.06, 0.1)  # rad beside a link-1 slab's edge: extra theta_1 lattice points
 
 
 @dataclass(frozen=True)
@@ -295,6 +297,32 @@ def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: flo
     return out
 
 
+def _split_long(cands: np.ndarray, checks: np.ndarray, length: np.ndarray, axis: int, cap: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Intervals longer than the cap allows one piece to see (the elbow beside the obstacle: link 2's whole circle of
+    theta_2) split into equal parts, each a candidate with checks at the same fractions of its part (the outer
+    parts keep the interval's exact ends)."""
+    long = np.flatnonzero(length > 1.5 * cap)
+    if not len(long):
+        return cands, checks
+    extra_c, extra_k = [], []
+    nf = checks.shape[1] - 2
+    for k in long:
+        lo, hi = checks[k, nf, axis], checks[k, nf + 1, axis]
+        parts = int(np.ceil((hi - lo) / (1.2 * cap)))
+        edges = np.linspace(lo, hi, parts + 1)
+        for p in range(parts):
+            c = cands[k].copy()
+            c[axis] = 0.5 * (edges[p] + edges[p + 1])
+            pts = np.repeat(cands[k][None, :], nf + 2, axis=0)
+            pts[:, axis] = np.concatenate([edges[p] + np.asarray(CHECKS) * (edges[p + 1] - edges[p]),
+                                           [edges[p], edges[p + 1]]])
+            extra_c.append(c)
+            extra_k.append(pts)
+    keep = np.setdiff1d(np.arange(len(cands)), long)
+    return (np.concatenate([np.asarray(extra_c), cands[keep]]), np.concatenate([np.asarray(extra_k), checks[keep]]))
+
+
 def _choose_centres(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
     return _greedy(np.ascontiguousarray(candidates, dtype=float), np.ascontiguousarray(checks, dtype=float), dim,
@@ -316,11 +344,16 @@ def _fibonacci(dim: int, count: int) -> np.ndarray:
 
 
 def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
-               opts: RayOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Centres of link 2's pieces, their credited reach and the table block (link 2 alone, in (theta_1, theta_2))."""
+               opts: RayOptions, slabs: Sequence[tuple[float, float]] = ()
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres of link 2's pieces, their credited reach and the table block (link 2 alone, in (theta_1, theta_2)).
+    Beside a link-1 slab (its edges in `slabs`) link 2's set changes fastest, the elbow being next to the obstacle:
+    the theta_1 lattice gets extra points just outside each edge."""
     table = _table_block(arm, obstacle, 2, 2, r, opts)
     n = opts.lattice_2d
     q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
+    beside = [edge + side * gap for a, b in slabs for edge, side in ((a, -1.0), (b, 1.0)) for gap in SLAB_SIDE]
+    q1 = np.unique(np.clip(np.concatenate([q1, beside]), lower[0], upper[0]))
     links = np.asarray(arm.links, dtype=float)
     p1 = links[0] * np.stack([np.cos(q1), np.sin(q1)], -1)
     reach = links[1] + r + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
@@ -334,7 +367,8 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     mesh[:, :, 0] = q1[:, None]
     mesh[:, :, 1] = q2[None, :]
     inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(n, len(q2))
-    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS), table, END_INSET)
+    cands, checks, length = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS), table, END_INSET)
+    cands, checks = _split_long(cands, checks, length, 1, opts.cap_rad)
     if not len(cands):
         return np.zeros((0, 3)), np.zeros(0), table
     return (*_choose_centres(cands, checks, 2, table), table)
@@ -414,7 +448,7 @@ def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.nd
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), r, opts)
     pieces = []
-    centres, reach, table = _pieces_2d(arm, obstacle, lower, upper, r, opts)
+    centres, reach, table = _pieces_2d(arm, obstacle, lower, upper, r, opts, slabs)
     for p, (c, far) in enumerate(zip(centres, reach)):
         name = f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)"
         pieces.append(_piece(c, far, 2, table, shell_rad, name, opts))
