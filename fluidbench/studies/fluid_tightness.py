@@ -51,7 +51,7 @@ def inside_any(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.
 def scene_tightness(problem: Problem, samples: int = 10_000, seed: int = 0, margin_m: float = 0.005,
                     box_model: str = "ray", repeats: int = 3) -> dict[str, float]:
     """The numbers of the module doc for one problem (raises ModelNotApplicable if it has no models)."""
-    build = lambda: build_models(problem, "exact", margin_m, 1.0, joint_limits=True, box_model=box_model)  # noqa
+    build = lambda: build_models(problem, "exact", margin_m, 1.0, joint_limits=True, box_model=box_model)
     models: ObstacleModels = build()
     times = []
     for _ in range(repeats):

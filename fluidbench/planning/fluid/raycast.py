@@ -32,8 +32,6 @@ from fluidbench.world.arm import PlanarArm
 from fluidbench.world.geometry import box_clearance, wall_clearance
 from fluidbench.world.scene import Box, Obstacle, Wall
 
-
-SEE_MARGIN = 0.0  # rad a check point must lie inside a piece (0.03 made 5x more pieces and no fewer failures)
 # fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece (an end at
 # a joint limit is checked at the limit itself; the ends proper are not: they made ~10x more pieces on narrow scenes)
 CHECKS = (0.5, 0.1, 0.9, 0.03, 0.97)

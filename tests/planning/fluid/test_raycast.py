@@ -64,7 +64,7 @@ def scene(request):
 
 
 def test_every_fcl_collision_is_inside_a_model(scene):
-    name, _, models, q, valid, inside = scene
+    name, _, _, q, valid, inside = scene
     assert (~valid).sum() > 200, name
     missed = q[~valid & ~inside]
     assert len(missed) == 0, f"{name}: {len(missed)} of {(~valid).sum()} FCL collisions outside every model"
