@@ -36,7 +36,7 @@ import numpy as np
 from fluidbench.geometry import clearance
 from fluidbench.motion import Dynamics
 from fluidbench.problem import Problem, Query
-from fluidbench.scene import Obstacle, Scene
+from fluidbench.scene import Box, Obstacle, Scene, Wall
 
 SAMPLE_M = 1e-3
 """Sweep sampling: no point of the arm or of an obstacle moves more than this between two samples, m."""
@@ -129,39 +129,153 @@ def remaining(path: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------------------------------- policies
-class FluidPolicy:
-    """A fluid preset run reactively: each call rebuilds the models from the snapshot (moving scenes only; the
-    update is timed, ``update_s``, and part of the call's compute) and steps along the field's direction at q, a
-    max-norm step of max_joint_speed * dt (straight to the goal once within one step). The field is the planner's
-    own: source behind the episode's start (moved by the preset's symmetry_break_rad in theta_1, as solve does),
-    sink at the goal, placed in the snapshot's models. Inside a (conservative) model the field is undefined: the
-    step then leaves along that model's gradient."""
+BARRIER_RATE = 0.5
+"""Safety filter of the reactive fluid step: over the ticks a command may last (h = its expected number), a model's
+distance may shrink by at most this fraction (the per-tick rate is BARRIER_RATE / h), so an arm that heads into a
+model decelerates geometrically and is never carried into it by a command still in flight."""
 
-    def __init__(self, planner: Any, problem: Problem, query: Query) -> None:
+
+def inflated(previous: tuple[float, tuple[Obstacle, ...]] | None, t: float, obstacles: Sequence[Obstacle],
+             window_s: float, reach: float) -> tuple[tuple[Obstacle, ...], tuple[float, ...]]:
+    """The obstacles of a snapshot at t (s), each grown by how far it may come towards the arm within the next
+    ``window_s`` s, as estimated from the previous snapshot (t_prev, obstacles) alone (no velocities are read):
+    a wall by its closing speed (the rate at which its offset shrinks, 0 for a receding or sliding wall) plus its
+    turn rate x (|p| + reach), moved into the free side by that speed x window; a box by its centre speed plus its
+    turn rate x half diagonal, each side grown by twice that. Returns (grown obstacles, growth per obstacle, m).
+    Without a previous snapshot every speed is taken as 0."""
+    grown, amounts = [], []
+    for i, ob in enumerate(obstacles):
+        before = previous[1][i] if previous is not None and previous[0] < t else None
+        span = t - previous[0] if before is not None else 1.0
+        if isinstance(ob, Wall):
+            speed = 0.0
+            if before is not None:
+                n0, n1 = before.unit_normal, ob.unit_normal
+                turn = abs(math.atan2(n0[0] * n1[1] - n0[1] * n1[0], float(n0 @ n1))) / span
+                speed = max(0.0, (before.offset - ob.offset) / span) + turn * (math.hypot(*ob.point) + reach)
+            grow = speed * window_s
+            n = ob.unit_normal
+            grown.append(ob if grow == 0.0 else Wall(point=(ob.point[0] + grow * n[0], ob.point[1] + grow * n[1]),
+                                                     normal=ob.normal))
+        else:
+            speed = 0.0
+            if before is not None:
+                turn = abs(math.remainder(ob.yaw - before.yaw, 2.0 * math.pi)) / span
+                speed = (math.hypot(ob.center[0] - before.center[0], ob.center[1] - before.center[1]) / span
+                         + turn * 0.5 * math.hypot(*ob.size))
+            grow = speed * window_s
+            grown.append(ob if grow == 0.0 else Box(center=ob.center, size=(ob.size[0] + 2 * grow,
+                                                                             ob.size[1] + 2 * grow), yaw=ob.yaw))
+        amounts.append(grow)
+    return tuple(grown), tuple(amounts)
+
+
+class FluidPolicy:
+    """A fluid preset run reactively (docs/dynamic.md, "Fluid presets"). Each call
+
+    1. predicts where the arm is when the command takes effect: ``delayed`` (latency measured) commands act at the
+       earliest one tick after the snapshot, by then the command in flight (this policy's previous step) has moved
+       the arm; the delay is taken as the one the previous call saw (t - its time, in ticks; 1 at the first call);
+    2. rebuilds the models (moving scenes only; the update is timed, ``update_s``, and part of the call's compute)
+       from the snapshot with every obstacle grown by how far it may come within the delay + one tick, its speed
+       estimated from the previous snapshot (:func:`inflated`);
+    3. takes the field's direction at the predicted state (source behind the episode's start, moved by the preset's
+       symmetry_break_rad in theta_1, as solve does; sink at the goal), a max-norm step of max_joint_speed * dt
+       (straight to the goal once within one step);
+    4. filters the step (BARRIER_RATE): the approach to each model is capped (a projection onto the half-spaces
+       grad d_i . s >= -rate d_i), and the capped step is verified on the models themselves (d_i at the step's end
+       >= (1 - rate) d_i); a step that fails is halved, up to four times, else the arm holds. Models that contain
+       the goal are exempt. Inside a (conservative) model the field is undefined: the step then leaves along that
+       model's gradient.
+    """
+
+    def __init__(self, planner: Any, problem: Problem, query: Query, delayed: bool = False) -> None:
         self.name = REACTIVE
         self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
         self.origin = np.asarray(query.start, dtype=float).copy()
         self.origin[0] += planner.options.symmetry_break_rad
         self.max_step = problem.dynamics.max_step
+        self.delayed = delayed
+        self.lower, self.upper = np.asarray(problem.bounds.lower), np.asarray(problem.bounds.upper)
+        self.reach = problem.arm.reach + problem.arm.width
         self.update_s: list[float] = []
+        self.growth_m: list[float] = []
+        """The largest obstacle growth of each call, m."""
+        self.in_flight = np.zeros(len(self.goal))
+        self.t_last: float | None = None
+        self.previous: tuple[float, tuple[Obstacle, ...]] | None = None
+
+    def predicted(self, t: float, q: np.ndarray) -> tuple[np.ndarray, int]:
+        """(the arm's state when this call's command takes effect, the delay in ticks)."""
+        if not self.delayed:
+            return q, 0
+        dt = self.problem.dynamics.period
+        delay = 1 if self.t_last is None else max(1, round((t - self.t_last) / dt))
+        x = q.copy()
+        step = np.clip(self.in_flight, -self.max_step, self.max_step)
+        for _ in range(delay):  # the simulator's execution of a step command (bounds, speed limit)
+            x = np.clip(x + step, self.lower, self.upper)
+        return x, delay
 
     def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
+        x, delay = self.predicted(t, q)
         if self.problem.is_dynamic:
-            self.update_s.append(self.planner.set_obstacles(snapshot.obstacles))
+            window = (delay + 1) * self.problem.dynamics.period
+            grown, amounts = inflated(self.previous, t, snapshot.obstacles, window, self.reach)
+            self.growth_m.append(max(amounts, default=0.0))
+            took = self.planner.set_obstacles(grown)
+            if self.planner.models is None and any(amounts):  # grown past what a model can represent: as seen
+                took += self.planner.set_obstacles(snapshot.obstacles)
+            self.update_s.append(took)
+        self.previous, self.t_last = (t, snapshot.obstacles), t
         if self.planner.models is None:
             raise PolicyError(f"model not applicable: {self.planner.not_applicable}")
-        gap = self.goal - q
+        step = self._step(x, max(1, delay))
+        self.in_flight = step
+        return Command(step=step)
+
+    def _step(self, x: np.ndarray, lasts: int) -> np.ndarray:
+        """The filtered step from the predicted state x, for a command expected to last ``lasts`` ticks."""
+        gap = self.goal - x
         if np.max(np.abs(gap)) <= self.max_step:
-            return Command(step=gap)
-        unit, d_min = self.planner.direction(q, self.goal, self.origin)
-        if d_min < 0.0:
-            models = self.planner.models
-            inside = int(np.argmin([models.map(i).distance(q) for i in range(len(models))]))
-            grad = models.map(inside).gradient(q)
-            unit = np.zeros(len(q))
-            unit[: len(grad)] = grad
+            return gap
+        n = len(x)
+        dists, grads = self.planner.distances(x)
+        guarded = self.planner.distances(self.goal)[0] >= 0.0  # a model holding the goal is not kept out of
+        if np.any(dists[guarded] < 0.0):  # inside a (conservative) model: leave along its gradient
+            inside = int(np.flatnonzero(guarded)[np.argmin(dists[guarded])])
+            unit = grads[inside, :n]
+        else:
+            unit, _ = self.planner.direction(x, self.goal, self.origin)
         norm = np.max(np.abs(unit))
-        return Command(step=np.zeros(len(q)) if norm == 0.0 else unit * (self.max_step / norm))
+        if norm == 0.0:
+            return np.zeros(n)
+        step = unit * (self.max_step / norm)
+        if np.any(dists[guarded] < 0.0):
+            return step
+        rate = BARRIER_RATE / lasts
+        for _ in range(3):  # cyclic projection onto the half-spaces grad d_i . s >= -rate d_i
+            moved = False
+            for i in np.flatnonzero(guarded & (dists < 2.0 * self.max_step * math.sqrt(n))):
+                g = grads[i, :n]
+                gg = float(g @ g)
+                if gg == 0.0:
+                    continue
+                short = -rate * dists[i] - float(g @ step)
+                if short > 0.0:
+                    step = step + short * g / gg
+                    moved = True
+            if not moved:
+                break
+        peak = np.max(np.abs(step))
+        if peak > self.max_step:
+            step *= self.max_step / peak  # shrinking keeps every capped approach (each bound is <= 0)
+        floor = (1.0 - rate) * dists[guarded]
+        for _ in range(5):  # verified on the models: no model distance shrinks by more than the rate
+            if np.all(self.planner.distances(x + step)[0][guarded] >= floor):
+                return step
+            step = 0.5 * step
+        return np.zeros(n)
 
 
 class OmplPolicy:

@@ -164,7 +164,7 @@ def run_episode(job: EpisodeJob, config: DynamicConfig) -> Row:
         if job.preset.is_ompl:
             policy: Any = OmplPolicy(planner, problem, job.query, job.policy, job.seed, config.replan_budget_s)
         elif hasattr(planner, "direction") and hasattr(planner, "set_obstacles"):
-            policy = FluidPolicy(planner, problem, job.query)
+            policy = FluidPolicy(planner, problem, job.query, delayed=config.latency == Latency.MEASURED)
         else:
             return _error_row(job, config, f"model not applicable: preset {job.preset.name!r} has no reactive "
                                            "interface (set_obstacles, direction)", setup_s=setup_s)

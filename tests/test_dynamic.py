@@ -192,3 +192,81 @@ def test_policy_errors_end_the_episode_with_their_text():
     planner.setup(p)
     ep = simulate(p, p.queries[0], FluidPolicy(planner, p, p.queries[0]), NONE)
     assert ep.outcome == Outcome.ERROR and ep.message.startswith("model not applicable: ")
+
+
+# ------------------------------------------------------------------ the reactive fluid policy under latency (docs)
+def _fluid_episode(p, latency, record=None):
+    p = private_problem(p)
+    planner = resolve_presets(["fluid"])[0].build()
+    planner.setup(p)
+    query = p.queries[0]
+    policy = FluidPolicy(planner, p, query, delayed=latency == "measured")
+    if record is not None:
+        act = policy.act
+
+        def recorded(t, q, snapshot):
+            record.append((t, policy.predicted(t, q)[0].copy()))
+            return act(t, q, snapshot)
+
+        policy.act = recorded
+    return simulate(p, query, policy, EpisodeOptions(latency=latency)), policy
+
+
+def _fresh_min_distance(p, t, q):
+    """Smallest FCL distance over the recorded states, a freshly built Scene at each state's time."""
+    return min(Scene(p.arm, p.obstacles_at(ti)).distance(qi) for ti, qi in zip(t, q))
+
+
+@pytest.mark.parametrize("name", ["dynamic-1-011-sliding-wall", "dynamic-1-007-closing-walls"])
+def test_fluid_keeps_clear_of_moving_walls_with_a_command_in_flight(name):
+    # these committed scenes collided at t ~ 0.59 s with latency measured: the arm ran at full speed into the wall
+    # model's front stagnation point and the step still in flight carried it in (docs/dynamic.md)
+    p = load_problem(ROOT / "problems" / "dynamic" / f"{name}.toml")
+    ep, policy = _fluid_episode(p, "measured")
+    assert ep.outcome == Outcome.REACHED
+    assert recheck_trajectory(p, ep.t, ep.q) is None
+    # the models carry a 5 mm margin and the filter keeps the arm outside them: FCL sees > 4 mm at every tick
+    assert _fresh_min_distance(p, ep.t, ep.q) > 4e-3
+    assert all(deliver == called + 1 for called, deliver in ep.calls)  # sub-ms calls: one tick late
+
+
+def test_the_predicted_state_is_where_the_simulator_puts_the_arm():
+    p = load_problem(ROOT / "problems" / "dynamic" / "dynamic-1-011-sliding-wall.toml")
+    record = []
+    ep, _ = _fluid_episode(dataclasses_replace_horizon(p, 1.0), "measured", record)
+    dt = p.dynamics.period
+    assert len(record) == len(ep.calls) > 50
+    for (t, predicted), (called, deliver) in zip(record, ep.calls):
+        assert round(t / dt) == called
+        if deliver < len(ep.q):
+            assert np.allclose(predicted, ep.q[deliver], atol=1e-12)
+
+
+def dataclasses_replace_horizon(p, horizon):
+    import dataclasses
+
+    return dataclasses.replace(p, dynamics=dataclasses.replace(p.dynamics, horizon=horizon))
+
+
+def test_inflated_grows_each_obstacle_by_its_estimated_approach():
+    from fluidbench.dynamic import inflated
+    from fluidbench.scene import Box, Wall
+
+    # a wall closing in at 0.3 m/s (offset 1.5 -> 1.497 in 0.01 s): moved into the free side by 0.3 * window
+    before, now = Wall((1.5, 0.0), (-2.0, 0.0)), Wall((1.497, 0.0), (-2.0, 0.0))
+    (grown,), (amount,) = inflated((0.0, (before,)), 0.01, (now,), 0.02, 3.0)
+    assert amount == pytest.approx(0.3 * 0.02) and grown.offset == pytest.approx(now.offset - 0.006)
+    # receding or sliding along its own line: not grown
+    assert inflated((0.0, (now,)), 0.01, (before,), 0.02, 3.0)[1] == (0.0,)
+    assert inflated((0.0, (now,)), 0.01, (Wall((1.497, 0.7), (-1.0, 0.0)),), 0.02, 3.0)[1] == (0.0,)
+    # a wall turning at 0.1 rad/s about its point (1, 0): points within reach 3 m move <= 0.1 * (1 + 3) m/s, plus
+    # the closing of its offset (1 -> cos 0.001)
+    turned = Wall((1.0, 0.0), (-math.cos(0.001), -math.sin(0.001)))
+    _, (amount,) = inflated((0.0, (Wall((1.0, 0.0), (-1.0, 0.0)),)), 0.01, (turned,), 0.02, 3.0)
+    assert amount == pytest.approx((0.1 * 4.0 + (1.0 - math.cos(0.001)) / 0.01) * 0.02, rel=1e-9)
+    # a box moving at 0.5 m/s and turning at 0.2 rad/s: grown by (0.5 + 0.2 * half diagonal) * window per side
+    b0, b1 = Box((2.0, 0.0), (0.3, 0.4)), Box((2.003, 0.004), (0.3, 0.4), yaw=0.002)
+    (g,), (amount,) = inflated((0.0, (b0,)), 0.01, (b1,), 0.02, 3.0)
+    assert amount == pytest.approx((0.5 + 0.2 * 0.25) * 0.02, rel=1e-6)
+    assert g.size == pytest.approx((0.3 + 2 * amount, 0.4 + 2 * amount)) and g.center == b1.center
+    assert inflated(None, 0.0, (b1,), 0.02, 3.0)[1] == (0.0,)  # no previous snapshot: speed taken as 0

@@ -212,6 +212,17 @@ class FluidPlanner:
         unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(n)
         return unit, float(dists.min())
 
+    def distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every current model's distance d_i(q) (rad; < 0 inside) and grad_q d_i (rows of an (m, 3) array, zero past
+        the model's dims): the kernel :meth:`solve` uses for its inside tests (the reactive episodes' safety filter)."""
+        if self.models is None:
+            raise ModelNotApplicable(self.not_applicable or "setup(problem) must be called before distances")
+        models = self.models
+        dists, grads = np.zeros(len(models)), np.zeros((len(models), 3))
+        model_distances(models.kinds, models.rows, models.dims, models.table, _padded(np.asarray(q, dtype=float)),
+                        dists, grads)
+        return dists, grads
+
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,
                    max_steps: int) -> tuple[np.ndarray, Termination, tuple[int, int, int]]:
         """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space.
