@@ -154,9 +154,7 @@ def inflated(previous: tuple[float, tuple[Obstacle, ...]] | None, t: float, obst
                 turn = abs(math.atan2(n0[0] * n1[1] - n0[1] * n1[0], float(n0 @ n1))) / span
                 speed = max(0.0, (before.offset - ob.offset) / span) + turn * (math.hypot(*ob.point) + reach)
             grow = speed * window_s
-            n = ob.unit_normal
-            grown.append(ob if grow == 0.0 else Wall(point=(ob.point[0] + grow * n[0], ob.point[1] + grow * n[1]),
-                                                     normal=ob.normal))
+            grown.append(ob if grow == 0.0 else _shifted(ob, grow))
         else:
             speed = 0.0
             if before is not None:
@@ -278,38 +276,85 @@ class FluidPolicy:
         return np.zeros(n)
 
 
+OMPL_MARGIN_M = 0.005
+"""Clearance an OMPL policy keeps from moving walls, m: the fluid preset's model margin (FluidOptions.margin_m)."""
+
+
+def _shifted(wall: Wall, by: float) -> Wall:
+    """The wall moved by ``by`` m into its free side (towards the base)."""
+    n = wall.unit_normal
+    return Wall(point=(wall.point[0] + by * n[0], wall.point[1] + by * n[1]), normal=wall.normal)
+
+
 class OmplPolicy:
     """An OMPL preset under a replanning policy on the snapshot (its own checker, re-posed every call).
 
-    every-tick: plan from scratch from q with budget ``budget_s`` and follow the result. on-invalid: keep the current
-    path while its remainder from q passes the planner's own checks on the snapshot; replan (same budget) when it
-    fails or there is none. A plan that fails (no exact solution) commands a stop (a zero step).
+    In a moving scene every call re-poses the planner's obstacles at the snapshot with each wall moved towards the
+    arm by ``margin_m`` (default the fluid preset's model margin, 5 mm) + how far it may come within the delay +
+    one tick (:func:`inflated`, as the fluid policy grows its models), or by the largest of 1/2, 1/4, 1/8 of that
+    which leaves q free (else as seen); ``grow=False``: as seen. Boxes are re-posed as seen (Scene.set_obstacles keeps a box's FCL geometry,
+    its size). Without it a shortcut path that grazes a wall in the snapshot (the checker's resolution leaves
+    sub-mm dips) is crossed by the wall before the arm has passed.
+
+    every-tick: plan from scratch from q and follow the result. on-invalid: keep the current path while its
+    remainder from q passes the planner's own checks on the snapshot; replan when it fails or there is none. A plan
+    is what a skilled user does within the budget ``budget_s`` (default the period dt): solve (stopping at the first
+    solution), then shorten the path with OMPL's PathSimplifier (:meth:`OmplPlanner.simplify`) for the time left
+    of the budget, measured from the call's start (``shortcut=False``: the raw solution). A plan that fails (no
+    exact solution) commands a stop (a zero step).
     """
 
     def __init__(self, planner: Any, problem: Problem, query: Query, mode: str, seed: int,
-                 budget_s: float | None = None) -> None:
+                 budget_s: float | None = None, shortcut: bool = True, delayed: bool = False,
+                 grow: bool = True, margin_m: float = OMPL_MARGIN_M) -> None:
         if mode not in OMPL_POLICIES:
             raise ValueError(f"policy must be one of {', '.join(OMPL_POLICIES)}, not {mode!r}")
         self.name = mode
         self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
         self.seed, self.calls = seed, 0
         self.budget_s = problem.dynamics.period if budget_s is None else budget_s
+        self.shortcut, self.delayed, self.grow, self.margin_m = shortcut, delayed, grow, margin_m
+        self.reach = problem.arm.reach + problem.arm.width
+        self.t_last: float | None = None
+        self.previous: tuple[float, tuple[Obstacle, ...]] | None = None
         self.path: np.ndarray | None = None
+        self.shortcut_s: list[float] = []
+        """The simplifier's wall time of each plan that had a solution, s."""
 
     def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
-        self.planner.set_obstacles(snapshot.obstacles)
+        began = time.perf_counter()
+        obstacles = snapshot.obstacles
+        if self.grow and self.problem.is_dynamic:
+            dt = self.problem.dynamics.period
+            delay = (1 if self.t_last is None else max(1, round((t - self.t_last) / dt))) if self.delayed else 0
+            _, amounts = inflated(self.previous, t, obstacles, (delay + 1) * dt, self.reach)
+            for f in (1.0, 0.5, 0.25, 0.125, 0.0):  # the largest growth that leaves q free
+                # walls only: Scene.set_obstacles keeps a box's FCL geometry (its size)
+                self.planner.set_obstacles(tuple(_shifted(o, f * (a + self.margin_m)) if isinstance(o, Wall) else o
+                                                 for o, a in zip(obstacles, amounts)))
+                if f == 0.0 or self.planner.path_valid(q[None, :]):
+                    break
+        else:
+            self.planner.set_obstacles(obstacles)
+        self.previous, self.t_last = (t, snapshot.obstacles), t
         if self.name == "on-invalid" and self.path is not None:
             self.path = np.vstack([q, remaining(self.path, q)])  # trimmed as the arm goes: progress is monotone
             if self.planner.path_valid(self.path):
                 return Command(path=self.path)
         from fluidbench.planner import Status
 
-        result = self.planner.solve(Query("tick", q, self.goal), self.budget_s, self.seed + self.calls)
+        left = self.budget_s - (time.perf_counter() - began)
+        result = self.planner.solve(Query("tick", q, self.goal), max(left, 1e-6), self.seed + self.calls)
         self.calls += 1
         if result.status != Status.EXACT_SOLUTION or result.path is None:
             self.path = None
             return Command(step=np.zeros(len(q)), replanned=True)
-        self.path = np.asarray(result.path, dtype=float)
+        path = np.asarray(result.path, dtype=float)
+        if self.shortcut:
+            shortened = time.perf_counter()
+            path = self.planner.simplify(path, self.budget_s - (shortened - began))
+            self.shortcut_s.append(time.perf_counter() - shortened)
+        self.path = path
         return Command(path=self.path, replanned=True)
 
 

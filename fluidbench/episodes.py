@@ -162,7 +162,8 @@ def run_episode(job: EpisodeJob, config: DynamicConfig) -> Row:
         if planner is None:
             return _error_row(job, config, error, setup_s=setup_s)
         if job.preset.is_ompl:
-            policy: Any = OmplPolicy(planner, problem, job.query, job.policy, job.seed, config.replan_budget_s)
+            policy: Any = OmplPolicy(planner, problem, job.query, job.policy, job.seed, config.replan_budget_s,
+                                     delayed=config.latency == Latency.MEASURED)
         elif hasattr(planner, "direction") and hasattr(planner, "set_obstacles"):
             policy = FluidPolicy(planner, problem, job.query, delayed=config.latency == Latency.MEASURED)
         else:

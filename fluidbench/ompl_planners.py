@@ -350,6 +350,20 @@ class OmplPlanner:
             return False
         return all(si.checkMotion(a, b) for a, b in zip(states, states[1:]))
 
+    def simplify(self, path: np.ndarray, time_s: float) -> np.ndarray:
+        """``path`` (n, dof), rad, shortened by OMPL's PathSimplifier (``simplify``: vertex reduction, shortcuts,
+        B-spline smoothing, ...) on this planner's own SpaceInformation (its checker, resolution and current
+        obstacles), stopped by a timed termination condition of ``time_s`` s (nothing when time_s <= 0); endpoints
+        kept. The simplifier's RNG is drawn from OMPL's seed generator (seeded by the preceding solve)."""
+        if self._si is None:
+            raise RuntimeError("OmplPlanner.simplify called before setup(problem)")
+        p = np.asarray(path, dtype=float)
+        if len(p) < 3 or not time_s > 0.0:
+            return p
+        pg = to_path_geometric(self._si, p)
+        og.PathSimplifier(self._si).simplify(pg, ob.timedPlannerTerminationCondition(float(time_s)), False)
+        return from_path_geometric(pg, self._si, start=p[0])
+
     # -------------------------------------------------------------------------------------------- helpers
     def _endpoint_problem(self, q: np.ndarray, what: str) -> str:
         """Why a start/goal is unusable ("start outside the joint bounds", "start in collision"), or "".

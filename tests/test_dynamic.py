@@ -270,3 +270,86 @@ def test_inflated_grows_each_obstacle_by_its_estimated_approach():
     assert amount == pytest.approx((0.5 + 0.2 * 0.25) * 0.02, rel=1e-6)
     assert g.size == pytest.approx((0.3 + 2 * amount, 0.4 + 2 * amount)) and g.center == b1.center
     assert inflated(None, 0.0, (b1,), 0.02, 3.0)[1] == (0.0,)  # no previous snapshot: speed taken as 0
+
+
+# ------------------------------------------------------------------ OMPL policies: shortcut plans, grown walls
+@pytest.fixture(scope="module")
+def paper_rrt():
+    from fluidbench.harness import seed_ompl
+
+    seed_ompl(1)
+    p = private_problem(load_problem(ROOT / "problems" / "paper_walls.toml"))
+    planner = resolve_presets(["rrtconnect_exact"])[0].build()
+    planner.setup(p)
+    return p, planner
+
+
+def test_simplify_shortens_a_plan_on_the_planners_own_checker(paper_rrt):
+    p, planner = paper_rrt
+    query = p.query("paper")
+    raw = np.asarray(planner.solve(query, 1.0, 3).path)
+    short = planner.simplify(raw, 0.05)
+    def length(x):
+        return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
+    assert np.allclose(short[0], raw[0]) and np.allclose(short[-1], raw[-1])
+    assert length(short) < length(raw) and planner.path_valid(short)
+    assert planner.simplify(raw, 0.0) is not None and np.array_equal(planner.simplify(raw, 0.0), raw)
+
+
+def test_every_tick_with_shortcuts_goes_straight_where_the_straight_line_is_free():
+    # the paper's query with only the left wall (x = -1.7): the joint-space straight line (the arm sweeping through
+    # theta = 0, pointing right) is free, so a shortcut plan is that line and every joint travels pi rad at the
+    # speed limit; without shortcuts each tick follows a fresh random path and the arm wanders
+    from fluidbench.dynamic import OmplPolicy
+    from fluidbench.harness import seed_ompl
+
+    half_pi = math.pi / 2
+    p = private_problem(parse_problem({
+        "name": "left", "arm": {"links": [1.0, 1.0, 1.0]},
+        "obstacles": [{"type": "wall", "point": [-1.7, 0.0], "normal": [1.0, 0.0]}],
+        "dynamics": {"horizon": 8.0},
+        "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}]}))
+    seed_ompl(1)
+    planner = resolve_presets(["rrtconnect_exact"])[0].build()
+    planner.setup(p)
+    query = p.queries[0]
+    shortened = simulate(p, query, OmplPolicy(planner, p, query, "every-tick", 1), NONE)
+    assert shortened.outcome == Outcome.REACHED and recheck_trajectory(p, shortened.t, shortened.q) is None
+    assert shortened.time_to_goal_s <= math.pi / p.dynamics.max_joint_speed + 0.05
+    raw = simulate(p, query, OmplPolicy(planner, p, query, "every-tick", 1, shortcut=False), NONE)
+    assert raw.outcome == Outcome.TIMEOUT
+
+
+def test_ompl_policy_plans_against_walls_moved_by_margin_and_approach():
+    from fluidbench.dynamic import OMPL_MARGIN_M, OmplPolicy, snapshot
+
+    class Recorder:
+        """Stands in for an OmplPlanner: records the obstacles it is given, never plans."""
+
+        def __init__(self):
+            self.posed = []
+
+        def set_obstacles(self, obstacles):
+            self.posed.append(tuple(obstacles))
+
+        def path_valid(self, path):
+            return True
+
+        def solve(self, query, budget_s, seed):
+            from fluidbench.planner import PlanResult, Status
+
+            return PlanResult(Status.TIMEOUT)
+
+    # a wall closing in at 0.25 m/s; latency measured: window = (delay 1 + 1) ticks of 0.01 s
+    p = _problem({"type": "wall", "point": [2.0, 1.5], "normal": [0.0, -1.0],
+                  "motion": {"type": "linear", "velocity": [0.0, -0.25]}}, horizon=1.0)
+    recorder = Recorder()
+    policy = OmplPolicy(recorder, p, p.queries[0], "every-tick", 1, delayed=True)
+    q = np.zeros(3)
+    for k in range(3):
+        policy.act(k * 0.01, q, snapshot(p, k * 0.01, 1.0))
+    offsets = [posed[0].offset for posed in recorder.posed]
+    seen = [1.5 - 0.25 * 0.01 * k for k in range(3)]
+    assert offsets[0] == pytest.approx(seen[0] - OMPL_MARGIN_M)  # no previous snapshot: speed 0
+    for k in (1, 2):
+        assert offsets[k] == pytest.approx(seen[k] - OMPL_MARGIN_M - 0.25 * 0.02, abs=1e-12)
