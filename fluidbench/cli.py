@@ -345,6 +345,8 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
                                   ("--jobs", args.jobs, args.jobs >= 1, "an integer >= 1")):
         if not ok:
             raise InputError(where, flag, f"must be {need}, got {value!r}")
+    if args.executor == "inline" and args.jobs != 1:
+        raise InputError(where, "--jobs", "the inline executor runs one episode at a time (no --jobs)")
     policies = _names(args.policies, "--policies")
     for policy in policies:
         if policy not in OMPL_POLICIES:
@@ -356,7 +358,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     command = ["fluidbench", "dynamic", "--problems", *[str(p.source) for p in problems], "--planners", args.planners,
                "--policies", ",".join(policies), "--runs", str(args.runs), "--seed", str(args.seed),
                "--latency", args.latency, "--speed-scale", args.speed_scale, "--suite", args.suite,
-               "--out", args.out, "--jobs", str(args.jobs)]
+               "--out", args.out, "--jobs", str(args.jobs), "--executor", args.executor]
     suite = DynamicRun.prepare(Path(args.out), problems, presets, config, resume=args.resume, force=args.force,
                                command=shlex.join(command))
     total, todo = len(suite.jobs), len(suite.todo)
@@ -366,7 +368,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     bar = tqdm(total=total, initial=total - todo, unit="episode", disable=not sys.stderr.isatty(), file=sys.stderr,
                dynamic_ncols=True)
     try:
-        episodes = suite.execute(args.jobs, on_row=lambda row: bar.update())
+        episodes = suite.execute(args.jobs, on_row=lambda row: bar.update(), executor=args.executor)
     except KeyboardInterrupt:
         print(f"\nfluidbench: interrupted; {len(suite.store)} episodes are stored in {args.out}/episodes.jsonl: "
               "the same command with --resume completes the suite", file=sys.stderr)
@@ -471,7 +473,10 @@ def build_parser() -> argparse.ArgumentParser:
     dyn.add_argument("--force", action="store_true",
                      help="with --resume: mix results although inputs changed; without: discard unfinished work")
     dyn.add_argument("--jobs", type=int, default=1, metavar="N",
-                     help="episodes at a time in forked worker processes (default 1: sequential, honest timings)")
+                     help="episodes at a time (worker servers; default 1: sequential, honest timings)")
+    dyn.add_argument("--executor", choices=("process", "inline"), default="process",
+                     help="process: each episode in a forked process of a worker server, a crash is an error row "
+                          "(default); inline: in this process, no isolation (debugging)")
     dyn.set_defaults(func=cmd_dynamic)
 
     plan = sub.add_parser("plan", help="plan one query with one preset")

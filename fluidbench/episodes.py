@@ -6,18 +6,19 @@ with the key columns, ``t`` (list of s) and ``q`` (list of per-tick states, rad)
 ``run``). DIR/episodes.jsonl is the append-only store (a row also carries setup_s, wall_s and the fluid model update
 times, kept there only).
 
-Isolation: episodes run in this process, one after another (or on ``jobs`` forked worker processes), each with its
-exception captured into an ``error`` row; the run executor's per-run process isolation (fluidbench.executor) is not
-used, so a segfault in one episode ends the suite (resume then continues after the stored episodes).
+Isolation (``executor="process"``, the default): every episode runs in a forked process of a worker server of the run
+executor (fluidbench.executor, :class:`EpisodeTask`), so a crash (segfault, abort) or a kill at
+``DynamicConfig.episode_limit_s`` becomes that episode's ``error`` row and the suite goes on; ``jobs`` servers run
+episodes at a time. ``executor="inline"`` runs them in this process (no isolation; exceptions still become
+``error`` rows).
 """
 
 from __future__ import annotations
 
+import gc
 import math
-import multiprocessing
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ import pandas as pd
 from fluidbench.dynamic import (OMPL_POLICIES, REACTIVE, EpisodeOptions, FluidPolicy, Judge, Latency, OmplPolicy,
                                 Outcome, percentile, private_problem, simulate)
 from fluidbench.errors import InputError
-from fluidbench.harness import Row, folder_meta, seed_ompl, session, set_up
+from fluidbench.harness import Row, SuiteConfig, folder_meta, seed_ompl, session, set_up
 from fluidbench.motion import base_covered
 from fluidbench.problem import Problem, Query
 from fluidbench.registry import Preset
@@ -59,6 +60,8 @@ class DynamicConfig:
     policies: tuple[str, ...] = OMPL_POLICIES
     suite: str = "dynamic"
     replan_budget_s: float | None = None
+    episode_limit_s: float = 3600.0
+    """Wall time after which the process executor kills an episode (an ``error`` row), s."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "latency", Latency(self.latency))
@@ -68,6 +71,8 @@ class DynamicConfig:
             raise ValueError("runs must be an integer >= 1")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 1:
             raise ValueError("seed must be an integer >= 1 (OMPL replaces seed 0 by 1)")
+        if not (math.isfinite(self.episode_limit_s) and self.episode_limit_s > 0):
+            raise ValueError("episode_limit_s must be a finite number of seconds > 0")
         if not self.speed_scales or not all(math.isfinite(s) and s > 0 for s in self.speed_scales):
             raise ValueError("speed scales must be finite numbers > 0")
         unknown = [p for p in self.policies if p not in OMPL_POLICIES]
@@ -152,8 +157,11 @@ def _clearance(problem: Problem, t: np.ndarray, q: np.ndarray, scale: float) -> 
     return best
 
 
-def run_episode(job: EpisodeJob, config: DynamicConfig) -> Row:
-    """One episode in this process -> its row (never raises: a failure is an ``error`` row with its text)."""
+def run_episode(job: EpisodeJob, config: DynamicConfig,
+                phase: Callable[[str, dict[str, Any]], None] | None = None) -> Row:
+    """One episode in this process -> its row (never raises: a failure is an ``error`` row with its text).
+    ``phase("solve", {"setup_s": ...})`` is called once the planner is set up (the executor's watchdog then applies
+    the episode's time limit)."""
     began = time.perf_counter()
     try:
         seed_ompl(job.seed)
@@ -161,6 +169,8 @@ def run_episode(job: EpisodeJob, config: DynamicConfig) -> Row:
         planner, setup_s, error = set_up(job.preset, problem)
         if planner is None:
             return _error_row(job, config, error, setup_s=setup_s)
+        if phase is not None:
+            phase("solve", {"setup_s": setup_s})
         if job.preset.is_ompl:
             policy: Any = OmplPolicy(planner, problem, job.query, job.policy, job.seed, config.replan_budget_s,
                                      delayed=config.latency == Latency.MEASURED)
@@ -170,9 +180,14 @@ def run_episode(job: EpisodeJob, config: DynamicConfig) -> Row:
             return _error_row(job, config, f"model not applicable: preset {job.preset.name!r} has no reactive "
                                            "interface (set_obstacles, direction)", setup_s=setup_s)
         options = EpisodeOptions(latency=config.latency, speed_scale=job.speed_scale)
-        sim_began = time.perf_counter()
-        ep = simulate(problem, job.query, policy, options)
-        wall_s = time.perf_counter() - sim_began
+        gc.collect()
+        gc.freeze()  # the heap so far is never scanned again: no multi-ms collections inside the control loop
+        try:
+            sim_began = time.perf_counter()
+            ep = simulate(problem, job.query, policy, options)
+            wall_s = time.perf_counter() - sim_began
+        finally:
+            gc.unfreeze()
         compute = list(ep.compute_s)
         dt = problem.dynamics.period
         update = list(getattr(policy, "update_s", []))
@@ -238,10 +253,47 @@ class EpisodeStore(RunStore):
         return episodes, trajectories
 
 
-# ------------------------------------------------------------------------------------------------ into a folder
-def _pool_run(args: tuple[EpisodeJob, DynamicConfig]) -> Row:
-    return run_episode(*args)
+# ------------------------------------------------------------------------------------------------ isolation
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode as a task of the run executor (fluidbench.executor.Task): run in a forked process of a worker
+    server, so a crash (segfault, abort) or a kill at the time limit costs that episode only, as an ``error`` row."""
 
+    query: int
+    preset: Preset
+    policy: str
+    speed_scale: float
+    run_number: int
+    seed: int
+    config: DynamicConfig
+
+    @classmethod
+    def of(cls, job: EpisodeJob, config: DynamicConfig) -> EpisodeTask:
+        return cls(job.problem.queries.index(job.query), job.preset, job.policy, job.speed_scale, job.run, job.seed,
+                   config)
+
+    def job(self, problem: Problem) -> EpisodeJob:
+        return EpisodeJob(problem, problem.queries[self.query], self.preset, self.policy, self.speed_scale,
+                          self.run_number, self.seed)
+
+    def run(self, job: EpisodeJob, phase: Callable[[str, dict[str, Any]], None]) -> Row:
+        return run_episode(job, self.config, phase)
+
+    def failed(self, job: EpisodeJob, status: Any, message: str, timing: dict[str, Any]) -> Row:
+        return _error_row(job, self.config, f"{status.name}: {message}",
+                          **{k: v for k, v in timing.items() if k == "setup_s"})
+
+
+def limits(config: DynamicConfig) -> SuiteConfig:
+    """The executor's time limits for episodes: setup as for runs, an episode (its "solve" phase) at most
+    ``config.episode_limit_s`` s of wall time."""
+    return SuiteConfig(runs=1, budget_s=config.episode_limit_s, grace_s=0.0)
+
+
+EXECUTORS = ("process", "inline")
+
+
+# ------------------------------------------------------------------------------------------------ into a folder
 
 class DynamicRun:
     """A dynamic suite into a result folder, in two steps as :class:`fluidbench.harness.SuiteRun`: ``prepare``
@@ -266,27 +318,39 @@ class DynamicRun:
         store = EpisodeStore.open(out, meta, resume=resume, force=force)
         return cls(problems, presets, config, store, meta)
 
-    def execute(self, jobs: int = 1, on_row: Callable[[Row], None] | None = None) -> pd.DataFrame:
-        """Run the missing episodes (``jobs`` > 1: forked worker processes) into the folder; the episodes table."""
+    def execute(self, jobs: int = 1, on_row: Callable[[Row], None] | None = None,
+                executor: str = "process") -> pd.DataFrame:
+        """Run the missing episodes into the folder; the episodes table. ``executor``: "process" (each episode in
+        a forked process of a worker server, fluidbench.executor; ``jobs`` servers at a time) or "inline" (in this
+        process, one after another; no isolation)."""
+        if executor not in EXECUTORS:
+            raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+        if executor == "inline" and jobs != 1:
+            raise ValueError("the inline executor runs one episode at a time (no --jobs)")
         with session(self.meta, self.store, count_column="outcome") as meta:
-            meta["jobs"] = jobs
-            for row in self._rows(jobs):
+            meta["jobs"], meta["executor"] = jobs, executor
+            for row in self._rows(jobs, executor):
                 self.store.append(row)
                 if on_row is not None:
                     on_row(row)
         episodes, _ = self.store.finish(meta, order=[job.key(self.config) for job in self.jobs])
         return episodes
 
-    def _rows(self, jobs: int) -> Iterator[Row]:
-        if jobs <= 1:
+    def _rows(self, jobs: int, executor: str) -> Iterator[Row]:
+        if executor == "inline":
             for job in self.todo:
                 yield run_episode(job, self.config)
             return
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
-            yield from pool.map(_pool_run, [(job, self.config) for job in self.todo])
+        from fluidbench.executor import ProcessExecutor, make_task_specs
+
+        specs = make_task_specs([(job.problem, EpisodeTask.of(job, self.config)) for job in self.todo],
+                                limits(self.config))
+        with ProcessExecutor(jobs) as pool:
+            yield from pool.run_specs(self.todo, specs)
 
 
 def run_dynamic(out: str | Path, problems: Sequence[Problem], presets: Sequence[Preset],
-                config: DynamicConfig = DynamicConfig(), *, resume: bool = False, jobs: int = 1) -> pd.DataFrame:
+                config: DynamicConfig = DynamicConfig(), *, resume: bool = False, jobs: int = 1,
+                executor: str = "process") -> pd.DataFrame:
     """Prepare and execute a dynamic suite into ``out``; returns the episodes table."""
-    return DynamicRun.prepare(out, problems, presets, config, resume=resume).execute(jobs)
+    return DynamicRun.prepare(out, problems, presets, config, resume=resume).execute(jobs, executor=executor)

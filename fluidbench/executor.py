@@ -139,6 +139,29 @@ class RunSpec:
     seed: int
     config: SuiteConfig
     sys_path: tuple[str, ...]
+    task: Task | None = None
+    """None: a planning run (harness.execute). Otherwise another kind of run through the same machinery (e.g.
+    an episode of fluidbench.episodes); ``config`` then only sets the time limits ("solve" = the task's main
+    phase)."""
+
+
+class Task(Protocol):
+    """Another kind of run through the worker servers: a picklable object that builds its job from the problem,
+    runs it in the forked process (calling ``phase`` as :func:`fluidbench.harness.execute` does) and makes the row of
+    a run that produced none (crash, kill, server failure)."""
+
+    def job(self, problem: Any) -> Any: ...
+
+    def run(self, job: Any, phase: Callable[[str, dict[str, Any]], None]) -> Row: ...
+
+    def failed(self, job: Any, status: Status, message: str, timing: dict[str, Any]) -> Row: ...
+
+
+def _failed(spec_task: Task | None, job: Any, config: SuiteConfig, status: Status, message: str,
+            timing: dict[str, Any] | None = None) -> Row:
+    if spec_task is not None:
+        return spec_task.failed(job, status, message, dict(timing or {}))
+    return failed_row(job, config, status, message, timing)
 
 
 def _sys_path() -> tuple[str, ...]:
@@ -160,8 +183,24 @@ def make_specs(jobs: Sequence[Job], config: SuiteConfig) -> list[RunSpec]:
     return specs
 
 
-def _job(spec: RunSpec, problem: Any) -> Job:
+def _job(spec: RunSpec, problem: Any) -> Any:
+    if spec.task is not None:
+        return spec.task.job(problem)
     return Job(problem, problem.queries[spec.query], spec.preset, spec.run, spec.seed)
+
+
+def make_task_specs(items: Sequence[tuple[Any, Task]], config: SuiteConfig) -> list[RunSpec]:
+    """One RunSpec per (problem, task) with the time limits of ``config``; each distinct problem is pickled once."""
+    packed: dict[int, tuple[str, bytes]] = {}
+    path = _sys_path()
+    specs = []
+    for problem, task in items:
+        if id(problem) not in packed:
+            data = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
+            packed[id(problem)] = (f"{problem.name}:{hashlib.sha256(data).hexdigest()[:16]}", data)
+        token, data = packed[id(problem)]
+        specs.append(RunSpec(token, data, getattr(task, "preset", None), 0, 0, 0, config, path, task))
+    return specs
 
 
 # ----------------------------------------------------------------------------------------------- the server
@@ -272,7 +311,8 @@ def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int) -> Row:
 
             faulthandler.enable(all_threads=False)
             sys.path.extend(p for p in spec.sys_path if p not in sys.path)
-            row = execute(job, config, phase=lambda name, data: _send(msg_w, ("phase", name, data)))
+            phase = lambda name, data: _send(msg_w, ("phase", name, data))  # noqa: E731
+            row = spec.task.run(job, phase) if spec.task is not None else execute(job, config, phase=phase)
             sys.stdout.flush()
             sys.stderr.flush()
             _send(msg_w, ("row", row, time.perf_counter()))
@@ -288,7 +328,7 @@ def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int) -> Row:
     # ------------------------------------------------------------------------------ the server watches it
     os.close(msg_w)
     os.close(err_w)
-    watch = _Watch(job, config, pid, t_fork)
+    watch = _Watch(job, config, pid, t_fork, spec.task)
     buffer = bytearray()
     open_fds = [msg_r, err_r, proto_in]
     try:
@@ -329,8 +369,8 @@ def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int) -> Row:
 class _Watch:
     """The server's record of one run's process: phase, deadline, messages, exit status -> the row."""
 
-    def __init__(self, job: Job, config: SuiteConfig, pid: int, t_fork: float) -> None:
-        self.job, self.config, self.pid, self.t_fork = job, config, pid, t_fork
+    def __init__(self, job: Any, config: SuiteConfig, pid: int, t_fork: float, task: Task | None = None) -> None:
+        self.job, self.config, self.pid, self.t_fork, self.task = job, config, pid, t_fork, task
         self.phase = "setup"
         self.deadline = t_fork + config.setup_timeout_s
         self.phase_began = t_fork
@@ -401,7 +441,7 @@ class _Watch:
                 status, message = Status.ABORT, self.error
             else:
                 status, message = Status.CRASH, self._crash_message()
-            row = failed_row(self.job, self.config, status, message, timing)
+            row = _failed(self.task, self.job, self.config, status, message, timing)
         spawn, exit_ = self.process_parts()
         row["process_s"] = spawn + exit_
         row["process_spawn_s"], row["process_exit_s"] = spawn, exit_  # kept in runs.jsonl only
@@ -501,12 +541,12 @@ class WorkerServer:
         if isinstance(reply, tuple) and reply[0] == "row":
             return reply[1]
         if isinstance(reply, tuple) and reply[0] == "error":
-            return failed_row(self._spec_job(spec), spec.config, Status.ABORT, reply[1])
+            return _failed(spec.task, self._spec_job(spec), spec.config, Status.ABORT, reply[1])
         code = self._stop()
-        return failed_row(self._spec_job(spec), spec.config, Status.CRASH,
-                          f"worker server died or stopped answering (exit status {code}); restarted for the next run")
+        return _failed(spec.task, self._spec_job(spec), spec.config, Status.CRASH,
+                       f"worker server died or stopped answering (exit status {code}); restarted for the next run")
 
-    def _spec_job(self, spec: RunSpec) -> Job:
+    def _spec_job(self, spec: RunSpec) -> Any:
         if spec.token not in self._problems:
             self._problems[spec.token] = pickle.loads(spec.problem)
         return _job(spec, self._problems[spec.token])
@@ -585,7 +625,7 @@ class ProcessExecutor:
             self._servers.append(server)
             return server
 
-    def _one(self, job: Job, spec: RunSpec, on_start: Callable[[Job], None] | None) -> Row:
+    def _one(self, job: Any, spec: RunSpec, on_start: Callable[[Any], None] | None) -> Row:
         server = self._take()
         try:
             if on_start is not None:
@@ -597,7 +637,11 @@ class ProcessExecutor:
     def run(self, jobs: Sequence[Job], config: SuiteConfig,
             on_start: Callable[[Job], None] | None = None) -> Iterator[Row]:
         jobs = list(jobs)
-        specs = make_specs(jobs, config)
+        yield from self.run_specs(jobs, make_specs(jobs, config), on_start)
+
+    def run_specs(self, jobs: Sequence[Any], specs: Sequence[RunSpec],
+                  on_start: Callable[[Any], None] | None = None) -> Iterator[Row]:
+        """Run prepared specs (one per job, e.g. :func:`make_task_specs`), yielding rows as they complete."""
         if self.workers == 1 or len(jobs) <= 1:
             for job, spec in zip(jobs, specs):
                 yield self._one(job, spec, on_start)

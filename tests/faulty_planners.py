@@ -209,3 +209,34 @@ class IntegerPath(_Base):
     def solve(self, query, budget_s, seed):
         path = [[int(x) for x in query.start], [int(x) for x in query.goal]]
         return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)
+
+
+# --- reactive planners that fail in the middle of a closed-loop episode (tests/test_episodes.py) -----------------
+from fluidbench.fluid import FluidPlanner  # noqa: E402
+
+
+class _FaultsMidEpisode(FluidPlanner):
+    """The fluid planner, until its ``after``-th field evaluation of the episode."""
+
+    after = 5
+
+    def setup(self, problem):
+        super().setup(problem)
+        self.calls = 0
+
+    def direction(self, q, goal, origin=None):
+        self.calls += 1
+        if self.calls > self.after:
+            self.fault()
+        return super().direction(q, goal, origin)
+
+
+class SegfaultsMidEpisode(_FaultsMidEpisode):
+    def fault(self):
+        ctypes.string_at(0)  # reads address 0: SIGSEGV
+
+
+class HangsMidEpisode(_FaultsMidEpisode):
+    def fault(self):
+        while True:
+            time.sleep(0.05)

@@ -113,6 +113,7 @@ def test_a_failing_episode_is_a_row(tmp_path):
     (["--policies", "sometimes"], "--policies: unknown policy 'sometimes'"),
     (["--planners", "nope"], "--planners: unknown preset 'nope'"),
     (["--runs", "0"], "--runs: must be an integer >= 1"),
+    (["--executor", "inline", "--jobs", "2"], "--jobs: the inline executor runs one episode at a time"),
 ])
 def test_bad_flags_are_one_line_errors(tmp_path, capsys, flags, message):
     scene = tmp_path / "tiny.toml"
@@ -130,3 +131,38 @@ def test_a_speed_scale_that_covers_the_base_is_bad_input(tmp_path, capsys):
     assert main(["dynamic", "--problems", str(scene), "--out", str(out), "--speed-scale", "1,40"]) == 2
     err = capsys.readouterr().err
     assert "obstacles[1].motion: at --speed-scale 40 the obstacle covers the base" in err and not out.exists()
+
+
+def _faulty_preset(directory, cls):
+    from fluidbench.registry import load_preset
+
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{cls.lower()}.toml"
+    path.write_text(f'description = "faulty reactive planner {cls}"\nimpl = "tests.faulty_planners:{cls}"\n')
+    return load_preset(path)
+
+
+def test_a_crashing_or_hanging_episode_is_an_error_row_and_the_others_stand(tmp_path):
+    # process executor: every episode in a forked process of a worker server (fluidbench.executor)
+    from fluidbench.episodes import DynamicConfig, run_dynamic
+    from fluidbench.registry import resolve_presets
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(SCENE)
+    problem = load_problem(scene)
+    presets = [_faulty_preset(tmp_path / "presets", "SegfaultsMidEpisode"), resolve_presets(["fluid"])[0],
+               _faulty_preset(tmp_path / "presets", "HangsMidEpisode")]
+    config = DynamicConfig(latency="none", episode_limit_s=3.0)
+    episodes = run_dynamic(tmp_path / "out", [problem], presets, config).set_index("preset")
+    assert len(episodes) == 3
+    crashed, hung, fine = (episodes.loc[name] for name in ("segfaultsmidepisode", "hangsmidepisode", "fluid"))
+    assert crashed.outcome == "error" and crashed.message.startswith(
+        "CRASH: worker process crashed in solve: killed by SIGSEGV"), crashed.message
+    assert hung.outcome == "error" and hung.message.startswith("TIMEOUT: killed after "), hung.message
+    assert fine.outcome == "reached"
+    # the same episode in this process (--executor inline) gives the same trajectory (latency none: reproducible)
+    inline = run_dynamic(tmp_path / "inline", [problem], presets[1:2], config, executor="inline")
+    assert inline.iloc[0].outcome == "reached" and inline.iloc[0].ticks == fine.ticks
+    a, b = (pd.read_parquet(d / "trajectories.parquet") for d in (tmp_path / "out", tmp_path / "inline"))
+    a = a[a.preset == "fluid"].iloc[0]
+    assert np.array_equal(np.stack(a.q), np.stack(b.iloc[0].q))
