@@ -375,6 +375,8 @@ class Episode:
     replans: int
     calls: tuple[tuple[int, int], ...] = field(default=())
     """(tick called, tick its command took effect) per policy call."""
+    compute_cpu_s: tuple[float, ...] = field(default=())
+    """The CPU time (this thread's) of every policy call, s: compute_s without the waits of a preempted process."""
 
 
 class _Follower:
@@ -477,13 +479,14 @@ def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOpt
     follower = _Follower(len(q))
     pending: tuple[int, Command] | None = None
     compute: list[float] = []
+    compute_cpu: list[float] = []
     calls: list[tuple[int, int]] = []
     replans = 0
     k = 0
 
     def done(outcome: Outcome, message: str = "", t_goal: float = math.nan, t_hit: float = math.nan) -> Episode:
         return Episode(outcome, message, ts[-1], t_goal, t_hit, np.asarray(ts), np.asarray(qs), tuple(compute),
-                       replans, tuple(calls))
+                       replans, tuple(calls), tuple(compute_cpu))
 
     if not judge.valid_at(0.0, q):
         return done(Outcome.COLLISION, "the start is in collision at t = 0", t_hit=0.0)
@@ -498,15 +501,17 @@ def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOpt
             pending = None
         if pending is None:
             view = snapshot(problem, t, scale)
-            began = time.perf_counter()
+            began, began_cpu = time.perf_counter(), time.thread_time()
             try:
                 command = policy.act(t, q.copy(), view)
             except Exception as error:  # noqa: BLE001 - a failing policy ends its episode, not the suite
                 compute.append(time.perf_counter() - began)
+                compute_cpu.append(time.thread_time() - began_cpu)
                 text = str(error) if isinstance(error, PolicyError) else f"{type(error).__name__}: {error}"
                 return done(Outcome.ERROR, text)
             c = time.perf_counter() - began
             compute.append(c)
+            compute_cpu.append(time.thread_time() - began_cpu)
             replans += int(command.replanned)
             if options.latency == Latency.NONE:
                 follower.take(command, q)

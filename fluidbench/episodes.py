@@ -203,6 +203,7 @@ def run_episode(job: EpisodeJob, config: DynamicConfig,
             # store-only extensions
             "setup_s": setup_s, "wall_s": wall_s, "calls": len(compute),
             "update_median_s": percentile(update, 50), "update_p99_s": percentile(update, 99),
+            "cpu_median_s": percentile(ep.compute_cpu_s, 50), "cpu_p99_s": percentile(ep.compute_cpu_s, 99),
             "t": ep.t.tolist(), "path": ep.q,
         }
     except Exception as error:  # noqa: BLE001 - one failing episode never stops the suite
