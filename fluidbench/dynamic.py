@@ -130,9 +130,8 @@ def remaining(path: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 # ----------------------------------------------------------------------------------------------------- policies
 BARRIER_RATE = 0.5
-"""Safety filter of the reactive fluid step: over the ticks a command may last (h = its expected number), a model's
-distance may shrink by at most this fraction (the per-tick rate is BARRIER_RATE / h), so an arm that heads into a
-model decelerates geometrically and is never carried into it by a command still in flight."""
+"""Safety filter of the reactive fluid step: in one tick a model's distance may shrink by at most this fraction, so
+an arm that heads into a model (its front stagnation point) decelerates geometrically instead of entering it."""
 
 
 def inflated(previous: tuple[float, tuple[Obstacle, ...]] | None, t: float, obstacles: Sequence[Obstacle],
@@ -172,15 +171,18 @@ class FluidPolicy:
     """A fluid preset run reactively (docs/dynamic.md, "Fluid presets"). Each call
 
     1. predicts where the arm is when the command takes effect: ``delayed`` (latency measured) commands act at the
-       earliest one tick after the snapshot, by then the command in flight (this policy's previous step) has moved
-       the arm; the delay is taken as the one the previous call saw (t - its time, in ticks; 1 at the first call);
+       earliest one tick after the snapshot, by then the command in flight (this policy's previous one) has moved
+       the arm, as the simulator executes it; the delay is taken as the one the previous call saw (t - its time,
+       in ticks; 1 at the first call);
     2. rebuilds the models (moving scenes only; the update is timed, ``update_s``, and part of the call's compute)
        from the snapshot with every obstacle grown by how far it may come within the delay + one tick, its speed
        estimated from the previous snapshot (:func:`inflated`);
-    3. takes the field's direction at the predicted state (source behind the episode's start, moved by the preset's
+    3. from the predicted state takes one step per tick until the next command is expected (max(1, delay)
+       steps), each along the field's direction (source behind the episode's start, moved by the preset's
        symmetry_break_rad in theta_1, as solve does; sink at the goal), a max-norm step of max_joint_speed * dt
-       (straight to the goal once within one step);
-    4. filters the step (BARRIER_RATE): the approach to each model is capped (a projection onto the half-spaces
+       (straight to the goal once within one step), and commands that polyline as a path (the arm holds at its
+       end if the next command is late: a step command would repeat blindly);
+    4. filters each step (BARRIER_RATE): the approach to each model is capped (a projection onto the half-spaces
        grad d_i . s >= -rate d_i), and the capped step is verified on the models themselves (d_i at the step's end
        >= (1 - rate) d_i); a step that fails is halved, up to four times, else the arm holds. Models that contain
        the goal are exempt. Inside a (conservative) model the field is undefined: the step then leaves along that
@@ -199,20 +201,23 @@ class FluidPolicy:
         self.update_s: list[float] = []
         self.growth_m: list[float] = []
         """The largest obstacle growth of each call, m."""
-        self.in_flight = np.zeros(len(self.goal))
+        self.in_flight: Command | None = None
         self.t_last: float | None = None
         self.previous: tuple[float, tuple[Obstacle, ...]] | None = None
 
     def predicted(self, t: float, q: np.ndarray) -> tuple[np.ndarray, int]:
-        """(the arm's state when this call's command takes effect, the delay in ticks)."""
+        """(the arm's state when this call's command takes effect, the delay in ticks): the simulator's own
+        execution (:func:`advance`) of the command in flight, this policy's previous one (none at first: hold)."""
         if not self.delayed:
             return q, 0
         dt = self.problem.dynamics.period
         delay = 1 if self.t_last is None else max(1, round((t - self.t_last) / dt))
+        follower = _Follower(len(q))
+        if self.in_flight is not None:
+            follower.take(self.in_flight, q)
         x = q.copy()
-        step = np.clip(self.in_flight, -self.max_step, self.max_step)
-        for _ in range(delay):  # the simulator's execution of a step command (bounds, speed limit)
-            x = np.clip(x + step, self.lower, self.upper)
+        for _ in range(delay):
+            x = advance(follower, x, self.max_step, self.lower, self.upper)
         return x, delay
 
     def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
@@ -228,12 +233,20 @@ class FluidPolicy:
         self.previous, self.t_last = (t, snapshot.obstacles), t
         if self.planner.models is None:
             raise PolicyError(f"model not applicable: {self.planner.not_applicable}")
-        step = self._step(x, max(1, delay))
-        self.in_flight = step
-        return Command(step=step)
+        points = [x]
+        for _ in range(max(1, delay)):  # one filtered step per tick until the next command is expected
+            step = self._step(points[-1])
+            if not np.any(step):
+                break
+            points.append(np.clip(points[-1] + step, self.lower, self.upper))
+            if np.array_equal(points[-1], self.goal):
+                break
+        command = Command(path=np.asarray(points)) if len(points) > 1 else Command(step=np.zeros(len(x)))
+        self.in_flight = command
+        return command
 
-    def _step(self, x: np.ndarray, lasts: int) -> np.ndarray:
-        """The filtered step from the predicted state x, for a command expected to last ``lasts`` ticks."""
+    def _step(self, x: np.ndarray) -> np.ndarray:
+        """The filtered step of one tick from x (the class doc)."""
         gap = self.goal - x
         if np.max(np.abs(gap)) <= self.max_step:
             return gap
@@ -251,7 +264,7 @@ class FluidPolicy:
         step = unit * (self.max_step / norm)
         if np.any(dists[guarded] < 0.0):
             return step
-        rate = BARRIER_RATE / lasts
+        rate = BARRIER_RATE
         for _ in range(3):  # cyclic projection onto the half-spaces grad d_i . s >= -rate d_i
             moved = False
             for i in np.flatnonzero(guarded & (dists < 2.0 * self.max_step * math.sqrt(n))):
@@ -408,6 +421,13 @@ class _Follower:
         return x
 
 
+def advance(follower: _Follower, q: np.ndarray, max_step: float, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The arm's state one tick after q under the follower's command: within the joint bounds and the speed limit
+    (each joint moves at most max_step), whatever the command."""
+    q_next = np.clip(follower.next(q, max_step), lower, upper)
+    return q + np.clip(q_next - q, -max_step, max_step)
+
+
 def _arm_sweep_m(problem: Problem, q0: np.ndarray, q1: np.ndarray) -> float:
     """Bound on how far any arm point moves along the linear joint motion q0 -> q1, m (module doc)."""
     arm = problem.arm
@@ -520,8 +540,7 @@ def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOpt
                 delay = max(1, math.ceil(c / dt))  # docs/dynamic.md: ceil(c / dt) ticks late, at least 1
                 pending = (k + delay, command)
                 calls.append((k, k + delay))
-        q_next = np.clip(follower.next(q, max_step), lower, upper)
-        q_next = q + np.clip(q_next - q, -max_step, max_step)  # the speed limit, whatever the command
+        q_next = advance(follower, q, max_step, lower, upper)
         hit = judge.sweep(t, dt, q, q_next)
         if hit is not None:
             ts.append(hit[0])
