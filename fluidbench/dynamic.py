@@ -175,10 +175,11 @@ class FluidPolicy:
        the arm, as the simulator executes it; the delay is taken as the one the previous call saw (t - its time,
        in ticks; 1 at the first call);
     2. rebuilds the models (moving scenes only; the update is timed, ``update_s``, and part of the call's compute)
-       from the snapshot with every obstacle grown by how far it may come within the delay + one tick, its speed
-       estimated from the previous snapshot (:func:`inflated`);
-    3. from the predicted state takes one step per tick until the next command is expected (max(1, delay)
-       steps), each along the field's direction (source behind the episode's start, moved by the preset's
+       from the snapshot with every wall moved towards the arm by how far it may come within the delay + one tick,
+       its speed estimated from the previous snapshot (:func:`inflated`); boxes as seen (growing them slows their
+       grid synthesis, which lengthens the delay and the growth);
+    3. from the predicted state takes one step per tick for twice the ticks until the next command is expected
+       (2 max(1, delay) steps: a call can take longer than the previous one), each along the field's direction (source behind the episode's start, moved by the preset's
        symmetry_break_rad in theta_1, as solve does; sink at the goal), a max-norm step of max_joint_speed * dt
        (straight to the goal once within one step), and commands that polyline as a path (the arm holds at its
        end if the next command is late: a step command would repeat blindly);
@@ -225,6 +226,10 @@ class FluidPolicy:
         if self.problem.is_dynamic:
             window = (delay + 1) * self.problem.dynamics.period
             grown, amounts = inflated(self.previous, t, snapshot.obstacles, window, self.reach)
+            # walls only: a grown box's grid synthesis is slower (0.1-0.4 s -> 0.4-2.7 s per call measured), so the
+            # delay and with it the growth grow further; boxes are modelled as seen
+            grown = tuple(g if isinstance(o, Wall) else o for g, o in zip(grown, snapshot.obstacles))
+            amounts = tuple(a if isinstance(o, Wall) else 0.0 for a, o in zip(amounts, snapshot.obstacles))
             self.growth_m.append(max(amounts, default=0.0))
             took = self.planner.set_obstacles(grown)
             if self.planner.models is None and any(amounts):  # grown past what a model can represent: as seen
@@ -234,7 +239,7 @@ class FluidPolicy:
         if self.planner.models is None:
             raise PolicyError(f"model not applicable: {self.planner.not_applicable}")
         points = [x]
-        for _ in range(max(1, delay)):  # one filtered step per tick until the next command is expected
+        for _ in range(2 * max(1, delay)):  # one filtered step per tick, twice as far as the next command is expected
             step = self._step(points[-1])
             if not np.any(step):
                 break
