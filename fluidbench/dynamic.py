@@ -179,7 +179,7 @@ class FluidPolicy:
        its speed estimated from the previous snapshot (:func:`inflated`); boxes as seen (growing them slows their
        grid synthesis, which lengthens the delay and the growth);
     3. from the predicted state takes one step per tick for twice the ticks until the next command is expected
-       (2 max(1, delay) steps: a call can take longer than the previous one), each along the field's direction (source behind the episode's start, moved by the preset's
+       (2 delay steps: a call can take longer than the previous one; one step with latency none), each along the field's direction (source behind the episode's start, moved by the preset's
        symmetry_break_rad in theta_1, as solve does; sink at the goal), a max-norm step of max_joint_speed * dt
        (straight to the goal once within one step), and commands that polyline as a path (the arm holds at its
        end if the next command is late: a step command would repeat blindly);
@@ -239,25 +239,30 @@ class FluidPolicy:
         if self.planner.models is None:
             raise PolicyError(f"model not applicable: {self.planner.not_applicable}")
         points = [x]
-        for _ in range(2 * max(1, delay)):  # one filtered step per tick, twice as far as the next command is expected
-            step = self._step(points[-1])
+        guarded = self.planner.distances(self.goal)[0] >= 0.0  # a model holding the goal is not kept out of
+        at = self.planner.distances(x)
+        for _ in range(2 * delay if delay else 1):  # a step per tick, twice as far as the next command is expected
+            step, end = self._step(points[-1], at, guarded)
             if not np.any(step):
                 break
             points.append(np.clip(points[-1] + step, self.lower, self.upper))
             if np.array_equal(points[-1], self.goal):
                 break
+            at = end if end is not None and np.array_equal(points[-1], points[-2] + step) else \
+                self.planner.distances(points[-1])
         command = Command(path=np.asarray(points)) if len(points) > 1 else Command(step=np.zeros(len(x)))
         self.in_flight = command
         return command
 
-    def _step(self, x: np.ndarray) -> np.ndarray:
-        """The filtered step of one tick from x (the class doc)."""
+    def _step(self, x: np.ndarray, at: tuple[np.ndarray, np.ndarray],
+              guarded: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """The filtered step of one tick from x (the class doc), given the model distances and gradients ``at`` x
+        and the models it keeps the arm out of; with the distances and gradients at its end when it computed them."""
         gap = self.goal - x
         if np.max(np.abs(gap)) <= self.max_step:
-            return gap
+            return gap, None
         n = len(x)
-        dists, grads = self.planner.distances(x)
-        guarded = self.planner.distances(self.goal)[0] >= 0.0  # a model holding the goal is not kept out of
+        dists, grads = at
         if np.any(dists[guarded] < 0.0):  # inside a (conservative) model: leave along its gradient
             inside = int(np.flatnonzero(guarded)[np.argmin(dists[guarded])])
             unit = grads[inside, :n]
@@ -265,10 +270,10 @@ class FluidPolicy:
             unit, _ = self.planner.direction(x, self.goal, self.origin)
         norm = np.max(np.abs(unit))
         if norm == 0.0:
-            return np.zeros(n)
+            return np.zeros(n), None
         step = unit * (self.max_step / norm)
         if np.any(dists[guarded] < 0.0):
-            return step
+            return step, None
         rate = BARRIER_RATE
         for _ in range(3):  # cyclic projection onto the half-spaces grad d_i . s >= -rate d_i
             moved = False
@@ -288,10 +293,11 @@ class FluidPolicy:
             step *= self.max_step / peak  # shrinking keeps every capped approach (each bound is <= 0)
         floor = (1.0 - rate) * dists[guarded]
         for _ in range(5):  # verified on the models: no model distance shrinks by more than the rate
-            if np.all(self.planner.distances(x + step)[0][guarded] >= floor):
-                return step
+            end = self.planner.distances(x + step)
+            if np.all(end[0][guarded] >= floor):
+                return step, end
             step = 0.5 * step
-        return np.zeros(n)
+        return np.zeros(n), None
 
 
 OMPL_MARGIN_M = 0.005
