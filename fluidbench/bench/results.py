@@ -1,0 +1,90 @@
+"""Tidy result tables: the §8 run schema (one row per run) and the files a run writes (summaries: report.py).
+
+Units are in the column names (_s seconds, _rad radians) or in COLUMN_DOCS; a value that does not exist is NaN (NA for
+the boolean columns), never 0.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+COLUMNS: tuple[str, ...] = (
+    "suite", "family", "problem", "query", "solvable", "preset", "planner", "params", "seed", "run", "status",
+    "solved", "valid", "message", "time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s", "first_solution_s",
+    "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
+    "smoothness_simplified", "valid_simplified", "clearance_min", "checks", "waypoints", "resolution_rad",
+    "checker", "field_evals", "models",
+    # beyond the original run schema (all documented in docs/results.md)
+    "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
+    "setup_shared",
+)
+PATH_KEYS = ("suite", "problem", "query", "preset", "run")
+
+COLUMN_DOCS: dict[str, str] = {
+    "path_length": "C-space length of the returned path, rad",
+    "path_length_simplified": "C-space length after the shared OMPL PathSimplifier stage, rad",
+    "ee_path_length": "end-effector path length on the path resampled every 0.05 rad, m",
+    "smoothness": "OMPL's PathGeometric::smoothness formula on the resampled path (lower is smoother)",
+    "smoothness_raw": "the same formula on the returned waypoints, as OMPL reports it",
+    "clearance_min": "minimum FCL distance between arm and obstacles along the resampled path, m",
+    "checks": "validity-checker calls made by the planner during solve (compare only within one checker kind)",
+    "checker": "the validity checker the planner used while planning: fcl, exact (compiled planar geometry) or none",
+    "field_evals": "fluid planner: velocity-field evaluations during solve (NaN for OMPL planners)",
+    "models": "fluid planner: obstacle models in the field (NaN for OMPL planners)",
+    "resolution_rad": "motion-check resolution the planner used, rad (the strict re-check: strict_resolution_rad)",
+    "valid": "the path passed the harness's strict FCL re-check (resolution_rad / 10 between waypoints)",
+    "info": "planner counters as JSON (iterations, graph states, integration steps)",
+    "progress": "JSON list of [time_s, best_cost_rad] samples recorded during solve (anytime planners)",
+    "process_s": "the run's own worker process: fork to first statement + last statement to reaped, s (not in time_s)",
+    "setup_shared": "the run was forked from (or, inline, reused) a setup done once per (problem, preset): setup_s is "
+                    "that setup's time, not paid by this run alone",
+}
+
+BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified", "setup_shared")
+INT_COLUMNS = ("seed", "run", "checks", "waypoints")
+TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message", "checker",
+                "recheck_message", "info", "progress", "problem_file")
+
+
+def to_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """Rows (dicts with the COLUMNS keys; missing keys become NA) -> a DataFrame with stable dtypes."""
+    frame = pd.DataFrame(list(rows), columns=list(COLUMNS))
+    for col in BOOL_COLUMNS:
+        frame[col] = frame[col].astype("boolean")
+    for col in INT_COLUMNS:
+        frame[col] = pd.to_numeric(frame[col]).astype("Int64")
+    for col in TEXT_COLUMNS:
+        frame[col] = frame[col].astype("string")
+    for col in set(COLUMNS) - set(BOOL_COLUMNS) - set(INT_COLUMNS) - set(TEXT_COLUMNS):
+        frame[col] = pd.to_numeric(frame[col]).astype(float)
+    return frame
+
+
+def paths_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """The returned paths (waypoints in rad, as lists), keyed by PATH_KEYS; runs without a path are left out."""
+    kept = [{**{k: row[k] for k in PATH_KEYS}, "path": row["path"]} for row in rows if row.get("path") is not None]
+    return pd.DataFrame(kept, columns=[*PATH_KEYS, "path"])
+
+
+def write_results(runs: pd.DataFrame, out_dir: Path, meta: dict[str, Any], paths: pd.DataFrame | None = None) -> None:
+    """Write runs.parquet, runs.csv, meta.json (and paths.parquet) into out_dir; summary.md is report.write_report's."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if paths is not None:
+        paths.to_parquet(out_dir / "paths.parquet", index=False)
+    runs.to_parquet(out_dir / "runs.parquet", index=False)
+    runs.to_csv(out_dir / "runs.csv", index=False)
+    (out_dir / "meta.json").write_text(json.dumps(meta, indent=2, default=_json_default) + "\n", encoding="utf-8")
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, (np.integer, np.floating)):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
