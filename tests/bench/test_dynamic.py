@@ -364,3 +364,38 @@ def test_ompl_policy_plans_against_walls_moved_by_margin_and_approach():
     assert offsets[0] == pytest.approx(seen[0] - OMPL_MARGIN_M)  # no previous snapshot: speed 0
     for k in (1, 2):
         assert offsets[k] == pytest.approx(seen[k] - OMPL_MARGIN_M - 0.25 * 0.02, abs=1e-12)
+
+
+def test_the_step_filter_caps_the_approach_to_every_model_and_stays_collision_free():
+    # states within 0.05 rad of a model of the paper's walls, at random and on the start's way into the front
+    # stagnation point of the joint-3 model centred at (0, 0, 0): the filtered step may shrink no model distance by
+    # more than BARRIER_RATE, never exceeds the speed limit, and ends collision-free by FCL (the models' 5 mm
+    # margin); the unfiltered field step breaks the cap on the way into the stagnation point
+    from fluidbench.bench.dynamic import BARRIER_RATE
+
+    p = private_problem(load_problem(ROOT / "problems" / "paper_walls.toml"))
+    planner = resolve_presets(["fluid"])[0].build()
+    planner.setup(p)
+    query = p.query("paper")
+    policy = FluidPolicy(planner, p, query)
+    guarded = planner.distances(policy.goal)[0] >= 0.0
+    rng = np.random.default_rng(7)
+    lower, upper = np.asarray(p.bounds.lower), np.asarray(p.bounds.upper)
+    near, raw_breaks = 0, 0
+    inward = iter(np.linspace(0.9, 0.3, 4000))
+    while near < 200:
+        x = rng.uniform(lower, upper) if near < 150 else next(inward) * np.asarray(query.start) + rng.normal(0, 1e-3, 3)
+        dists, grads = planner.distances(x)
+        if not 0.0 < dists[guarded].min() < 0.05 or np.max(np.abs(policy.goal - x)) <= policy.max_step:
+            continue
+        near += 1
+        step, _ = policy._step(x, (dists, grads), guarded)
+        assert np.max(np.abs(step)) <= policy.max_step + 1e-15
+        after = planner.distances(x + step)[0]
+        assert np.all(after[guarded] >= (1.0 - BARRIER_RATE) * dists[guarded] - 1e-12)
+        assert p.scene.is_valid(x + step)
+        unit, _ = planner.direction(x, policy.goal, policy.origin)
+        if np.any(unit):
+            raw = planner.distances(x + unit * policy.max_step / np.max(np.abs(unit)))[0]
+            raw_breaks += bool(np.any(raw[guarded] < (1.0 - BARRIER_RATE) * dists[guarded]))
+    assert raw_breaks > 0
