@@ -185,14 +185,23 @@ def group_by_family(problems: Sequence[Problem]) -> dict[str, list[Problem]]:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md)."""
+    """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md); on a folder written by
+    `fluidbench dynamic`, the episode summary (fluidbench.analysis.episode_report)."""
+    from fluidbench.analysis.episode_report import result_kind, write_episode_report
+
+    if result_kind(args.dir) == "episodes":
+        if args.metrics is not None:
+            raise InputError("command line", "--metrics", "applies to a folder written by `fluidbench run`; "
+                                                          f"{args.dir} holds episodes")
+        print(write_episode_report(Path(args.dir), args.format, by=args.by or "all"))
+        return 0
     metrics = None
     if args.metrics is not None:
         metrics = tuple(_names(args.metrics, "--metrics"))
         unknown = [m for m in metrics if m not in METRICS]
         if unknown:
             raise InputError("command line", "--metrics", f"unknown metric {unknown[0]!r} (known: {', '.join(METRICS)})")
-    print(write_report(_result_dir(args.dir), args.format, by=args.by, metrics=metrics))
+    print(write_report(_result_dir(args.dir), args.format, by=args.by or "problem", metrics=metrics))
     return 0
 
 
@@ -273,9 +282,28 @@ def cmd_paper(args: argparse.Namespace) -> int:
 def cmd_claims(args: argparse.Namespace) -> int:
     """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts; with --compare DIR2,
     the verdicts of two runs side by side (exit 1 if any differs)."""
-    from fluidbench.analysis.claims import claims_table, compare_verdicts, write_claims
+    from fluidbench.analysis.claims import claims_table, compare_verdicts, dynamic_claims_table, write_claims
+    from fluidbench.analysis.episode_report import finished_episodes_dir, result_kind
 
+    if result_kind(args.dir) == "episodes":  # a dynamic folder alone: the dynamic claim only
+        for flag, value in (("--scaling", args.scaling), ("--dynamic", args.dynamic)):
+            if value:
+                raise InputError("command line", flag, f"{args.dir} is a dynamic folder; give a folder written by "
+                                                       f"`fluidbench run` as DIR and this one as --dynamic")
+        result_dir = finished_episodes_dir(args.dir)
+        if args.compare:
+            both = compare_verdicts(dynamic_claims_table(result_dir),
+                                    dynamic_claims_table(finished_episodes_dir(args.compare)))
+            return _print_compared(both)
+        print(write_claims(result_dir, fmt=args.format))
+        return 0
     result_dir = _result_dir(args.dir)
+    dynamic = None
+    if args.dynamic:
+        try:
+            dynamic = finished_episodes_dir(args.dynamic)
+        except InputError as error:
+            raise InputError(error.file, "--dynamic", error.reason) from None
     scaling = None
     if args.scaling:
         from fluidbench.bench.store import finished_result_dir
@@ -286,13 +314,19 @@ def cmd_claims(args: argparse.Namespace) -> int:
             raise InputError(error.file, "--scaling", f"{error.reason.replace('fluidbench run', 'fluidbench scaling')}") \
                 from None
     if args.compare:
-        both = compare_verdicts(claims_table(result_dir, scaling), claims_table(_result_dir(args.compare), scaling))
-        print(both.to_markdown(index=False))
-        differ = int((~both["same"]).sum())
-        print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
-        return 1 if differ else 0
-    print(write_claims(result_dir, scaling=scaling, fmt=args.format))
+        both = compare_verdicts(claims_table(result_dir, scaling, dynamic=dynamic),
+                                claims_table(_result_dir(args.compare), scaling, dynamic=dynamic))
+        return _print_compared(both)
+    print(write_claims(result_dir, scaling=scaling, fmt=args.format, dynamic=dynamic))
     return 0
+
+
+def _print_compared(both) -> int:
+    """Print two claims tables' verdicts side by side; 1 if any differs."""
+    print(both.to_markdown(index=False))
+    differ = int((~both["same"]).sum())
+    print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
+    return 1 if differ else 0
 
 
 def cmd_scaling(args: argparse.Namespace) -> int:
@@ -316,10 +350,18 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures."""
-    from fluidbench.analysis.plots import plot_all
+    """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures (a dynamic folder: the episode figures)."""
+    from fluidbench.analysis.episode_report import result_kind
 
-    for path in plot_all(_result_dir(args.dir)):
+    if result_kind(args.dir) == "episodes":
+        from fluidbench.analysis.episode_plots import plot_episodes
+
+        written = plot_episodes(Path(args.dir))
+    else:
+        from fluidbench.analysis.plots import plot_all
+
+        written = plot_all(_result_dir(args.dir))
+    for path in written:
         print(path)
     return 0
 
@@ -513,10 +555,11 @@ def build_parser() -> argparse.ArgumentParser:
     lst.set_defaults(func=cmd_list)
 
     report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
-    report.add_argument("dir", help="a folder written by `fluidbench run`")
+    report.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
     report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
-    report.add_argument("--by", choices=tuple(GROUPINGS), default="problem",
-                        help="one row per family, problem (default) or query, and preset")
+    report.add_argument("--by", choices=tuple(GROUPINGS), default=None,
+                        help="one row per family, problem (default for runs) or query, and preset; a dynamic folder "
+                             "pools its problems by default")
     report.add_argument("--metrics", metavar="a,b,...",
                         help=f"metric columns to show, comma-separated, of {','.join(METRICS)} (default: all for md; "
                              "time_s,path_length,smoothness for latex)")
@@ -555,8 +598,11 @@ def build_parser() -> argparse.ArgumentParser:
     paper.set_defaults(func=cmd_paper)
 
     claims = sub.add_parser("claims", help="the paper's claims: evidence and verdicts from a result folder")
-    claims.add_argument("dir", help="a folder written by `fluidbench run`")
+    claims.add_argument("dir", help="a folder written by `fluidbench run` (or by `fluidbench dynamic`: the dynamic "
+                                    "claim alone)")
     claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
+    claims.add_argument("--dynamic", metavar="DYNDIR", help="a folder written by `fluidbench dynamic` (for the "
+                                                            "dynamic-environments claim)")
     claims.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
     claims.add_argument("--compare", metavar="DIR2", help="print the verdicts of DIR and DIR2 side by side (a second "
                                                          "run of the same command); exit 1 if any differs")
@@ -578,7 +624,7 @@ def build_parser() -> argparse.ArgumentParser:
     animate.set_defaults(func=cmd_animate)
 
     plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
-    plot.add_argument("dir", help="a folder written by `fluidbench run`")
+    plot.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
     plot.set_defaults(func=cmd_plot)
 
     export = sub.add_parser("export", help="OMPL benchmark .log and Planner Arena database")
