@@ -323,13 +323,15 @@ class OmplPolicy:
     every-tick: plan from scratch from q and follow the result. on-invalid: keep the current path while its
     remainder from q passes the planner's own checks on the snapshot; replan when it fails or there is none. A plan
     is what a skilled user does within the budget ``budget_s`` (default the period dt): solve (stopping at the first
-    solution), then shorten the path with OMPL's PathSimplifier (:meth:`OmplPlanner.simplify`) for the time left
-    of the budget, measured from the call's start (``shortcut=False``: the raw solution). A plan that fails (no
-    exact solution) commands a stop (a zero step).
+    solution) and, with ``shortcut`` (default: every-tick only), shorten the path with OMPL's PathSimplifier
+    (:meth:`OmplPlanner.simplify`) for the time left of the budget, measured from the call's start. every-tick needs
+    it (each tick's fresh random path makes the arm wander); on-invalid is stronger without it (a path kept for many
+    ticks while walls move is better off with the raw path's clearance: 35/36 reached instead of 30/36 on the
+    committed family at speed x1, 2, 4; docs/dynamic.md). A plan that fails (no exact solution) commands a stop.
     """
 
     def __init__(self, planner: Any, problem: Problem, query: Query, mode: str, seed: int,
-                 budget_s: float | None = None, shortcut: bool = True, delayed: bool = False,
+                 budget_s: float | None = None, shortcut: bool | None = None, delayed: bool = False,
                  grow: bool = True, margin_m: float = OMPL_MARGIN_M) -> None:
         if mode not in OMPL_POLICIES:
             raise ValueError(f"policy must be one of {', '.join(OMPL_POLICIES)}, not {mode!r}")
@@ -337,7 +339,8 @@ class OmplPolicy:
         self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
         self.seed, self.calls = seed, 0
         self.budget_s = problem.dynamics.period if budget_s is None else budget_s
-        self.shortcut, self.delayed, self.grow, self.margin_m = shortcut, delayed, grow, margin_m
+        self.shortcut = mode == "every-tick" if shortcut is None else shortcut
+        self.delayed, self.grow, self.margin_m = delayed, grow, margin_m
         self.reach = problem.arm.reach + problem.arm.width
         self.t_last: float | None = None
         self.previous: tuple[float, tuple[Obstacle, ...]] | None = None

@@ -329,6 +329,9 @@ def test_every_tick_with_shortcuts_goes_straight_where_the_straight_line_is_free
     assert shortened.time_to_goal_s <= math.pi / p.dynamics.max_joint_speed + 0.05
     raw = simulate(p, query, OmplPolicy(planner, p, query, "every-tick", 1, shortcut=False), NONE)
     assert raw.outcome == Outcome.TIMEOUT
+    # the defaults (docs/dynamic.md): every-tick shortens its plans, on-invalid follows the raw solution
+    assert OmplPolicy(planner, p, query, "every-tick", 1).shortcut
+    assert not OmplPolicy(planner, p, query, "on-invalid", 1).shortcut
 
 
 def test_ompl_policy_plans_against_walls_moved_by_margin_and_approach():
