@@ -7,6 +7,7 @@ FCL-only, simplification, worker process cost, round trip, server start) for one
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import sys
 import time
@@ -120,8 +121,8 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
     """What the harness costs per run beyond the planner's own solve (medians over ``runs`` runs, seconds).
 
     In this process, on the preset's paths for the problem's first query: ``bookkeeping_s`` = timing wrapper
-    (``timing_s``) + row assembly incl. the path (``row_s``) + appending the row to a runs.jsonl with fsync
-    (``append_s``, of which ``encode_s`` is the JSON encoding and the rest write + fsync, in ``store_dir``, default
+    (``timing_s``) + row assembly incl. the path (``row_s``) + appending the row to a runs.jsonl (``append_s``,
+    RunStore.append: the write, and an fsync once a second; ``encode_s`` is the JSON encoding; in ``store_dir``, default
     a temporary folder); ``metrics_s`` (metrics.path_metrics, of which
     ``clearance_min_s`` is the FCL distance part), ``recheck_s`` (screened strict re-check) against
     ``recheck_fcl_s`` (FCL on every state), ``simplify_s``. Through a worker server with a planner that does
@@ -154,41 +155,42 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
     with tempfile.TemporaryDirectory(dir=store_dir) as tmp:
         store = RunStore.open(Path(tmp) / "store", {})
         store.start({"files": {}})
-        for i in range(runs):
-            job = Job(problem, query, preset, i, config.seed + i)
+        for i in range(-1, runs):  # run -1 warms every stage up (kernel loads) and is not recorded
+            record = out if i >= 0 else collections.defaultdict(list)
+            job = Job(problem, query, preset, max(i, 0), config.seed + max(i, 0))
             began = time.perf_counter()
             result, timing = solve_timed(planner, job, config.budget_s)
-            out["timing_s"].append(time.perf_counter() - began - timing["time_s"])
-            out["in_process_time_s"].append(timing["time_s"])
+            record["timing_s"].append(time.perf_counter() - began - timing["time_s"])
+            record["in_process_time_s"].append(timing["time_s"])
             if result.path is None:
                 continue
             path = result.path
             began = time.perf_counter()
             row = evaluate(job, PlanResult(Status.APPROXIMATE_SOLUTION, path, result.first_solution_s,
                                            result.progress, result.info), {**timing, "setup_s": setup_s}, config)
-            out["row_s"].append(time.perf_counter() - began)
+            record["row_s"].append(time.perf_counter() - began)
             began = time.perf_counter()
             row.update(path_metrics(problem, path, step=config.metric_step_rad))
-            out["metrics_s"].append(time.perf_counter() - began)
+            record["metrics_s"].append(time.perf_counter() - began)
             began = time.perf_counter()
             clearance_min(problem.scene, path, config.metric_step_rad, wrap)
-            out["clearance_min_s"].append(time.perf_counter() - began)
+            record["clearance_min_s"].append(time.perf_counter() - began)
             for name, check in (("recheck_s", recheck), ("recheck_fcl_s", recheck_fcl)):
                 began = time.perf_counter()
                 check(problem, query, path, config.strict_factor)
                 out[name].append(time.perf_counter() - began)
             from fluidbench.bench.grading import strict_states
 
-            out["states"].append(float(len(strict_states(path, problem.resolution_rad / config.strict_factor)[0])))
+            record["states"].append(float(len(strict_states(path, problem.resolution_rad / config.strict_factor)[0])))
             began = time.perf_counter()
             simplify_path(problem, path, config.simplify_time_s, seed=job.seed)
-            out["simplify_s"].append(time.perf_counter() - began)
+            record["simplify_s"].append(time.perf_counter() - began)
             began = time.perf_counter()
             encode_row(row)
-            out["encode_s"].append(time.perf_counter() - began)
+            record["encode_s"].append(time.perf_counter() - began)
             began = time.perf_counter()
             store.append(row)
-            out["append_s"].append(time.perf_counter() - began)
+            record["append_s"].append(time.perf_counter() - began)
         store.close()
     result_: dict[str, Any] = {k: _median(v) for k, v in out.items()}
     result_["bookkeeping_s"] = result_["timing_s"] + result_["row_s"] + result_["append_s"]
@@ -215,10 +217,10 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
     return result_
 
 ROWS = (
-    ("bookkeeping_s", "bookkeeping: timing + row + JSON-lines append with fsync"),
+    ("bookkeeping_s", "bookkeeping: timing + row + JSON-lines append"),
     ("timing_s", "  timing wrapper (perf_counter, process_time, check counter)"),
     ("row_s", "  row assembly (incl. the path as a list)"),
-    ("append_s", "  append to runs.jsonl (encode, write, fsync)"),
+    ("append_s", "  append to runs.jsonl (encode, write; fsync once a second)"),
     ("encode_s", "    of which encoding the row as JSON"),
     ("metrics_s", "path metrics (metrics.path_metrics)"),
     ("clearance_min_s", "  of which clearance_min (FCL distance on the resampled path)"),

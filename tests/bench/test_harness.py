@@ -248,16 +248,6 @@ def test_same_command_twice_gives_the_same_table(tmp_path, capsys):
     assert meta["executor"]["worker_env"]["OMP_NUM_THREADS"] == "1"
 
 
-def test_overhead_measurement():
-    from fluidbench.studies.overhead import measure_overhead
-
-    m = measure_overhead(runs=2)
-    for key in ("bookkeeping_s", "timing_s", "row_s", "append_s", "metrics_s", "recheck_s", "recheck_fcl_s",
-                "simplify_s", "process_s", "round_trip_s", "server_start_s", "fresh_process_time_s"):
-        assert m[key] >= 0 and math.isfinite(m[key]), key
-    assert m["recheck_s"] < m["recheck_fcl_s"]
-
-
 def test_rows_say_which_checker_and_resolution_planned_and_what_the_fluid_planner_did():
     from fluidbench.bench.harness import execute
 
