@@ -96,6 +96,32 @@ def test_exact_state_check_matches_fcl_and_geometry(kind: str) -> None:
     assert excluded <= 0.001 * total
 
 
+def test_corner_to_corner_contacts_reach_the_separating_axis_test() -> None:
+    """A box whose corner faces a link's corner along the link's diagonal, 1 mm into or out of it: the two centres
+    are then within a millimetre of the bounding-circle limit r_link + r_box, where the broad phase must still hand
+    the pair to the separating-axis test (a tighter pre-test would call the overlapping ones free)."""
+    rng = np.random.default_rng(21)
+    free = state_kernel(ARM.dof)
+    verdicts = []
+    for _ in range(400):
+        q = rng.uniform(-math.pi, math.pi, 3)
+        link = int(rng.integers(0, 3))
+        centre = G.link_frames(ARM, q[None])[0][0, link]
+        corner = G.link_corners(ARM, q[None])[0, link, int(rng.integers(0, 4))]
+        d = (corner - centre) / np.linalg.norm(corner - centre)  # outwards along the link's diagonal
+        size = rng.uniform(0.05, 0.6, 2)
+        gap = float(rng.choice([-1e-3, 1e-3]))
+        yaw = math.atan2(-d[1], -d[0]) - math.atan2(size[1], size[0])  # the box corner (+h1, +h2) faces the link
+        box = Box(tuple(corner + d * (gap + 0.5 * math.hypot(*size))), tuple(size), yaw)
+        if np.min(np.abs(G.clearance(ARM, [box], q[None]))) < BAND_M:
+            continue
+        exact = free(tuple(q), pack_world(ARM, [box]))
+        assert exact == (not G.collides(ARM, [box], q[None])[0]), (q.tolist(), link, box)
+        verdicts.append((gap, exact))
+    assert sum(1 for gap, ok in verdicts if gap < 0 and not ok) > 100  # overlapping corners found colliding
+    assert sum(1 for gap, ok in verdicts if gap > 0 and ok) > 50  # and separated ones free
+
+
 def test_non_finite_and_counting() -> None:
     checker = ExactChecker(PAPER)
     PAPER.scene.reset_checks()
