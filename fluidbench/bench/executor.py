@@ -144,13 +144,13 @@ class RunSpec:
     sys_path: tuple[str, ...]
     task: Task | None = None
     """None: a planning run (harness.execute). Otherwise another kind of run through the same machinery (e.g.
-    an episode of fluidbench.episodes); ``config`` then only sets the time limits ("solve" = the task's main
+    an episode of fluidbench.bench.episodes); ``config`` then only sets the time limits ("solve" = the task's main
     phase)."""
 
 
 class Task(Protocol):
     """Another kind of run through the worker servers: a picklable object that builds its job from the problem,
-    runs it in the forked process (calling ``phase`` as :func:`fluidbench.harness.execute` does) and makes the row of
+    runs it in the forked process (calling ``phase`` as :func:`fluidbench.bench.harness.execute` does) and makes the row of
     a run that produced none (crash, kill, server failure)."""
 
     def job(self, problem: Any) -> Any: ...

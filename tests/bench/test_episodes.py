@@ -143,7 +143,7 @@ def _faulty_preset(directory, cls):
 
 
 def test_a_crashing_or_hanging_episode_is_an_error_row_and_the_others_stand(tmp_path):
-    # process executor: every episode in a forked process of a worker server (fluidbench.executor)
+    # process executor: every episode in a forked process of a worker server (fluidbench.bench.executor)
     from fluidbench.bench.episodes import DynamicConfig, run_dynamic
     from fluidbench.planning.registry import resolve_presets
 
