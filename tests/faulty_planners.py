@@ -243,3 +243,34 @@ class DrawsOmplRngInSetup(_Base):
 
         result = super().solve(query, budget_s, seed)
         return PlanResult(result.status, result.path, 0.0, info={"draw": ou.RNG().uniform01()})
+
+
+# --- reactive planners that fail in the middle of a closed-loop episode (tests/bench/test_episodes.py) -----------------
+from fluidbench.planning.fluid import FluidPlanner  # noqa: E402
+
+
+class _FaultsMidEpisode(FluidPlanner):
+    """The fluid planner, until its ``after``-th field evaluation of the episode."""
+
+    after = 5
+
+    def setup(self, problem):
+        super().setup(problem)
+        self.calls = 0
+
+    def direction(self, q, goal, origin=None):
+        self.calls += 1
+        if self.calls > self.after:
+            self.fault()
+        return super().direction(q, goal, origin)
+
+
+class SegfaultsMidEpisode(_FaultsMidEpisode):
+    def fault(self):
+        ctypes.string_at(0)  # reads address 0: SIGSEGV
+
+
+class HangsMidEpisode(_FaultsMidEpisode):
+    def fault(self):
+        while True:
+            time.sleep(0.05)

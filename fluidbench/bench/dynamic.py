@@ -36,7 +36,7 @@ import numpy as np
 from fluidbench.world.geometry import clearance
 from fluidbench.world.motion import Dynamics
 from fluidbench.world.problem import Problem, Query
-from fluidbench.world.scene import Obstacle, Scene
+from fluidbench.world.scene import Box, Obstacle, Scene, Wall
 
 SAMPLE_M = 1e-3
 """Sweep sampling: no point of the arm or of an obstacle moves more than this between two samples, m."""
@@ -129,73 +129,259 @@ def remaining(path: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------------------------------- policies
-class FluidPolicy:
-    """A fluid preset run reactively: each call rebuilds the models from the snapshot (moving scenes only; the
-    update is timed, ``update_s``, and part of the call's compute) and steps along the field's direction at q, a
-    max-norm step of max_joint_speed * dt (straight to the goal once within one step). The field is the planner's
-    own: source behind the episode's start (moved by the preset's symmetry_break_rad in theta_1, as solve does),
-    sink at the goal, placed in the snapshot's models. Inside a (conservative) model the field is undefined: the
-    step then leaves along that model's gradient."""
+BARRIER_RATE = 0.5
+"""Safety filter of the reactive fluid step: in one tick a model's distance may shrink by at most this fraction, so
+an arm that heads into a model (its front stagnation point) decelerates geometrically instead of entering it."""
 
-    def __init__(self, planner: Any, problem: Problem, query: Query) -> None:
+
+def inflated(previous: tuple[float, tuple[Obstacle, ...]] | None, t: float, obstacles: Sequence[Obstacle],
+             window_s: float, reach: float) -> tuple[tuple[Obstacle, ...], tuple[float, ...]]:
+    """The obstacles of a snapshot at t (s), each grown by how far it may come towards the arm within the next
+    ``window_s`` s, as estimated from the previous snapshot (t_prev, obstacles) alone (no velocities are read):
+    a wall by its closing speed (the rate at which its offset shrinks, 0 for a receding or sliding wall) plus its
+    turn rate x (|p| + reach), moved into the free side by that speed x window; a box by its centre speed plus its
+    turn rate x half diagonal, each side grown by twice that. Returns (grown obstacles, growth per obstacle, m).
+    Without a previous snapshot every speed is taken as 0."""
+    grown, amounts = [], []
+    for i, ob in enumerate(obstacles):
+        before = previous[1][i] if previous is not None and previous[0] < t else None
+        span = t - previous[0] if before is not None else 1.0
+        if isinstance(ob, Wall):
+            speed = 0.0
+            if before is not None:
+                n0, n1 = before.unit_normal, ob.unit_normal
+                turn = abs(math.atan2(n0[0] * n1[1] - n0[1] * n1[0], float(n0 @ n1))) / span
+                speed = max(0.0, (before.offset - ob.offset) / span) + turn * (math.hypot(*ob.point) + reach)
+            grow = speed * window_s
+            grown.append(ob if grow == 0.0 else _shifted(ob, grow))
+        else:
+            speed = 0.0
+            if before is not None:
+                turn = abs(math.remainder(ob.yaw - before.yaw, 2.0 * math.pi)) / span
+                speed = (math.hypot(ob.center[0] - before.center[0], ob.center[1] - before.center[1]) / span
+                         + turn * 0.5 * math.hypot(*ob.size))
+            grow = speed * window_s
+            grown.append(ob if grow == 0.0 else Box(center=ob.center, size=(ob.size[0] + 2 * grow,
+                                                                             ob.size[1] + 2 * grow), yaw=ob.yaw))
+        amounts.append(grow)
+    return tuple(grown), tuple(amounts)
+
+
+class FluidPolicy:
+    """A fluid preset run reactively (docs/dynamic.md, "Fluid presets"). Each call
+
+    1. predicts where the arm is when the command takes effect: ``delayed`` (latency measured) commands act at the
+       earliest one tick after the snapshot, by then the command in flight (this policy's previous one) has moved
+       the arm, as the simulator executes it; the delay is taken as the one the previous call saw (t - its time,
+       in ticks; 1 at the first call);
+    2. rebuilds the models (moving scenes only; the update is timed, ``update_s``, and part of the call's compute)
+       from the snapshot with every wall moved towards the arm by how far it may come within the delay + one tick,
+       its speed estimated from the previous snapshot (:func:`inflated`); boxes as seen (growing them slows their
+       grid synthesis, which lengthens the delay and the growth);
+    3. from the predicted state takes one step per tick for twice the ticks until the next command is expected
+       (2 delay steps: a call can take longer than the previous one; one step with latency none), each along the field's direction (source behind the episode's start, moved by the preset's
+       symmetry_break_rad in theta_1, as solve does; sink at the goal), a max-norm step of max_joint_speed * dt
+       (straight to the goal once within one step), and commands that polyline as a path (the arm holds at its
+       end if the next command is late: a step command would repeat blindly);
+    4. filters each step (BARRIER_RATE): the approach to each model is capped (a projection onto the half-spaces
+       grad d_i . s >= -rate d_i), and the capped step is verified on the models themselves (d_i at the step's end
+       >= (1 - rate) d_i); a step that fails is halved, up to four times, else the arm holds. Models that contain
+       the goal are exempt. Inside a (conservative) model the field is undefined: the step then leaves along that
+       model's gradient.
+    """
+
+    def __init__(self, planner: Any, problem: Problem, query: Query, delayed: bool = False) -> None:
         self.name = REACTIVE
         self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
         self.origin = np.asarray(query.start, dtype=float).copy()
         self.origin[0] += planner.options.symmetry_break_rad
         self.max_step = problem.dynamics.max_step
+        self.delayed = delayed
+        self.lower, self.upper = np.asarray(problem.bounds.lower), np.asarray(problem.bounds.upper)
+        self.reach = problem.arm.reach + problem.arm.width
         self.update_s: list[float] = []
+        self.growth_m: list[float] = []
+        """The largest obstacle growth of each call, m."""
+        self.in_flight: Command | None = None
+        self.t_last: float | None = None
+        self.previous: tuple[float, tuple[Obstacle, ...]] | None = None
+
+    def predicted(self, t: float, q: np.ndarray) -> tuple[np.ndarray, int]:
+        """(the arm's state when this call's command takes effect, the delay in ticks): the simulator's own
+        execution (:func:`advance`) of the command in flight, this policy's previous one (none at first: hold)."""
+        if not self.delayed:
+            return q, 0
+        dt = self.problem.dynamics.period
+        delay = 1 if self.t_last is None else max(1, round((t - self.t_last) / dt))
+        follower = _Follower(len(q))
+        if self.in_flight is not None:
+            follower.take(self.in_flight, q)
+        x = q.copy()
+        for _ in range(delay):
+            x = advance(follower, x, self.max_step, self.lower, self.upper)
+        return x, delay
 
     def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
+        x, delay = self.predicted(t, q)
         if self.problem.is_dynamic:
-            self.update_s.append(self.planner.set_obstacles(snapshot.obstacles))
+            window = (delay + 1) * self.problem.dynamics.period
+            grown, amounts = inflated(self.previous, t, snapshot.obstacles, window, self.reach)
+            # walls only: a grown box's grid synthesis is slower (0.1-0.4 s -> 0.4-2.7 s per call measured), so the
+            # delay and with it the growth grow further; boxes are modelled as seen
+            grown = tuple(g if isinstance(o, Wall) else o for g, o in zip(grown, snapshot.obstacles))
+            amounts = tuple(a if isinstance(o, Wall) else 0.0 for a, o in zip(amounts, snapshot.obstacles))
+            self.growth_m.append(max(amounts, default=0.0))
+            took = self.planner.set_obstacles(grown)
+            if self.planner.models is None and any(amounts):  # grown past what a model can represent: as seen
+                took += self.planner.set_obstacles(snapshot.obstacles)
+            self.update_s.append(took)
+        self.previous, self.t_last = (t, snapshot.obstacles), t
         if self.planner.models is None:
             raise PolicyError(f"model not applicable: {self.planner.not_applicable}")
-        gap = self.goal - q
+        points = [x]
+        guarded = self.planner.distances(self.goal)[0] >= 0.0  # a model holding the goal is not kept out of
+        at = self.planner.distances(x)
+        for _ in range(2 * delay if delay else 1):  # a step per tick, twice as far as the next command is expected
+            step, end = self._step(points[-1], at, guarded)
+            if not np.any(step):
+                break
+            points.append(np.clip(points[-1] + step, self.lower, self.upper))
+            if np.array_equal(points[-1], self.goal):
+                break
+            at = end if end is not None and np.array_equal(points[-1], points[-2] + step) else \
+                self.planner.distances(points[-1])
+        command = Command(path=np.asarray(points)) if len(points) > 1 else Command(step=np.zeros(len(x)))
+        self.in_flight = command
+        return command
+
+    def _step(self, x: np.ndarray, at: tuple[np.ndarray, np.ndarray],
+              guarded: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """The filtered step of one tick from x (the class doc), given the model distances and gradients ``at`` x
+        and the models it keeps the arm out of; with the distances and gradients at its end when it computed them."""
+        gap = self.goal - x
         if np.max(np.abs(gap)) <= self.max_step:
-            return Command(step=gap)
-        unit, d_min = self.planner.direction(q, self.goal, self.origin)
-        if d_min < 0.0:
-            models = self.planner.models
-            inside = int(np.argmin([models.map(i).distance(q) for i in range(len(models))]))
-            grad = models.map(inside).gradient(q)
-            unit = np.zeros(len(q))
-            unit[: len(grad)] = grad
+            return gap, None
+        n = len(x)
+        dists, grads = at
+        if np.any(dists[guarded] < 0.0):  # inside a (conservative) model: leave along its gradient
+            inside = int(np.flatnonzero(guarded)[np.argmin(dists[guarded])])
+            unit = grads[inside, :n]
+        else:
+            unit, _ = self.planner.direction(x, self.goal, self.origin)
         norm = np.max(np.abs(unit))
-        return Command(step=np.zeros(len(q)) if norm == 0.0 else unit * (self.max_step / norm))
+        if norm == 0.0:
+            return np.zeros(n), None
+        step = unit * (self.max_step / norm)
+        if np.any(dists[guarded] < 0.0):
+            return step, None
+        rate = BARRIER_RATE
+        for _ in range(3):  # cyclic projection onto the half-spaces grad d_i . s >= -rate d_i
+            moved = False
+            for i in np.flatnonzero(guarded & (dists < 2.0 * self.max_step * math.sqrt(n))):
+                g = grads[i, :n]
+                gg = float(g @ g)
+                if gg == 0.0:
+                    continue
+                short = -rate * dists[i] - float(g @ step)
+                if short > 0.0:
+                    step = step + short * g / gg
+                    moved = True
+            if not moved:
+                break
+        peak = np.max(np.abs(step))
+        if peak > self.max_step:
+            step *= self.max_step / peak  # shrinking keeps every capped approach (each bound is <= 0)
+        floor = (1.0 - rate) * dists[guarded]
+        for _ in range(5):  # verified on the models: no model distance shrinks by more than the rate
+            end = self.planner.distances(x + step)
+            if np.all(end[0][guarded] >= floor):
+                return step, end
+            step = 0.5 * step
+        return np.zeros(n), None
+
+
+OMPL_MARGIN_M = 0.005
+"""Clearance an OMPL policy keeps from moving walls, m: the fluid preset's model margin (FluidOptions.margin_m)."""
+
+
+def _shifted(wall: Wall, by: float) -> Wall:
+    """The wall moved by ``by`` m into its free side (towards the base)."""
+    n = wall.unit_normal
+    return Wall(point=(wall.point[0] + by * n[0], wall.point[1] + by * n[1]), normal=wall.normal)
 
 
 class OmplPolicy:
     """An OMPL preset under a replanning policy on the snapshot (its own checker, re-posed every call).
 
-    every-tick: plan from scratch from q with budget ``budget_s`` and follow the result. on-invalid: keep the current
-    path while its remainder from q passes the planner's own checks on the snapshot; replan (same budget) when it
-    fails or there is none. A plan that fails (no exact solution) commands a stop (a zero step).
+    In a moving scene every call re-poses the planner's obstacles at the snapshot with each wall moved towards the
+    arm by ``margin_m`` (default the fluid preset's model margin, 5 mm) + how far it may come within the delay +
+    one tick (:func:`inflated`, as the fluid policy grows its models), or by the largest of 1/2, 1/4, 1/8 of that
+    which leaves q free (else as seen); ``grow=False``: as seen. Boxes are re-posed as seen (Scene.set_obstacles keeps a box's FCL geometry,
+    its size). Without it a shortcut path that grazes a wall in the snapshot (the checker's resolution leaves
+    sub-mm dips) is crossed by the wall before the arm has passed.
+
+    every-tick: plan from scratch from q and follow the result. on-invalid: keep the current path while its
+    remainder from q passes the planner's own checks on the snapshot; replan when it fails or there is none. A plan
+    is what a skilled user does within the budget ``budget_s`` (default the period dt): solve (stopping at the first
+    solution) and, with ``shortcut`` (default: every-tick only), shorten the path with OMPL's PathSimplifier
+    (:meth:`OmplPlanner.simplify`) for the time left of the budget, measured from the call's start. every-tick needs
+    it (each tick's fresh random path makes the arm wander); on-invalid is stronger without it (a path kept for many
+    ticks while walls move is better off with the raw path's clearance: 35/36 reached instead of 30/36 on the
+    committed family at speed x1, 2, 4; docs/dynamic.md). A plan that fails (no exact solution) commands a stop.
     """
 
     def __init__(self, planner: Any, problem: Problem, query: Query, mode: str, seed: int,
-                 budget_s: float | None = None) -> None:
+                 budget_s: float | None = None, shortcut: bool | None = None, delayed: bool = False,
+                 grow: bool = True, margin_m: float = OMPL_MARGIN_M) -> None:
         if mode not in OMPL_POLICIES:
             raise ValueError(f"policy must be one of {', '.join(OMPL_POLICIES)}, not {mode!r}")
         self.name = mode
         self.planner, self.problem, self.goal = planner, problem, np.asarray(query.goal, dtype=float)
         self.seed, self.calls = seed, 0
         self.budget_s = problem.dynamics.period if budget_s is None else budget_s
+        self.shortcut = mode == "every-tick" if shortcut is None else shortcut
+        self.delayed, self.grow, self.margin_m = delayed, grow, margin_m
+        self.reach = problem.arm.reach + problem.arm.width
+        self.t_last: float | None = None
+        self.previous: tuple[float, tuple[Obstacle, ...]] | None = None
         self.path: np.ndarray | None = None
+        self.shortcut_s: list[float] = []
+        """The simplifier's wall time of each plan that had a solution, s."""
 
     def act(self, t: float, q: np.ndarray, snapshot: Snapshot) -> Command:
-        self.planner.set_obstacles(snapshot.obstacles)
+        began = time.perf_counter()
+        obstacles = snapshot.obstacles
+        if self.grow and self.problem.is_dynamic:
+            dt = self.problem.dynamics.period
+            delay = (1 if self.t_last is None else max(1, round((t - self.t_last) / dt))) if self.delayed else 0
+            _, amounts = inflated(self.previous, t, obstacles, (delay + 1) * dt, self.reach)
+            for f in (1.0, 0.5, 0.25, 0.125, 0.0):  # the largest growth that leaves q free
+                # walls only: Scene.set_obstacles keeps a box's FCL geometry (its size)
+                self.planner.set_obstacles(tuple(_shifted(o, f * (a + self.margin_m)) if isinstance(o, Wall) else o
+                                                 for o, a in zip(obstacles, amounts)))
+                if f == 0.0 or self.planner.path_valid(q[None, :]):
+                    break
+        else:
+            self.planner.set_obstacles(obstacles)
+        self.previous, self.t_last = (t, snapshot.obstacles), t
         if self.name == "on-invalid" and self.path is not None:
             self.path = np.vstack([q, remaining(self.path, q)])  # trimmed as the arm goes: progress is monotone
             if self.planner.path_valid(self.path):
                 return Command(path=self.path)
         from fluidbench.planning.contract import Status
 
-        result = self.planner.solve(Query("tick", q, self.goal), self.budget_s, self.seed + self.calls)
+        left = self.budget_s - (time.perf_counter() - began)
+        result = self.planner.solve(Query("tick", q, self.goal), max(left, 1e-6), self.seed + self.calls)
         self.calls += 1
         if result.status != Status.EXACT_SOLUTION or result.path is None:
             self.path = None
             return Command(step=np.zeros(len(q)), replanned=True)
-        self.path = np.asarray(result.path, dtype=float)
+        path = np.asarray(result.path, dtype=float)
+        if self.shortcut:
+            shortened = time.perf_counter()
+            path = self.planner.simplify(path, self.budget_s - (shortened - began))
+            self.shortcut_s.append(time.perf_counter() - shortened)
+        self.path = path
         return Command(path=self.path, replanned=True)
 
 
@@ -216,6 +402,8 @@ class Episode:
     replans: int
     calls: tuple[tuple[int, int], ...] = field(default=())
     """(tick called, tick its command took effect) per policy call."""
+    compute_cpu_s: tuple[float, ...] = field(default=())
+    """The CPU time (this thread's) of every policy call, s: compute_s without the waits of a preempted process."""
 
 
 class _Follower:
@@ -245,6 +433,13 @@ class _Follower:
                 x = x + (w - x) * (budget / d)
                 budget = 0.0
         return x
+
+
+def advance(follower: _Follower, q: np.ndarray, max_step: float, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The arm's state one tick after q under the follower's command: within the joint bounds and the speed limit
+    (each joint moves at most max_step), whatever the command."""
+    q_next = np.clip(follower.next(q, max_step), lower, upper)
+    return q + np.clip(q_next - q, -max_step, max_step)
 
 
 def _arm_sweep_m(problem: Problem, q0: np.ndarray, q1: np.ndarray) -> float:
@@ -318,13 +513,14 @@ def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOpt
     follower = _Follower(len(q))
     pending: tuple[int, Command] | None = None
     compute: list[float] = []
+    compute_cpu: list[float] = []
     calls: list[tuple[int, int]] = []
     replans = 0
     k = 0
 
     def done(outcome: Outcome, message: str = "", t_goal: float = math.nan, t_hit: float = math.nan) -> Episode:
         return Episode(outcome, message, ts[-1], t_goal, t_hit, np.asarray(ts), np.asarray(qs), tuple(compute),
-                       replans, tuple(calls))
+                       replans, tuple(calls), tuple(compute_cpu))
 
     if not judge.valid_at(0.0, q):
         return done(Outcome.COLLISION, "the start is in collision at t = 0", t_hit=0.0)
@@ -339,15 +535,17 @@ def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOpt
             pending = None
         if pending is None:
             view = snapshot(problem, t, scale)
-            began = time.perf_counter()
+            began, began_cpu = time.perf_counter(), time.thread_time()
             try:
                 command = policy.act(t, q.copy(), view)
             except Exception as error:  # noqa: BLE001 - a failing policy ends its episode, not the suite
                 compute.append(time.perf_counter() - began)
+                compute_cpu.append(time.thread_time() - began_cpu)
                 text = str(error) if isinstance(error, PolicyError) else f"{type(error).__name__}: {error}"
                 return done(Outcome.ERROR, text)
             c = time.perf_counter() - began
             compute.append(c)
+            compute_cpu.append(time.thread_time() - began_cpu)
             replans += int(command.replanned)
             if options.latency == Latency.NONE:
                 follower.take(command, q)
@@ -356,8 +554,7 @@ def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOpt
                 delay = max(1, math.ceil(c / dt))  # docs/dynamic.md: ceil(c / dt) ticks late, at least 1
                 pending = (k + delay, command)
                 calls.append((k, k + delay))
-        q_next = np.clip(follower.next(q, max_step), lower, upper)
-        q_next = q + np.clip(q_next - q, -max_step, max_step)  # the speed limit, whatever the command
+        q_next = advance(follower, q, max_step, lower, upper)
         hit = judge.sweep(t, dt, q, q_next)
         if hit is not None:
             ts.append(hit[0])

@@ -199,3 +199,207 @@ def test_policy_errors_end_the_episode_with_their_text():
     planner.setup(p)
     ep = simulate(p, p.queries[0], FluidPolicy(planner, p, p.queries[0]), NONE)
     assert ep.outcome == Outcome.ERROR and ep.message.startswith("model not applicable: ")
+
+
+# ------------------------------------------------------------------ the reactive fluid policy under latency (docs)
+def _fluid_episode(p, latency, record=None):
+    p = private_problem(p)
+    planner = resolve_presets(["fluid"])[0].build()
+    planner.setup(p)
+    query = p.queries[0]
+    policy = FluidPolicy(planner, p, query, delayed=latency == "measured")
+    if record is not None:
+        act = policy.act
+
+        def recorded(t, q, snapshot):
+            x, delay = policy.predicted(t, q)
+            record.append((t, x.copy(), delay))
+            return act(t, q, snapshot)
+
+        policy.act = recorded
+    return simulate(p, query, policy, EpisodeOptions(latency=latency)), policy
+
+
+def _fresh_min_distance(p, t, q):
+    """Smallest FCL distance over the recorded states, a freshly built Scene at each state's time."""
+    return min(Scene(p.arm, p.obstacles_at(ti)).distance(qi) for ti, qi in zip(t, q))
+
+
+@pytest.mark.parametrize("name", ["dynamic-1-011-sliding-wall", "dynamic-1-007-closing-walls"])
+def test_fluid_keeps_clear_of_moving_walls_with_a_command_in_flight(name):
+    # these committed scenes collided at t ~ 0.59 s with latency measured: the arm ran at full speed into the wall
+    # model's front stagnation point and the step still in flight carried it in (docs/dynamic.md)
+    p = load_problem(ROOT / "problems" / "dynamic" / f"{name}.toml")
+    ep, policy = _fluid_episode(p, "measured")
+    assert ep.outcome == Outcome.REACHED
+    assert recheck_trajectory(p, ep.t, ep.q) is None
+    # fresh FCL scenes at every tick see no contact (the models' 5 mm margin keeps ~5 mm on an idle machine; a
+    # loaded one delays calls by more than the tick the prediction assumed, which eats into it)
+    assert _fresh_min_distance(p, ep.t, ep.q) > 0.0
+    assert all(deliver >= called + 1 for called, deliver in ep.calls)
+
+
+def test_the_predicted_state_is_where_the_simulator_puts_the_arm():
+    p = load_problem(ROOT / "problems" / "dynamic" / "dynamic-1-011-sliding-wall.toml")
+    record = []
+    ep, _ = _fluid_episode(dataclasses_replace_horizon(p, 1.0), "measured", record)
+    dt = p.dynamics.period
+    assert len(record) == len(ep.calls) > 50
+    checked = 0
+    for (t, predicted, delay), (called, deliver) in zip(record, ep.calls):
+        assert round(t / dt) == called
+        if deliver < len(ep.q) and deliver - called == delay:  # (a loaded machine can delay a call by more)
+            assert np.allclose(predicted, ep.q[deliver], atol=1e-12)
+            checked += 1
+    assert checked >= len(record) // 2
+
+
+def dataclasses_replace_horizon(p, horizon):
+    import dataclasses
+
+    return dataclasses.replace(p, dynamics=dataclasses.replace(p.dynamics, horizon=horizon))
+
+
+def test_inflated_grows_each_obstacle_by_its_estimated_approach():
+    from fluidbench.bench.dynamic import inflated
+    from fluidbench.world.scene import Box, Wall
+
+    # a wall closing in at 0.3 m/s (offset 1.5 -> 1.497 in 0.01 s): moved into the free side by 0.3 * window
+    before, now = Wall((1.5, 0.0), (-2.0, 0.0)), Wall((1.497, 0.0), (-2.0, 0.0))
+    (grown,), (amount,) = inflated((0.0, (before,)), 0.01, (now,), 0.02, 3.0)
+    assert amount == pytest.approx(0.3 * 0.02) and grown.offset == pytest.approx(now.offset - 0.006)
+    # receding or sliding along its own line: not grown
+    assert inflated((0.0, (now,)), 0.01, (before,), 0.02, 3.0)[1] == (0.0,)
+    assert inflated((0.0, (now,)), 0.01, (Wall((1.497, 0.7), (-1.0, 0.0)),), 0.02, 3.0)[1] == (0.0,)
+    # a wall turning at 0.1 rad/s about its point (1, 0): points within reach 3 m move <= 0.1 * (1 + 3) m/s, plus
+    # the closing of its offset (1 -> cos 0.001)
+    turned = Wall((1.0, 0.0), (-math.cos(0.001), -math.sin(0.001)))
+    _, (amount,) = inflated((0.0, (Wall((1.0, 0.0), (-1.0, 0.0)),)), 0.01, (turned,), 0.02, 3.0)
+    assert amount == pytest.approx((0.1 * 4.0 + (1.0 - math.cos(0.001)) / 0.01) * 0.02, rel=1e-9)
+    # a box moving at 0.5 m/s and turning at 0.2 rad/s: grown by (0.5 + 0.2 * half diagonal) * window per side
+    b0, b1 = Box((2.0, 0.0), (0.3, 0.4)), Box((2.003, 0.004), (0.3, 0.4), yaw=0.002)
+    (g,), (amount,) = inflated((0.0, (b0,)), 0.01, (b1,), 0.02, 3.0)
+    assert amount == pytest.approx((0.5 + 0.2 * 0.25) * 0.02, rel=1e-6)
+    assert g.size == pytest.approx((0.3 + 2 * amount, 0.4 + 2 * amount)) and g.center == b1.center
+    assert inflated(None, 0.0, (b1,), 0.02, 3.0)[1] == (0.0,)  # no previous snapshot: speed taken as 0
+
+
+# ------------------------------------------------------------------ OMPL policies: shortcut plans, grown walls
+@pytest.fixture(scope="module")
+def paper_rrt():
+    from fluidbench.bench.harness import seed_ompl
+
+    seed_ompl(1)
+    p = private_problem(load_problem(ROOT / "problems" / "paper_walls.toml"))
+    planner = resolve_presets(["rrtconnect_exact"])[0].build()
+    planner.setup(p)
+    return p, planner
+
+
+def test_simplify_shortens_a_plan_on_the_planners_own_checker(paper_rrt):
+    p, planner = paper_rrt
+    query = p.query("paper")
+    raw = np.asarray(planner.solve(query, 1.0, 3).path)
+    short = planner.simplify(raw, 0.05)
+    def length(x):
+        return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
+    assert np.allclose(short[0], raw[0]) and np.allclose(short[-1], raw[-1])
+    assert length(short) < length(raw) and planner.path_valid(short)
+    assert planner.simplify(raw, 0.0) is not None and np.array_equal(planner.simplify(raw, 0.0), raw)
+
+
+def test_every_tick_with_shortcuts_goes_straight_where_the_straight_line_is_free():
+    # the paper's query with only the left wall (x = -1.7): the joint-space straight line (the arm sweeping through
+    # theta = 0, pointing right) is free, so a shortcut plan is that line and every joint travels pi rad at the
+    # speed limit; without shortcuts each tick follows a fresh random path and the arm wanders
+    from fluidbench.bench.dynamic import OmplPolicy
+    from fluidbench.bench.harness import seed_ompl
+
+    half_pi = math.pi / 2
+    p = private_problem(parse_problem({
+        "name": "left", "arm": {"links": [1.0, 1.0, 1.0]},
+        "obstacles": [{"type": "wall", "point": [-1.7, 0.0], "normal": [1.0, 0.0]}],
+        "dynamics": {"horizon": 8.0},
+        "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}]}))
+    seed_ompl(1)
+    planner = resolve_presets(["rrtconnect_exact"])[0].build()
+    planner.setup(p)
+    query = p.queries[0]
+    shortened = simulate(p, query, OmplPolicy(planner, p, query, "every-tick", 1), NONE)
+    assert shortened.outcome == Outcome.REACHED and recheck_trajectory(p, shortened.t, shortened.q) is None
+    assert shortened.time_to_goal_s <= math.pi / p.dynamics.max_joint_speed + 0.05
+    raw = simulate(p, query, OmplPolicy(planner, p, query, "every-tick", 1, shortcut=False), NONE)
+    assert raw.outcome == Outcome.TIMEOUT
+    # the defaults (docs/dynamic.md): every-tick shortens its plans, on-invalid follows the raw solution
+    assert OmplPolicy(planner, p, query, "every-tick", 1).shortcut
+    assert not OmplPolicy(planner, p, query, "on-invalid", 1).shortcut
+
+
+def test_ompl_policy_plans_against_walls_moved_by_margin_and_approach():
+    from fluidbench.bench.dynamic import OMPL_MARGIN_M, OmplPolicy, snapshot
+
+    class Recorder:
+        """Stands in for an OmplPlanner: records the obstacles it is given, never plans."""
+
+        def __init__(self):
+            self.posed = []
+
+        def set_obstacles(self, obstacles):
+            self.posed.append(tuple(obstacles))
+
+        def path_valid(self, path):
+            return True
+
+        def solve(self, query, budget_s, seed):
+            from fluidbench.planning.contract import PlanResult, Status
+
+            return PlanResult(Status.TIMEOUT)
+
+    # a wall closing in at 0.25 m/s; latency measured: window = (delay 1 + 1) ticks of 0.01 s
+    p = _problem({"type": "wall", "point": [2.0, 1.5], "normal": [0.0, -1.0],
+                  "motion": {"type": "linear", "velocity": [0.0, -0.25]}}, horizon=1.0)
+    recorder = Recorder()
+    policy = OmplPolicy(recorder, p, p.queries[0], "every-tick", 1, delayed=True)
+    q = np.zeros(3)
+    for k in range(3):
+        policy.act(k * 0.01, q, snapshot(p, k * 0.01, 1.0))
+    offsets = [posed[0].offset for posed in recorder.posed]
+    seen = [1.5 - 0.25 * 0.01 * k for k in range(3)]
+    assert offsets[0] == pytest.approx(seen[0] - OMPL_MARGIN_M)  # no previous snapshot: speed 0
+    for k in (1, 2):
+        assert offsets[k] == pytest.approx(seen[k] - OMPL_MARGIN_M - 0.25 * 0.02, abs=1e-12)
+
+
+def test_the_step_filter_caps_the_approach_to_every_model_and_stays_collision_free():
+    # states within 0.05 rad of a model of the paper's walls, at random and on the start's way into the front
+    # stagnation point of the joint-3 model centred at (0, 0, 0): the filtered step may shrink no model distance by
+    # more than BARRIER_RATE, never exceeds the speed limit, and ends collision-free by FCL (the models' 5 mm
+    # margin); the unfiltered field step breaks the cap on the way into the stagnation point
+    from fluidbench.bench.dynamic import BARRIER_RATE
+
+    p = private_problem(load_problem(ROOT / "problems" / "paper_walls.toml"))
+    planner = resolve_presets(["fluid"])[0].build()
+    planner.setup(p)
+    query = p.query("paper")
+    policy = FluidPolicy(planner, p, query)
+    guarded = planner.distances(policy.goal)[0] >= 0.0
+    rng = np.random.default_rng(7)
+    lower, upper = np.asarray(p.bounds.lower), np.asarray(p.bounds.upper)
+    near, raw_breaks = 0, 0
+    inward = iter(np.linspace(0.9, 0.3, 4000))
+    while near < 200:
+        x = rng.uniform(lower, upper) if near < 150 else next(inward) * np.asarray(query.start) + rng.normal(0, 1e-3, 3)
+        dists, grads = planner.distances(x)
+        if not 0.0 < dists[guarded].min() < 0.05 or np.max(np.abs(policy.goal - x)) <= policy.max_step:
+            continue
+        near += 1
+        step, _ = policy._step(x, (dists, grads), guarded)
+        assert np.max(np.abs(step)) <= policy.max_step + 1e-15
+        after = planner.distances(x + step)[0]
+        assert np.all(after[guarded] >= (1.0 - BARRIER_RATE) * dists[guarded] - 1e-12)
+        assert p.scene.is_valid(x + step)
+        unit, _ = planner.direction(x, policy.goal, policy.origin)
+        if np.any(unit):
+            raw = planner.distances(x + unit * policy.max_step / np.max(np.abs(unit)))[0]
+            raw_breaks += bool(np.any(raw[guarded] < (1.0 - BARRIER_RATE) * dists[guarded]))
+    assert raw_breaks > 0
