@@ -23,6 +23,7 @@ from fluidbench.bench.harness import evaluate, solve_timed
 from fluidbench.bench.jobs import Job, SuiteConfig
 from fluidbench.bench.results import to_frame
 from fluidbench.planning.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
+from fluidbench.studies.families import FAMILIES
 from fluidbench.studies.speed import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
 from fluidbench.studies.speed import SPEED_PROBLEM
 from fluidbench.world.errors import InputError
@@ -541,7 +542,7 @@ def build_parser() -> argparse.ArgumentParser:
     problems = sub.add_parser("problems", help="problem families")
     problems_sub = problems.add_subparsers(dest="problems_command", required=True)
     generate = problems_sub.add_parser("generate", help="write N seeded scenes of a family with labelled queries")
-    generate.add_argument("family", choices=("walls", "boxes", "narrow", "dynamic"), help="problem family")
+    generate.add_argument("family", choices=FAMILIES, help="problem family")
     generate.add_argument("--count", type=int, default=50, help="number of scenes (default 50)")
     generate.add_argument("--seed", type=int, default=1, help="scene i uses seed + i (default 1)")
     generate.add_argument("--out", help="output folder (default problems/FAMILY)")

@@ -102,3 +102,14 @@ def test_an_interrupted_folder_points_to_resume(tmp_path, capsys, command):
     err = capsys.readouterr().err
     assert err == (f"fluidbench: {out}: DIR: interrupted: 2 runs stored, no final table; run "
                    f"`{meta['command']} --resume` to complete it\n")
+
+
+@pytest.mark.parametrize("family", ["mixed", "walls"])
+def test_problems_generate_writes_labelled_scenes_of_every_family(tmp_path, capsys, family):
+    assert main(["problems", "generate", family, "--count", "2", "--seed", "3", "--queries", "2",
+                 "--label-budget", "0.5", "--out", str(tmp_path)]) == 0
+    from fluidbench.world.problem import load_problems
+
+    problems = load_problems([tmp_path])
+    assert len(problems) == 2 and all(p.family == family for p in problems)
+    assert f"2 {family} scenes written" in capsys.readouterr().out
