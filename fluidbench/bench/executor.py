@@ -572,6 +572,8 @@ def _holder_main(job: Job, spec: RunSpec, requests: int, replies: int) -> None:
     if not ompl_rng_unused():
         _send(replies, ("ready", "draws from OMPL's RNG"))
         return
+    gc.collect()
+    gc.freeze()  # as the server does: the set-up state is then not traversed (and copied) by a run's collections
     _send(replies, ("ready", ""))
     while True:
         message = _recv(requests)
