@@ -11,11 +11,13 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.error
 import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 from fluidbench.bench.store import finished_result_dir
 from fluidbench.world.errors import InputError
@@ -45,11 +47,12 @@ def free_port(host: str = "127.0.0.1") -> int:
 
 @dataclass
 class ArenaServer:
-    """A running Planner Arena: its URL and child process (stop() ends it)."""
+    """A running Planner Arena: its URL, child process and the file its log goes to (stop() ends it)."""
 
     url: str
     database: Path
     process: subprocess.Popen
+    log: IO[bytes] | None = None
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Terminate the app (SIGTERM, then SIGKILL after timeout_s) and reap it."""
@@ -60,6 +63,8 @@ class ArenaServer:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        if self.log is not None:
+            self.log.close()
 
 
 def start_arena(result_dir: str | Path, host: str = "127.0.0.1", port: int | None = None,
@@ -74,13 +79,15 @@ def start_arena(result_dir: str | Path, host: str = "127.0.0.1", port: int | Non
     port = free_port(host) if port is None else port
     url = f"http://{host}:{port}/"
     env = {**os.environ, "DATABASE": str(database.resolve())}
+    log = tempfile.TemporaryFile()  # the app's log, never a pipe: an unread pipe fills up and stalls the app
     process = subprocess.Popen([sys.executable, "-m", "shiny", "run", "--host", host, "--port", str(port),
-                                "plannerarena.app:app"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    server = ArenaServer(url, database, process)
+                                "plannerarena.app:app"], env=env, stdout=subprocess.DEVNULL, stderr=log)
+    server = ArenaServer(url, database, process, log)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process.poll() is not None:
-            error = process.stderr.read().decode(errors="replace").strip().splitlines() if process.stderr else []
+            log.seek(0)
+            error = log.read().decode(errors="replace").strip().splitlines()
             raise RuntimeError(f"Planner Arena exited ({process.returncode}): {error[-1] if error else 'no output'}")
         try:
             with urllib.request.urlopen(url, timeout=2) as response:

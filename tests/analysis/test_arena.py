@@ -37,15 +37,17 @@ def test_start_arena_serves_the_page_on_the_results_database(result_dir):
         with urllib.request.urlopen(server.url, timeout=10) as response:
             page = response.read().decode()
         assert response.status == 200 and "Planner Arena" in page
+        server.log.seek(0)
+        assert b"127.0.0.1" in server.log.read()  # the app's log goes to a file, not to a pipe nobody reads
     finally:
         server.stop()
-    assert server.process.returncode is not None  # stopped and reaped
+    assert server.process.returncode is not None and server.log.closed  # stopped and reaped
     assert (result_dir / "arena.db").stat().st_size > 0
 
 
 def test_the_command_prints_its_url_and_stops_on_ctrl_c(result_dir):
     proc = subprocess.Popen([sys.executable, "-m", "fluidbench.cli", "arena", str(result_dir)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # an unread pipe could fill
     try:
         line = proc.stdout.readline()
         assert line.startswith(f"Planner Arena on {result_dir / 'arena.db'}: http://127.0.0.1:"), line
