@@ -46,8 +46,11 @@ def test_start_arena_serves_the_page_on_the_results_database(result_dir):
 
 
 def test_the_command_prints_its_url_and_stops_on_ctrl_c(result_dir):
+    # SIGINT's default action restored in the child: a test run started in the background (`cmd &` in a
+    # non-interactive shell) inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler
     proc = subprocess.Popen([sys.executable, "-m", "fluidbench.cli", "arena", str(result_dir)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # an unread pipe could fill
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,  # an unread pipe could fill
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline()
         assert line.startswith(f"Planner Arena on {result_dir / 'arena.db'}: http://127.0.0.1:"), line
