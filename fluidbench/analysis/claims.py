@@ -71,6 +71,7 @@ import pandas as pd
 
 from fluidbench.analysis.report import bootstrap_median_ci, wilson_interval
 from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
+from fluidbench.bench.results import read_table
 
 __all__ = [
     "CAVEATS",
@@ -237,13 +238,7 @@ def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS, min_ratio: float = MIN_R
 
 # --------------------------------------------------------------------------------------------- inputs
 def _load(source: str | Path | pd.DataFrame) -> pd.DataFrame:
-    if isinstance(source, pd.DataFrame):
-        return source
-    path = Path(source)
-    file = path / "runs.parquet" if path.is_dir() else path
-    if not file.is_file():
-        raise FileNotFoundError(f"{file}: no run table (run a suite first)")
-    return pd.read_parquet(file) if file.suffix == ".parquet" else pd.read_csv(file)
+    return read_table(source, "runs.parquet", "no run table (run a suite first)")
 
 
 def _flag(series: pd.Series) -> np.ndarray:

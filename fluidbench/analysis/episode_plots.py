@@ -124,10 +124,14 @@ def success_figure(episodes: pd.DataFrame) -> plt.Figure | None:
     return fig
 
 
+def _save(fig: plt.Figure | None, out_dir: Path, stem: str, formats: Sequence[str]) -> list[Path]:
+    """out_dir/stem.<format> for a figure; [] for none (no data)."""
+    return [] if fig is None else save_figure(fig, Path(out_dir) / stem, formats)
+
+
 def plot_success_vs_speed(episodes: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """``dynamic-success-vs-speed`` (:func:`success_figure`) into out_dir; the files written ([] without episodes)."""
-    fig = success_figure(episodes)
-    return [] if fig is None else save_figure(fig, Path(out_dir) / "dynamic-success-vs-speed", formats)
+    return _save(success_figure(episodes), out_dir, "dynamic-success-vs-speed", formats)
 
 
 def compute_figure(episodes: pd.DataFrame) -> plt.Figure | None:
@@ -185,8 +189,7 @@ def compute_figure(episodes: pd.DataFrame) -> plt.Figure | None:
 
 def plot_compute_vs_period(episodes: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """``dynamic-compute-vs-period`` (:func:`compute_figure`) into out_dir; the files written."""
-    fig = compute_figure(episodes)
-    return [] if fig is None else save_figure(fig, Path(out_dir) / "dynamic-compute-vs-period", formats)
+    return _save(compute_figure(episodes), out_dir, "dynamic-compute-vs-period", formats)
 
 
 def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
@@ -238,8 +241,7 @@ def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
 
 def plot_time_to_goal(episodes: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """``dynamic-time-to-goal-vs-speed`` (:func:`time_to_goal_figure`) into out_dir; the files written."""
-    fig = time_to_goal_figure(episodes)
-    return [] if fig is None else save_figure(fig, Path(out_dir) / "dynamic-time-to-goal-vs-speed", formats)
+    return _save(time_to_goal_figure(episodes), out_dir, "dynamic-time-to-goal-vs-speed", formats)
 
 
 def plot_episodes(result_dir: str | Path, formats: Sequence[str] = FORMATS) -> list[Path]:

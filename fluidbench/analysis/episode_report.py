@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from fluidbench.analysis.report import _num, bootstrap_median_ci, latex_escape, wilson_interval
+from fluidbench.bench.results import read_table
 from fluidbench.world.errors import InputError
 
 __all__ = [
@@ -70,13 +71,7 @@ _INT = ("episodes", *OUTCOMES, "real_time", "deadline_misses", "ticks")
 def load_episodes(source: str | Path | pd.DataFrame) -> pd.DataFrame:
     """The episodes table of a dynamic folder (DIR/episodes.parquet), of an episodes .parquet/.csv file, or the
     DataFrame itself."""
-    if isinstance(source, pd.DataFrame):
-        return source
-    path = Path(source)
-    file = path / "episodes.parquet" if path.is_dir() else path
-    if not file.is_file():
-        raise FileNotFoundError(f"{file}: no episodes table (run `fluidbench dynamic --out DIR` first)")
-    return pd.read_parquet(file) if file.suffix == ".parquet" else pd.read_csv(file)
+    return read_table(source, "episodes.parquet", "no episodes table (run `fluidbench dynamic --out DIR` first)")
 
 
 def finished_episodes_dir(directory: str | Path) -> Path:

@@ -82,6 +82,18 @@ def write_results(runs: pd.DataFrame, out_dir: Path, meta: dict[str, Any], paths
     (out_dir / "meta.json").write_text(json.dumps(meta, indent=2, default=_json_default) + "\n", encoding="utf-8")
 
 
+def read_table(source: str | Path | pd.DataFrame, table: str, missing: str) -> pd.DataFrame:
+    """A result table: ``source`` itself (a DataFrame), DIR/``table`` for a folder, or a .parquet / .csv file;
+    FileNotFoundError "FILE: ``missing``" when there is none."""
+    if isinstance(source, pd.DataFrame):
+        return source
+    path = Path(source)
+    file = path / table if path.is_dir() else path
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: {missing}")
+    return pd.read_parquet(file) if file.suffix == ".parquet" else pd.read_csv(file)
+
+
 def _json_default(value: Any) -> Any:
     if isinstance(value, (np.integer, np.floating)):
         return value.item()
