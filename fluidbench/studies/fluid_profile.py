@@ -3,9 +3,9 @@
 For every query of the given problems: setup_s (the first setup in this process, which loads the numba kernels, and
 the median of warm repeats), the median of warm solves, the kernel's counters (steps, field evaluations, model
 inversions and flow terms per evaluation) and the solve split into its parts, measured by timing wrappers around the
-planner's calls: the integration kernel itself (either integrator), the Python around it (source placement, array set-up), the FCL
-checks (start/goal validity, the escape hops, the final hop), the escape and inside tests against the models, and
-the stall-recovery kicks. "ns per model" divides the kernel's time by its model inversions.
+planner's calls: the integration kernel itself (either integrator), the Python around it (source placement, array
+set-up), the collision checks by the preset's checker (start/goal validity, the escape hops, the final hop and, with
+``certify``, every streamline step), the escape and inside tests against the models, and the stall-recovery kicks. "ns per model" divides the kernel's time by its model inversions.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from fluidbench.planning.registry import PROJECT_ROOT as ROOT
 from fluidbench.planning.registry import load_preset
 from fluidbench.world.problem import Problem, load_problem
 
-PARTS = ("kernel", "integrate_py", "fcl", "escape", "inside", "kick")
+PARTS = ("kernel", "integrate_py", "checks", "escape", "inside", "kick")
 
 
 @contextmanager
@@ -49,11 +49,11 @@ def _timed(obj: Any, name: str, part: str, totals: dict[str, float]) -> Iterator
 def _breakdown(planner: Any, solve: Callable[[], Any]) -> dict[str, float]:
     """Seconds per part of one solve (PARTS, plus "total"); "integrate_py" is _integrate minus its kernel call."""
     totals: dict[str, float] = defaultdict(float)
-    scene = planner.problem.scene
     with (_timed(planner_module, "integrate", "kernel", totals),
           _timed(planner_module, "integrate_bs23", "kernel", totals),
           _timed(planner, "_integrate", "integrate_all", totals),
-          _timed(scene, "is_valid", "fcl", totals), _timed(scene, "motion_valid", "fcl", totals),
+          _timed(planner, "_valid", "checks", totals), _timed(planner, "_motion_valid", "checks", totals),
+          _timed(planner, "_first_invalid_step", "checks", totals),
           _timed(planner, "_escape", "escape", totals), _timed(planner, "_inside", "inside", totals),
           _timed(planner, "_kick", "kick", totals)):
         began = time.perf_counter()
@@ -98,10 +98,10 @@ def profile_query(problem: Problem, preset: str, query: str, repeats: int, setup
 
 
 ROW = ("{label:28s} {solved:3.0f} {models:4.0f} {steps:5.0f} {evals:5.0f} {states_per_eval:6.2f} {flows_per_eval:6.2f} "
-       "{ns_per_model:6.0f} {setup_ms:8.3f} {solve_ms:8.3f} {kernel_ms:8.3f} {integrate_py_ms:7.3f} {fcl_ms:7.3f} "
+       "{ns_per_model:6.0f} {setup_ms:8.3f} {solve_ms:8.3f} {kernel_ms:8.3f} {integrate_py_ms:7.3f} {checks_ms:7.3f} "
        "{escape_ms:7.3f} {inside_ms:7.3f} {kick_ms:7.3f}")
 HEADER = ("query                        ok   m  steps evals st/ev  fl/ev  ns/mod setup_ms solve_ms kern_ms  py_ms  "
-          "fcl_ms  esc_ms  ins_ms kick_ms")
+          "chk_ms  esc_ms  ins_ms kick_ms")
 
 
 def _row(label: str, r: dict[str, float]) -> str:

@@ -16,6 +16,8 @@ the Python face that counts every state it checks in ``problem.scene.checks`` (t
   interior states j = 1..n-1 in OMPL's bisection order (a FIFO queue of index intervals, each checked at its
   midpoint), each at ``s1 + (s2 - s1) * (j / n)`` (``RealVectorStateSpace::interpolate``). It returns the number
   of states checked, negated when the motion is invalid, so counts equal a per-state callback's under OMPL.
+- :func:`path_checks`: :func:`segment_checks` over the consecutive waypoints of a path in one compiled call (the
+  fluid planner's check of its own streamline).
 
 World layout (float64, m): ``[dof, n_walls, n_boxes, width, l_0 .. l_{dof-1}]``, then per wall ``(n_x, n_y, k)``
 (unit normal into the free side, k = -n . point: obstacle where n . x + k <= 0), then per box
@@ -47,7 +49,7 @@ from fluidbench.world.scene import Box, Obstacle, Wall
 if TYPE_CHECKING:
     from fluidbench.world.problem import Problem
 
-__all__ = ["pack_world", "state_free", "states_free", "segment_checks", "ExactChecker"]
+__all__ = ["pack_world", "state_free", "states_free", "segment_checks", "path_checks", "ExactChecker"]
 
 HEADER = 4
 """Leading fields of a packed world: dof, n_walls, n_boxes, width (m)."""
@@ -195,6 +197,23 @@ def segment_checks(q1, q2, longest, factor, world):  # pragma: no cover - compil
     return checks
 
 
+@numba.njit(cache=True, nogil=True)
+def path_checks(path, longest, world):  # pragma: no cover - compiled
+    """:func:`segment_checks` (factor 1) on path[i] -> path[i + 1] for i = 0, 1, ... (rows of path (n, dof), rad;
+    path[0] assumed valid, not checked), stopping at the first invalid motion.
+
+    Returns (i, checks): i = the index of the first invalid segment (-1: every motion is valid), checks = states
+    checked in all.
+    """
+    checks = 0
+    for i in range(path.shape[0] - 1):
+        k = segment_checks(path[i], path[i + 1], longest, 1, world)
+        if k < 0:
+            return i, checks - k
+        checks += k
+    return -1, checks
+
+
 def state_kernel(dof: int) -> Callable[[tuple, np.ndarray], bool]:
     """The compiled :func:`state_free` for a ``dof``-tuple of floats, called without numba's type dispatch.
 
@@ -241,6 +260,18 @@ class ExactChecker:
         k = self.segment(self._floats(q0), self._floats(q1), float(resolution), int(factor), self.world)
         self.scene.checks += abs(k)
         return k > 0
+
+    def first_invalid_segment(self, path: np.ndarray, resolution: float) -> int:
+        """Index i of the first segment path[i] -> path[i + 1] (rows rad; path[0] not checked) that fails
+        :meth:`motion_valid` at ``resolution`` (rad), or -1 when every one passes; counts every state checked."""
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise ValueError(f"resolution must be finite and positive (rad), got {resolution!r}")
+        path = np.ascontiguousarray(path, dtype=float)
+        if path.ndim != 2 or path.shape[1] != self.dof:
+            raise ValueError(f"a path must have shape (n, {self.dof}), got {path.shape}")
+        index, checks = path_checks(path, float(resolution), self.world)
+        self.scene.checks += checks
+        return int(index)
 
     def _floats(self, q: Sequence[float]) -> tuple[float, ...]:
         if isinstance(q, (list, tuple, np.ndarray)) and np.shape(q) != (self.dof,):

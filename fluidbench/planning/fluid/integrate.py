@@ -20,10 +20,12 @@ from fluidbench.planning.fluid.maps import AUX
 from fluidbench.planning.fluid.superposition import field
 
 REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS, NUMERICAL = range(7)  # kernel codes
+CROSSED_OBSTACLE = 7  # never returned by the kernel: the planner's own check of the streamline rejected a step
 
 
 class Termination(enum.IntEnum):
-    """Why the integration loop stopped (the kernel returns these codes as plain ints)."""
+    """Why the integration loop stopped (the kernel returns these codes as plain ints; CROSSED_OBSTACLE is the
+    planner's: a step the models allowed that its collision checker rejects, i.e. a sliver no model covers)."""
 
     REACHED = REACHED
     STALLED = STALLED
@@ -32,6 +34,7 @@ class Termination(enum.IntEnum):
     ENTERED_MODEL = ENTERED_MODEL
     MAX_STEPS = MAX_STEPS
     NUMERICAL = NUMERICAL
+    CROSSED_OBSTACLE = CROSSED_OBSTACLE
 
 
 MESSAGES = {
@@ -42,6 +45,7 @@ MESSAGES = {
     Termination.ENTERED_MODEL: "entered an obstacle model",
     Termination.MAX_STEPS: "path-length limit reached without reaching the goal",
     Termination.NUMERICAL: "non-finite flow velocity",
+    Termination.CROSSED_OBSTACLE: "crossed an obstacle its models miss (its collision checker rejected a step)",
 }
 
 SPEED_FLOOR = 1e-14

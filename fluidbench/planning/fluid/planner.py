@@ -3,8 +3,9 @@
 setup(problem) builds the S-space obstacle models (fluid.obstacles) and warms the numba kernels (timed as setup_s);
 solve(query) places a sink at the goal and a source behind the start in every model's S-space (docs/design.md), integrates
 the blended field (fluid.superposition, fluid.integrate) without calling FCL, optionally recovers from a stall with a
-tangential perturbation, and ends with a collision-checked straight hop to the goal. The only FCL calls are the
-start/goal validity checks and that hop; the harness re-checks the whole path.
+tangential perturbation, and ends with a collision-checked straight hop to the goal. Its own collision checks (the
+start/goal validity checks, the hops, and with ``certify`` every step of the streamline at the problem's resolution)
+go through the preset's checker: FCL (the Scene) or the compiled exact checker; the harness re-checks the whole path.
 """
 
 from __future__ import annotations
@@ -29,11 +30,13 @@ from fluidbench.planning.fluid.obstacles import (
     clear_model_cache,
 )
 from fluidbench.planning.fluid.superposition import field, model_distances, place_sources
+from fluidbench.world.exact_checker import ExactChecker
 from fluidbench.world.problem import Problem, Query
 from fluidbench.world.scene import Obstacle
 
 INTEGRATORS = ("midpoint", "bs23")
-RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL)
+CHECKERS = ("fcl", "exact")
+RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL, Termination.CROSSED_OBSTACLE)
 # whether this process has run the kernels once (every call has the same argument types, so numba compiles or loads
 # them once per process; a forked worker inherits the flag of a server that warmed them)
 _kernels_loaded = False
@@ -58,6 +61,11 @@ class FluidOptions:
     joint_limits: model every joint-limit face as a plane (mirrored flow), so the flow stays inside the bounds.
     max_projections: a step that ends inside a model is projected back out along grad d, at most this many times
     in a row (0 = entering a model ends the run, as in the paper's scheme).
+    checker: the planner's own collision checks: "fcl" (the problem's Scene) or "exact" (the compiled
+    :class:`~fluidbench.world.exact_checker.ExactChecker`, FCL's verdicts; what RRTConnect gets in rrtconnect_exact).
+    certify: check every step of the streamline (OMPL's discrete motion check at the problem's resolution_rad) and
+    treat a rejected step as a recoverable stop (CROSSED_OBSTACLE: cut the path at the step, kick, go on), so a path
+    through a sliver no model covers is never returned as a solution.
     """
 
     model: str = "exact"
@@ -82,8 +90,12 @@ class FluidOptions:
     escape_rad: float = 0.01
     joint_limits: bool = True
     max_projections: int = 10
+    checker: str = "fcl"
+    certify: bool = False
 
     def __post_init__(self) -> None:
+        if self.checker not in CHECKERS:
+            raise ValueError(f"checker: must be one of {list(CHECKERS)}, not {self.checker!r}")
         if self.model not in MODEL_KINDS:
             raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
         if self.integrator not in INTEGRATORS:
@@ -101,7 +113,7 @@ class FluidOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ValueError(f"{name}: must be an integer >= 0, not {value!r}")
-        for name in ("moving_source", "joint_limits"):
+        for name in ("moving_source", "joint_limits", "certify"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, not {getattr(self, name)!r}")
 
@@ -124,6 +136,7 @@ class FluidPlanner:
         self.problem: Problem | None = None
         self.models: ObstacleModels | None = None
         self.not_applicable = ""
+        self._exact: ExactChecker | None = None
 
     @classmethod
     def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
@@ -142,6 +155,7 @@ class FluidPlanner:
         """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
         self.problem = problem
         opts = self.options
+        self._exact = ExactChecker(problem) if opts.checker == "exact" else None
         clear_model_cache()
         try:
             self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
@@ -176,7 +190,9 @@ class FluidPlanner:
         """Rebuild the S-space models for new obstacle poses (a moving scene's snapshot); returns the time taken, s.
 
         The problem's arm and bounds stay; a pose no model can represent leaves ``models`` None and the reason in
-        ``not_applicable`` (as :meth:`setup` does). Walls are closed-form (fast); boxes are synthesised on a grid.
+        ``not_applicable`` (as :meth:`setup` does). Walls are closed-form, boxes ray-cast from their pose. Only the
+        models move (the reactive episodes use :meth:`direction` and :meth:`distances`): :meth:`solve`'s own
+        collision checks stay on the problem's obstacles.
         """
         if self.problem is None:
             raise RuntimeError("setup(problem) must be called before set_obstacles")
@@ -287,16 +303,38 @@ class FluidPlanner:
         inside = np.flatnonzero(dists < 0.0)
         return models.names[inside[0]] if len(inside) else ""
 
+    def _valid(self, q: np.ndarray) -> bool:
+        """Whether q (rad) is collision-free by the preset's checker (one check)."""
+        assert self.problem is not None
+        return self._exact.is_valid(q) if self._exact is not None else self.problem.scene.is_valid(q)
+
+    def _motion_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the segment a -> b (rad; both ends included) is collision-free by the preset's checker at the
+        problem's resolution_rad."""
+        assert self.problem is not None
+        if self._exact is None:
+            return self.problem.scene.motion_valid(a, b)
+        return self._exact.is_valid(a) and self._exact.motion_valid(a, b, self.problem.resolution_rad)
+
+    def _first_invalid_step(self, polyline: np.ndarray) -> int:
+        """Index i of the first segment polyline[i] -> polyline[i + 1] (polyline[0] valid) the preset's checker
+        rejects at the problem's resolution_rad, or -1."""
+        assert self.problem is not None
+        if self._exact is not None:
+            return self._exact.first_invalid_segment(polyline, self.problem.resolution_rad)
+        scene = self.problem.scene
+        return next((i for i in range(len(polyline) - 1) if not scene.motion_valid(polyline[i], polyline[i + 1])), -1)
+
     def solve(self, query: Query, budget_s: float, seed: int) -> PlanResult:
         """Integrate the fluid field from query.start to query.goal within budget_s seconds."""
         if self.problem is None:
             raise RuntimeError("setup(problem) must be called before solve")
         began = time.perf_counter()
-        opts, scene = self.options, self.problem.scene
+        opts = self.options
         start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
-        if not scene.is_valid(start):
+        if not self._valid(start):
             return PlanResult(Status.INVALID_START, message="start is in collision")
-        if not scene.is_valid(goal):
+        if not self._valid(goal):
             return PlanResult(Status.INVALID_GOAL, message="goal is in collision")
         if self.models is None:
             return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {self.not_applicable}")
@@ -306,7 +344,7 @@ class FluidPlanner:
         approach = goal
         if opts.escape_rad > 0:  # a valid start/goal inside a conservative model: collision-checked hop out/in
             q0, approach = self._escape(q0), self._escape(goal)
-            if not (scene.motion_valid(start, q0) and scene.motion_valid(approach, goal)):
+            if not (self._motion_valid(start, q0) and self._motion_valid(approach, goal)):
                 return PlanResult(Status.INFEASIBLE, message="model not applicable: no valid hop out of a model")
         for label, q in (("start", q0), ("goal", approach)):
             inside = self._inside(q)
@@ -315,25 +353,33 @@ class FluidPlanner:
         max_steps = int(math.ceil(opts.max_path_rad / opts.step_rad))
         rng = np.random.default_rng(seed)
         pieces = [start[None, :]] if np.any(q0 != start) else []
-        steps = evals = states = flows = recoveries = 0
+        steps = evals = states = flows = recoveries = rejected = 0
         while True:
             piece, why, used = self._integrate(q0, approach, max_steps - steps)
-            pieces.append(piece)
             steps, evals, states, flows = steps + len(piece), evals + used[0], states + used[1], flows + used[2]
+            if opts.certify:  # every step, from the last certified point (the previous piece's end, or start)
+                polyline = np.vstack([pieces[-1][-1:], piece]) if pieces else piece
+                bad = self._first_invalid_step(polyline)
+                if bad >= 0:  # keep the waypoints before the rejected step
+                    piece = polyline[1 : bad + 1] if pieces else polyline[: bad + 1]
+                    why = Termination.CROSSED_OBSTACLE
+                    rejected += 1
+            pieces.append(piece)
             if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
                 break
             if why == Termination.STALLED:  # drop the oscillation, restart from where it began
                 pieces[-1] = piece[: max(1, len(piece) - opts.stall_window + 1)]
-            q0 = self._kick(pieces[-1][-1], approach, rng)
+            q0 = self._kick(next(p for p in reversed(pieces) if len(p))[-1], approach, rng)
             recoveries += 1
         path = np.concatenate(pieces)
         info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
-                "model_states": float(states), "model_flows": float(flows), "recoveries": float(recoveries)}
+                "model_states": float(states), "model_flows": float(flows), "recoveries": float(recoveries),
+                "rejected_steps": float(rejected)}
         if time.perf_counter() - began > budget_s:
             return PlanResult(Status.TIMEOUT, path, info=info, message="budget exhausted while integrating")
         if why != Termination.REACHED:
             return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message=MESSAGES[why])
-        if not scene.motion_valid(path[-1], approach):
+        if not self._motion_valid(path[-1], approach):
             return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message="final hop to the goal collides")
         for q in (approach, goal):  # the hop approach -> goal was checked before integrating
             if np.any(q != path[-1]):

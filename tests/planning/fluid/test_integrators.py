@@ -85,18 +85,18 @@ def test_fluid_paper_path_is_the_published_method_unchanged(walls):
 
 @pytest.mark.parametrize("preset", ["fluid", "fluid_paper"])
 def test_final_hop_is_still_collision_checked(walls, preset, monkeypatch):
-    """A final hop that FCL rejects gives APPROXIMATE_SOLUTION, never an exact solution through it."""
+    """A final hop that the preset's checker rejects gives APPROXIMATE_SOLUTION, never an exact solution through it."""
     planner = _preset(preset)
     planner.setup(walls)
     goal = walls.query("paper").goal
-    real = walls.scene.motion_valid
+    real = planner._motion_valid
 
-    def hop_collides(a, b, resolution_rad=None):  # every hop onto the goal from elsewhere "collides"
+    def hop_collides(a, b):  # every hop onto the goal from elsewhere "collides"
         if np.array_equal(np.asarray(b, float), goal) and not np.array_equal(np.asarray(a, float), goal):
             return False
-        return real(a, b, resolution_rad)
+        return real(a, b)
 
-    monkeypatch.setattr(walls.scene, "motion_valid", hop_collides)
+    monkeypatch.setattr(planner, "_motion_valid", hop_collides)
     result = planner.solve(walls.query("paper"), 5.0, 1)
     assert result.status == Status.APPROXIMATE_SOLUTION
     assert result.message == "final hop to the goal collides"
