@@ -692,6 +692,11 @@ class WorkerServer:
         self.start_s = time.perf_counter() - began
 
     @property
+    def pid(self) -> int | None:
+        """The server's process id (None before it starts)."""
+        return None if self._proc is None else self._proc.pid
+
+    @property
     def alive(self) -> bool:
         return self._proc is not None and self._proc.poll() is None
 

@@ -1,14 +1,19 @@
 """``python -m fluidbench.studies.overhead``: what the harness costs per run beyond the planner's own solve.
 
 Prints the medians of :func:`fluidbench.studies.overhead.measure_overhead` (bookkeeping, metrics, strict re-check screened and
-FCL-only, simplification, worker process cost, round trip, server start) for one preset on one problem's first query.
+FCL-only, simplification, worker process cost, round trip, server start) for one preset on one problem's first query,
+the fork + exit floor (:func:`fork_floor`: what the kernel charges to fork and reap a process, by its anonymous
+memory) and the marginal cost of one run of a whole suite (:func:`marginal_cost`).
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import json
+import math
 import os
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -72,6 +77,62 @@ class StraightLine:
 
 
 MARGINAL_RUNS = (100, 300)
+
+_FORK_PROBE = """
+import json, mmap, os, statistics, sys, time
+size = int(float(sys.argv[1]) * 2**20)
+if size:  # private anonymous memory, every page written: what the copy-on-write page tables of a fork must cover
+    memory = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    memory.write(b"x" * size)
+spawn, exit_ = [], []
+for _ in range(int(sys.argv[2])):
+    r, w = os.pipe()
+    began = time.perf_counter()
+    pid = os.fork()
+    if pid == 0:
+        os.write(w, repr(time.perf_counter()).encode().ljust(32))
+        os.write(w, repr(time.perf_counter()).encode().ljust(32))
+        os._exit(0)
+    first, last = float(os.read(r, 32)), float(os.read(r, 32))
+    os.waitpid(pid, 0)
+    spawn.append(first - began)
+    exit_.append(time.perf_counter() - last)
+    os.close(r)
+    os.close(w)
+anon = float("nan")
+if os.path.exists("/proc/self/smaps_rollup"):
+    with open("/proc/self/smaps_rollup") as f:
+        anon = next((int(l.split()[1]) / 1024 for l in f if l.startswith("Anonymous:")), anon)
+print(json.dumps({"anon_mb": anon, "spawn_s": statistics.median(spawn), "exit_s": statistics.median(exit_)}))
+"""
+
+
+def anonymous_mb(pid: int | str = "self") -> float:
+    """Anonymous (private, written) memory of a process, MB (/proc/PID/smaps_rollup; NaN where there is none)."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup", encoding="ascii") as f:
+            return next((int(line.split()[1]) / 1024 for line in f if line.startswith("Anonymous:")), float("nan"))
+    except OSError:
+        return float("nan")
+
+
+def fork_floor(extra_mb: Sequence[float] = (0.0, 80.0), forks: int = 30) -> list[dict[str, float]]:
+    """The kernel's price of a fresh process, by footprint: a bare interpreter (``python -S``, no imports but
+    os, mmap, time) holding ``extra_mb`` MB of written private anonymous memory forks ``forks`` children that do
+    nothing. Per footprint: ``anon_mb`` (its anonymous memory, MB), ``spawn_s`` (fork() to the child's first
+    statement) and ``exit_s`` (the child's last statement to waitpid() returning), medians, s. Fork copies the page
+    tables of every private mapping and exit tears them down, so both grow with anonymous memory, not with what the
+    child does."""
+    if forks < 1:
+        raise ValueError(f"forks must be >= 1, got {forks!r}")
+    out = []
+    for mb in extra_mb:
+        if not mb >= 0.0:
+            raise ValueError(f"extra_mb must be >= 0 (MB), got {mb!r}")
+        done = subprocess.run([sys.executable, "-S", "-c", _FORK_PROBE, repr(float(mb)), str(forks)],
+                              capture_output=True, text=True, check=True)
+        out.append({"extra_mb": float(mb), **json.loads(done.stdout)})
+    return out
 
 
 def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RUNS,
@@ -201,6 +262,7 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
         jobs_ = [Job(problem, query, null, i, config.seed + i) for i in range(runs)]
         list(executor.run(jobs_[:1], config))  # start the server
         result_["server_start_s"] = executor._servers[0].start_s
+        result_["server_anon_mb"] = anonymous_mb(executor._servers[0].pid)
         began = time.perf_counter()
         for row in executor.run(jobs_, config):
             now = time.perf_counter()
@@ -253,6 +315,18 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"({m['states']:.0f} strict re-check states per path)")
     for key, label in ROWS:
         print(f"  {label:62s} {m[key] * 1e3:9.3f} ms")
+    server_mb = m["server_anon_mb"]
+    print(f"fork + exit floor: a bare interpreter forking children that do nothing, by its anonymous memory "
+          f"(the worker server holds {server_mb:.0f} MB):")
+    floor = fork_floor((0.0, server_mb if math.isfinite(server_mb) else 80.0))  # no /proc: a typical server's size
+    for probe in floor:
+        print(f"  {probe['anon_mb']:6.0f} MB anonymous: fork to first statement {probe['spawn_s'] * 1e3:6.3f} ms, "
+              f"last statement to reaped {probe['exit_s'] * 1e3:6.3f} ms")
+    bare, heavy = floor[0], floor[-1]
+    slope = ((heavy["spawn_s"] + heavy["exit_s"]) - (bare["spawn_s"] + bare["exit_s"])) / max(
+        heavy["anon_mb"] - bare["anon_mb"], 1e-9)
+    print(f"  {slope * 1e6:6.1f} us of fork + exit per MB of anonymous memory; the worker server itself: "
+          f"{m['process_s'] * 1e3:.3f} ms (above)")
     print(f"marginal cost of one run of a whole suite (straight line on free space, every stage; "
           f"(T({marginal_runs[1]}) - T({marginal_runs[0]})) / {marginal_runs[1] - marginal_runs[0]}):")
     for executor in ("inline", "process"):

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from fluidbench.studies.overhead import StraightLine, marginal_cost, measure_overhead
+from fluidbench.studies.overhead import StraightLine, anonymous_mb, fork_floor, marginal_cost, measure_overhead
 from fluidbench.world.problem import load_problem
 from tests import ROOT
 
@@ -14,6 +14,7 @@ def test_overhead_measurement():
     for key in ("bookkeeping_s", "timing_s", "row_s", "append_s", "metrics_s", "recheck_s", "recheck_fcl_s",
                 "simplify_s", "process_s", "round_trip_s", "server_start_s", "fresh_process_time_s"):
         assert m[key] >= 0 and math.isfinite(m[key]), key
+    assert m["server_anon_mb"] > 20  # numpy, FCL, OMPL, numba and the loaded kernels
     assert m["recheck_s"] < m["recheck_fcl_s"]
 
 
@@ -35,3 +36,24 @@ def test_marginal_cost_runs_two_whole_suites(executor):
     assert cost["marginal_s"] == pytest.approx((cost["total_s"][5] - cost["total_s"][2]) / 3)
     with pytest.raises(ValueError):
         marginal_cost(executor, (5, 2))
+
+
+def test_fork_floor_probes_the_footprint_it_is_given():
+    """Each probe holds the extra private memory it was asked for (its anonymous memory grows by that much) and
+    reports finite fork and exit times; bad input is a clear error."""
+    bare, heavy = fork_floor((0.0, 16.0), forks=3)
+    assert heavy["anon_mb"] - bare["anon_mb"] == pytest.approx(16.0, abs=1.0)
+    for probe in (bare, heavy):
+        assert probe["spawn_s"] > 0 and probe["exit_s"] > 0 and math.isfinite(probe["spawn_s"] + probe["exit_s"])
+    with pytest.raises(ValueError, match="forks"):
+        fork_floor((0.0,), forks=0)
+    with pytest.raises(ValueError, match="extra_mb"):
+        fork_floor((-1.0,))
+
+
+def test_anonymous_memory_of_a_process():
+    before = anonymous_mb()
+    block = bytes(range(256)) * (32 * 2**12)  # 32 MB, every page written
+    assert anonymous_mb() - before == pytest.approx(32.0, abs=4.0)
+    del block
+    assert math.isnan(anonymous_mb(2**31 - 1))  # no such process
