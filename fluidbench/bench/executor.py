@@ -231,6 +231,7 @@ def _warm_kernels() -> None:
 
     exact = ExactChecker(problem)
     exact.motion_valid([-half_pi] * 3, [half_pi] * 3, 0.01)
+    exact.first_invalid_segment(np.array([[-half_pi] * 3, [half_pi] * 3]), 0.01)  # the fluid planner's certify
     query = problem.queries[0]
     recheck(problem, query, np.array([query.start, query.goal]), 10.0)  # the screen's batch kernel
 

@@ -31,7 +31,9 @@ def test_exact_presets_and_aorrtc_are_committed():
         exact = load_preset(ROOT / "planners" / f"{base}_exact.toml")
         assert exact.checker == "exact" and exact.algorithm == load_preset(ROOT / "planners" / f"{base}.toml").algorithm
     assert load_preset(ROOT / "planners" / "aorrtc.toml").algorithm == "og.AORRTC"
-    assert load_preset(ROOT / "planners" / "fluid.toml").checker == "none"
+    for name in ("fluid", "fluid_paper"):  # the label (the checker column) is the checker the planner uses
+        preset = load_preset(ROOT / "planners" / f"{name}.toml")
+        assert preset.checker == preset.build().options.checker == {"fluid": "exact", "fluid_paper": "fcl"}[name]
 
 
 def test_the_checker_reaches_the_planner():
@@ -73,7 +75,7 @@ def test_the_default_suite_is_every_preset_plus_the_resolution_variants():
     for base, res in DEFAULT_VARIANTS:
         assert f"{base}@{res if isinstance(res, str) else format(res, 'g')}" in names
     assert len(names) == len(set(names))
-    assert {p.checker for p in presets} == {"fcl", "exact", "none"}
+    assert {p.checker for p in presets} == {"fcl", "exact"}  # the fluid presets label their own checks too
 
 
 @pytest.mark.parametrize("old, new", [

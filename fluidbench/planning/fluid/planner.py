@@ -155,7 +155,11 @@ class FluidPlanner:
         """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
         self.problem = problem
         opts = self.options
-        self._exact = ExactChecker(problem) if opts.checker == "exact" else None
+        self._exact = None
+        if opts.checker == "exact":
+            self._exact = ExactChecker(problem)
+            # the certification kernel loads here (tens of ms once per process), not in the first solve
+            self._exact.first_invalid_segment(np.zeros((2, problem.arm.dof)), problem.resolution_rad)
         clear_model_cache()
         try:
             self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
