@@ -261,7 +261,7 @@ def test_rows_say_which_checker_and_resolution_planned_and_what_the_fluid_planne
     assert fcl["checker"] == "fcl" and fcl["resolution_rad"] == PAPER.resolution_rad
     assert coarse["strict_resolution_rad"] == fcl["strict_resolution_rad"] == PAPER.resolution_rad / 10  # one judge
     assert coarse["checks"] < fcl["checks"]  # fewer states per edge at the coarse resolution
-    assert fluid["checker"] == "none" and fluid["field_evals"] > 0 and fluid["models"] >= 4
+    assert fluid["checker"] == "exact" and fluid["field_evals"] > 0 and fluid["models"] >= 4
     assert coarse["field_evals"] is None and coarse["models"] is None
     frame = to_frame(list(rows.values()))
-    assert frame["field_evals"].isna().sum() == 2 and list(frame["checker"]) == ["exact", "fcl", "none"]
+    assert frame["field_evals"].isna().sum() == 2 and list(frame["checker"]) == ["exact", "fcl", "exact"]
