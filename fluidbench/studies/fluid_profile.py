@@ -5,7 +5,8 @@ the median of warm repeats), the median of warm solves, the kernel's counters (s
 inversions and flow terms per evaluation) and the solve split into its parts, measured by timing wrappers around the
 planner's calls: the integration kernel itself (either integrator), the Python around it (source placement, array
 set-up), the collision checks by the preset's checker (start/goal validity, the escape hops, the final hop and, with
-``certify``, every streamline step), the escape and inside tests against the models, and the stall-recovery kicks. "ns per model" divides the kernel's time by its model inversions.
+``certify``, every streamline step), the escape and inside tests against the models, and the stall-recovery kicks.
+"ns per model" divides the kernel's time by its model inversions.
 """
 
 from __future__ import annotations
