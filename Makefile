@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 bench: $(STAMP)
-	$(VENV)/bin/fluidbench run --out results/default --force
+	$(VENV)/bin/fluidbench run --out results/default --force --setup-per-run
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest
