@@ -15,7 +15,6 @@ the dynamic figures (fluidbench.analysis.episode_plots) are computed from.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +24,7 @@ import pandas as pd
 
 from fluidbench.analysis.report import _num, bootstrap_median_ci, latex_escape, wilson_interval
 from fluidbench.bench.results import read_table
+from fluidbench.bench.store import resume_hint
 from fluidbench.world.errors import InputError
 
 __all__ = [
@@ -83,13 +83,7 @@ def finished_episodes_dir(directory: str | Path) -> Path:
     store = directory / "episodes.jsonl"
     if store.is_file():
         lines = sum(1 for line in store.read_bytes().splitlines() if line.strip())
-        command = None
-        try:
-            command = json.loads((directory / "meta.json").read_text(encoding="utf-8")).get("command")
-        except (OSError, ValueError, AttributeError):
-            pass
-        how = (f"`{command} --resume`" if isinstance(command, str) and command.startswith("fluidbench ")
-               else f"`fluidbench dynamic ... --out {directory} --resume`")
+        how = resume_hint(directory, f"`fluidbench dynamic ... --out {directory} --resume`")
         raise InputError(directory, "DIR", f"interrupted: {lines} episodes stored, no final table; run {how} to "
                                            "complete it")
     raise InputError(directory, "DIR", "not a dynamic folder (no episodes.parquet; run `fluidbench dynamic --out "

@@ -324,6 +324,17 @@ def _suite_change(old: dict[str, Any], new: dict[str, Any]) -> str:
     return ""
 
 
+def resume_hint(directory: Path, fallback: str) -> str:
+    """How to complete an interrupted folder: its recorded command (meta.json) plus ``--resume`` when it is a
+    fluidbench command, else ``fallback``; markdown code."""
+    command = None
+    try:
+        command = json.loads((directory / META).read_text(encoding="utf-8")).get("command")
+    except (OSError, ValueError, AttributeError):
+        pass
+    return f"`{command} --resume`" if isinstance(command, str) and command.startswith("fluidbench ") else fallback
+
+
 def finished_result_dir(directory: str | Path) -> Path:
     """A result folder whose suite has finished (it has runs.parquet); InputError (exit 2) otherwise.
 
@@ -334,13 +345,7 @@ def finished_result_dir(directory: str | Path) -> Path:
         return directory
     if (directory / RUNS).is_file():
         rows, _ = read_rows(directory / RUNS)
-        command = None
-        try:
-            command = json.loads((directory / META).read_text(encoding="utf-8")).get("command")
-        except (OSError, ValueError, AttributeError):
-            pass
-        how = (f"`{command} --resume`" if isinstance(command, str) and command.startswith("fluidbench ")
-               else f"`fluidbench run ... --out {directory} --resume` (Python: resume=True)")
+        how = resume_hint(directory, f"`fluidbench run ... --out {directory} --resume` (Python: resume=True)")
         raise InputError(directory, "DIR", f"interrupted: {len(rows)} runs stored, no final table; run {how} to "
                                            "complete it")
     raise InputError(directory, "DIR", "not a result folder (no runs.parquet; run `fluidbench run --out DIR` first)")
