@@ -179,6 +179,15 @@ def _gap_at(c: np.ndarray, u: np.ndarray, t: float, dim: int, table: np.ndarray,
 
 
 @nb.njit(cache=True)
+def _along(g: np.ndarray, u: np.ndarray, dim: int) -> float:
+    """grad G . u over the first dim entries: dG/dt along the ray."""
+    slope = 0.0
+    for i in range(dim):
+        slope += g[i] * u[i]
+    return slope
+
+
+@nb.njit(cache=True)
 def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: int, guess: float,
             grad: np.ndarray) -> float:
     """rho(u) of a RAY_LINK piece (module doc) and, in grad[:dim], grad_u rho (implicit function theorem:
@@ -209,9 +218,7 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
         t = min(guess, cap)
         for _ in range(64):
             value = _gap_at(c, u, t, dim, table, first, q, g)
-            slope = 0.0
-            for i in range(dim):
-                slope += g[i] * u[i]
+            slope = _along(g, u, dim)
             if value < 0.0:
                 lo = t
             else:
@@ -246,9 +253,7 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
             lo = t
             if t >= cap:
                 return cap
-        slope = 0.0
-        for i in range(dim):
-            slope += g[i] * u[i]
+        slope = _along(g, u, dim)
     # Newton on [lo, hi] (G(lo) < 0 <= G(hi)) from the last evaluated point t, bisection when a step leaves it
     for _ in range(60):
         if abs(value) < ROOT_TOL or hi - lo < ROOT_TOL:
@@ -258,9 +263,7 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
             new = 0.5 * (lo + hi)
         t = new
         value = _gap_at(c, u, t, dim, table, first, q, g)
-        slope = 0.0
-        for i in range(dim):
-            slope += g[i] * u[i]
+        slope = _along(g, u, dim)
         if value < 0.0:
             lo = t
         else:
