@@ -1,19 +1,21 @@
 """Exact link-set geometry for ray-cast star models (maps.RAY_LINK; docs/design.md, item 8): no grid.
 
-A RAY_LINK model is a piece of the C-obstacle {q : some link m in [lo, hi] has its centre-line segment within r of an
-obstacle}, star-shaped about its own centre c; its radius rho(u) along the unit direction u is found by root finding
-on the exact planar clearance along the ray c + t u (scan outward by `step` rad from a warm start or from 0, then a
-safeguarded Newton on the bracket). r = width / 2 + margin: the link's capsule of radius r contains its FCL rectangle,
-so the set is conservative by construction along every ray. A ray that does not leave the set within `cap` rad ends
-at the cap (the piece is the set intersected with the ball of radius cap).
+A RAY_LINK model is a piece of the C-obstacle {q : some link m in [lo, hi] has its FCL rectangle within `margin` of
+an obstacle}, star-shaped about its own centre c; its radius rho(u) along the unit direction u is found by root
+finding on the exact planar clearance of the link rectangles (fluidbench.world.geometry's model: length l_m from
+joint to joint, half width h) along the ray c + t u (scan outward by `step` rad from a warm start or from 0, then a
+safeguarded Newton on the bracket). A ray that does not leave the set within `cap` rad ends at the cap (the piece is
+the set intersected with the ball of radius cap).
 
-Piece parameters live in 4 rows of the models' shared (T, 4) table, from row `first`:
-  [first + 0] = l_1, l_2, l_3, r                (link lengths, m; capsule radius, m)
+Piece parameters live in TABLE_ROWS rows of the models' shared (T, 4) table, from row `first`:
+  [first + 0] = l_1, l_2, l_3, margin           (link lengths, m; clearance margin, m)
   [first + 1] = obstacle kind (0 box, 1 wall), lo, hi (1-based links checked), cap (rad)
   [first + 2] = box: cx, cy, cos yaw, sin yaw;  wall: n_x, n_y, k (free where n . x + k > 0), 0
   [first + 3] = box: half x, half y, step (rad, the shortest scan step), half diagonal;  wall: 0, 0, step, 0
-Angles are absolute link angles (fluidbench.arm), so link m's segment runs from p_{m-1} = sum_{i<m} l_i u(q_i) to
-p_m and d p / d q_i = l_i u(q_i)^perp.
+  [first + 4] = h (the links' half width, m), 0, 0, 0
+Angles are absolute link angles (fluidbench.arm), so link m's material point a_m + s u(q_m) + t u(q_m)^perp (a_m its
+start joint, 0 <= s <= l_m, |t| <= h) has d / d q_i = l_i u(q_i)^perp for i < m and s u(q_m)^perp - t u(q_m) for
+i = m: no point moves faster than hypot(l_i, h) per rad of q_i.
 """
 
 from __future__ import annotations
@@ -23,93 +25,84 @@ import numpy as np
 
 BOX = 0
 WALL = 1
-TABLE_ROWS = 4
+TABLE_ROWS = 5
 ROOT_TOL = 1e-12
 WARM_STEP = 0.05  # rad: the longest Newton move of a warm start before the root is bracketed
-FAR_M = 0.1  # m beyond r: a link this far from the box (by a bounding-circle test) skips the exact distance
+FAR_M = 0.1  # m beyond the margin: a link this far from the box (by a bounding-circle test) skips the exact distance
 
 
 @nb.njit(cache=True)
-def _seg_box(px: float, py: float, qx: float, qy: float, hx: float, hy: float) -> tuple[float, float, float, float]:
-    """Signed distance from the segment P -> Q to the axis-aligned box [-hx, hx] x [-hy, hy] (box frame, m: minus
-    the penetration depth when they meet), the segment parameter s of the closest point on the segment and the unit
-    normal (box -> segment; 0 when they meet)."""
-    # do they meet? Liang-Barsky clipping of the segment against the box
-    dx = qx - px
-    dy = qy - py
-    t0 = 0.0
-    t1 = 1.0
-    meets = True
-    for axis in range(4):
+def _point_box(x: float, y: float, hx: float, hy: float) -> tuple[float, float, float]:
+    """Distance from the point (x, y) to the box [-hx, hx] x [-hy, hy] (box frame, m; 0 inside) and the unit normal
+    from the box's closest point to the point (0 inside)."""
+    dx = x - min(max(x, -hx), hx)
+    dy = y - min(max(y, -hy), hy)
+    d = np.sqrt(dx * dx + dy * dy)
+    if d == 0.0:
+        return 0.0, 0.0, 0.0
+    return d, dx / d, dy / d
+
+
+@nb.njit(cache=True)
+def _rect_box(ax: float, ay: float, ex: float, ey: float, length: float, h: float, hx: float, hy: float
+              ) -> tuple[float, float, float, float, float]:
+    """Signed clearance between the link rectangle {a + s e + t e^perp : 0 <= s <= length, |t| <= h} and the box
+    [-hx, hx] x [-hy, hy] (box frame, m): the distance when apart, minus the penetration depth (the smallest
+    separating-axis overlap: exact for two convex polygons) when they meet. Apart, also the material coordinates
+    (s, t) of the link's closest point and the unit normal (box -> link) there; (0, 0, 0, 0) when they meet.
+
+    Two disjoint convex polygons are closest at a vertex of one of them: the link's 4 corners against the box and the
+    box's 4 corners against the link (geometry.box_clearance, the independent numpy version)."""
+    px, py = -ey, ex  # e^perp
+    cx = ax + 0.5 * length * ex  # the link's centre
+    cy = ay + 0.5 * length * ey
+    depth = np.inf
+    for axis in range(4):  # separating axes: box x, box y, e, e^perp
         if axis == 0:
-            p, qv = -dx, px + hx
+            nx, ny = 1.0, 0.0
         elif axis == 1:
-            p, qv = dx, hx - px
+            nx, ny = 0.0, 1.0
         elif axis == 2:
-            p, qv = -dy, py + hy
+            nx, ny = ex, ey
         else:
-            p, qv = dy, hy - py
-        if p == 0.0:
-            if qv < 0.0:
-                meets = False
-                break
-        else:
-            t = qv / p
-            if p < 0.0:
-                if t > t1:
-                    meets = False
-                    break
-                t0 = max(t0, t)
-            else:
-                if t < t0:
-                    meets = False
-                    break
-                t1 = min(t1, t)
-    if meets:  # minus the penetration depth: the smallest overlap on the separating axes (box x, y, segment normal)
-        length = np.sqrt(dx * dx + dy * dy)
-        mx = 0.5 * (px + qx)
-        my = 0.5 * (py + qy)
-        depth = min(0.5 * abs(dx) + hx - abs(mx), 0.5 * abs(dy) + hy - abs(my))
-        if length > 0.0:
-            nx = -dy / length
-            ny = dx / length
-            depth = min(depth, hx * abs(nx) + hy * abs(ny) - abs(mx * nx + my * ny))
-        return -max(depth, 0.0), 0.5 * (t0 + t1), 0.0, 0.0
+            nx, ny = px, py
+        overlap = (0.5 * length * abs(ex * nx + ey * ny) + h * abs(px * nx + py * ny) + hx * abs(nx) + hy * abs(ny)
+                   - abs(cx * nx + cy * ny))
+        depth = min(depth, overlap)
+    if depth >= 0.0:
+        return -depth, 0.0, 0.0, 0.0, 0.0
     best = np.inf
     best_s = 0.0
-    nx = 0.0
-    ny = 0.0
-    for end in range(2):  # segment ends against the box
-        ex = px if end == 0 else qx
-        ey = py if end == 0 else qy
-        bx = min(max(ex, -hx), hx)
-        by = min(max(ey, -hy), hy)
-        d = np.sqrt((ex - bx) ** 2 + (ey - by) ** 2)
+    best_t = 0.0
+    best_nx = 0.0
+    best_ny = 0.0
+    for corner in range(4):  # the link's corners against the box
+        s = length if corner == 1 or corner == 2 else 0.0
+        t = h if corner >= 2 else -h
+        d, nx, ny = _point_box(ax + s * ex + t * px, ay + s * ey + t * py, hx, hy)
         if d < best:
-            best, best_s = d, float(end)
-            nx, ny = (ex - bx) / d, (ey - by) / d
-    length2 = dx * dx + dy * dy
-    for corner in range(4):  # box corners against the segment
+            best, best_s, best_t, best_nx, best_ny = d, s, t, nx, ny
+    for corner in range(4):  # the box's corners against the link
         kx = hx if corner == 0 or corner == 3 else -hx
         ky = hy if corner < 2 else -hy
-        s = ((kx - px) * dx + (ky - py) * dy) / length2 if length2 > 0.0 else 0.0
-        s = min(max(s, 0.0), 1.0)
-        ax = px + s * dx
-        ay = py + s * dy
-        d = np.sqrt((ax - kx) ** 2 + (ay - ky) ** 2)
+        s = min(max((kx - ax) * ex + (ky - ay) * ey, 0.0), length)
+        t = min(max((kx - ax) * px + (ky - ay) * py, -h), h)
+        dx = ax + s * ex + t * px - kx
+        dy = ay + s * ey + t * py - ky
+        d = np.sqrt(dx * dx + dy * dy)
         if d < best:
-            best, best_s = d, s
-            nx, ny = (ax - kx) / d, (ay - ky) / d
-    return best, best_s, nx, ny
+            best, best_s, best_t, best_nx, best_ny = d, s, t, dx / d, dy / d
+    return best, best_s, best_t, best_nx, best_ny
 
 
 @nb.njit(cache=True)
 def link_gap(q: np.ndarray, table: np.ndarray, first: int, grad: np.ndarray) -> float:
-    """G(q) = min over the piece's links of (clearance of the link's centre line from the obstacle) - r, m: < 0
-    inside the set; grad[:3] receives grad_q G where it exists (0 where a segment meets a box)."""
+    """G(q) = min over the piece's links of (signed clearance of the link rectangle from the obstacle) - margin, m:
+    < 0 inside the set; grad[:3] receives grad_q G where it exists (0 where a link meets a box)."""
     lo = int(table[first + 1, 1])
     hi = int(table[first + 1, 2])
-    r = table[first, 3]
+    margin = table[first, 3]
+    h = table[first + 4, 0]
     kind = int(table[first + 1, 0])
     ox, oy, oc, osn = table[first + 2, 0], table[first + 2, 1], table[first + 2, 2], table[first + 2, 3]
     hx, hy = table[first + 3, 0], table[first + 3, 1]
@@ -120,53 +113,75 @@ def link_gap(q: np.ndarray, table: np.ndarray, first: int, grad: np.ndarray) -> 
     best = np.inf
     best_m = 0
     best_s = 0.0
+    best_t = 0.0
     best_nx = 0.0
     best_ny = 0.0
     ax = 0.0
     ay = 0.0
     for m in range(1, hi + 1):
         if m == 1:
-            bx, by = l1 * c1, l1 * s1
+            ex, ey, length = c1, s1, l1
         elif m == 2:
-            bx, by = ax + l2 * c2, ay + l2 * s2
+            ex, ey, length = c2, s2, l2
         else:
-            bx, by = ax + l3 * c3, ay + l3 * s3
+            ex, ey, length = c3, s3, l3
         if m >= lo:
             if kind == BOX:
-                mx, my = 0.5 * (ax + bx) - ox, 0.5 * (ay + by) - oy
+                mx, my = ax + 0.5 * length * ex - ox, ay + 0.5 * length * ey - oy
                 far = np.sqrt(mx * mx + my * my)
-                bound = far - 0.5 * table[first, m - 1] - table[first + 3, 3]  # <= the segment's distance
-                if bound > r + FAR_M:  # far: the bound stands in for the distance (outside either way)
-                    if bound - r < best:
-                        best, best_m, best_s, best_nx, best_ny = bound - r, m, 0.5, mx / far, my / far
-                    ax = bx
-                    ay = by
+                bound = far - np.sqrt(0.25 * length * length + h * h) - table[first + 3, 3]  # <= the clearance
+                if bound > margin + FAR_M:  # far: the bound stands in for the clearance (outside either way)
+                    if bound - margin < best:
+                        best, best_m, best_s, best_t = bound - margin, m, 0.5 * length, 0.0
+                        best_nx, best_ny = mx / far, my / far
+                    ax += length * ex
+                    ay += length * ey
                     continue
                 # into the box frame
-                pxl = (ax - ox) * oc + (ay - oy) * osn
-                pyl = -(ax - ox) * osn + (ay - oy) * oc
-                qxl = (bx - ox) * oc + (by - oy) * osn
-                qyl = -(bx - ox) * osn + (by - oy) * oc
-                d, s, nxl, nyl = _seg_box(pxl, pyl, qxl, qyl, hx, hy)
+                axl = (ax - ox) * oc + (ay - oy) * osn
+                ayl = -(ax - ox) * osn + (ay - oy) * oc
+                exl = ex * oc + ey * osn
+                eyl = -ex * osn + ey * oc
+                d, s, t, nxl, nyl = _rect_box(axl, ayl, exl, eyl, length, h, hx, hy)
                 nx = nxl * oc - nyl * osn
                 ny = nxl * osn + nyl * oc
-            else:
-                sa = ox * ax + oy * ay + oc
-                sb = ox * bx + oy * by + oc
-                d, s = (sa, 0.0) if sa <= sb else (sb, 1.0)
+            else:  # a linear function is least over the rectangle at a corner (geometry.wall_clearance)
+                along = ox * ex + oy * ey
+                across = -ox * ey + oy * ex  # n . e^perp
+                s = length if along < 0.0 else 0.0
+                t = -h if across > 0.0 else h
+                d = ox * ax + oy * ay + oc + s * along + t * across
                 nx, ny = ox, oy
-            if d - r < best:
-                best, best_m, best_s, best_nx, best_ny = d - r, m, s, nx, ny
-        ax = bx
-        ay = by
-    # d p / d q_i = l_i (-sin q_i, cos q_i) for i < m; s l_m (-sin q_m, cos q_m) for i = m
-    w1 = l1 * (best_s if best_m == 1 else 1.0)
-    w2 = l2 * (best_s if best_m == 2 else 1.0)
-    w3 = l3 * best_s
-    grad[0] = w1 * (-s1 * best_nx + c1 * best_ny)
-    grad[1] = w2 * (-s2 * best_nx + c2 * best_ny) if best_m >= 2 else 0.0
-    grad[2] = w3 * (-s3 * best_nx + c3 * best_ny) if best_m >= 3 else 0.0
+            if d - margin < best:
+                best, best_m, best_s, best_t, best_nx, best_ny = d - margin, m, s, t, nx, ny
+        ax += length * ex
+        ay += length * ey
+    # d X / d q_i = l_i u(q_i)^perp for i < m; s u(q_m)^perp - t u(q_m) for i = m (module doc)
+    grad[0] = _joint_slope(best_m, 1, l1, best_s, best_t, c1, s1, best_nx, best_ny)
+    grad[1] = _joint_slope(best_m, 2, l2, best_s, best_t, c2, s2, best_nx, best_ny)
+    grad[2] = _joint_slope(best_m, 3, l3, best_s, best_t, c3, s3, best_nx, best_ny)
     return best
+
+
+@nb.njit(cache=True)
+def _joint_slope(m: int, i: int, length: float, s: float, t: float, c: float, sn: float, nx: float, ny: float
+                 ) -> float:
+    """N . d X / d q_i for the material point (s, t) of link m with outward normal N (module doc); 0 for i > m."""
+    if i > m:
+        return 0.0
+    if i < m:
+        return length * (-sn * nx + c * ny)
+    return s * (-sn * nx + c * ny) - t * (c * nx + sn * ny)
+
+
+@nb.njit(cache=True)
+def _speed(u: np.ndarray, dim: int, table: np.ndarray, first: int) -> float:
+    """m per rad along the ray direction u: no point of the piece's link rectangles moves faster (module doc)."""
+    h = table[first + 4, 0]
+    speed = 0.0
+    for i in range(min(int(table[first + 1, 2]), dim)):
+        speed += np.sqrt(table[first, i] ** 2 + h * h) * abs(u[i])
+    return max(speed, 1e-12)
 
 
 @nb.njit(cache=True)
@@ -193,7 +208,7 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     """rho(u) of a RAY_LINK piece (module doc) and, in grad[:dim], grad_u rho (implicit function theorem:
     d rho / d u_i = -rho dG/dq_i / (grad G . u); 0 at the cap).
 
-    Cold (guess <= 0): scan outward from the centre by Lipschitz-safe steps, -G / speed with speed = sum_i l_i |u_i|
+    Cold (guess <= 0): scan outward from the centre by Lipschitz-safe steps, -G / speed with speed = sum_i hypot(l_i, h) |u_i|
     (m per rad: no point of the links moves faster along the ray) but at least `step`, until the ray leaves the set:
     the first exit (a free gap thinner than `step` rad along the ray can be skipped). Warm (guess > 0, the last rho
     of this model, as the integrator moves little between calls): steps from the guess (Lipschitz-safe outward or a
@@ -210,10 +225,7 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     t = 0.0
     value = 0.0
     slope = 0.0
-    speed = 0.0  # m per rad along the ray: the fastest point of the piece's links moves at most this fast
-    for i in range(min(int(table[first + 1, 2]), dim)):
-        speed += table[first, i] * abs(u[i])
-    speed = max(speed, 1e-12)
+    speed = _speed(u, dim, table, first)  # m per rad along the ray: no point of the links moves faster
     if guess > 0.0:
         t = min(guess, cap)
         for _ in range(64):

@@ -12,8 +12,8 @@ For a box (or a wall no radial wall map applies to) and a planar arm with absolu
   pieces centred at the middle of link 3's theta_3 intervals.
 Centres are chosen greedily on a coarse lattice of those interval midpoints: the deepest (longest interval) first,
 a candidate becomes a new piece only if no earlier piece already sees its check points (CHECKS; docs/design.md
-item 8). Every piece's radius is the exact first exit of the ray (planning.fluid.linkset), so a piece holds no
-free configuration beyond the capsule margin; coverage of the whole set by the union of pieces is what
+item 8). Every piece's radius is the exact first exit of the ray from the set where a link rectangle comes within
+the margin of the obstacle (planning.fluid.linkset), so a piece holds no free configuration beyond that margin; coverage of the whole set by the union of pieces is what
 tests/planning/fluid/test_raycast.py checks against FCL (it is not a proof: a point no lattice centre sees is not
 covered).
 """
@@ -27,10 +27,9 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid import maps
-from fluidbench.planning.fluid.linkset import BOX, TABLE_ROWS, WALL, _gap_at, link_gap, ray_rho
+from fluidbench.planning.fluid.linkset import BOX, TABLE_ROWS, WALL, _gap_at, _speed, link_gap, ray_rho
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.geometry import box_clearance, wall_clearance
-from fluidbench.world.scene import Box, Obstacle, Wall
+from fluidbench.world.scene import Box, Obstacle
 
 # fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece (an end at
 # a joint limit is checked at the limit itself; the ends proper are not: they made ~10x more pieces on narrow scenes)
@@ -65,10 +64,13 @@ class RayPiece:
     table: np.ndarray
 
 
-def _table_block(arm: PlanarArm, obstacle: Obstacle, lo: int, hi: int, r: float, opts: RayOptions) -> np.ndarray:
+def _table_block(arm: PlanarArm, obstacle: Obstacle, lo: int, hi: int, margin: float, opts: RayOptions
+                 ) -> np.ndarray:
+    """The piece parameters of fluid.linkset for links lo..hi, clearance margin (m)."""
     block = np.zeros((TABLE_ROWS, 4))
     block[0, : arm.dof] = arm.links
-    block[0, 3] = r
+    block[0, 3] = margin
+    block[4, 0] = 0.5 * arm.width
     if isinstance(obstacle, Box):
         block[1, 0] = BOX
         block[2] = [obstacle.center[0], obstacle.center[1], np.cos(obstacle.yaw), np.sin(obstacle.yaw)]
@@ -111,12 +113,9 @@ def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
     u = np.zeros(3)
     q = np.zeros(3)
     g = np.zeros(3)
-    speed = 0.0
     for i in range(dim):
         u[i] = (x[i] - c[i]) / dist
-    for i in range(min(int(table[1, 2]), dim)):
-        speed += table[0, i] * abs(u[i])
-    speed = max(speed, 1e-12)
+    speed = _speed(u, dim, table, 0)
     t = 0.0
     value = _gap_at(c, u, t, dim, table, 0, q, g)
     while True:
@@ -249,20 +248,18 @@ def _runs(inside: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
 
 
-def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: float, r: float,
+def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: float, margin: float,
                     opts: RayOptions) -> list[tuple[float, float]]:
-    """Intervals [a, b] of theta_1 (within [lower, upper]) in which link 1's FCL rectangle comes within the margin
-    r - width / 2 of the obstacle (the exact rectangle clearance of fluidbench.world.geometry, not the capsule: a
-    slab spans all of theta_2, theta_3, so the capsule's rounded end would cost ~1-2 % of C-space per slab): cells
+    """Intervals [a, b] of theta_1 (within [lower, upper]) in which link 1's FCL rectangle comes within `margin` (m)
+    of the obstacle (the exact rectangle clearance, linkset.link_gap of link 1): cells
     flagged with the Lipschitz slack l_1 * a cell (none is missed), endpoints refined by bisection."""
-    margin = r - 0.5 * arm.width
     q1 = np.linspace(lower, upper, opts.slab_cells + 1)
+    table = _table_block(arm, obstacle, 1, 1, margin, opts)
 
     def gaps(t: np.ndarray) -> np.ndarray:
-        q = np.zeros((len(t), arm.dof))
+        q = np.zeros((len(t), 3))
         q[:, 0] = t
-        clear = wall_clearance(arm, obstacle, q) if isinstance(obstacle, Wall) else box_clearance(arm, obstacle, q)
-        return clear[:, 0] - margin
+        return _gaps(q, table)
 
     gap = gaps(q1)
     slack = arm.links[0] * (q1[1] - q1[0])
@@ -341,20 +338,20 @@ def _fibonacci(dim: int, count: int) -> np.ndarray:
     return out
 
 
-def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
+def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, margin: float,
                opts: RayOptions, slabs: Sequence[tuple[float, float]] = ()
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres of link 2's pieces, their credited reach and the table block (link 2 alone, in (theta_1, theta_2)).
     Beside a link-1 slab (its edges in `slabs`) link 2's set changes fastest, the elbow being next to the obstacle:
     the theta_1 lattice gets extra points just outside each edge."""
-    table = _table_block(arm, obstacle, 2, 2, r, opts)
+    table = _table_block(arm, obstacle, 2, 2, margin, opts)
     n = opts.lattice_2d
     q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
     beside = [edge + side * gap for a, b in slabs for edge, side in ((a, -1.0), (b, 1.0)) for gap in SLAB_SIDE]
     q1 = np.unique(np.clip(np.concatenate([q1, beside]), lower[0], upper[0]))
     links = np.asarray(arm.links, dtype=float)
     p1 = links[0] * np.stack([np.cos(q1), np.sin(q1)], -1)
-    reach = links[1] + r + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
+    reach = links[1] + 0.5 * arm.width + margin + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
     if isinstance(obstacle, Box):
         q1 = q1[np.linalg.norm(p1 - np.asarray(obstacle.center), axis=-1) <= reach]
     else:
@@ -372,12 +369,12 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     return (*_choose_centres(cands, checks, 2, table), table)
 
 
-def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, r: float,
+def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, margin: float,
                opts: RayOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres of link 3's pieces (the set of links 2 or 3 in (theta_1..theta_3)), their credited reach (_greedy)
     and the table block."""
-    table = _table_block(arm, obstacle, 2, 3, r, opts)
-    link3 = _table_block(arm, obstacle, 3, 3, r, opts)
+    table = _table_block(arm, obstacle, 2, 3, margin, opts)
+    link3 = _table_block(arm, obstacle, 3, 3, margin, opts)
     n = opts.lattice_3d
     q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
     q2 = np.linspace(lower[1], upper[1], n)
@@ -388,13 +385,13 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     links = np.asarray(arm.links, dtype=float)
     p2 = links[0] * np.stack([np.cos(base[:, :, 0]), np.sin(base[:, :, 0])], -1) + links[1] * np.stack(
         [np.cos(base[:, :, 1]), np.sin(base[:, :, 1])], -1)
-    reach = links[2] + r + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
+    reach = links[2] + 0.5 * arm.width + margin + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
     if isinstance(obstacle, Box):
         near = np.linalg.norm(p2 - np.asarray(obstacle.center), axis=-1) <= reach
     else:
         near = p2 @ obstacle.unit_normal + obstacle.offset <= reach
     # columns where link 2 is clear, or in link 2's set but next to a clear one (its pieces' edge)
-    clear2 = (_gaps(base.reshape(-1, 3), _table_block(arm, obstacle, 2, 2, r, opts)) >= 0.0).reshape(n, n)
+    clear2 = (_gaps(base.reshape(-1, 3), _table_block(arm, obstacle, 2, 2, margin, opts)) >= 0.0).reshape(n, n)
     padded = np.pad(clear2, 1, mode="edge")
     edge = np.zeros_like(clear2)
     for di in (-1, 0, 1):
@@ -409,7 +406,9 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     # link 2 already meets the obstacle: the link-3 set continues there, and its pieces must see past link 2's)
     inside = (_gaps(mesh.reshape(-1, 3), link3) < 0.0).reshape(len(cols), len(q3))
     inside[inside.all(axis=1)] = False  # the elbow in the box: link 3's set is every theta_3, link 2's model covers it
-    cands, checks, _ = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS), link3, END_INSET)
+    cands, checks, length = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS), link3,
+                                            END_INSET)
+    cands, checks = _split_long(cands, checks, length, 2, opts.cap_rad)
     if not len(cands):
         return np.zeros((0, 3)), np.zeros(0), table
     return (*_choose_centres(cands, checks, 3, table), table)
@@ -441,17 +440,17 @@ def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.nd
                     margin_m: float, shell_rad: float, opts: RayOptions = RayOptions()
                     ) -> tuple[list[tuple[float, float]], list[RayPiece]]:
     """The link-1 slabs (theta_1 intervals) and the RAY_LINK pieces of links 2 (and 3) of one obstacle."""
-    r = arm.width / 2.0 + margin_m + opts.extra_margin_m
+    margin = margin_m + opts.extra_margin_m
     kind = "box" if isinstance(obstacle, Box) else "wall"
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), r, opts)
+    slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), margin, opts)
     pieces = []
-    centres, reach, table = _pieces_2d(arm, obstacle, lower, upper, r, opts, slabs)
+    centres, reach, table = _pieces_2d(arm, obstacle, lower, upper, margin, opts, slabs)
     for p, (c, far) in enumerate(zip(centres, reach)):
         name = f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)"
         pieces.append(_piece(c, far, 2, table, shell_rad, name, opts))
     if arm.dof == 3:
-        centres, reach, table = _pieces_3d(arm, obstacle, lower, upper, r, opts)
+        centres, reach, table = _pieces_3d(arm, obstacle, lower, upper, margin, opts)
         for p, (c, far) in enumerate(zip(centres, reach)):
             pieces.append(_piece(c, far, 3, table, shell_rad,
                                  f"{kind}[{index}] links 2-3 piece {p + 1}/{len(centres)} (ray)", opts))

@@ -1,6 +1,6 @@
 """Ray-cast obstacle models (fluid.raycast, fluid.linkset, maps.RAY_LINK / maps.SLAB) against independent truth:
-FCL on >= 10 000 uniform states per scene (every collision inside a model, little free space inside), brute-force
-segment distances, finite differences of the radius and of the map, and link 1's slab endpoints."""
+FCL on >= 10 000 uniform states per scene (every collision inside a model, little free space inside), the exact
+rectangle clearance of fluidbench.world.geometry, finite differences of the radius and of the map, and link 1's slab endpoints."""
 
 import numpy as np
 import pytest
@@ -10,6 +10,7 @@ from fluidbench.planning.fluid.linkset import TABLE_ROWS, link_gap, ray_rho
 from fluidbench.planning.fluid.obstacles import build_models
 from fluidbench.planning.fluid.raycast import RayOptions, link1_intervals, obstacle_pieces
 from fluidbench.planning.fluid.superposition import model_distances
+from fluidbench.world.geometry import box_clearance, wall_clearance
 from fluidbench.world.problem import load_problem, parse_problem
 from fluidbench.world.scene import Box, Wall
 from tests import ROOT
@@ -77,26 +78,6 @@ def test_models_swallow_little_free_space(scene):
     assert swallowed <= 0.02, f"{name}: {100 * swallowed:.2f} % of free states inside a model"
 
 
-def _segment_distance(a: np.ndarray, b: np.ndarray, box: Box) -> float:
-    """Independent truth: the distance from the segment a -> b to the box rectangle, minimised over the segment
-    parameter by scipy's bounded scalar search (the distance to a convex set is convex along a segment)."""
-    from scipy.optimize import minimize_scalar
-
-    c, sn = np.cos(box.yaw), np.sin(box.yaw)
-    half = 0.5 * np.asarray(box.size)
-
-    def dist(s: float) -> float:
-        p = a + s * (b - a) - np.asarray(box.center)
-        local = np.array([p[0] * c + p[1] * sn, -p[0] * sn + p[1] * c])
-        return float(np.hypot(*np.maximum(np.abs(local) - half, 0.0)))
-
-    grid = np.linspace(0.0, 1.0, 201)
-    k = int(np.argmin([dist(s) for s in grid]))
-    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, 200)]
-    best = minimize_scalar(dist, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-    return min(best.fun, dist(lo), dist(hi))
-
-
 def _block(problem, obstacle, lo: int, hi: int) -> np.ndarray:
     _, pieces = obstacle_pieces(problem.arm, obstacle, 0, problem.bounds.lower, problem.bounds.upper, MARGIN, 1.0)
     block = next(p.table for p in pieces if int(p.table[1, 1]) == lo and int(p.table[1, 2]) == hi).copy()
@@ -104,34 +85,34 @@ def _block(problem, obstacle, lo: int, hi: int) -> np.ndarray:
     return block
 
 
-def test_link_gap_is_the_exact_segment_distance_and_its_gradient():
-    problem = SCENES["boxes-1-000"]()
-    box = problem.obstacles[0]
-    block = _block(problem, box, 2, 3)
-    links, r = np.asarray(problem.arm.links), block[0, 3]
+@pytest.mark.parametrize("name, index", [("boxes-1-000", 0), ("slab-box-and-floor", 1)])
+def test_link_gap_is_the_exact_rectangle_clearance_and_its_gradient(name, index):
+    """Against fluidbench.world.geometry (the numpy truth FCL is tested against): the signed clearance of links 2-3's
+    rectangles minus the margin, from a box and from a wall; the gradient against central differences."""
+    problem = SCENES[name]()
+    obstacle = problem.obstacles[index]
+    block = _block(problem, obstacle, 2, 3)
+    assert block[0, 3] == MARGIN and block[4, 0] == 0.5 * problem.arm.width
+    clearance = box_clearance if isinstance(obstacle, Box) else wall_clearance
     rng = np.random.default_rng(2)
     grad, other = np.zeros(3), np.zeros(3)
-    checked = 0
     draws = rng.uniform(-np.pi, np.pi, size=(20000, 3))
-    values = np.array([link_gap(q, block, 0, grad) for q in draws])
-    near, far = draws[values < 0.1][:150], draws[values >= 0.1][:50]  # both regimes, chosen by the value tested
-    for q in np.concatenate([near, far]):
-        joints = np.concatenate([[[0.0, 0.0]], np.cumsum(links[:, None] * np.stack([np.cos(q), np.sin(q)], 1), 0)])
-        truth = min(_segment_distance(joints[m - 1], joints[m], box) for m in (2, 3)) - r
+    truth = clearance(problem.arm, obstacle, draws)[:, 1:].min(axis=1) - MARGIN
+    chosen = np.concatenate([np.flatnonzero(truth < -MARGIN)[:60], np.flatnonzero(np.abs(truth) < 0.1)[:200],
+                             np.flatnonzero(truth >= 0.1)[:50]])  # meeting, near and far, chosen by the truth
+    checked = 0
+    for q, expected in zip(draws[chosen], truth[chosen]):
         value = link_gap(q, block, 0, grad)
-        if truth <= -r:  # a link meets the box: minus its penetration depth (<= 0)
-            assert value <= -r
+        if expected < 0.1 or isinstance(obstacle, Wall):  # exact (farther from a box a lower bound stands in)
+            assert value == pytest.approx(expected, abs=1e-9)
             checked += 1
-        elif truth < 0.1:  # near the box: the exact distance (farther, a bounding-circle lower bound stands in)
-            assert value == pytest.approx(truth, abs=2e-6)
-            checked += 1
-            if truth > 1e-3:
+            if expected > 1e-3:
                 fd = np.array([(link_gap(q + 1e-7 * e, block, 0, other) - link_gap(q - 1e-7 * e, block, 0, other))
                                / 2e-7 for e in np.eye(3)])
                 np.testing.assert_allclose(grad, fd, atol=1e-5)
         else:
-            assert value <= truth + 1e-9
-    assert checked > 100
+            assert value <= expected + 1e-9
+    assert checked > 200
 
 
 def test_ray_rho_is_the_first_exit_and_its_gradient_matches_finite_differences():
@@ -220,9 +201,9 @@ def _link1_clearance(arm, obstacle, t: float) -> float:
 
 def test_slab_endpoints_are_where_link_1_meets_the_obstacle():
     problem = SCENES["slab-box-and-floor"]()
-    arm, r = problem.arm, problem.arm.width / 2 + MARGIN
+    arm = problem.arm
     for obstacle in problem.obstacles:
-        intervals = link1_intervals(arm, obstacle, -np.pi, np.pi, r, RayOptions())
+        intervals = link1_intervals(arm, obstacle, -np.pi, np.pi, MARGIN, RayOptions())
         assert len(intervals) >= 1
         for a, b in intervals:
             for edge, outward in ((a, -1.0), (b, 1.0)):
