@@ -216,16 +216,22 @@ def _warm_kernels() -> None:
     from fluidbench.world.problem import parse_problem
 
     half_pi = 1.5707963267948966
-    problem = parse_problem({
-        "name": "warm_up", "arm": {"links": [1.0, 1.0, 1.0]},
-        "obstacles": [{"type": "wall", "point": [1.25, 0.0], "normal": [-1.0, 0.0]},
-                      {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}],
-        "queries": [{"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}],
-    }, source="<warm-up>", family="warm-up")
-    for model in ("paper", "exact"):  # both presets' kernels (the exact radial maps, joint-limit planes, guard)
+    walls = [{"type": "wall", "point": [1.25, 0.0], "normal": [-1.0, 0.0]},
+             {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}]
+    query = {"name": "q", "start": [-half_pi] * 3, "goal": [half_pi] * 3}
+    problem = parse_problem({"name": "warm_up", "arm": {"links": [1.0, 1.0, 1.0]}, "obstacles": walls,
+                             "queries": [query]}, source="<warm-up>", family="warm-up")
+    # a box link 1 reaches and a floor only link 3 reaches: the ray-cast kernels (slab scan, lattice, greedy,
+    # RAY_LINK pieces of a box and of a wall), which a box scene's setup would otherwise load in every holder
+    boxes = parse_problem({"name": "warm_up_boxes", "arm": {"links": [1.0, 1.0, 1.0]}, "obstacles": [
+        {"type": "box", "center": [0.8, 0.6], "size": [0.3, 0.3], "yaw": 0.3},
+        {"type": "wall", "point": [0.0, -2.5], "normal": [0.0, 1.0]}],
+        "queries": [{"name": "q", "start": [0.0, 0.0, 0.0], "goal": [-half_pi, 0.0, 0.0]}]},
+        source="<warm-up>", family="warm-up")
+    for model, scene in (("paper", problem), ("exact", problem), ("exact", boxes)):  # every preset's kernels
         planner = FluidPlanner.from_params("warm-up", {"model": model})
-        planner.setup(problem)
-        planner.solve(problem.queries[0], 1.0, 1)
+        planner.setup(scene)
+        planner.solve(scene.queries[0], 1.0, 1)
     from fluidbench.bench.grading import recheck
     from fluidbench.world.exact_checker import ExactChecker
 
