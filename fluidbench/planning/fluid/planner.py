@@ -36,6 +36,7 @@ from fluidbench.world.scene import Obstacle
 
 INTEGRATORS = ("midpoint", "bs23")
 CHECKERS = ("fcl", "exact")
+RECOVERIES = ("kick", "subgoal")
 RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL, Termination.CROSSED_OBSTACLE)
 # whether this process has run the kernels once (every call has the same argument types, so numba compiles or loads
 # them once per process; a forked worker inherits the flag of a server that warmed them)
@@ -55,7 +56,11 @@ class FluidOptions:
     symmetry_break_rad: deterministic offset of the integration start in theta_1 (docs/design.md: the paper's own query
     lies on the symmetry axis of its models and stalls at the front stagnation point without it).
     guard_band_rad: no-penetration guard band (0 = off). margin_m: clearance added to every wall model.
-    shell_rad: width of the radial map's blending shell. recoveries: tangential kicks tried after a stall.
+    shell_rad: width of the radial map's blending shell. recoveries: recoverable stops (a stall, a refused projection,
+    a rejected step) the run recovers from before it gives up, each by `recovery`: "kick" (a tangential
+    perturbation of recovery_rad at the stuck point, then on toward the goal) or "subgoal" (a random subgoal within
+    subgoal_rad of the stuck point, outside every model: the flow to it, then on toward the goal; the random-subgoal
+    escape of randomised potential-field planners, docs/design.md item 13).
     escape_rad: > 0 lets a valid start or goal that lies inside a (conservative) model leave it by a radial,
     collision-checked hop to escape_rad outside the surface (0 = report it as "model not applicable").
     joint_limits: model every joint-limit face as a plane (mirrored flow), so the flow stays inside the bounds.
@@ -86,7 +91,9 @@ class FluidOptions:
     max_path_rad: float = 60.0
     stall_window: int = 100
     recoveries: int = 3
+    recovery: str = "kick"
     recovery_rad: float = 0.05
+    subgoal_rad: float = 1.5
     escape_rad: float = 0.01
     joint_limits: bool = True
     max_projections: int = 10
@@ -98,10 +105,12 @@ class FluidOptions:
             raise ValueError(f"checker: must be one of {list(CHECKERS)}, not {self.checker!r}")
         if self.model not in MODEL_KINDS:
             raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
+        if self.recovery not in RECOVERIES:
+            raise ValueError(f"recovery: must be one of {list(RECOVERIES)}, not {self.recovery!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator: must be one of {list(INTEGRATORS)}, not {self.integrator!r}")
         for name in ("step_rad", "max_step_rad", "step_gain", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
-                     "shell_rad", "max_path_rad", "error_tol_rad"):
+                     "shell_rad", "max_path_rad", "error_tol_rad", "subgoal_rad"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
@@ -358,8 +367,9 @@ class FluidPlanner:
         rng = np.random.default_rng(seed)
         pieces = [start[None, :]] if np.any(q0 != start) else []
         steps = evals = states = flows = recoveries = rejected = 0
+        target = approach  # or, after a "subgoal" recovery, the subgoal until the flow to it stops
         while True:
-            piece, why, used = self._integrate(q0, approach, max_steps - steps)
+            piece, why, used = self._integrate(q0, target, max_steps - steps)
             steps, evals, states, flows = steps + len(piece), evals + used[0], states + used[1], flows + used[2]
             if opts.certify:  # every step, from the last certified point (the previous piece's end, or start)
                 polyline = np.vstack([pieces[-1][-1:], piece]) if pieces else piece
@@ -369,11 +379,20 @@ class FluidPlanner:
                     why = Termination.CROSSED_OBSTACLE
                     rejected += 1
             pieces.append(piece)
+            at_subgoal = target is not approach and why == Termination.REACHED
+            target = approach
+            if at_subgoal:  # on toward the goal from the subgoal
+                q0 = piece[-1]
+                continue
             if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
                 break
             if why == Termination.STALLED:  # drop the oscillation, restart from where it began
                 pieces[-1] = piece[: max(1, len(piece) - opts.stall_window + 1)]
-            q0 = self._kick(next(p for p in reversed(pieces) if len(p))[-1], approach, rng)
+            stuck = next(p for p in reversed(pieces) if len(p))[-1]
+            if opts.recovery == "subgoal":
+                q0, target = stuck, self._subgoal(stuck, rng)
+            else:
+                q0 = self._kick(stuck, approach, rng)
             recoveries += 1
         path = np.concatenate(pieces)
         info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
@@ -389,6 +408,19 @@ class FluidPlanner:
             if np.any(q != path[-1]):
                 path = np.vstack([path, q])
         return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=time.perf_counter() - began, info=info)
+
+    def _subgoal(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A point drawn uniformly from the ball of subgoal_rad (rad) around q within the joint bounds, outside every
+        model (at most 50 draws; else q itself, and the next piece heads for the goal from where it stopped)."""
+        assert self.problem is not None
+        lower, upper = self.problem.bounds.lower, self.problem.bounds.upper
+        for _ in range(50):
+            direction = rng.normal(size=len(q))
+            candidate = q + self.options.subgoal_rad * rng.uniform() ** (1.0 / len(q)) * direction / np.linalg.norm(
+                direction)
+            if np.all(candidate >= lower) and np.all(candidate <= upper) and not self._inside(candidate):
+                return candidate
+        return q
 
     def _kick(self, q: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """A tangential perturbation of recovery_rad at q, perpendicular to the goal direction, outside all models."""

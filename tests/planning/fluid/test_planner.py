@@ -59,6 +59,65 @@ def test_stall_recovery_solves_without_symmetry_break(walls):
     assert walls.scene.path_valid(result.path, STRICT)
 
 
+def _box_trap():
+    """boxes-1-000 random-003: the flow from the start runs into a pocket where ray-cast pieces meet."""
+    problem = load_problem(ROOT / "problems" / "boxes" / "boxes-1-000.toml")
+    return problem, problem.query("random-003")
+
+
+def test_subgoal_recovery_leaves_a_pocket_that_kicks_do_not():
+    """The preset's recovery against the old one on the same pocket and seeds: the flow to a random subgoal leaves it
+    (strictly valid paths by FCL), tangential kicks of recovery_rad stay in its basin."""
+    problem, query = _box_trap()
+    preset = load_preset(ROOT / "planners" / "fluid.toml")
+    assert preset.params["recovery"] == "subgoal"
+    solved = {}
+    for recovery in ("kick", "subgoal"):
+        planner = FluidPlanner.from_params("fluid", {**preset.params, "recovery": recovery})
+        planner.setup(problem)
+        results = [planner.solve(query, 5.0, seed) for seed in range(1, 5)]
+        solved[recovery] = sum(r.status == Status.EXACT_SOLUTION and problem.scene.path_valid(r.path, STRICT)
+                               for r in results)
+        assert all(r.info["recoveries"] >= 1 for r in results)
+    assert solved["subgoal"] >= 3 and solved["kick"] <= 1, solved
+
+
+def test_a_subgoal_is_reached_then_the_flow_heads_for_the_goal(monkeypatch):
+    problem, query = _box_trap()
+    planner = FluidPlanner.from_params("fluid", {**load_preset(ROOT / "planners" / "fluid.toml").params})
+    planner.setup(problem)
+    drawn = []
+    subgoal = planner._subgoal
+    monkeypatch.setattr(planner, "_subgoal", lambda q, rng: drawn.append(subgoal(q, rng)) or drawn[-1])
+    result = planner.solve(query, 5.0, 1)
+    assert result.status == Status.EXACT_SOLUTION and drawn
+    for point in drawn:  # a subgoal: within subgoal_rad, inside the bounds, outside every model
+        assert np.all(point >= problem.bounds.lower) and np.all(point <= problem.bounds.upper)
+        assert planner._inside(point) == ""
+    near = [np.linalg.norm(result.path - point, axis=1).min() for point in drawn]
+    assert min(near) <= planner.options.goal_tolerance_rad + 1e-9  # the flow reached one, and went on to the goal
+    np.testing.assert_array_equal(result.path[-1], query.goal)
+
+
+def test_a_subgoal_is_drawn_in_the_ball_and_falls_back_to_the_stuck_point(walls, monkeypatch):
+    planner = FluidPlanner(FluidOptions(recovery="subgoal", subgoal_rad=0.3))
+    planner.setup(walls)
+    q = np.asarray(walls.query("paper").start, float)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        point = planner._subgoal(q, rng)
+        assert np.linalg.norm(point - q) <= 0.3 and planner._inside(point) == ""
+    monkeypatch.setattr(planner, "_inside", lambda x: "a model")  # every draw inside a model: stay where it is
+    np.testing.assert_array_equal(planner._subgoal(q, rng), q)
+
+
+def test_bad_recovery_options_are_clear_errors():
+    with pytest.raises(ValueError, match="recovery: must be one of"):
+        FluidOptions(recovery="jump")
+    with pytest.raises(ValueError, match="subgoal_rad: must be a finite number > 0"):
+        FluidOptions(subgoal_rad=0.0)
+
+
 def test_free_space_is_the_straight_line_with_links_extended():
     """The paper's Fig. 8: without obstacles the arm moves along the C-space diagonal, all links aligned."""
     free = load_problem(ROOT / "problems" / "free_space.toml")
