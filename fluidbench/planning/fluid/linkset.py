@@ -208,8 +208,9 @@ def ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: in
     """rho(u) of a RAY_LINK piece (module doc) and, in grad[:dim], grad_u rho (implicit function theorem:
     d rho / d u_i = -rho dG/dq_i / (grad G . u); 0 at the cap).
 
-    Cold (guess <= 0): scan outward from the centre by Lipschitz-safe steps, -G / speed with speed = sum_i hypot(l_i, h) |u_i|
-    (m per rad: no point of the links moves faster along the ray) but at least `step`, until the ray leaves the set:
+    Cold (guess <= 0): scan outward from the centre by Lipschitz-safe steps, -G / speed with speed =
+    sum_i hypot(l_i, h) |u_i| (m per rad: no point of the link rectangles moves faster along the ray) but at least
+    `step`, until the ray leaves the set:
     the first exit (a free gap thinner than `step` rad along the ray can be skipped). Warm (guess > 0, the last rho
     of this model, as the integrator moves little between calls): steps from the guess (Lipschitz-safe outward or a
     Newton step of at most WARM_STEP, Newton inward) until the root is bracketed. Then Newton safeguarded by

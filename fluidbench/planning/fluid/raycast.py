@@ -13,9 +13,9 @@ For a box (or a wall no radial wall map applies to) and a planar arm with absolu
 Centres are chosen greedily on a coarse lattice of those interval midpoints: the deepest (longest interval) first,
 a candidate becomes a new piece only if no earlier piece already sees its check points (CHECKS; docs/design.md
 item 8). Every piece's radius is the exact first exit of the ray from the set where a link rectangle comes within
-the margin of the obstacle (planning.fluid.linkset), so a piece holds no free configuration beyond that margin; coverage of the whole set by the union of pieces is what
-tests/planning/fluid/test_raycast.py checks against FCL (it is not a proof: a point no lattice centre sees is not
-covered).
+the margin of the obstacle (planning.fluid.linkset), so a piece holds no free configuration beyond that margin;
+coverage of the whole set by the union of pieces is what tests/planning/fluid/test_raycast.py checks against FCL (it
+is not a proof: a point no lattice centre sees is not covered).
 """
 
 from __future__ import annotations

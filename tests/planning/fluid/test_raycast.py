@@ -1,6 +1,7 @@
 """Ray-cast obstacle models (fluid.raycast, fluid.linkset, maps.RAY_LINK / maps.SLAB) against independent truth:
 FCL on >= 10 000 uniform states per scene (every collision inside a model, little free space inside), the exact
-rectangle clearance of fluidbench.world.geometry, finite differences of the radius and of the map, and link 1's slab endpoints."""
+rectangle clearance of fluidbench.world.geometry, finite differences of the radius and of the map, and link 1's slab
+endpoints."""
 
 import numpy as np
 import pytest
