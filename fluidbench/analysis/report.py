@@ -76,10 +76,17 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def _finite(values) -> np.ndarray:
+def _as_float(values) -> np.ndarray:
+    """values as floats, NaN where a value is missing or not a number (NA, None, text)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind == "f":
+        return values.astype(float, copy=False)
     arr = pd.to_numeric(pd.Series(values, dtype=object) if not isinstance(values, pd.Series) else values,
                         errors="coerce")
-    arr = np.asarray(arr.to_numpy(dtype=float, na_value=np.nan), dtype=float)
+    return np.asarray(arr.to_numpy(dtype=float, na_value=np.nan), dtype=float)
+
+
+def _finite(values) -> np.ndarray:
+    arr = _as_float(values)
     return arr[np.isfinite(arr)]
 
 
@@ -159,25 +166,33 @@ def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, se
         raise KeyError(f"run table lacks key columns {missing}")
     solvable = _bool(runs["solvable"], True) if "solvable" in runs else np.ones(len(runs), dtype=bool)
     eligible = runs[solvable]
+    # whole columns converted once; each group then takes its rows by position (pandas per group is ~100x slower)
+    solved_all = _solved(eligible)
+    valid_all = solved_all & (_bool(eligible["valid"], False) if "valid" in eligible
+                              else np.zeros(len(eligible), dtype=bool))
+    values = {m: _as_float(eligible[m]) for m in METRICS if m in eligible}
+    checker_all = eligible["checker"].to_numpy(dtype=object) if "checker" in eligible else None
     rows = []
-    for key, group in eligible.groupby(keys, sort=True, dropna=False):
-        solved = _solved(group)
-        valid = solved & (_bool(group["valid"], False) if "valid" in group else np.zeros(len(group), dtype=bool))
-        n = len(group)
+    key_values = eligible[keys].to_numpy(dtype=object)
+    for positions in _positions(eligible.groupby(keys, sort=True, dropna=False).ngroup().to_numpy()):
+        key = key_values[positions[0]]
+        solved = solved_all[positions]
+        valid = valid_all[positions]
+        n = len(positions)
         row: dict = dict(zip(keys, key))
         row["runs"] = n
-        checkers = group["checker"].dropna().astype(str).unique() if "checker" in group else []
+        checkers = pd.Series(checker_all[positions]).dropna().astype(str).unique() if checker_all is not None else []
         row["checker"] = ",".join(sorted(checkers)) if len(checkers) else pd.NA
         s_lo, s_hi = wilson_interval(int(solved.sum()), n)
         v_lo, v_hi = wilson_interval(int(valid.sum()), n)
         row.update(success_rate=solved.mean(), success_lo=s_lo, success_hi=s_hi,
                    valid_rate=valid.mean(), valid_lo=v_lo, valid_hi=v_hi)
         for metric in METRICS:
-            if metric not in group:
+            if metric not in values:
                 x = np.empty(0)
             else:
-                col = group[metric] if metric in ALL_RUN_METRICS else group[metric][solved]
-                x = _finite(col)
+                col = values[metric][positions]
+                x = _finite(col if metric in ALL_RUN_METRICS else col[solved])
             med, iqr = _median_iqr(x)
             lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
             row.update({f"{metric}_median": med, f"{metric}_iqr": iqr, f"{metric}_lo": lo, f"{metric}_hi": hi})
@@ -192,6 +207,13 @@ def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, se
     for c in columns[len(keys) + 2:]:
         table[c] = table[c].astype(float)
     return table.reset_index(drop=True)
+
+
+def _positions(codes: np.ndarray) -> list[np.ndarray]:
+    """Row positions of each group, in group order, from each row's group number (``GroupBy.ngroup``: the order
+    in which iterating the groupby meets the groups)."""
+    order = np.argsort(codes, kind="stable")
+    return np.split(order, np.flatnonzero(np.diff(codes[order])) + 1) if len(codes) else []
 
 
 def _group_keys(table: pd.DataFrame) -> list[str]:
@@ -213,22 +235,19 @@ def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
     marks = pd.DataFrame(False, index=table.index, columns=cols)
     if table.empty:
         return marks
-    for _, group in table.groupby(_group_keys(table), sort=False, dropna=False):
-        solved = (group["success_rate"].astype(float) > 0 if "success_rate" in group
-                  else pd.Series(True, index=group.index))
-        checker = group["checker"].astype("string").fillna("") if "checker" in group else pd.Series("", group.index)
-        for col in cols:
-            rates = col in ("success_rate", "valid_rate")
-            subsets = checker.groupby(checker).groups.values() if col in PER_CHECKER else [group.index]
-            for subset in subsets:
-                sub = group.loc[subset]
-                v = sub[col].to_numpy(dtype=float, na_value=np.nan)
-                ok = np.isfinite(v) & (True if rates else solved.loc[subset].to_numpy(dtype=bool))
-                if len(sub) < 2 or not ok.any():
-                    continue
-                best = v[ok].max() if col in HIGHER_IS_BETTER else v[ok].min()
-                hit = ok & np.isclose(v, best, rtol=rtol, atol=ABS_TOL.get(col, 0.0))
-                marks.loc[sub.index[hit], col] = True
+    group = table.groupby(_group_keys(table), sort=False, dropna=False).ngroup().to_numpy()
+    solved = (table["success_rate"].to_numpy(dtype=float, na_value=np.nan) > 0 if "success_rate" in table
+              else np.ones(len(table), dtype=bool))
+    checker = (table["checker"].astype("string").fillna("").to_numpy(dtype=object) if "checker" in table
+               else np.full(len(table), "", dtype=object))
+    for col in cols:
+        v = table[col].to_numpy(dtype=float, na_value=np.nan)
+        ok = np.isfinite(v) & (True if col in ("success_rate", "valid_rate") else solved)
+        by = [group, checker] if col in PER_CHECKER else [group]  # a row's comparison group
+        candidates = pd.Series(np.where(ok, v, np.nan)).groupby(by, sort=False)
+        size = candidates.transform("size").to_numpy()  # rows in the group, candidates or not
+        best = candidates.transform("max" if col in HIGHER_IS_BETTER else "min").to_numpy(dtype=float)
+        marks[col] = ok & (size >= 2) & np.isclose(v, best, rtol=rtol, atol=ABS_TOL.get(col, 0.0))
     return marks
 
 
@@ -271,19 +290,22 @@ def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metri
     out[escape("runs")] = table["runs"].astype(str)
     if "checker" in table.columns:
         out[escape("checker")] = [escape(str(v)) if not pd.isna(v) else missing for v in table["checker"]]
+    plain = lambda s: s  # noqa: E731
+    column = lambda name: table[name].to_numpy(dtype=float, na_value=np.nan)  # noqa: E731
+    marked = lambda name: (marks[name].to_numpy(dtype=bool) if name in marks.columns  # noqa: E731
+                           else np.zeros(len(table), dtype=bool))
     for rate, stem in (("success_rate", "success"), ("valid_rate", "valid")):
         out[escape(HEADERS[rate])] = [
-            _cell(_rate(r[rate]), _rate(r[f"{stem}_lo"]), _rate(r[f"{stem}_hi"]),
-                  bold if marks.at[i, rate] else (lambda s: s), missing)
-            for i, r in table.iterrows()]
+            _cell(_rate(r), _rate(lo), _rate(hi), bold if best else plain, missing)
+            for r, lo, hi, best in zip(column(rate), column(f"{stem}_lo"), column(f"{stem}_hi"), marked(rate))]
     for m in metrics:
         scale = _SCALE.get(m, 1.0)
         col = f"{m}_median"
         cells = []
-        for i, r in table.iterrows():
-            d = _decimals(r[col] * scale)  # the interval is printed to the median's precision
-            cells.append(_cell(_num(r[col] * scale, d), _num(r[f"{m}_lo"] * scale, d),
-                               _num(r[f"{m}_hi"] * scale, d), bold if col in marks.columns and marks.at[i, col] else (lambda s: s), missing))
+        for v, lo, hi, best in zip(column(col) * scale, column(f"{m}_lo") * scale, column(f"{m}_hi") * scale,
+                                   marked(col)):
+            d = _decimals(v)  # the interval is printed to the median's precision
+            cells.append(_cell(_num(v, d), _num(lo, d), _num(hi, d), bold if best else plain, missing))
         out[escape(HEADERS[m])] = cells
         if iqr:
             out[escape(HEADERS[m].replace(" (", " IQR (", 1) if "(" in HEADERS[m] else HEADERS[m] + " IQR")] = [
