@@ -369,3 +369,76 @@ def test_report_table_carries_the_checker_and_fluid_work(runs):
     assert t.loc[t["preset"] == "fast", "field_evals_median"].iloc[0] == 700.0
     assert np.isnan(t.loc[t["preset"] == "slow", "field_evals_median"].iloc[0])
     assert "field_evals_median" not in R.best_marks(t).columns
+
+
+# ----------------------------------------------------------------------------------------------- edges found by mutation
+
+
+def test_numbers_are_printed_to_three_significant_digits():
+    assert R._num(15.04) == "15.0" and R._num(-0.0123) == "-0.0123" and R._num(0.0) == "0"
+    assert R._num(1.23e-7) == "0.000000" and R._num(1.23e-6) == "0.000001"  # at most 6 decimals
+    # a value that rounds to zero at the given decimals prints as "0" only with no decimals ("-0" never)
+    assert R._num(-0.2, 0) == "0" and R._num(-5.0, 0) == "-5" and R._num(-1.0, 0) == "-1" and R._num(1.0, 0) == "1"
+    assert R._num(0.0001, 3) == "0.000" and R._num(0.01, 1) == "0.0"
+    assert R._num(float("nan")) == "" and R._num(float("inf")) == ""
+    plain = lambda s: s  # noqa: E731
+    assert R._cell("1", "0.5", "2", plain, "-") == "1 [0.5, 2]"
+    assert R._cell("1", "", "2", plain, "-") == "1" and R._cell("1", "0.5", "", plain, "-") == "1"
+    assert R._cell("", "0.5", "2", plain, "-") == "-"
+
+
+def test_render_md_prints_time_intervals_and_iqr_in_ms_and_the_checker(runs):
+    runs = runs.copy()
+    runs["checker"] = np.where(runs["preset"] == "fast", "exact", "fcl")
+    t = R.report_table(runs)
+    fast_line = next(line for line in R.render(t, "md").splitlines() if "| fast" in line)
+    cells = [c.strip() for c in fast_line.strip("|").split("|")]
+    assert cells[cells.index("fast") + 2] == "exact"  # preset, runs, checker
+    fast = t[t["preset"] == "fast"].iloc[0]
+    lo, hi = 1e3 * fast["time_s_lo"], 1e3 * fast["time_s_hi"]
+    assert f"**15.0** [{lo:.1f}, {hi:.1f}]" in cells  # the interval to the median's precision, in ms
+    assert R._num(1e3 * fast["time_s_iqr"]) in cells and 1e3 * fast["time_s_iqr"] > 1.0
+
+
+def test_report_table_sorts_its_groups_and_keeps_missing_keys_apart(runs):
+    shuffled = runs.sample(frac=1.0, random_state=3).reset_index(drop=True)
+    np.testing.assert_array_equal(R.report_table(shuffled, by="query")[["query", "preset"]].to_numpy(),
+                                  R.report_table(runs, by="query")[["query", "preset"]].to_numpy())
+    unnamed = runs.copy()
+    unnamed["family"] = pd.NA
+    unnamed.loc[unnamed["query"] == "q2", "problem"] = "p2"
+    t = R.report_table(unnamed)  # (NA, p1) and (NA, p2): two groups per preset, not one
+    assert list(zip(t["problem"], t["preset"])) == [("p1", "fast"), ("p1", "slow"), ("p2", "fast"), ("p2", "slow")]
+    assert t["family"].isna().all() and list(t["runs"]) == [10, 10, 1, 1]
+    assert t["preset"].dtype == "string" and t["problem"].dtype == "string"
+
+
+def test_report_table_without_a_metric_column_or_any_eligible_run(runs):
+    t = R.report_table(runs.drop(columns=["field_evals", "models"], errors="ignore").drop(columns=["smoothness"]))
+    for stat in ("median", "iqr", "lo", "hi"):
+        assert t[f"smoothness_{stat}"].isna().all() and t[f"field_evals_{stat}"].isna().all()
+    assert t["time_s_median"].notna().all()
+    empty = R.report_table(runs[runs["solvable"].eq(False).fillna(False)])  # only the unsolvable query
+    assert empty.empty and empty["time_s_median"].dtype == float and empty["success_rate"].dtype == float
+    assert empty["runs"].dtype == "int64" and empty["preset"].dtype == "string"
+
+
+def test_a_solved_run_whose_recheck_is_unknown_is_not_valid(runs):
+    runs = runs.copy()
+    runs["valid"] = runs["valid"].astype(object)
+    runs.loc[(runs["preset"] == "slow") & runs["solved"].astype(bool) & (runs["query"] == "q1"), "valid"] = pd.NA
+    slow = R.report_table(runs).set_index("preset").loc["slow"]
+    assert slow["success_rate"] == pytest.approx(7 / 11) and slow["valid_rate"] == pytest.approx(1 / 11)
+
+
+def test_best_marks_ties_within_rtol_unknown_success_and_missing_keys():
+    t = pd.DataFrame({
+        "family": [pd.NA] * 6, "problem": ["a", "a", "a", "b", "b", "b"], "preset": ["x", "y", "z"] * 2,
+        "success_rate": [1.0, 1.0, np.nan, 1.0, 1.0, 1.0],
+        "time_s_median": [1.0, 1.0 + 1e-12, 0.5, 3.0, 4.0, 5.0],
+    })
+    m = R.best_marks(t)
+    assert m.loc[0, "time_s_median"] and m.loc[1, "time_s_median"]  # equal within rtol = 1e-9: both best
+    assert not m.loc[2, "time_s_median"]  # unknown success rate: not a solution's time
+    assert m.loc[3, "time_s_median"] and not m.loc[4:5, "time_s_median"].any()  # (NA, b) is its own group
+    assert not R.best_marks(t.assign(time_s_median=[1.0, 1.001, np.nan, 3.0, 4.0, 5.0])).loc[1, "time_s_median"]
