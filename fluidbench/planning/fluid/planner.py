@@ -3,9 +3,10 @@
 setup(problem) builds the S-space obstacle models (fluid.obstacles) and warms the numba kernels (timed as setup_s);
 solve(query) places a sink at the goal and a source behind the start in every model's S-space (docs/design.md), integrates
 the blended field (fluid.superposition, fluid.integrate) without calling FCL, optionally recovers from a stall with a
-tangential perturbation, and ends with a collision-checked straight hop to the goal. Its own collision checks (the
-start/goal validity checks, the hops, and with ``certify`` every step of the streamline at the problem's resolution)
-go through the preset's checker: FCL (the Scene) or the compiled exact checker; the harness re-checks the whole path.
+tangential kick or the flow to a random subgoal, and ends with a collision-checked straight hop to the goal. Its own
+collision checks (the start/goal validity checks, the hops, and with ``certify`` every step of the streamline at the
+problem's resolution) go through the preset's checker: FCL (the Scene) or the compiled exact checker; the harness
+re-checks the whole path.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ class FluidOptions:
     checker: the planner's own collision checks: "fcl" (the problem's Scene) or "exact" (the compiled
     :class:`~fluidbench.world.exact_checker.ExactChecker`, FCL's verdicts; what RRTConnect gets in rrtconnect_exact).
     certify: check every step of the streamline (OMPL's discrete motion check at the problem's resolution_rad) and
-    treat a rejected step as a recoverable stop (CROSSED_OBSTACLE: cut the path at the step, kick, go on), so a path
+    treat a rejected step as a recoverable stop (CROSSED_OBSTACLE: cut the path at the step, recover, go on), so a path
     through a sliver no model covers is never returned as a solution.
     """
 
