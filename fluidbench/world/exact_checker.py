@@ -34,6 +34,7 @@ OMPL's DiscreteMotionValidator calling the exact callback. og.RRTConnect on the 
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
 from collections.abc import Callable, Sequence
@@ -214,15 +215,18 @@ def path_checks(path, longest, world):  # pragma: no cover - compiled
     return -1, checks
 
 
+@functools.cache
 def state_kernel(dof: int) -> Callable[[tuple, np.ndarray], bool]:
     """The compiled :func:`state_free` for a ``dof``-tuple of floats, called without numba's type dispatch.
 
     (``Dispatcher.compile`` returns the specialisation's entry point; calling it skips the ~110 ns per call that
-    resolving argument types costs, a third of an OMPL validity callback.)
+    resolving argument types costs, a third of an OMPL validity callback. Cached per dof: ``compile`` parses its
+    signature string on every call, ~0.2 ms, which every checker's construction, i.e. every setup, paid.)
     """
     return state_free.compile(f"(UniTuple(float64, {dof}), float64[::1])")
 
 
+@functools.cache
 def segment_kernel(dof: int) -> Callable[[tuple, tuple, float, int, np.ndarray], int]:
     """The compiled :func:`segment_checks` for ``dof``-tuples of floats (no type dispatch, see :func:`state_kernel`)."""
     return segment_checks.compile(f"(UniTuple(float64, {dof}), UniTuple(float64, {dof}), float64, int64, float64[::1])")

@@ -23,7 +23,7 @@ from fluidbench.planning.ompl.space import (
 )
 from fluidbench.world import geometry as G
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.exact_checker import ExactChecker, pack_world, state_kernel
+from fluidbench.world.exact_checker import ExactChecker, pack_world, segment_kernel, state_kernel
 from fluidbench.world.problem import load_problem, parse_problem
 from fluidbench.world.scene import Box, Scene, Wall
 from tests import ROOT
@@ -94,6 +94,16 @@ def test_exact_state_check_matches_fcl_and_geometry(kind: str) -> None:
     assert total - near_total >= 100_000
     assert 0.05 * total < collisions < 0.95 * total  # both verdicts are well represented
     assert excluded <= 0.001 * total
+
+
+def test_checkers_share_one_compiled_entry_point_per_dof() -> None:
+    """Building a checker (every setup does) reuses the specialisation compiled for its dof instead of parsing
+    the signature again, and both dofs stay distinct specialisations."""
+    a, b = ExactChecker(load_problem(ROOT / "problems" / "paper_walls.toml")), ExactChecker(
+        load_problem(ROOT / "problems" / "paper_walls.toml"))
+    assert a.free is b.free is state_kernel(3) and a.segment is b.segment is segment_kernel(3)
+    assert state_kernel(2) is not state_kernel(3)
+    assert state_kernel(2)((0.0, 0.0), pack_world(PlanarArm((1.0, 1.0), 0.04), [])) is True
 
 
 def test_corner_to_corner_contacts_reach_the_separating_axis_test() -> None:
