@@ -17,9 +17,10 @@ The rules, all in code below, the same in both directions:
   ONE sampling configuration per kind — first-solution planners (RRTConnect, PRM) or anytime planners (RRT*, PRM*,
   BIT*, AO-RRTC), over every checker (fcl, exact) and motion resolution in the run — namely the best one on the
   claim's metric (geometric mean over queries of its per-query medians, each at least the metric's floor) among
-  those with a value on every query and a strict-re-check valid rate on those queries at least the fluid
-  preset's. A configuration that solved nothing is never chosen; if none is eligible, the most valid one is used
-  and the evidence says so. The evidence names the baseline, its checker and resolution, and the other candidates.
+  those with a value on every query and a strict-re-check valid rate on those queries not below the fluid
+  preset's: less valid means separated Wilson 95 % intervals (as in the dynamic claim), so that one invalid run
+  more or less (29/30 against 30/30) does not change the baseline between identical runs. A configuration that
+  solved nothing is never chosen; if none is eligible, the most valid one is used and the evidence says so. The evidence names the baseline, its checker and resolution, and the other candidates.
 - Per (problem, query) the comparison is "better", "worse", "same" or, when the fluid preset has no valid value,
   "worse" ("no fluid value"). A claim **holds** when the fluid preset is better on every query; **does not hold**
   when it is better on none, or worse on at least as many as it is better on; **holds with caveats** otherwise.
@@ -147,7 +148,8 @@ CLAIMS: dict[str, tuple[str, str]] = {
 }
 
 _AGAINST = ("against the strongest baseline of its kind (best on the metric among the configurations, over "
-            "checkers and resolutions, whose valid rate is >= the fluid preset's); per query a difference needs "
+            "checkers and resolutions, whose valid rate is not below the fluid preset's with separated Wilson 95 % "
+            "intervals); per query a difference needs "
             "separated 95 % bootstrap intervals of the medians and a >= 10 % ratio of medians; holds if better on "
             "every query, does not hold if better on none or worse at least as often")
 RULES: dict[str, str] = {
@@ -333,6 +335,14 @@ def _valid_rate(frame: pd.DataFrame) -> tuple[int, int]:
 
 
 # --------------------------------------------------------------------------------------------- baselines
+def _less_valid(candidate: tuple[int, int], fluid: tuple[int, int]) -> bool:
+    """Whether a candidate's valid rate (valid, runs) is below the fluid preset's with separated Wilson 95 %
+    intervals (the candidate's upper bound below the fluid preset's lower bound): the dynamic claim's rule."""
+    _, hi = wilson_interval(*candidate)
+    lo, _ = wilson_interval(*fluid)
+    return hi < lo
+
+
 @dataclass(frozen=True)
 class Baseline:
     """The configuration a comparison claim was judged against, and why it was chosen."""
@@ -346,7 +356,8 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
     """The candidate with the lowest score — the geometric mean, over the fluid preset's queries, of its per-query
     medians of ``value`` (lower is better; each median raised to at least ``floor``, so that values below what the
     metric can tell apart, such as the smoothness 1e-12 of a straight line, cannot dominate the mean) — among the
-    candidates with a value on every one of those queries whose valid rate there is >= the fluid preset's.
+    candidates with a value on every one of those queries whose valid rate there is not below the fluid preset's
+    (:func:`_less_valid`: separated Wilson intervals, not a point estimate that one run more or less moves).
 
     When no candidate is eligible, the most valid candidate with any value is taken (scored over the queries where
     it has values) and the note says so; a candidate that solved nothing validly is never chosen.
@@ -367,7 +378,8 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
             continue
         score = float(np.exp(np.mean(np.log(np.maximum(medians[have], floor)))))
         rate = ok / n
-        scored.append((bool(have.all()) and rate >= mine_rate - 1e-12, rate, score, name, ok, n, int(have.sum())))
+        scored.append((bool(have.all()) and not _less_valid((ok, n), (mine_ok, mine_n)), rate, score, name, ok, n,
+                       int(have.sum())))
     if not scored:
         return Baseline(None, "no sampling configuration has a value on any query")
     eligible = [s for s in scored if s[0]]
@@ -376,7 +388,7 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
     _, _, score, name, ok, n, have = pick
     others = ", ".join(f"{s[3]} {_fmt(s[2])}" + ("" if s[0] else " (less valid or incomplete)")
                        for s in sorted(scored, key=lambda s: s[2]) if s[3] != name)
-    how = (f"the best of {len(eligible)} configurations at least as valid as {preset} ({mine_ok}/{mine_n})"
+    how = (f"the best of {len(eligible)} configurations not less valid than {preset} ({mine_ok}/{mine_n})"
            if eligible else f"no configuration is as valid as {preset} ({mine_ok}/{mine_n}) with a value on all "
                             f"{len(groups)} queries: the most valid one ({have} queries with a value)")
     note = (f"baseline {name} ({ctx.describe(name)}; valid {ok}/{n}; score {_fmt(score)}): "

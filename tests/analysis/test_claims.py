@@ -197,12 +197,12 @@ def test_free_space_straight_lines_are_equally_smooth():
     assert "indistinguishable on 1" in evidence and "rougher" not in evidence  # ... but not rougher either
 
 
-def test_the_strongest_baseline_is_the_fastest_at_least_as_valid():
+def test_the_strongest_baseline_is_the_fastest_not_less_valid():
     runs = _runs({"fluid": {"time_s": (0.003, 0.05)}, "rrtconnect": {"time_s": (0.01, 0.05)},
                   "rrtconnect_exact": {"time_s": (0.0007, 0.05)}, "rrtconnect_x@ompl": {"time_s": (0.0002, 0.05)},
                   "rrtconnect_dead": {"time_s": (1e-5, 0.05)}})
-    coarse = runs.index[runs["preset"] == "rrtconnect_x@ompl"][:3]
-    runs.loc[coarse, "valid"] = False  # faster, but 3/10 paths fail the strict re-check
+    coarse = runs.index[runs["preset"] == "rrtconnect_x@ompl"]
+    runs.loc[coarse[:6], "valid"] = False  # faster, but 6/10 paths fail the strict re-check: separated from 10/10
     dead = runs["preset"] == "rrtconnect_dead"
     runs.loc[dead, ["solved", "valid", "status"]] = [False, pd.NA, "TIMEOUT"]  # fastest, solved nothing
     table = C.claims_table(runs).set_index("key")
@@ -211,9 +211,20 @@ def test_the_strongest_baseline_is_the_fastest_at_least_as_valid():
     evidence = table.loc["efficient_first", "evidence"]
     assert evidence.startswith("baseline rrtconnect_exact") and "rrtconnect_x@ompl" in evidence
     assert "(less valid or incomplete)" in evidence and "slower" in evidence
-    # all valid: the coarse configuration becomes the baseline
-    runs.loc[coarse, "valid"] = True
-    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrtconnect_x@ompl"
+    # one invalid path (9/10 against 10/10) is no separated difference: the coarse configuration is the baseline,
+    # as it is with all valid, so one run more or less does not move the baseline
+    for invalid in (1, 0):
+        runs.loc[coarse, "valid"] = [i >= invalid for i in range(len(coarse))]
+        table = C.claims_table(runs).set_index("key")
+        assert table.loc["efficient_first", "compared"] == "rrtconnect_x@ompl"
+        assert f"valid {10 - invalid}/10" in table.loc["efficient_first", "evidence"]
+
+
+def test_less_valid_means_separated_wilson_intervals():
+    assert C._less_valid((4, 10), (10, 10)) and not C._less_valid((5, 10), (10, 10))  # Wilson lower of 10/10: 0.72
+    assert not C._less_valid((29, 30), (30, 30)) and not C._less_valid((30, 30), (29, 30))
+    assert C._less_valid((80, 90), (90, 90)) and not C._less_valid((85, 90), (90, 90))  # ~5 % over 90 runs
+    assert not C._less_valid((10, 10), (4, 10))  # never "less valid" for being more valid
 
 
 def test_setup_is_counted():
