@@ -130,29 +130,41 @@ def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
 @nb.njit(cache=True)
 def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Greedy centres (module doc): candidates (deepest first) each with check points checks[k] (K, 3); a
-    candidate becomes a centre unless every one of its check points lies inside an earlier piece (nearest first).
-    Also returns, per centre, the farthest check point it was credited with (its cap may not shrink below it)."""
+    candidate becomes a centre unless every one of its check points lies inside an earlier piece (nearest first;
+    a centre at least the cap away cannot see it and is not tried). Also returns, per centre, the farthest check
+    point it was credited with (its cap may not shrink below it)."""
+    cap2 = table[1, 3] ** 2
     centres = np.zeros((candidates.shape[0], 3))
     reach = np.zeros(candidates.shape[0])
     count = 0
     dist = np.zeros(candidates.shape[0])
+    near = np.zeros(candidates.shape[0], dtype=np.int64)
     for k in range(candidates.shape[0]):
         covered = count > 0
         for p in range(checks.shape[1]):
             if not covered:
                 break
             x = checks[k, p]
+            m = 0
             for j in range(count):
                 r = 0.0
                 for i in range(dim):
                     r += (x[i] - centres[j, i]) ** 2
-                dist[j] = r
-            order = np.argsort(dist[:count])
+                if r < cap2:
+                    dist[m] = r
+                    near[m] = j
+                    m += 1
             seen = False
-            for j in order:
-                if _sees(centres[j], x, dim, table):
+            for s in range(m):  # the next nearest by selection: the first one tried nearly always sees x
+                b = s
+                for t in range(s + 1, m):
+                    if dist[t] < dist[b]:
+                        b = t
+                dist[s], dist[b] = dist[b], dist[s]
+                near[s], near[b] = near[b], near[s]
+                if _sees(centres[near[s]], x, dim, table):
                     seen = True
-                    reach[j] = max(reach[j], np.sqrt(dist[j]))
+                    reach[near[s]] = max(reach[near[s]], np.sqrt(dist[s]))
                     break
             covered = seen
         if not covered:
