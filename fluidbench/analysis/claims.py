@@ -364,7 +364,6 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
     """
     groups = ctx.groups(preset)
     mine_ok, mine_n = _valid_rate(ctx.on(preset, groups))
-    mine_rate = mine_ok / mine_n if mine_n else 0.0
     scored = []  # (eligible, valid rate, score, name, valid, runs, queries with a value)
     for name in candidates:
         ok, n = _valid_rate(ctx.on(name, groups))
