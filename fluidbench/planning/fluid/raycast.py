@@ -33,7 +33,7 @@ from fluidbench.world.scene import Box, Obstacle
 
 # fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece (an end at
 # a joint limit is checked at the limit itself; the ends proper are not: they made ~10x more pieces on narrow scenes)
-CHECKS = (0.5, 0.1, 0.9, 0.03, 0.97)
+CHECKS = (0.5, 0.1, 0.9)
 END_INSET = 0.01  # rad: the exact ends of an interval are checked this far inside it
 SLAB_SIDE = (1e-3, 0.01, 0.03, 0.06, 0.1)  # rad beside a link-1 slab's edge: extra theta_1 lattice points
 
