@@ -96,16 +96,41 @@ def _rect_box(ax: float, ay: float, ex: float, ey: float, length: float, h: floa
 
 
 @nb.njit(cache=True)
+def link_clearance(ax: float, ay: float, ex: float, ey: float, length: float, table: np.ndarray, first: int
+                   ) -> tuple[float, float, float, float, float]:
+    """Signed clearance (m) of one link rectangle (start joint (ax, ay), unit direction (ex, ey), length m) from the
+    piece's obstacle, with the material coordinates (s, t) of its closest point and the unit normal there (world
+    frame). A box farther than FAR_M beyond the margin by the bounding-circle test gives that lower bound instead
+    (outside either way); a wall is least at a corner (geometry.wall_clearance)."""
+    h = table[first + 4, 0]
+    ox, oy, oc, osn = table[first + 2, 0], table[first + 2, 1], table[first + 2, 2], table[first + 2, 3]
+    if int(table[first + 1, 0]) == BOX:
+        mx, my = ax + 0.5 * length * ex - ox, ay + 0.5 * length * ey - oy
+        far = np.sqrt(mx * mx + my * my)
+        bound = far - np.sqrt(0.25 * length * length + h * h) - table[first + 3, 3]  # <= the clearance
+        if bound > table[first, 3] + FAR_M:
+            return bound, 0.5 * length, 0.0, mx / far, my / far
+        # into the box frame
+        axl = (ax - ox) * oc + (ay - oy) * osn
+        ayl = -(ax - ox) * osn + (ay - oy) * oc
+        exl = ex * oc + ey * osn
+        eyl = -ex * osn + ey * oc
+        d, s, t, nxl, nyl = _rect_box(axl, ayl, exl, eyl, length, h, table[first + 3, 0], table[first + 3, 1])
+        return d, s, t, nxl * oc - nyl * osn, nxl * osn + nyl * oc
+    along = ox * ex + oy * ey
+    across = -ox * ey + oy * ex  # n . e^perp
+    s = length if along < 0.0 else 0.0
+    t = -h if across > 0.0 else h
+    return ox * ax + oy * ay + oc + s * along + t * across, s, t, ox, oy
+
+
+@nb.njit(cache=True)
 def link_gap(q: np.ndarray, table: np.ndarray, first: int, grad: np.ndarray) -> float:
     """G(q) = min over the piece's links of (signed clearance of the link rectangle from the obstacle) - margin, m:
     < 0 inside the set; grad[:3] receives grad_q G where it exists (0 where a link meets a box)."""
     lo = int(table[first + 1, 1])
     hi = int(table[first + 1, 2])
     margin = table[first, 3]
-    h = table[first + 4, 0]
-    kind = int(table[first + 1, 0])
-    ox, oy, oc, osn = table[first + 2, 0], table[first + 2, 1], table[first + 2, 2], table[first + 2, 3]
-    hx, hy = table[first + 3, 0], table[first + 3, 1]
     c1, s1 = np.cos(q[0]), np.sin(q[0])
     c2, s2 = (np.cos(q[1]), np.sin(q[1])) if hi >= 2 else (1.0, 0.0)
     c3, s3 = (np.cos(q[2]), np.sin(q[2])) if hi >= 3 else (1.0, 0.0)
@@ -126,32 +151,7 @@ def link_gap(q: np.ndarray, table: np.ndarray, first: int, grad: np.ndarray) -> 
         else:
             ex, ey, length = c3, s3, l3
         if m >= lo:
-            if kind == BOX:
-                mx, my = ax + 0.5 * length * ex - ox, ay + 0.5 * length * ey - oy
-                far = np.sqrt(mx * mx + my * my)
-                bound = far - np.sqrt(0.25 * length * length + h * h) - table[first + 3, 3]  # <= the clearance
-                if bound > margin + FAR_M:  # far: the bound stands in for the clearance (outside either way)
-                    if bound - margin < best:
-                        best, best_m, best_s, best_t = bound - margin, m, 0.5 * length, 0.0
-                        best_nx, best_ny = mx / far, my / far
-                    ax += length * ex
-                    ay += length * ey
-                    continue
-                # into the box frame
-                axl = (ax - ox) * oc + (ay - oy) * osn
-                ayl = -(ax - ox) * osn + (ay - oy) * oc
-                exl = ex * oc + ey * osn
-                eyl = -ex * osn + ey * oc
-                d, s, t, nxl, nyl = _rect_box(axl, ayl, exl, eyl, length, h, hx, hy)
-                nx = nxl * oc - nyl * osn
-                ny = nxl * osn + nyl * oc
-            else:  # a linear function is least over the rectangle at a corner (geometry.wall_clearance)
-                along = ox * ex + oy * ey
-                across = -ox * ey + oy * ex  # n . e^perp
-                s = length if along < 0.0 else 0.0
-                t = -h if across > 0.0 else h
-                d = ox * ax + oy * ay + oc + s * along + t * across
-                nx, ny = ox, oy
+            d, s, t, nx, ny = link_clearance(ax, ay, ex, ey, length, table, first)
             if d - margin < best:
                 best, best_m, best_s, best_t, best_nx, best_ny = d - margin, m, s, t, nx, ny
         ax += length * ex

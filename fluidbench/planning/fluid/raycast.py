@@ -27,7 +27,8 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid import maps
-from fluidbench.planning.fluid.linkset import BOX, TABLE_ROWS, WALL, _gap_at, _speed, link_gap, ray_rho
+from fluidbench.planning.fluid.linkset import (BOX, TABLE_ROWS, WALL, _gap_at, _speed, link_clearance, link_gap,
+                                               ray_rho)
 from fluidbench.world.arm import PlanarArm
 from fluidbench.world.scene import Box, Obstacle
 
@@ -92,6 +93,23 @@ def _gaps(points: np.ndarray, table: np.ndarray) -> np.ndarray:
     g = np.zeros(3)
     for k in range(points.shape[0]):
         out[k] = link_gap(points[k], table, 0, g)
+    return out
+
+
+@nb.njit(cache=True)
+def _link3_gaps(base: np.ndarray, q3: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """link_gap (m) of a link-3 table (lo = hi = 3) at (base[k, 0], base[k, 1], q3[j]) for every column k and sample j:
+    the elbow once per column and the cos/sin of each theta_3 once, the same values as link_gap's."""
+    out = np.empty((base.shape[0], q3.shape[0]))
+    c3, s3 = np.cos(q3), np.sin(q3)
+    l1, l2, l3, margin = table[0, 0], table[0, 1], table[0, 2], table[0, 3]
+    for k in range(base.shape[0]):
+        ax = l1 * np.cos(base[k, 0])
+        ay = l1 * np.sin(base[k, 0])
+        ax += l2 * np.cos(base[k, 1])
+        ay += l2 * np.sin(base[k, 1])
+        for j in range(q3.shape[0]):
+            out[k, j] = link_clearance(ax, ay, c3[j], s3[j], l3, table, 0)[0] - margin
     return out
 
 
@@ -410,16 +428,15 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
         for dj in (-1, 0, 1):
             edge |= padded[1 + di: 1 + di + n, 1 + dj: 1 + dj + n]
     cols = np.argwhere(near & edge)
-    mesh = np.zeros((len(cols), len(q3), 3))
-    mesh[:, :, 0] = q1[cols[:, 0]][:, None]
-    mesh[:, :, 1] = q2[cols[:, 1]][:, None]
-    mesh[:, :, 2] = q3[None, :]
+    columns = np.zeros((len(cols), 3))
+    columns[:, 0] = q1[cols[:, 0]]
+    columns[:, 1] = q2[cols[:, 1]]
+    columns[:, 2] = q3[0]
     # runs of link 3's own interval of theta_3 (inside the piece's set, links 2 or 3, in every column, also where
     # link 2 already meets the obstacle: the link-3 set continues there, and its pieces must see past link 2's)
-    inside = (_gaps(mesh.reshape(-1, 3), link3) < 0.0).reshape(len(cols), len(q3))
+    inside = _link3_gaps(columns, q3, link3) < 0.0
     inside[inside.all(axis=1)] = False  # the elbow in the box: link 3's set is every theta_3, link 2's model covers it
-    cands, checks, length = _run_candidates(inside, mesh[:, 0, :].copy(), 2, q3, np.asarray(CHECKS), link3,
-                                            END_INSET)
+    cands, checks, length = _run_candidates(inside, columns, 2, q3, np.asarray(CHECKS), link3, END_INSET)
     cands, checks = _split_long(cands, checks, length, 2, opts.cap_rad)
     if not len(cands):
         return np.zeros((0, 3)), np.zeros(0), table

@@ -9,7 +9,8 @@ import pytest
 from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.linkset import TABLE_ROWS, link_gap, ray_rho
 from fluidbench.planning.fluid.obstacles import build_models
-from fluidbench.planning.fluid.raycast import RayOptions, link1_intervals, obstacle_pieces
+from fluidbench.planning.fluid.raycast import (RayOptions, _gaps, _link3_gaps, _table_block, link1_intervals,
+                                               obstacle_pieces)
 from fluidbench.planning.fluid.superposition import model_distances
 from fluidbench.world.geometry import box_clearance, wall_clearance
 from fluidbench.world.problem import load_problem, parse_problem
@@ -114,6 +115,24 @@ def test_link_gap_is_the_exact_rectangle_clearance_and_its_gradient(name, index)
         else:
             assert value <= expected + 1e-9
     assert checked > 200
+
+
+@pytest.mark.parametrize("name, index", [("boxes-1-000", 0), ("slab-box-and-floor", 1)])
+def test_the_column_scan_of_link_3_gives_link_gap_exactly(name, index):
+    """The lattice's per-column kernel (the elbow once per column, cos/sin of each theta_3 once) returns link_gap's
+    values bit for bit, box and wall, near and far (the far bound included)."""
+    problem = SCENES[name]()
+    block = _table_block(problem.arm, problem.obstacles[index], 3, 3, MARGIN, RayOptions())
+    rng = np.random.default_rng(5)
+    columns = np.zeros((300, 3))
+    columns[:, :2] = rng.uniform(-np.pi, np.pi, size=(300, 2))
+    q3 = np.linspace(-np.pi, np.pi, 49)
+    points = np.repeat(columns, len(q3), axis=0)
+    points[:, 2] = np.tile(q3, len(columns))
+    expected = _gaps(points, block).reshape(len(columns), len(q3))
+    got = _link3_gaps(columns, q3, block)
+    assert np.array_equal(got, expected)
+    assert (got < 0.0).any() and (got > 0.1).any()  # both inside and far columns were scanned
 
 
 def test_ray_rho_is_the_first_exit_and_its_gradient_matches_finite_differences():
