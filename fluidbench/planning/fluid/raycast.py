@@ -27,8 +27,16 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid import maps
-from fluidbench.planning.fluid.linkset import (BOX, TABLE_ROWS, WALL, _gap_at, _speed, link_clearance, link_gap,
-                                               ray_rho)
+from fluidbench.planning.fluid.linkset import (
+    BOX,
+    TABLE_ROWS,
+    WALL,
+    _gap_at,
+    _speed,
+    link_clearance,
+    link_gap,
+    ray_rho,
+)
 from fluidbench.world.arm import PlanarArm
 from fluidbench.world.scene import Box, Obstacle
 

@@ -9,8 +9,14 @@ import pytest
 from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.linkset import TABLE_ROWS, link_gap, ray_rho
 from fluidbench.planning.fluid.obstacles import build_models
-from fluidbench.planning.fluid.raycast import (RayOptions, _gaps, _link3_gaps, _table_block, link1_intervals,
-                                               obstacle_pieces)
+from fluidbench.planning.fluid.raycast import (
+    RayOptions,
+    _gaps,
+    _link3_gaps,
+    _table_block,
+    link1_intervals,
+    obstacle_pieces,
+)
 from fluidbench.planning.fluid.superposition import model_distances
 from fluidbench.world.geometry import box_clearance, wall_clearance
 from fluidbench.world.problem import load_problem, parse_problem
