@@ -122,10 +122,10 @@ def _link3_gaps(base: np.ndarray, q3: np.ndarray, table: np.ndarray) -> np.ndarr
 
 
 @nb.njit(cache=True)
-def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
-    """Whether x (a point of the set) lies inside the piece centred at c (table block 0): |x - c| < cap and the
-    Lipschitz-safe scan of ray_rho's cold start stays inside the set from c up to x (it stops at x, not at the
-    exit: the same verdict as |x - c| < rho(u) up to gaps thinner than the scan's shortest step)."""
+def _sees(c: np.ndarray, gap_c: float, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
+    """Whether x (a point of the set) lies inside the piece centred at c (table block 0; gap_c = link_gap at c): |x - c|
+    < cap and the Lipschitz-safe scan of ray_rho's cold start stays inside the set from c up to x (it stops at x, not
+    at the exit: the same verdict as |x - c| < rho(u) up to gaps thinner than the scan's shortest step)."""
     cap = table[1, 3]
     step = table[3, 2]
     dist = 0.0
@@ -143,7 +143,7 @@ def _sees(c: np.ndarray, x: np.ndarray, dim: int, table: np.ndarray) -> bool:
         u[i] = (x[i] - c[i]) / dist
     speed = _speed(u, dim, table, 0)
     t = 0.0
-    value = _gap_at(c, u, t, dim, table, 0, q, g)
+    value = gap_c
     while True:
         t = min(t + max(-value / speed, step), dist)
         value = _gap_at(c, u, t, dim, table, 0, q, g)
@@ -161,10 +161,12 @@ def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndar
     point it was credited with (its cap may not shrink below it)."""
     cap2 = table[1, 3] ** 2
     centres = np.zeros((candidates.shape[0], 3))
+    gaps = np.zeros(candidates.shape[0])  # link_gap at each centre: every scan from it starts there
     reach = np.zeros(candidates.shape[0])
     count = 0
     dist = np.zeros(candidates.shape[0])
     near = np.zeros(candidates.shape[0], dtype=np.int64)
+    g = np.zeros(3)
     for k in range(candidates.shape[0]):
         covered = count > 0
         for p in range(checks.shape[1]):
@@ -188,13 +190,14 @@ def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndar
                         b = t
                 dist[s], dist[b] = dist[b], dist[s]
                 near[s], near[b] = near[b], near[s]
-                if _sees(centres[near[s]], x, dim, table):
+                if _sees(centres[near[s]], gaps[near[s]], x, dim, table):
                     seen = True
                     reach[near[s]] = max(reach[near[s]], np.sqrt(dist[s]))
                     break
             covered = seen
         if not covered:
             centres[count] = candidates[k]
+            gaps[count] = link_gap(centres[count], table, 0, g)
             for p in range(checks.shape[1]):  # its own interval, seen along the vertical ray
                 r = 0.0
                 for i in range(dim):
