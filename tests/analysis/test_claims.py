@@ -8,7 +8,7 @@ from fluidbench.analysis import claims as C
 
 PLANNERS = {"fluid": "fluidbench.planning.fluid:FluidPlanner", "rrtconnect": "og.RRTConnect", "rrtstar": "og.RRTstar",
             "prm": "og.PRM", "rrtconnect_exact": "og.RRTConnect", "rrtconnect_x@ompl": "og.RRTConnect",
-            "rrtconnect_dead": "og.RRTConnect"}
+            "rrtconnect_dead": "og.RRTConnect", "rrt_a": "og.RRTConnect", "rrt_b": "og.RRTConnect"}
 
 
 def _runs(spec, n=10, seed=0, problems=(("p", "q"),)):
@@ -218,6 +218,86 @@ def test_the_strongest_baseline_is_the_fastest_not_less_valid():
         table = C.claims_table(runs).set_index("key")
         assert table.loc["efficient_first", "compared"] == "rrtconnect_x@ompl"
         assert f"valid {10 - invalid}/10" in table.loc["efficient_first", "evidence"]
+
+
+def _shape(runs, preset, n, valid, query=None):
+    """Keep the first n runs of preset (on query, if given) and mark all but the first `valid` of them invalid."""
+    mine = runs.index[(runs["preset"] == preset) & ((runs["query"] == query) if query else True)]
+    runs = runs.drop(mine[n:])
+    runs.loc[mine[valid:n], "valid"] = False
+    return runs
+
+
+def _others(evidence):
+    return evidence.split("; others: ")[1].split(" | ")[0].split("; vs ")[0]
+
+
+def test_the_baseline_evidence_names_every_other_candidate_by_score():
+    runs = _runs({"fluid": {"time_s": 0.003}, "rrtconnect": {"time_s": 0.01}, "rrtconnect_exact": {"time_s": 0.0007},
+                  "rrtconnect_x@ompl": {"time_s": 0.0002}, "prm": {"time_s": 0.02}})
+    runs = _shape(_shape(runs, "rrtconnect_x@ompl", 10, 4), "prm", 10, 9)  # 4/10: separated; 9/10: not
+    evidence = C.claims_table(runs).set_index("key").loc["efficient_first", "evidence"]
+    assert evidence.startswith("baseline rrtconnect_exact ")
+    assert "the best of 3 configurations not less valid than fluid (10/10)" in evidence
+    # ascending score (rate order would put prm before rrtconnect, name order rrtconnect first); the baseline is
+    # not among them; only the separated-less-valid one is marked
+    assert _others(evidence) == (f"rrtconnect_x@ompl {C._fmt(0.0002)} (less valid or incomplete), "
+                                 f"rrtconnect {C._fmt(0.01)}, prm {C._fmt(0.02)}")
+
+
+def test_equal_scores_go_to_the_first_name_whatever_the_valid_counts():
+    runs = _shape(_runs({"fluid": {"time_s": 0.003}, "rrt_a": {"time_s": 0.001}, "rrt_b": {"time_s": 0.001}}),
+                  "rrt_b", 10, 9)
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrt_a"
+    runs = _shape(_runs({"fluid": {"time_s": 0.003}, "rrt_a": {"time_s": 0.001}, "rrt_b": {"time_s": 0.001}}),
+                  "rrt_a", 10, 9)
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrt_a"
+
+
+def test_without_an_eligible_candidate_the_most_valid_one_is_the_baseline():
+    """Every candidate separated-less-valid than fluid's 30/30 (Wilson lower bound 0.886): the highest valid rate
+    wins (not the most valid runs, the fewest invalid ones or the most runs), and one that solved nothing is never
+    listed."""
+    runs = _runs({"fluid": {"time_s": 0.003}, "rrtconnect": {"time_s": 0.005}, "rrtconnect_exact": {"time_s": 0.01},
+                  "rrtconnect_x@ompl": {"time_s": 0.001}, "rrtconnect_dead": {"time_s": 1e-5}}, n=40)
+    runs = _shape(runs, "fluid", 30, 30)
+    runs = _shape(runs, "rrtconnect", 20, 12)  # 0.60 [0.39, 0.78]: the most valid; neither fastest nor slowest
+    runs = _shape(runs, "rrtconnect_exact", 5, 2)  # 0.40, the fewest invalid runs
+    runs = _shape(runs, "rrtconnect_x@ompl", 40, 14)  # 0.35, the most valid runs and the most runs
+    dead = runs["preset"] == "rrtconnect_dead"
+    runs.loc[dead, ["solved", "valid", "status"]] = [False, pd.NA, "TIMEOUT"]
+    table = C.claims_table(runs).set_index("key")
+    assert table.loc["efficient_first", "compared"] == "rrtconnect"
+    evidence = table.loc["efficient_first", "evidence"]
+    assert ("no configuration is as valid as fluid (30/30) with a value on all 1 queries: the most valid one "
+            "(1 queries with a value)") in evidence
+    assert _others(evidence) == (f"rrtconnect_x@ompl {C._fmt(0.001)} (less valid or incomplete), "
+                                 f"rrtconnect_exact {C._fmt(0.01)} (less valid or incomplete)")
+
+
+def test_without_an_eligible_candidate_ties_go_to_more_queries_then_the_faster_then_the_name():
+    two = (("p", "q"), ("p", "q2"))
+    spec = {"fluid": {"time_s": 0.003}, "rrt_a": {"time_s": 0.001}, "rrt_b": {"time_s": 0.002}}
+    # the same rate 0.2, rrt_b with values on both queries (and fewer runs), rrt_a on one only
+    runs = _runs(spec, n=20, problems=two)
+    runs = _shape(_shape(runs, "rrt_a", 20, 8, "q"), "rrt_a", 20, 0, "q2")
+    runs = _shape(_shape(runs, "rrt_b", 10, 2, "q"), "rrt_b", 10, 2, "q2")
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrt_b"
+    # the same rate and queries: the faster (rrt_b), whichever comes first by name
+    runs = _runs({"fluid": {"time_s": 0.003}, "rrt_a": {"time_s": 0.002}, "rrt_b": {"time_s": 0.001}}, n=20)
+    runs = _shape(_shape(runs, "rrt_a", 10, 2), "rrt_b", 20, 4)
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrt_b"
+    # the same rate, queries and score: the first name, not the fewer valid runs
+    runs = _runs({"fluid": {"time_s": 0.003}, "rrt_a": {"time_s": 0.001}, "rrt_b": {"time_s": 0.001}}, n=20)
+    runs = _shape(_shape(runs, "rrt_a", 20, 4), "rrt_b", 10, 2)
+    assert C.claims_table(runs).set_index("key").loc["efficient_first", "compared"] == "rrt_a"
+
+
+def test_a_baseline_is_immutable():
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        C.Baseline("rrtconnect", "note").preset = "prm"
 
 
 def test_less_valid_means_separated_wilson_intervals():
