@@ -20,7 +20,8 @@ The rules, all in code below, the same in both directions:
   those with a value on every query and a strict-re-check valid rate on those queries not below the fluid
   preset's: less valid means separated Wilson 95 % intervals (as in the dynamic claim), so that one invalid run
   more or less (29/30 against 30/30) does not change the baseline between identical runs. A configuration that
-  solved nothing is never chosen; if none is eligible, the most valid one is used and the evidence says so. The evidence names the baseline, its checker and resolution, and the other candidates.
+  solved nothing is never chosen; if none is eligible, the most valid one is used and the evidence says so. The
+  evidence names the baseline, its checker and resolution, and the other candidates.
 - Per (problem, query) the comparison is "better", "worse", "same" or, when the fluid preset has no valid value,
   "worse" ("no fluid value"). A claim **holds** when the fluid preset is better on every query; **does not hold**
   when it is better on none, or worse on at least as many as it is better on; **holds with caveats** otherwise.
