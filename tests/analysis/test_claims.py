@@ -190,6 +190,26 @@ def test_compare_needs_an_effect_and_is_symmetric():
     assert C.compare(straight, almost) == "lower"  # without the floor: 0.11 is "rougher"
 
 
+def test_compare_at_its_boundaries():
+    """Each rule at its edge: min_runs values on a side are enough and one fewer is not, on either side; touching
+    intervals are not separated; a ratio of exactly min_ratio and a difference of exactly the floor, both ways."""
+    a, b = C.Stat(1.0, 0.9, 1.1, 5), C.Stat(2.0, 1.8, 2.2, 5)
+    assert C.compare(a, b) == "lower" and C.compare(b, a) == "higher"  # 5 = MIN_RUNS values each
+    few = C.Stat(2.0, 1.8, 2.2, 4)
+    assert C.compare(a, few) == "few" and C.compare(few, a) == "few"
+    touching = C.Stat(2.0, 1.1, 2.2, 10)  # its lower bound is a's upper bound
+    assert C.compare(a, touching) == "same" and C.compare(touching, a) == "same"
+    ratio = C.Stat(1.1, 1.09, 1.11, 10)  # exactly MIN_RATIO x a.median = 1.0
+    assert C.compare(C.Stat(1.0, 0.99, 1.01, 10), ratio) == "lower"
+    assert C.compare(ratio, C.Stat(1.0, 0.99, 1.01, 10)) == "higher"
+    # with a floor of 1 (smoothness): separated, 2x apart, but 0.9 and 1.0 apart are no difference; 1.1 is
+    small, large = C.Stat(0.9, 0.85, 0.95, 10), C.Stat(1.8, 1.7, 1.9, 10)
+    assert C.compare(small, large, floor=1.0) == "same" and C.compare(large, small, floor=1.0) == "same"
+    at_floor = C.Stat(1.5, 1.4, 1.6, 10)
+    assert C.compare(C.Stat(0.5, 0.45, 0.55, 10), at_floor, floor=1.0) == "same"
+    assert C.compare(C.Stat(0.5, 0.45, 0.55, 10), C.Stat(1.6, 1.5, 1.7, 10), floor=1.0) == "lower"
+
+
 def test_free_space_straight_lines_are_equally_smooth():
     runs = _runs({"fluid": {"smoothness": (0.11, 0.1)}, "rrtconnect": {"smoothness": (8e-12, 0.1)}})
     assert _verdict(C.claims_table(runs), "smooth_first") == C.FAILS  # never smoother ...
