@@ -125,6 +125,18 @@ def link_clearance(ax: float, ay: float, ex: float, ey: float, length: float, ta
 
 
 @nb.njit(cache=True)
+def link_start(q: np.ndarray, table: np.ndarray, first: int) -> tuple[float, float]:
+    """The start joint (m) of the piece's first link lo at q: sum over i < lo of l_i (cos q_i, sin q_i), summed in
+    link_gap's order (so a single-link piece's clearance from it is link_gap's value bit for bit)."""
+    ax = 0.0
+    ay = 0.0
+    for i in range(int(table[first + 1, 1]) - 1):
+        ax += table[first, i] * np.cos(q[i])
+        ay += table[first, i] * np.sin(q[i])
+    return ax, ay
+
+
+@nb.njit(cache=True)
 def link_gap(q: np.ndarray, table: np.ndarray, first: int, grad: np.ndarray) -> float:
     """G(q) = min over the piece's links of (signed clearance of the link rectangle from the obstacle) - margin, m:
     < 0 inside the set; grad[:3] receives grad_q G where it exists (0 where a link meets a box)."""

@@ -35,6 +35,7 @@ from fluidbench.planning.fluid.linkset import (
     _speed,
     link_clearance,
     link_gap,
+    link_start,
     ray_rho,
 )
 from fluidbench.world.arm import PlanarArm
@@ -107,19 +108,20 @@ def _gaps(points: np.ndarray, table: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _link3_gaps(base: np.ndarray, q3: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """link_gap (m) of a link-3 table (lo = hi = 3) at (base[k, 0], base[k, 1], q3[j]) for every column k and sample j:
-    the elbow once per column and the cos/sin of each theta_3 once, the same values as link_gap's."""
-    out = np.empty((base.shape[0], q3.shape[0]))
-    c3, s3 = np.cos(q3), np.sin(q3)
-    l1, l2, l3, margin = table[0, 0], table[0, 1], table[0, 2], table[0, 3]
+def _row_gaps(base: np.ndarray, samples: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """link_gap (m) of a single-link table (lo = hi = m) at base[k] with angle m - 1 set to samples[j], for every row
+    k and sample j: link m's start joint once per row (linkset.link_start) and each sample's cos/sin once, the same
+    values as link_gap's."""
+    m = int(table[1, 1])
+    if int(table[1, 2]) != m:
+        raise ValueError("_row_gaps needs a single-link table (lo == hi)")
+    out = np.empty((base.shape[0], samples.shape[0]))
+    c, sn = np.cos(samples), np.sin(samples)
+    length, margin = table[0, m - 1], table[0, 3]
     for k in range(base.shape[0]):
-        ax = l1 * np.cos(base[k, 0])
-        ay = l1 * np.sin(base[k, 0])
-        ax += l2 * np.cos(base[k, 1])
-        ay += l2 * np.sin(base[k, 1])
-        for j in range(q3.shape[0]):
-            out[k, j] = link_clearance(ax, ay, c3[j], s3[j], l3, table, 0)[0] - margin
+        ax, ay = link_start(base[k], table, 0)
+        for j in range(samples.shape[0]):
+            out[k, j] = link_clearance(ax, ay, c[j], sn[j], length, table, 0)[0] - margin
     return out
 
 
@@ -224,7 +226,12 @@ def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np
     """For every run of True along each row of inside (rows: lattice points base[k], columns: samples of the angle
     `axis`, the set of `table`): the run's midpoint (a candidate centre), its check points at `fractions` of the run
     and at its two exact ends (bisection on the exact gap between the last sample in and the first out) moved
-    `inset` rad inwards, and its length; sorted longest first."""
+    `inset` rad inwards, and its length; sorted longest first. `table` is a single-link table whose link's angle is
+    `axis` (lo = hi = axis + 1): the bisection evaluates that link from its start joint, once per row."""
+    m = int(table[1, 1])
+    if int(table[1, 2]) != m or axis != m - 1:
+        raise ValueError("_run_candidates needs a single-link table whose link's angle is the axis")
+    link_length, margin = table[0, m - 1], table[0, 3]
     count = 0
     for k in range(inside.shape[0]):
         for j in range(inside.shape[1]):
@@ -233,11 +240,10 @@ def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np
     cands = np.zeros((count, 3))
     nf = fractions.shape[0]
     checks = np.zeros((count, nf + 2, 3))
-    x = np.zeros(3)
-    g = np.zeros(3)
     length = np.zeros(count)
     n = 0
     for k in range(inside.shape[0]):
+        ax, ay = link_start(base[k], table, 0)
         j = 0
         while j < inside.shape[1]:
             if not inside[k, j]:
@@ -266,12 +272,9 @@ def _run_candidates(inside: np.ndarray, base: np.ndarray, axis: int, samples: np
                     checks[n, nf + e, axis] = samples[j_in]
                     continue
                 t_in, t_out = samples[j_in], samples[j_out]
-                for i in range(3):
-                    x[i] = base[k, i]
                 for _ in range(14):  # 0.13 rad / 2^14: ~1e-5 rad
                     mid = 0.5 * (t_in + t_out)
-                    x[axis] = mid
-                    if link_gap(x, table, 0, g) < 0.0:
+                    if link_clearance(ax, ay, np.cos(mid), np.sin(mid), link_length, table, 0)[0] - margin < 0.0:
                         t_in = mid
                     else:
                         t_out = mid
@@ -401,11 +404,11 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
         q1 = q1[p1 @ obstacle.unit_normal + obstacle.offset <= reach]
     n = len(q1)
     q2 = np.linspace(lower[1], upper[1], 4 * opts.lattice_2d + 1)
-    mesh = np.zeros((n, len(q2), 3))
-    mesh[:, :, 0] = q1[:, None]
-    mesh[:, :, 1] = q2[None, :]
-    inside = (_gaps(mesh.reshape(-1, 3), table) < 0.0).reshape(n, len(q2))
-    cands, checks, length = _run_candidates(inside, mesh[:, 0, :].copy(), 1, q2, np.asarray(CHECKS), table, END_INSET)
+    rows = np.zeros((n, 3))
+    rows[:, 0] = q1
+    rows[:, 1] = q2[0]
+    inside = _row_gaps(rows, q2, table) < 0.0
+    cands, checks, length = _run_candidates(inside, rows, 1, q2, np.asarray(CHECKS), table, END_INSET)
     cands, checks = _split_long(cands, checks, length, 1, opts.cap_rad)
     if not len(cands):
         return np.zeros((0, 3)), np.zeros(0), table
@@ -447,7 +450,7 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     columns[:, 2] = q3[0]
     # runs of link 3's own interval of theta_3 (inside the piece's set, links 2 or 3, in every column, also where
     # link 2 already meets the obstacle: the link-3 set continues there, and its pieces must see past link 2's)
-    inside = _link3_gaps(columns, q3, link3) < 0.0
+    inside = _row_gaps(columns, q3, link3) < 0.0
     inside[inside.all(axis=1)] = False  # the elbow in the box: link 3's set is every theta_3, link 2's model covers it
     cands, checks, length = _run_candidates(inside, columns, 2, q3, np.asarray(CHECKS), link3, END_INSET)
     cands, checks = _split_long(cands, checks, length, 2, opts.cap_rad)

@@ -12,7 +12,7 @@ from fluidbench.planning.fluid.obstacles import build_models
 from fluidbench.planning.fluid.raycast import (
     RayOptions,
     _gaps,
-    _link3_gaps,
+    _row_gaps,
     _table_block,
     link1_intervals,
     obstacle_pieces,
@@ -123,22 +123,26 @@ def test_link_gap_is_the_exact_rectangle_clearance_and_its_gradient(name, index)
     assert checked > 200
 
 
-@pytest.mark.parametrize("name, index", [("boxes-1-000", 0), ("slab-box-and-floor", 1)])
-def test_the_column_scan_of_link_3_gives_link_gap_exactly(name, index):
-    """The lattice's per-column kernel (the elbow once per column, cos/sin of each theta_3 once) returns link_gap's
-    values bit for bit, box and wall, near and far (the far bound included)."""
+@pytest.mark.parametrize("name, index, link", [("slab-box-and-floor", 0, 2), ("slab-box-and-floor", 1, 2),
+                                               ("boxes-1-000", 0, 3), ("slab-box-and-floor", 1, 3)])
+def test_the_row_scan_of_one_link_gives_link_gap_exactly(name, index, link):
+    """The lattice's per-row kernel (the link's start joint once per row, cos/sin of each angle once) returns
+    link_gap's values bit for bit, box and wall, near and far (the far bound included), for link 2 over theta_2 and
+    link 3 over theta_3; a table of two links is refused."""
     problem = SCENES[name]()
-    block = _table_block(problem.arm, problem.obstacles[index], 3, 3, MARGIN, RayOptions())
+    block = _table_block(problem.arm, problem.obstacles[index], link, link, MARGIN, RayOptions())
     rng = np.random.default_rng(5)
-    columns = np.zeros((300, 3))
-    columns[:, :2] = rng.uniform(-np.pi, np.pi, size=(300, 2))
-    q3 = np.linspace(-np.pi, np.pi, 49)
-    points = np.repeat(columns, len(q3), axis=0)
-    points[:, 2] = np.tile(q3, len(columns))
-    expected = _gaps(points, block).reshape(len(columns), len(q3))
-    got = _link3_gaps(columns, q3, block)
+    rows = np.zeros((300, 3))
+    rows[:, :2] = rng.uniform(-np.pi, np.pi, size=(300, 2))
+    angles = np.linspace(-np.pi, np.pi, 49)
+    points = np.repeat(rows, len(angles), axis=0)
+    points[:, link - 1] = np.tile(angles, len(rows))
+    expected = _gaps(points, block).reshape(len(rows), len(angles))
+    got = _row_gaps(rows, angles, block)
     assert np.array_equal(got, expected)
-    assert (got < 0.0).any() and (got > 0.1).any()  # both inside and far columns were scanned
+    assert (got < 0.0).any() and (got > 0.1).any()  # both inside and far rows were scanned
+    with pytest.raises(ValueError, match="single-link"):
+        _row_gaps(rows, angles, _table_block(problem.arm, problem.obstacles[index], 2, 3, MARGIN, RayOptions()))
 
 
 def test_ray_rho_is_the_first_exit_and_its_gradient_matches_finite_differences():
