@@ -212,11 +212,15 @@ def _greedy(candidates: np.ndarray, checks: np.ndarray, dim: int, table: np.ndar
 
 
 @nb.njit(cache=True)
-def _max_rho(c: np.ndarray, directions: np.ndarray, dim: int, table: np.ndarray) -> float:
+def _max_rho(c: np.ndarray, directions: np.ndarray, dim: int, table: np.ndarray, enough: float) -> float:
+    """The largest rho over the directions, or the first one >= enough (rad: the caller's answer is the same from
+    there on)."""
     g = np.zeros(3)
     best = 0.0
     for k in range(directions.shape[0]):
         best = max(best, ray_rho(c, directions[k], dim, table, 0, 0.0, g))
+        if best >= enough:
+            break
     return best
 
 
@@ -473,7 +477,8 @@ def _piece(centre: np.ndarray, reach: float, dim: int, table: np.ndarray, shell_
         for i in range(dim):
             axes[2 * i, i], axes[2 * i + 1, i] = 1.0, -1.0
         _DIRS[dim] = np.concatenate([_fibonacci(dim, opts.cap_directions[dim - 2]), axes])
-    table[1, 3] = min(opts.cap_rad, max(_max_rho(centre, _DIRS[dim], dim, table), reach) + opts.cap_slack_rad)
+    enough = opts.cap_rad - opts.cap_slack_rad  # a rho this long already gives the full cap
+    table[1, 3] = min(opts.cap_rad, max(_max_rho(centre, _DIRS[dim], dim, table, enough), reach) + opts.cap_slack_rad)
     big_r = float(table[1, 3]) + 1e-3  # rho <= cap
     row = np.zeros(maps.ROW)
     row[:dim] = centre[:dim]

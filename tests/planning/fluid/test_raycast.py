@@ -12,6 +12,8 @@ from fluidbench.planning.fluid.obstacles import build_models
 from fluidbench.planning.fluid.raycast import (
     RayOptions,
     _gaps,
+    _DIRS,
+    _max_rho,
     _row_gaps,
     _table_block,
     link1_intervals,
@@ -143,6 +145,29 @@ def test_the_row_scan_of_one_link_gives_link_gap_exactly(name, index, link):
     assert (got < 0.0).any() and (got > 0.1).any()  # both inside and far rows were scanned
     with pytest.raises(ValueError, match="single-link"):
         _row_gaps(rows, angles, _table_block(problem.arm, problem.obstacles[index], 2, 3, MARGIN, RayOptions()))
+
+
+def test_the_cap_scan_stops_only_where_the_cap_is_decided():
+    """_max_rho may stop at the first rho >= cap - slack: every piece of a narrow scene gets the cap the full scan
+    over all directions gives, and the scan did stop early for some (their rays reach the cap)."""
+    problem = SCENES["narrow-1-000"]()
+    opts = RayOptions()
+    _, pieces = obstacle_pieces(problem.arm, problem.obstacles[0], 0, problem.bounds.lower, problem.bounds.upper,
+                                MARGIN, 1.0)
+    enough, stopped = opts.cap_rad - opts.cap_slack_rad, 0
+    for piece in pieces:
+        table = piece.table.copy()
+        table[1, 3] = opts.cap_rad  # the cap the scan ran with
+        centre = np.zeros(3)
+        centre[: piece.dim] = piece.row[: piece.dim]
+        full = _max_rho(centre, _DIRS[piece.dim], piece.dim, table, np.inf)
+        early = _max_rho(centre, _DIRS[piece.dim], piece.dim, table, enough)
+        assert early <= full and (early == full or early >= enough)
+        stopped += early < full
+        assert min(opts.cap_rad, full + opts.cap_slack_rad) <= piece.table[1, 3] + 1e-15
+        if full < enough:  # not decided by the cap: the piece's cap is the full scan's (or the greedy's reach)
+            assert piece.table[1, 3] >= full + opts.cap_slack_rad - 1e-15
+    assert stopped > 0
 
 
 def test_ray_rho_is_the_first_exit_and_its_gradient_matches_finite_differences():
