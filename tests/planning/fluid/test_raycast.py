@@ -10,9 +10,9 @@ from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.linkset import TABLE_ROWS, link_gap, ray_rho
 from fluidbench.planning.fluid.obstacles import build_models
 from fluidbench.planning.fluid.raycast import (
+    _DIRS,
     RayOptions,
     _gaps,
-    _DIRS,
     _max_rho,
     _row_gaps,
     _table_block,
