@@ -50,10 +50,12 @@ The rules, all in code below, the same in both directions:
   its episodes in the folder pooled, with its Wilson 95 % interval) against the strongest OMPL configuration
   (preset, policy) of the folder, the one with the highest success rate (ties: fewer collisions, then name); worse
   only when the intervals are separated. Real time = the share of the fluid preset's episodes whose compute p99 is
-  at most the control period dt (an episode without a call is not real time). Holds when not separated-worse and
-  real time in >= DYNAMIC_REAL_TIME_HOLDS (95 %) of the episodes; does not hold when separated-worse or real time
-  in < DYNAMIC_REAL_TIME_FAILS (50 %); holds with caveats otherwise; not measured without episodes of the preset or
-  without an OMPL configuration to compare with.
+  at most the control period dt (an episode without a call is not real time), with its Wilson 95 % interval. Holds
+  when not separated-worse and the share's lower bound is >= DYNAMIC_REAL_TIME_HOLDS (95 %: 73 or more episodes,
+  every one in real time, or more with a few misses); does not hold when separated-worse or the share's upper bound
+  is below DYNAMIC_REAL_TIME_FAILS (50 %); holds with caveats otherwise; not measured without episodes of the
+  preset or without an OMPL configuration to compare with. (By point estimate, the share flipped the verdict
+  between two identical runs: 34/36 and 36/36 episodes, box scenes whose p99 sits near dt.)
 - **Cost proportional to the number of obstacles**: from the scaling run, the log-log slopes (bootstrap 95 %
   intervals) of the fluid preset's median time per query and per velocity evaluation against N, over all N and over
   the tail N >= 8. Does not hold when any of these intervals lies above 1 (super-linear); holds when the per-query
@@ -114,9 +116,9 @@ TIME_FLOOR_S = 1e-6
 SETUP_QUERIES = (10, 1)
 """Queries per scene over which setup_s is shared in the setup-counted efficiency claims."""
 DYNAMIC_REAL_TIME_HOLDS = 0.95
-"""Dynamic claim: the share of the fluid preset's episodes with compute p99 <= dt needed for "holds"."""
+"""Dynamic claim: "holds" needs the Wilson lower bound of the share of real-time episodes (compute p99 <= dt) here."""
 DYNAMIC_REAL_TIME_FAILS = 0.5
-"""Dynamic claim: below this share of real-time episodes the claim does not hold."""
+"""Dynamic claim: with the share's Wilson upper bound below this the claim does not hold."""
 LINEAR_SLOPE = 1.0
 """The log-log slope of 'proportional to the number of obstacles'."""
 MAX_DETAILS = 6
@@ -173,9 +175,9 @@ RULES: dict[str, str] = {
     "dynamic": "closed-loop episodes (fluidbench dynamic): the fluid preset's success rate (reached / episodes, "
                "Wilson 95 %) against the strongest OMPL (preset, policy) configuration of the same folder (the highest "
                "success rate; ties: fewer collisions, then name); a difference needs separated intervals; real time = "
-               "share of the fluid episodes whose compute p99 <= the control period dt; holds if not separated-worse "
-               "and real time in >= 95 % of its episodes; does not hold if separated-worse or real time in < 50 %; "
-               "caveats otherwise; not measured without episodes or without an OMPL configuration",
+               "share of the fluid episodes whose compute p99 <= the control period dt (Wilson 95 %); holds if not "
+               "separated-worse and the share's lower bound is >= 95 %; does not hold if separated-worse or its upper "
+               "bound is < 50 %; caveats otherwise; not measured without episodes or without an OMPL configuration",
     "scaling": "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and "
                "over N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over "
                "N >= 8 (else over all N) containing 1 = linear (holds); otherwise caveats",
@@ -742,20 +744,24 @@ def episode_kinds(episodes: pd.DataFrame) -> dict[str, str]:
     return out
 
 
-def dynamic_verdict(fluid: tuple[int, int], baseline: tuple[int, int] | None, real_time_share: float,
+def dynamic_verdict(fluid: tuple[int, int], baseline: tuple[int, int] | None, real_time: tuple[int, int],
                     holds_share: float = DYNAMIC_REAL_TIME_HOLDS, fails_share: float = DYNAMIC_REAL_TIME_FAILS) -> str:
     """The dynamic claim's verdict from (reached, episodes) of the fluid preset and of the strongest baseline and the
-    fluid preset's real-time share (episodes with compute p99 <= dt / episodes): NOT_MEASURED without episodes or
-    without a baseline; FAILS when the fluid rate's Wilson interval lies entirely below the baseline's, or the share
-    is below fails_share; HOLDS when not separated-worse and the share is at least holds_share; CAVEATS otherwise."""
+    fluid preset's (real-time episodes, episodes), real time = compute p99 <= dt: NOT_MEASURED without episodes or
+    without a baseline; FAILS when the fluid rate's Wilson interval lies entirely below the baseline's, or the
+    real-time share's upper bound is below fails_share (or nothing was timed); HOLDS when not separated-worse and the
+    share's lower bound is at least holds_share; CAVEATS otherwise."""
     if fluid[1] == 0 or baseline is None or baseline[1] == 0:
         return NOT_MEASURED
     _, fluid_hi = wilson_interval(*fluid)
     base_lo, _ = wilson_interval(*baseline)
     worse = fluid_hi < base_lo
-    if worse or not real_time_share >= fails_share:
+    if real_time[1] == 0:
         return FAILS
-    return HOLDS if real_time_share >= holds_share else CAVEATS
+    rt_lo, rt_hi = wilson_interval(*real_time)
+    if worse or rt_hi < fails_share:
+        return FAILS
+    return HOLDS if rt_lo >= holds_share else CAVEATS
 
 
 def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, seed: int = 0) -> dict[str, Any]:
@@ -796,7 +802,10 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
         return _fmt(v * 1e3)
 
     periods = sorted(set(pd.to_numeric(mine["period_s"], errors="coerce").dropna().astype(float)))
-    parts.append(f"real time: compute p99 <= dt in {int(rt.sum())}/{len(mine)} episodes ({100 * share:.0f} %); "
+    rt_lo, rt_hi = wilson_interval(int(rt.sum()), len(mine))
+    parts.append(f"real time: compute p99 <= dt in {int(rt.sum())}/{len(mine)} episodes ({100 * share:.0f} % "
+                 f"[{100 * rt_lo:.0f}, {100 * rt_hi:.0f}]; holds needs the lower bound >= "
+                 f"{100 * DYNAMIC_REAL_TIME_HOLDS:.0f} %); "
                  f"median p99 {ms(fluid['compute_p99_s_median'])} ms [{ms(fluid['compute_p99_s_lo'])}, "
                  f"{ms(fluid['compute_p99_s_hi'])}], slowest call {ms(fluid['compute_max_s_max'])} ms, dt "
                  + ", ".join(f"{ms(p)}" for p in periods) + " ms")
@@ -828,7 +837,7 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
                      "depend on it")
     verdict = dynamic_verdict((int(fluid["reached"]), int(fluid["episodes"])),
                               None if baseline is None else (int(baseline["reached"]), int(baseline["episodes"])),
-                              share)
+                              (int(rt.sum()), len(mine)))
     return _row("dynamic", preset, verdict, "; ".join(parts), [] if baseline is None else [baseline["label"]],
                 problems)
 

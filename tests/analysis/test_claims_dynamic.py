@@ -20,13 +20,17 @@ def _dynamic_row(episodes, preset="fluid"):
     return row.iloc[0]
 
 
+MANY = ["reached"] * 80  # 80/80 in real time: Wilson lower bound 0.954, enough to show >= 95 %
+
+
 @pytest.mark.parametrize("fluid_outcomes, fluid_p99, verdict", [
-    (REACHED, 0.002, C.HOLDS),                                          # as good, always within dt
-    (["reached"] * 10 + ["collision"] * 2, 0.002, C.HOLDS),             # 10/12 vs 12/12: intervals overlap
+    (MANY, 0.002, C.HOLDS),                                             # as good, always within dt, enough episodes
+    (["reached"] * 72 + ["collision"] * 8, 0.002, C.HOLDS),             # 72/80 vs 12/12: intervals overlap
+    (REACHED, 0.002, C.CAVEATS),                                        # 12/12 in real time: [0.76, 1], too few
+    (MANY, [0.002] * 78 + [0.05] * 2, C.CAVEATS),                       # 78/80: lower bound 0.91
     (["reached"] * 2 + ["collision"] * 10, 0.002, C.FAILS),             # 2/12 vs 12/12: separated, worse
-    (REACHED, [0.002] * 5 + [0.05] * 7, C.FAILS),                       # real time in 5/12 < 50 %
-    (REACHED, [0.002] * 10 + [0.05] * 2, C.CAVEATS),                    # real time in 10/12: 50-95 %
-    (REACHED, [0.002] * 6 + [0.05] * 6, C.CAVEATS),                     # exactly 50 % is not below 50 %
+    (REACHED, [0.002] * 1 + [0.05] * 11, C.FAILS),                      # real time in 1/12: upper bound 0.40
+    (REACHED, [0.002] * 5 + [0.05] * 7, C.CAVEATS),                     # 5/12: below 50 %, but not shown below
 ])
 def test_verdict_branches(fluid_outcomes, fluid_p99, verdict):
     episodes = table(config("fluid", "reactive", fluid_outcomes, p99=fluid_p99),
@@ -35,15 +39,27 @@ def test_verdict_branches(fluid_outcomes, fluid_p99, verdict):
 
 
 def test_the_verdict_function_on_its_own():
-    assert C.dynamic_verdict((12, 12), (12, 12), 1.0) == C.HOLDS
-    assert C.dynamic_verdict((12, 12), (12, 12), 0.95) == C.HOLDS
-    assert C.dynamic_verdict((12, 12), (12, 12), 0.94) == C.CAVEATS
-    assert C.dynamic_verdict((12, 12), (12, 12), 0.49) == C.FAILS
-    assert C.dynamic_verdict((2, 12), (12, 12), 1.0) == C.FAILS
-    assert C.dynamic_verdict((12, 12), (2, 12), 1.0) == C.HOLDS  # better counts as not worse
-    assert C.dynamic_verdict((0, 0), (12, 12), 1.0) == C.NOT_MEASURED
-    assert C.dynamic_verdict((12, 12), None, 1.0) == C.NOT_MEASURED
-    assert C.dynamic_verdict((12, 12), (12, 12), float("nan")) == C.FAILS  # no compute time: not real time
+    assert C.dynamic_verdict((12, 12), (12, 12), (80, 80)) == C.HOLDS
+    assert C.dynamic_verdict((12, 12), (12, 12), (73, 73)) == C.HOLDS  # the fewest episodes that can show 95 %
+    assert C.dynamic_verdict((12, 12), (12, 12), (72, 72)) == C.CAVEATS
+    assert C.dynamic_verdict((12, 12), (12, 12), (1, 12)) == C.FAILS
+    assert C.dynamic_verdict((12, 12), (12, 12), (3, 12)) == C.CAVEATS  # upper bound 0.53: not shown below 50 %
+    assert C.dynamic_verdict((12, 12), (12, 12), (0, 4)) == C.FAILS  # upper bound 0.49
+    assert C.dynamic_verdict((2, 12), (12, 12), (80, 80)) == C.FAILS
+    assert C.dynamic_verdict((12, 12), (2, 12), (80, 80)) == C.HOLDS  # better counts as not worse
+    assert C.dynamic_verdict((0, 0), (12, 12), (80, 80)) == C.NOT_MEASURED
+    assert C.dynamic_verdict((12, 12), None, (80, 80)) == C.NOT_MEASURED
+    assert C.dynamic_verdict((12, 12), (12, 12), (0, 0)) == C.FAILS  # nothing timed: not real time
+    # a custom threshold moves with the interval, not with the point estimate
+    assert C.dynamic_verdict((12, 12), (12, 12), (12, 12), holds_share=0.75) == C.HOLDS  # lower bound 0.757
+    assert C.dynamic_verdict((12, 12), (12, 12), (12, 12), holds_share=0.76) == C.CAVEATS
+    assert C.dynamic_verdict((12, 12), (12, 12), (5, 12), fails_share=0.7) == C.FAILS  # upper bound 0.68
+
+
+def test_identical_runs_either_side_of_the_threshold_give_one_verdict():
+    """The two default runs of 2026-12-15 15:22 UTC: 34/36 and 36/36 episodes in real time (box scenes near dt)."""
+    assert C.dynamic_verdict((34, 36), (35, 36), (34, 36)) == C.dynamic_verdict((34, 36), (35, 36), (36, 36)) \
+        == C.CAVEATS
 
 
 def test_not_measured_without_episodes_or_baseline():
@@ -75,8 +91,9 @@ def test_the_strongest_baseline_has_the_highest_success_then_fewest_collisions()
     assert f"rrtconnect_exact/on-invalid (exact checker): reached 11/12 = 0.92 [{lo:.2f}, {hi:.2f}]" in row["evidence"]
     assert "intervals overlap" in row["evidence"]
     assert "rrtconnect/on-invalid 4/12" in row["evidence"] and "rrtconnect_exact/every-tick 11/12" in row["evidence"]
-    assert "real time: compute p99 <= dt in 12/12 episodes (100 %)" in row["evidence"]
-    assert row["verdict"] == C.HOLDS
+    assert ("real time: compute p99 <= dt in 12/12 episodes (100 % [76, 100]; holds needs the lower bound >= 95 %)"
+            in row["evidence"])
+    assert row["verdict"] == C.CAVEATS  # not worse, every episode in real time, but 12 cannot show >= 95 %
 
 
 def test_per_speed_scale_evidence_and_latency_note():
