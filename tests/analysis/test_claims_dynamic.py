@@ -54,6 +54,16 @@ def test_the_verdict_function_on_its_own():
     assert C.dynamic_verdict((12, 12), (12, 12), (12, 12), holds_share=0.75) == C.HOLDS  # lower bound 0.757
     assert C.dynamic_verdict((12, 12), (12, 12), (12, 12), holds_share=0.76) == C.CAVEATS
     assert C.dynamic_verdict((12, 12), (12, 12), (5, 12), fails_share=0.7) == C.FAILS  # upper bound 0.68
+    # a bound exactly at a threshold: the lower bound counts for "holds", the upper bound does not fail
+    lo, hi = wilson_interval(12, 12)[0], wilson_interval(5, 12)[1]
+    assert C.dynamic_verdict((12, 12), (12, 12), (12, 12), holds_share=lo) == C.HOLDS
+    assert C.dynamic_verdict((12, 12), (12, 12), (5, 12), fails_share=hi) == C.CAVEATS
+    # episodes, not successes, decide "not measured"; a baseline of one episode or none reached is a baseline
+    assert C.dynamic_verdict((12, 12), (0, 0), (80, 80)) == C.NOT_MEASURED
+    assert C.dynamic_verdict((12, 12), (0, 12), (80, 80)) == C.HOLDS
+    assert C.dynamic_verdict((12, 12), (1, 1), (80, 80)) == C.HOLDS
+    assert C.dynamic_verdict((0, 12), (12, 12), (80, 80)) == C.FAILS  # none reached: measured, and worse
+    assert C.dynamic_verdict((12, 12), (12, 12), (0, 3)) == C.CAVEATS  # none of 3 in real time: upper bound 0.56
 
 
 def test_identical_runs_either_side_of_the_threshold_give_one_verdict():
