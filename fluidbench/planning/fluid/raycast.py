@@ -441,7 +441,8 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     else:
         near = p2 @ obstacle.unit_normal + obstacle.offset <= reach
     # columns where link 2 is clear, or in link 2's set but next to a clear one (its pieces' edge)
-    clear2 = (_gaps(base.reshape(-1, 3), _table_block(arm, obstacle, 2, 2, margin, opts)) >= 0.0).reshape(n, n)
+    link2 = _table_block(arm, obstacle, 2, 2, margin, opts)
+    clear2 = _row_gaps(np.ascontiguousarray(base[:, 0, :]), q2, link2) >= 0.0
     padded = np.pad(clear2, 1, mode="edge")
     edge = np.zeros_like(clear2)
     for di in (-1, 0, 1):
