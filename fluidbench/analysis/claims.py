@@ -780,8 +780,7 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
     fluid = summarise(mine, ("preset",), n_boot=n_boot, seed=seed).iloc[0]
     ompl = configs[configs["preset"].map(kinds).eq("ompl").to_numpy(dtype=bool)]
     ompl = ompl.sort_values(["success_rate", "collision", "label"], ascending=[False, True, True], kind="stable")
-    rt = real_time_mask(mine)
-    share = float(rt.mean())
+    real_time = (int(real_time_mask(mine).sum()), len(mine))  # (episodes with compute p99 <= dt, episodes)
     policies = ",".join(sorted(mine["policy"].astype(str).unique()))
     parts = [f"{preset} ({policies}): reached {_rate_text(fluid)}, {_outcomes_text(fluid)}"]
     baseline = ompl.iloc[0] if len(ompl) else None
@@ -802,9 +801,10 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
         return _fmt(v * 1e3)
 
     periods = sorted(set(pd.to_numeric(mine["period_s"], errors="coerce").dropna().astype(float)))
-    rt_lo, rt_hi = wilson_interval(int(rt.sum()), len(mine))
-    parts.append(f"real time: compute p99 <= dt in {int(rt.sum())}/{len(mine)} episodes ({100 * share:.0f} % "
-                 f"[{100 * rt_lo:.0f}, {100 * rt_hi:.0f}]; holds needs the lower bound >= "
+    rt_lo, rt_hi = wilson_interval(*real_time)
+    parts.append(f"real time: compute p99 <= dt in {real_time[0]}/{real_time[1]} episodes "
+                 f"({100 * real_time[0] / real_time[1]:.0f} % [{100 * rt_lo:.0f}, {100 * rt_hi:.0f}]; "
+                 f"holds needs the lower bound >= "
                  f"{100 * DYNAMIC_REAL_TIME_HOLDS:.0f} %); "
                  f"median p99 {ms(fluid['compute_p99_s_median'])} ms [{ms(fluid['compute_p99_s_lo'])}, "
                  f"{ms(fluid['compute_p99_s_hi'])}], slowest call {ms(fluid['compute_max_s_max'])} ms, dt "
@@ -837,7 +837,7 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
                      "depend on it")
     verdict = dynamic_verdict((int(fluid["reached"]), int(fluid["episodes"])),
                               None if baseline is None else (int(baseline["reached"]), int(baseline["episodes"])),
-                              (int(rt.sum()), len(mine)))
+                              real_time)
     return _row("dynamic", preset, verdict, "; ".join(parts), [] if baseline is None else [baseline["label"]],
                 problems)
 
