@@ -270,7 +270,7 @@ class EpisodeStore(RunStore):
 # ------------------------------------------------------------------------------------------------ isolation
 @dataclass(frozen=True)
 class EpisodeTask:
-    """One episode as a task of the run executor (fluidbench.bench.executor.Task): run in a forked process of a worker
+    """One episode as a task of the run executor (fluidbench.bench.worker.Task): run in a forked process of a worker
     server, so a crash (segfault, abort) or a kill at the time limit costs that episode only, as an ``error`` row."""
 
     query: int

@@ -32,7 +32,7 @@ class SuiteConfig:
     setup_timeout_s / evaluate_timeout_s: the same limit for a planner's setup and for the harness's grading.
     strict_factor: the re-check runs at resolution_rad / strict_factor. recheck_band_m: see
     :func:`fluidbench.bench.grading.recheck`. share_setup: the process executor sets a preset up once per problem
-    and forks that group's runs from the set-up state (:class:`fluidbench.bench.executor.SharedSetups`); False:
+    and forks that group's runs from the set-up state (:class:`fluidbench.bench.worker.SharedSetups`); False:
     every run sets its planner up in its own process.
     """
 

@@ -1,5 +1,6 @@
-"""fluidbench.bench.executor: every run in a fresh forked worker process; faults become rows; --jobs and Dask give the
-same table as the sequential executor apart from timings."""
+"""fluidbench.bench.executor and the worker server it starts (fluidbench.bench.worker), through real suites: every run
+in a fresh forked worker process; faults become rows; shared setups; --jobs and Dask give the same table as the
+sequential executor apart from timings."""
 
 from __future__ import annotations
 
@@ -295,7 +296,7 @@ def test_failures_in_a_shared_group_are_each_runs_own_rows(tmp_path):
 
 
 def test_the_rng_probe_sees_a_drawn_seed_and_leaves_seeding_working():
-    code = ("from ompl import util as ou\nfrom fluidbench.bench.executor import ompl_rng_unused\n"
+    code = ("from ompl import util as ou\nfrom fluidbench.bench.worker import ompl_rng_unused\n"
             "a = ompl_rng_unused(); ou.RNG.setSeed(42); x = ou.RNG().uniform01()\n"
             "print(a, ompl_rng_unused(), ou.RNG.getSeed(), x)")
     out = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
