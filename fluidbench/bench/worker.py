@@ -8,7 +8,9 @@ without ever touching OMPL's random number generator, then freezes its heap (``g
 Each run is an ``os.fork()`` of that server: the run's process seeds OMPL (``RNG.setSeed(seed)``; OMPL can be seeded
 reproducibly only before its first use in a process), builds the preset's planner, sets it up (setup_s, timed in
 the run's process), solves (time_s) and grades the path (recheck_s, metrics, simplify_s), sends its row back through
-a pipe and exits. The server watches it:
+a pipe and exits. Where a preset's setup can be shared, the run is forked instead from a *holder* (a fork of the
+server that set that preset up on that problem once: :class:`SharedSetups`), and skips the setup. The forking
+process watches it:
 
 - an exception in setup or solve becomes an ABORT row with its text (caught inside the run, by the harness);
 - a process that dies (segfault, abort, ``os._exit``) becomes a CRASH row naming the signal or exit status and,
