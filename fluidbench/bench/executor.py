@@ -53,33 +53,32 @@ def _sys_path() -> tuple[str, ...]:
     return tuple(os.path.abspath(p) if p else os.getcwd() for p in sys.path)
 
 
+def _packer() -> Callable[[Any], tuple[str, bytes]]:
+    """(token, pickled problem) of a problem, each distinct problem object pickled once (token = name + content
+    hash)."""
+    packed: dict[int, tuple[str, bytes]] = {}
+
+    def pack(problem: Any) -> tuple[str, bytes]:
+        if id(problem) not in packed:
+            data = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
+            packed[id(problem)] = (f"{problem.name}:{hashlib.sha256(data).hexdigest()[:16]}", data)
+        return packed[id(problem)]
+
+    return pack
+
+
 def make_specs(jobs: Sequence[Job], config: SuiteConfig) -> list[RunSpec]:
     """One RunSpec per job; each distinct problem is pickled once (its token = name + content hash)."""
-    packed: dict[int, tuple[str, bytes]] = {}
-    path = _sys_path()
-    specs = []
-    for job in jobs:
-        if id(job.problem) not in packed:
-            data = pickle.dumps(job.problem, protocol=pickle.HIGHEST_PROTOCOL)
-            packed[id(job.problem)] = (f"{job.problem.name}:{hashlib.sha256(data).hexdigest()[:16]}", data)
-        token, data = packed[id(job.problem)]
-        specs.append(RunSpec(token, data, job.preset, job.problem.queries.index(job.query), job.run, job.seed,
-                             config, path))
-    return specs
+    pack, path = _packer(), _sys_path()
+    return [RunSpec(*pack(job.problem), job.preset, job.problem.queries.index(job.query), job.run, job.seed, config,
+                    path) for job in jobs]
 
 
 def make_task_specs(items: Sequence[tuple[Any, Task]], config: SuiteConfig) -> list[RunSpec]:
     """One RunSpec per (problem, task) with the time limits of ``config``; each distinct problem is pickled once."""
-    packed: dict[int, tuple[str, bytes]] = {}
-    path = _sys_path()
-    specs = []
-    for problem, task in items:
-        if id(problem) not in packed:
-            data = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
-            packed[id(problem)] = (f"{problem.name}:{hashlib.sha256(data).hexdigest()[:16]}", data)
-        token, data = packed[id(problem)]
-        specs.append(RunSpec(token, data, getattr(task, "preset", None), 0, 0, 0, config, path, task))
-    return specs
+    pack, path = _packer(), _sys_path()
+    return [RunSpec(*pack(problem), getattr(task, "preset", None), 0, 0, 0, config, path, task)
+            for problem, task in items]
 
 
 # ----------------------------------------------------------------------------------------------- the caller's side
