@@ -61,7 +61,7 @@ def make_planner(name: str) -> Planner:
     """A fresh planner of the preset ``name``: a file stem of planners/, ``NAME@RES`` or a path to a .toml.
 
     Call ``setup(problem)`` once per problem, then ``solve(query, budget_s, seed)`` per query. This runs in the
-    calling process; :func:`run_suite` adds the harness (a fresh process per run, seeds, strict re-check, metrics).
+    calling process; :func:`run_suite` adds the harness (isolated processes, seeds, strict re-check, metrics).
     """
     return _presets([name])[0].build()
 
@@ -84,13 +84,14 @@ def _presets(planners: str | Sequence[str | Preset] | None) -> list[Preset]:
 def run_suite(problems: Problem | str | Path | Sequence[Problem | str | Path],
               planners: str | Sequence[str | Preset] | None = None, *, runs: int = 10, budget_s: float = 1.0,
               seed: int = 1, suite: str = "default", out: str | Path | None = None, executor: str = "process",
-              jobs: int = 1, resume: bool = False, force: bool = False) -> pd.DataFrame:
+              jobs: int = 1, resume: bool = False, force: bool = False, process_per: str = "preset") -> pd.DataFrame:
     """Run a suite and return its run table (one row per run; columns: docs/results.md).
 
     problems: Problem objects, problem files or folders. planners: preset names (a list or "a,b"), Preset objects,
     or None for every preset plus the default resolution variants. Run i uses seed ``seed + i``; ``budget_s``
-    seconds per solve. executor: "process" (each run in a fresh forked worker: isolation and reproducible OMPL
+    seconds per solve. executor: "process" (runs in forked worker processes: isolation and reproducible OMPL
     seeds; ``jobs`` at a time), "inline" (in this process) or "dask" (a local cluster of ``jobs`` workers).
+    process_per: "preset" (a process per preset, replaced after a crash or kill) or "run" (a fresh one per run).
 
     out=None keeps everything in memory. With ``out`` the suite runs into that result folder exactly like
     ``fluidbench run --out``: runs.jsonl as it goes, then runs.parquet, runs.csv, paths.parquet, meta.json and
@@ -109,7 +110,7 @@ def run_suite(problems: Problem | str | Path | Sequence[Problem | str | Path],
     loaded = iter(load(files)) if files else iter(())
     chosen_problems = [p if isinstance(p, ProblemType) else next(loaded) for p in items]
     presets = _presets(planners)
-    config = SuiteConfig(runs=runs, budget_s=budget_s, seed=seed, suite=suite)
+    config = SuiteConfig(runs=runs, budget_s=budget_s, seed=seed, suite=suite, process_per=process_per)
     prepared = None
     if out is not None:
         command = (f"fluidbench.run_suite(problems={[str(p.source or p.name) for p in chosen_problems]}, "

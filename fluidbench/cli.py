@@ -20,7 +20,7 @@ from fluidbench import __version__
 from fluidbench.analysis.export import export_results
 from fluidbench.analysis.report import GROUPINGS, METRICS, render, report_table, write_report, write_summary
 from fluidbench.bench.harness import evaluate, solve_timed
-from fluidbench.bench.jobs import Job, SuiteConfig
+from fluidbench.bench.jobs import PROCESS_PER, Job, SuiteConfig
 from fluidbench.bench.results import to_frame
 from fluidbench.planning.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.studies.families import FAMILIES
@@ -73,7 +73,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.scheduler and args.executor not in ("process", "dask"):
         raise InputError(where, "--scheduler", f"needs --executor dask, not {args.executor}")
     config = SuiteConfig(runs=args.runs, budget_s=args.budget, seed=args.seed, suite=args.suite, grace_s=args.grace,
-                         share_setup=not args.setup_per_run)
+                         share_setup=not args.setup_per_run, process_per=args.process_per)
     problems = load_problems(args.problems or _default_problem_paths())
     presets = resolve_presets(_names(args.planners, "--planners") if args.planners is not None else None)
     command = ["fluidbench", "run", "--problems", *[str(p.source) for p in problems],
@@ -82,7 +82,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                "--suite", args.suite, "--out", args.out, "--executor", args.executor, "--jobs", str(args.jobs)]
     command += (["--scheduler", args.scheduler] if args.scheduler else []) + (
         ["--grace", repr(args.grace)] if args.grace is not None else []) + (
-        ["--setup-per-run"] if args.setup_per_run else [])
+        ["--setup-per-run"] if args.setup_per_run else []) + (
+        ["--process-per", args.process_per] if args.process_per != "preset" else [])
     suite = SuiteRun.prepare(Path(args.out), problems, presets, config, resume=args.resume, force=args.force,
                              command=shlex.join(command))
     try:
@@ -490,8 +491,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="runs at a time (default 1: sequential, honest timings); with --executor dask and "
                           "no --scheduler: the local cluster's worker processes")
     run.add_argument("--executor", choices=("process", "dask", "inline"), default="process",
-                     help="process: each run in a fresh forked worker, forked after the preset's setup shared per "
-                          "problem (default); dask: the same on a Dask cluster; inline: in this process, no isolation")
+                     help="process: runs in forked worker processes, after the preset's setup shared per problem "
+                          "(default); dask: the same on a Dask cluster; inline: in this process, no isolation")
+    run.add_argument("--process-per", choices=PROCESS_PER, default="preset",
+                     help="process/dask: preset (default): each preset's runs run one after another in one forked "
+                          "process per worker, OMPL re-seeded per run, a fresh process after a crash or kill; "
+                          "run: a fresh forked process for every run (forked after the shared setup)")
     run.add_argument("--setup-per-run", action="store_true",
                      help="process/dask: set the planner up in every run's own process instead of once per "
                           "(problem, preset) (setup_s is then each run's own)")

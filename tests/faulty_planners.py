@@ -274,3 +274,17 @@ class HangsMidEpisode(_FaultsMidEpisode):
     def fault(self):
         while True:
             time.sleep(0.05)
+
+
+class FaultsOnSeeds(_Base):
+    """The straight line (its process id in info["pid"]), except: segfaults in the run seeded 2 and spins past any
+    budget in the run seeded 4 (runs of one group: a crash and a kill in the middle of it)."""
+
+    def solve(self, query, budget_s, seed):
+        if seed == 2:
+            ctypes.string_at(0)
+        while seed == 4:
+            time.sleep(0.05)
+        result = super().solve(query, budget_s, seed)
+        result.info["pid"] = float(os.getpid())
+        return result

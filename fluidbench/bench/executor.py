@@ -1,5 +1,6 @@
-"""Where runs execute: each run in a fresh forked worker process (:mod:`fluidbench.bench.worker`), sequentially, on
-``--jobs N`` or on a Dask cluster; this module is the caller's side: starting worker servers and handing them runs.
+"""Where runs execute: in processes forked by worker servers (:mod:`fluidbench.bench.worker`: a process per preset,
+or per run), sequentially, on ``--jobs N`` or on a Dask cluster; this module is the caller's side: starting worker
+servers and handing them runs.
 
 Executors (all yield finished rows as they complete; order is the job order only for one local worker):
 :class:`ProcessExecutor` (default: one worker = sequential, honest timings; ``workers=N`` for ``--jobs N``),
@@ -250,7 +251,8 @@ class ProcessExecutor:
 
     def describe(self) -> dict[str, Any]:
         return {"executor": "process", "workers": self.workers,
-                "isolation": "one forked process per run, forked after the setup shared per (problem, preset)",
+                "isolation": "forked processes per worker: one per preset (a fresh one after a crash or kill; "
+                             "process_per=\"run\": one per run), setups shared per (problem, preset)",
                 "worker_env": dict(PIN_ENV)}
 
 
@@ -260,6 +262,7 @@ class InlineExecutor:
 
     def __init__(self) -> None:
         self._planners: dict[tuple[int, str], tuple] = {}
+        self._served = 0
 
     def run(self, jobs: Sequence[Job], config: SuiteConfig,
             on_start: Callable[[Job], None] | None = None) -> Iterator[Row]:
@@ -270,7 +273,8 @@ class InlineExecutor:
             if key not in self._planners:
                 self._planners[key] = set_up(job.preset, job.problem)
             row = execute(job, config, planner=self._planners[key])
-            row["process_s"], row["setup_shared"] = 0.0, True
+            row["process_s"], row["setup_shared"], row["process_runs_before"] = 0.0, True, self._served
+            self._served += 1
             yield row
 
     def close(self) -> None:
@@ -355,7 +359,8 @@ class DaskExecutor:
                    for addr, w in info.get("workers", {}).items()}
         return {"executor": "dask", "scheduler": self.scheduler or "LocalCluster",
                 "scheduler_address": info.get("address"), "workers": workers,
-                "isolation": "one forked process per run (a worker server per Dask worker thread)",
+                "isolation": "forked processes as with the process executor (a worker server per Dask worker "
+                             "thread)",
                 "worker_env": dict(PIN_ENV)}
 
 

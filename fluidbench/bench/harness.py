@@ -7,8 +7,8 @@ computes the path metrics with metrics.path_metrics, and applies the same OMPL P
 path (simplify_s).
 
 One run = :func:`execute`: seed OMPL's RNG with the run's seed (run i of a preset uses ``seed + i``), build the preset's
-planner, set it up, solve, grade. :mod:`fluidbench.bench.worker` runs each :func:`execute` in a fresh forked worker process
-(isolation: ABORT / CRASH / TIMEOUT rows; reproducible OMPL seeds; ``process_s``); :mod:`fluidbench.bench.suite` ties the
+planner, set it up, solve, grade. :mod:`fluidbench.bench.worker` runs each :func:`execute` in a forked worker process
+(isolation: ABORT / CRASH / TIMEOUT rows; OMPL seeded per run; ``process_s``); :mod:`fluidbench.bench.suite` ties the
 runs of a suite together.
 """
 

@@ -19,9 +19,12 @@ Row = dict[str, Any]
 Key = tuple[str, str, str, str, int]
 KEY_COLUMNS = ("suite", "problem", "query", "preset", "run")
 """A run's identity in the store and the final table (every run exactly once)."""
-TIMING_COLUMNS = ("time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s", "first_solution_s", "process_s", "progress")
-"""Columns that depend on timing; everything else in a row is reproducible for planners that stop at their first
-solution (same seed, same table)."""
+TIMING_COLUMNS = ("time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s", "first_solution_s", "process_s", "progress",
+                  "process_runs_before")
+"""Columns that depend on timing (or, process_runs_before, on which worker ran what); everything else in a row is
+reproducible for planners that stop at their first solution (same seed, same table)."""
+PROCESS_PER = ("preset", "run")
+"""What one forked process serves in the process executor: a preset's runs (on a worker), or one run."""
 
 
 @dataclass(frozen=True)
@@ -33,7 +36,9 @@ class SuiteConfig:
     strict_factor: the re-check runs at resolution_rad / strict_factor. recheck_band_m: see
     :func:`fluidbench.bench.grading.recheck`. share_setup: the process executor sets a preset up once per problem
     and forks that group's runs from the set-up state (:class:`fluidbench.bench.worker.SharedSetups`); False:
-    every run sets its planner up in its own process.
+    every run sets its planner up in its own process. process_per: "preset" (the process executor runs a preset's
+    runs one after another in one forked process per worker, each seeded as in a fresh one; a run that crashes or
+    is killed ends it, and the next run gets a fresh process) or "run" (a fresh forked process for every run).
     """
 
     runs: int = 10
@@ -48,6 +53,7 @@ class SuiteConfig:
     evaluate_timeout_s: float = 300.0
     recheck_band_m: float = RECHECK_BAND_M
     share_setup: bool = True
+    process_per: str = "preset"
 
     def __post_init__(self) -> None:
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
@@ -61,6 +67,8 @@ class SuiteConfig:
         for name in ("setup_timeout_s", "evaluate_timeout_s", "strict_factor", "simplify_time_s", "metric_step_rad"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
+        if self.process_per not in PROCESS_PER:
+            raise ValueError(f"process_per must be one of {', '.join(PROCESS_PER)}, got {self.process_per!r}")
         if not self.recheck_band_m >= 0:
             raise ValueError("recheck_band_m must be >= 0")
 

@@ -22,7 +22,7 @@ COLUMNS: tuple[str, ...] = (
     "checker", "field_evals", "models",
     # beyond the original run schema (all documented in docs/results.md)
     "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
-    "setup_shared",
+    "setup_shared", "process_runs_before",
 )
 PATH_KEYS = ("suite", "problem", "query", "preset", "run")
 
@@ -41,13 +41,17 @@ COLUMN_DOCS: dict[str, str] = {
     "valid": "the path passed the harness's strict FCL re-check (resolution_rad / 10 between waypoints)",
     "info": "planner counters as JSON (iterations, graph states, integration steps)",
     "progress": "JSON list of [time_s, best_cost_rad] samples recorded during solve (anytime planners)",
-    "process_s": "the run's own worker process: fork to first statement + last statement to reaped, s (not in time_s)",
+    "process_s": "the process costs on the run's way, s (not in time_s): fork to the process's first statement if it "
+                 "was forked for this run, and the run's last statement to reaped if it ended with it; 0 for a run in a "
+                 "process that had served others and lives on",
+    "process_runs_before": "runs its process had served before this one (0: a fresh process; inline: this process's "
+                           "count)",
     "setup_shared": "the run was forked from (or, inline, reused) a setup done once per (problem, preset): setup_s is "
                     "that setup's time, not paid by this run alone",
 }
 
 BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified", "setup_shared")
-INT_COLUMNS = ("seed", "run", "checks", "waypoints")
+INT_COLUMNS = ("seed", "run", "checks", "waypoints", "process_runs_before")
 TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message", "checker",
                 "recheck_message", "info", "progress", "problem_file")
 

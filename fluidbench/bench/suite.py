@@ -35,8 +35,8 @@ def run_suite(
 ) -> list[Row]:
     """Run the suite's jobs (those not already in ``store``) and return their rows (with paths) in job order.
 
-    executor: how runs execute (default: :class:`fluidbench.bench.executor.ProcessExecutor` with one worker: each run in a
-    fresh forked process, sequentially). store: each finished row is appended (flushed, fsynced) before on_row sees
+    executor: how runs execute (default: :class:`fluidbench.bench.executor.ProcessExecutor` with one worker: runs in
+    forked processes, ``config.process_per``, sequentially). store: each finished row is appended (flushed, fsynced) before on_row sees
     it; jobs whose key the store already holds are skipped.
     """
     todo = list(jobs(problems, presets, config))

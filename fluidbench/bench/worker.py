@@ -1,31 +1,39 @@
-"""The worker server: the process that forks every run (started by :class:`fluidbench.bench.executor.WorkerServer`).
+"""The worker server: the process that forks the processes runs execute in (started by
+:class:`fluidbench.bench.executor.WorkerServer`).
 
 Isolation (docs/design.md). A *worker server* is a Python process started with ``subprocess.Popen`` (so it can be started
 from anywhere, including a daemonic Dask worker, where multiprocessing may not have children) with BLAS, OpenMP and
 numba pinned to one thread and PYTHONHASHSEED fixed, set in its environment before anything is imported. It imports
 the heavy modules once (numpy, FCL, OMPL, every fluidbench module) and loads the fluid planner's compiled numba kernels,
-without ever touching OMPL's random number generator, then freezes its heap (``gc.freeze``) and waits for requests.
-Each run is an ``os.fork()`` of that server: the run's process seeds OMPL (``RNG.setSeed(seed)``; OMPL can be seeded
-reproducibly only before its first use in a process), builds the preset's planner, sets it up (setup_s, timed in
-the run's process), solves (time_s) and grades the path (recheck_s, metrics, simplify_s), sends its row back through
-a pipe and exits. Where a preset's setup can be shared, the run is forked instead from a *holder* (a fork of the
-server that set that preset up on that problem once: :class:`SharedSetups`), and skips the setup. The forking
-process watches it:
+then freezes its heap (``gc.freeze``) and waits for requests. Runs execute in processes forked from it
+(:class:`SharedSetups`):
+
+- ``process_per = "preset"`` (default): one process per preset serves that preset's runs one after another, on every
+  problem. Each run seeds OMPL first (``RNG.setSeed(seed)`` restarts OMPL's seed generator, so every RNG the run
+  makes gets the seed it would get in a fresh process: the same rows, tested), then builds the preset's planner and
+  sets it up (setup_s), unless the process set the preset up once for the problem's runs (shared setup), solves
+  (time_s) and grades the path (recheck_s, metrics, simplify_s), and sends its row back through a pipe.
+- ``process_per = "run"``: every run in a fresh process, forked from a *holder* (a fork of the server that did the
+  shared setup) or from the server; it exits after its row.
+
+The forking process watches every run:
 
 - an exception in setup or solve becomes an ABORT row with its text (caught inside the run, by the harness);
 - a process that dies (segfault, abort, ``os._exit``) becomes a CRASH row naming the signal or exit status and,
-  from ``faulthandler``'s report on the run's stderr, the Python line it died on;
+  from ``faulthandler``'s report on the process's stderr, the Python line it died on;
 - a solve still running at budget_s + grace (SuiteConfig.grace_s, default max(2 s, budget)) is killed (SIGKILL) and
   becomes a TIMEOUT row; so are a setup and a grading stage that exceed setup_timeout_s / evaluate_timeout_s.
 
-``process_s`` = the run's process cost, kept out of every other column: from ``fork()`` to the run's first
-statement plus from its last statement (row sent) to ``waitpid`` returning. The server's start (imports, kernel
-load: ~1 s) is paid once per worker, not per run.
+A killed or dead process is replaced by a fresh one for the next run. ``process_s`` = the process costs on a run's
+way, kept out of every other column: from ``fork()`` to the process's first statement (if it was forked for this run)
+plus from the run's last statement (row sent) to ``waitpid`` returning (if the process ended with it);
+``process_runs_before`` = the runs the process served before. The server's start (imports, kernel load: ~1 s) is
+paid once per worker, not per run.
 
-The run's stdout and stderr go through the server to the caller's stderr. A server that dies itself (or stops
+The processes' stdout and stderr go through the server to the caller's stderr. A server that dies itself (or stops
 answering) yields a CRASH row for the run it was serving and is restarted for the next. A server exits when its
-caller goes away (EOF on its request pipe: it kills a run in progress first); a run's process dies with its
-server (PR_SET_PDEATHSIG on Linux).
+caller goes away (EOF on its request pipe: it kills a run in progress first); its processes die with it
+(PR_SET_PDEATHSIG on Linux).
 """
 
 from __future__ import annotations
@@ -39,9 +47,9 @@ import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from fluidbench.bench.framing import frames, receive, send, write_all
 from fluidbench.bench.harness import execute, failed_row, set_up
@@ -59,6 +67,7 @@ PRELOAD = (
 """Modules every worker server imports before it forks its first run."""
 
 _TAIL_BYTES = 8192
+T = TypeVar("T")
 
 
 # ----------------------------------------------------------------------------------------------- run specs
@@ -177,7 +186,7 @@ def server_main() -> None:
     gc.freeze()  # forked runs then touch (copy) fewer pages
     send(proto_out, ("ready", {"pid": os.getpid(), "start_s": time.perf_counter() - began,
                                 "warm_error": warm_error}))
-    problems: dict[str, Any] = {}
+    problems: dict[str, tuple[Any, bytes]] = {}  # token -> (problem, pickled)
     setups = SharedSetups(proto_in, proto_out)
     while True:
         message = receive(proto_in)
@@ -189,107 +198,222 @@ def server_main() -> None:
         spec: RunSpec = message[1]
         try:
             if spec.problem is not None and spec.token not in problems:
-                problems[spec.token] = pickle.loads(spec.problem)
-            job = job_of(spec, problems[spec.token])
+                problems[spec.token] = (pickle.loads(spec.problem), spec.problem)
+            job = job_of(spec, problems[spec.token][0])
         except Exception as error:  # noqa: BLE001
             send(proto_out, ("error", f"worker server cannot read the run: {type(error).__name__}: {error}"))
             continue
-        send(proto_out, ("row", setups.run(job, spec)))
+        send(proto_out, ("row", setups.run(job, spec, *problems[spec.token])))
 
 
-def _fork_run(job: Job, spec: RunSpec, proto_in: int, proto_out: int,
-              planner: tuple[Any, float, str] | None = None) -> Row:
-    """Fork one run, watch it (limits, crash), return its row with process_s. ``planner``: (planner, setup_s, "")
-    set up before the fork (the run then only solves and is graded); None: the run sets its planner up itself."""
-    config = spec.config
-    msg_r, msg_w = os.pipe()
-    err_r, err_w = os.pipe()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    server = os.getpid()
-    t_fork = time.perf_counter()
-    pid = os.fork()
-    if pid == 0:  # ------------------------------------------------------------- the run's own process
-        code = 0
-        try:
-            started = time.perf_counter()
-            for fd in (proto_in, proto_out, msg_r, err_r):
-                os.close(fd)
-            os.dup2(err_w, 1)
-            os.dup2(err_w, 2)
-            os.close(err_w)
-            _set_pdeathsig()
-            if os.getppid() != server:  # the server died before PR_SET_PDEATHSIG took effect
-                os._exit(1)
-            send(msg_w, ("started", started))
-            import faulthandler
+class _RunProcess:
+    """A process forked to execute runs, and the forking process's handle on it. It serves the runs it is sent one
+    after another, each seeded, timed and graded by :func:`fluidbench.bench.harness.execute` as in a fresh process,
+    until it has served ``limit`` runs (then it exits after the last row) or is closed; None: no limit. A run that
+    kills it (crash, TIMEOUT) ends it, and the next run starts a fresh one.
 
-            faulthandler.enable(all_threads=False)
-            sys.path.extend(p for p in spec.sys_path if p not in sys.path)
-            phase = lambda name, data: send(msg_w, ("phase", name, data))  # noqa: E731
+    The process holds one problem at a time: ``problem`` (with its ``token``) and ``planner`` ((planner, setup_s,
+    "") set up on it) are inherited at the fork if given; otherwise the first run of each problem sends it the
+    problem, and ``run(share=True)`` has it set the run's preset up on it for all its runs on that problem (see
+    ``share_why``). Without a planner, each run sets its planner up itself."""
+
+    def __init__(self, limit: int | None, planner: tuple[Any, float, str] | None = None, problem: Any = None,
+                 token: str | None = None) -> None:
+        self.limit = limit
+        self._inherited = (planner, problem, token)
+        self.planner, self.problem, self.token = self._inherited
+        self.pid: int | None = None
+        self.served = 0
+        self.requests = self.messages = self.errors = -1
+        self.buffer = bytearray()
+        self.share_why: str | None = "not asked"
+        """The shared setup of the problem it holds: "" (its runs share it), why not (:func:`shared_setup`), or None
+        (the process ended before it said)."""
+
+    @property
+    def shared(self) -> bool:
+        """The process's runs on its problem use a planner it set up once for them."""
+        return self.share_why == ""
+
+    def fds(self) -> tuple[int, ...]:
+        return (self.requests, self.messages, self.errors) if self.pid is not None else ()
+
+    def _start(self, spec: RunSpec, close: Sequence[int]) -> float:
+        """Fork the process; returns the time of the fork (perf_counter, s)."""
+        requests_r, requests_w = os.pipe()
+        msg_r, msg_w = os.pipe()
+        err_r, err_w = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        parent = os.getpid()
+        t_fork = time.perf_counter()
+        pid = os.fork()
+        if pid == 0:  # ------------------------------------------------------------- the run process
+            code = 0
+            try:
+                started = time.perf_counter()
+                for fd in (*close, requests_w, msg_r, err_r):
+                    os.close(fd)
+                os.dup2(err_w, 1)
+                os.dup2(err_w, 2)
+                os.close(err_w)
+                _set_pdeathsig()
+                if os.getppid() != parent:  # the parent died before PR_SET_PDEATHSIG took effect
+                    os._exit(1)
+                send(msg_w, ("started", started))
+                import faulthandler
+
+                faulthandler.enable(all_threads=False)
+                sys.path.extend(p for p in spec.sys_path if p not in sys.path)
+                self._serve(requests_r, msg_w)
+            except BaseException as error:  # noqa: BLE001 - reported as an ABORT row
+                try:
+                    text = "".join(traceback.format_exception_only(type(error), error)).strip()
+                    send(msg_w, ("error", f"harness error in the run's process: {text}"))
+                except BaseException:  # noqa: BLE001
+                    pass
+                code = 70
+            finally:
+                os._exit(code)
+        for fd in (requests_r, msg_w, err_w):
+            os.close(fd)
+        self.pid, self.served, self.buffer = pid, 0, bytearray()
+        self.requests, self.messages, self.errors = requests_w, msg_r, err_r
+        return t_fork
+
+    def _serve(self, requests: int, messages: int) -> None:
+        """The run process's loop: take each problem it is sent (setting its preset up if asked: "ready"), execute
+        each run, send its row; return at EOF or after ``limit`` runs."""
+        served = 0
+        phase = lambda name, data: send(messages, ("phase", name, data))
+        while self.limit is None or served < self.limit:
+            message = receive(requests)
+            if message is None:
+                return
+            if message[0] == "problem":
+                _, self.token, data, preset = message
+                self.problem = self.planner = None  # the last problem's planner goes before the next is set up
+                self.problem = pickle.loads(data)
+                if preset is not None:
+                    self.planner, why = shared_setup(preset, self.problem)
+                    send(messages, ("ready", why))
+                continue
+            spec: RunSpec = message[1]
+            job = job_of(spec, self.problem)
             row = (spec.task.run(job, phase) if spec.task is not None
-                   else execute(job, config, phase=phase, planner=planner))
+                   else execute(job, spec.config, phase=phase, planner=self.planner))
             sys.stdout.flush()
             sys.stderr.flush()
-            send(msg_w, ("row", row, time.perf_counter()))
-        except BaseException as error:  # noqa: BLE001 - reported as an ABORT row
-            try:
-                text = "".join(traceback.format_exception_only(type(error), error)).strip()
-                send(msg_w, ("error", f"harness error in the run's process: {text}"))
-            except BaseException:  # noqa: BLE001
-                pass
-            code = 70
-        finally:
-            os._exit(code)
-    # ------------------------------------------------------------------------------ the server watches it
-    os.close(msg_w)
-    os.close(err_w)
-    watch = _Watch(job, config, pid, t_fork, spec.task)
-    buffer = bytearray()
-    open_fds = [msg_r, err_r, proto_in]
-    try:
-        while msg_r in open_fds:
+            served += 1
+            send(messages, ("row", row, time.perf_counter()))
+
+    def run(self, problem: bytes | None, job: Any, spec: RunSpec, proto_in: int, close: Sequence[int],
+            share: bool = False) -> Row:
+        """One run of ``job`` in this process, forked first if it is not running, and watched (limits, crash): its
+        row, with process_s and process_runs_before. ``problem``: the job's problem, pickled (sent if the process does
+        not hold it; with ``share``, the process then sets the job's preset up on it for all its runs on it).
+        ``proto_in``: the forking process's request pipe (EOF: the caller went away, so end the run and exit);
+        ``close``: the descriptors a forked process must not keep (proto_in among them)."""
+        t_begin = time.perf_counter()
+        fresh = self.pid is None
+        if fresh:
+            t_begin = self._start(spec, close)
+        requests: list[tuple] = []
+        asked = spec.token != self.token
+        if asked:
+            requests.append(("problem", spec.token, problem, spec.preset if share else None))
+            self.token, self.share_why = spec.token, None if share else "not asked"
+        requests.append(("run", replace(spec, problem=None)))
+        try:
+            for request in requests:
+                send(self.requests, request)
+        except OSError:
+            if not fresh:  # it died between two runs: this run gets a fresh one
+                self.close()
+                return self.run(problem, job, spec, proto_in, close, share)
+            # (a fresh one already gone: its watch sees the EOF and makes the CRASH row)
+        before, self.served = self.served, self.served + 1
+        last = self.limit is not None and self.served >= self.limit
+        watch = _Watch(job, spec.config, self.pid, t_begin, spec.task, fresh)
+        open_fds = [self.messages, self.errors, proto_in]
+        ended = False
+        while not (watch.result is not None and not last):
             timeout = watch.deadline - time.perf_counter()
             if timeout <= 0:
                 watch.kill()
+                ended = True
                 break
             ready = select.select(open_fds, [], [], timeout)[0]
             if proto_in in ready:  # the caller went away (EOF) or asks us to close: end the run and exit
                 watch.kill()
                 os._exit(0)
-            if err_r in ready:
-                data = os.read(err_r, 65536)
+            if self.errors in ready:
+                data = os.read(self.errors, 65536)
                 if data:
                     watch.output(data)
                 else:
-                    open_fds.remove(err_r)
-            if msg_r in ready:
-                data = os.read(msg_r, 1 << 20)
-                if not data:
-                    open_fds.remove(msg_r)
-                buffer += data
-                for message in frames(buffer):
+                    open_fds.remove(self.errors)
+            if self.messages in ready:
+                data = os.read(self.messages, 1 << 20)
+                self.buffer += data
+                for message in frames(self.buffer):
                     watch.message(message)
-        watch.reap()
-        while err_r in open_fds and select.select([err_r], [], [], 0.05)[0]:
-            data = os.read(err_r, 65536)
+                if not data:
+                    ended = True
+                    break
+        while self.errors in open_fds and select.select([self.errors], [], [], 0.05 if ended else 0.0)[0]:
+            data = os.read(self.errors, 65536)
             if not data:
                 break
             watch.output(data)
-    finally:
-        os.close(msg_r)
-        os.close(err_r)
-    return watch.row()
+        if asked and share:
+            self.share_why = watch.ready
+        if ended or last:
+            watch.reap()
+            self._forget()
+        row = watch.row()
+        row["process_runs_before"] = before
+        return row
+
+    def _forget(self) -> None:
+        """The process is gone: close its pipes; the next one starts from the inherited state again."""
+        for fd in self.fds():
+            os.close(fd)
+        self.pid = None
+        self.planner, self.problem, self.token = self._inherited
+
+    def end(self) -> int | None:
+        """Kill the process (if running) without reaping it; its pid, for the caller to reap."""
+        pid = self.pid
+        if pid is not None:
+            self._forget()
+            _kill(pid)
+        return pid
+
+    def close(self) -> None:
+        """End the process (if running) and reap it."""
+        pid = self.end()
+        if pid is not None:
+            os.waitpid(pid, 0)
+
+
+def _kill(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
 
 
 class _Watch:
-    """The server's record of one run's process: phase, deadline, messages, exit status -> the row."""
+    """The forking process's record of one run in its process: phase, deadline, messages, exit status -> the row.
+    ``t_begin``: the fork (``fresh``: the process was forked for this run) or the moment the run was sent."""
 
-    def __init__(self, job: Any, config: SuiteConfig, pid: int, t_fork: float, task: Task | None = None) -> None:
-        self.job, self.config, self.pid, self.t_fork, self.task = job, config, pid, t_fork, task
+    def __init__(self, job: Any, config: SuiteConfig, pid: int, t_begin: float, task: Task | None = None,
+                 fresh: bool = True) -> None:
+        self.job, self.config, self.pid, self.t_fork, self.task, self.fresh = job, config, pid, t_begin, task, fresh
         self.phase = "setup"
-        self.deadline = t_fork + config.setup_timeout_s
-        self.phase_began = t_fork
+        self.deadline = t_begin + config.setup_timeout_s
+        self.phase_began = t_begin
         self.t_started: float | None = None
         self.t_end: float | None = None
         self.t_gone: float | None = None
@@ -300,6 +424,7 @@ class _Watch:
         self.killed = False
         self.status: int | None = None
         self.tail = bytearray()
+        self.ready: str | None = None
 
     def output(self, data: bytes) -> None:
         write_all(2, data)
@@ -311,6 +436,9 @@ class _Watch:
         kind = message[0]
         if kind == "started":
             self.t_started = message[1]
+        elif kind == "ready":  # the process's shared setup is done: the run's own setup (if any) starts now
+            self.ready, self.phase_began = message[1], now
+            self.deadline = now + self.config.setup_timeout_s
         elif kind == "phase":
             self.phase, self.phase_began = message[1], now
             self.timing.update(message[2])
@@ -339,8 +467,14 @@ class _Watch:
             self.t_reaped = time.perf_counter()
 
     def process_parts(self) -> tuple[float, float]:
-        """(fork -> the run's first statement, its last statement -> reaped), s."""
-        spawn = (self.t_started - self.t_fork) if self.t_started is not None else float("nan")
+        """(fork -> the process's first statement, the run's last statement -> reaped), s: the process costs on this
+        run's way; 0 for a fork or an exit that happened for another run (a process that serves several)."""
+        if not self.fresh:
+            spawn = 0.0
+        else:
+            spawn = (self.t_started - self.t_fork) if self.t_started is not None else float("nan")
+        if self.t_reaped is None:
+            return spawn, 0.0
         end = self.t_end if self.t_end is not None else self.t_gone
         return spawn, self.t_reaped - end
 
@@ -415,15 +549,20 @@ def _fault_location(text: str) -> str:
 
 
 # ----------------------------------------------------------------------------------------------- shared setups
-def ompl_rng_unused() -> bool:
-    """True if nothing in this process has drawn a seed from OMPL's seed generator yet, so that a process forked from
-    it can still seed OMPL reproducibly: RNG.setSeed only takes effect before the first seed is drawn
-    (ompl/util/src/RandomNumbers.cpp), which getSeed() then shows."""
+_PROBE_SEED = 271828
+
+
+def draws_ompl_seeds(action: Callable[[], T]) -> tuple[T, bool]:
+    """``action()``, and whether it drew from OMPL's seed generator (made an RNG), in any process: RNG.setSeed restarts
+    the generator's sequence even after seeds were drawn (ompl/util/src/RandomNumbers.cpp: sGen_.seed(seed)), so
+    the first RNG made after the action starts the sequence exactly when the action made none."""
     from ompl import util as ou
 
-    probe = ou.RNG.getSeed() % 2_147_483_646 + 1  # != the current seed
-    ou.RNG.setSeed(probe)
-    return ou.RNG.getSeed() == probe
+    ou.RNG.setSeed(_PROBE_SEED)
+    result = action()
+    after = ou.RNG().uniform01()
+    ou.RNG.setSeed(_PROBE_SEED)
+    return result, after != ou.RNG().uniform01()
 
 
 def _preset_key(preset: Preset) -> str:
@@ -455,89 +594,135 @@ class _Holder:
         reply = receive(self.from_holder) if ready else None
         return reply[1] if isinstance(reply, tuple) and reply[0] == "row" else None
 
-    def close(self) -> None:
+    def end(self) -> int:
+        """Kill the holder without reaping it; its pid, for the caller to reap."""
         for fd in self.fds():
             try:
                 os.close(fd)  # EOF: the holder exits
             except OSError:
                 pass
-        try:
-            os.kill(self.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        os.waitpid(self.pid, 0)
+        _kill(self.pid)
+        return self.pid
+
+    def close(self) -> None:
+        """Kill the holder and reap it."""
+        os.waitpid(self.end(), 0)
+
+
+DRAWS_RNG = "draws from OMPL's RNG"
+
+
+def shared_setup(preset: Preset, problem: Any) -> tuple[tuple[Any, float, str] | None, str]:
+    """The preset set up on the problem for a group of runs to share, timed (setup_s), or (None, why not): "setup
+    failed", or "draws from OMPL's RNG" (the runs could then not be seeded as each in a fresh process). Call before
+    the group's first run is seeded."""
+    planner, drew = draws_ompl_seeds(lambda: set_up(preset, problem))
+    if planner[0] is None:
+        return None, "setup failed"
+    if drew:
+        return None, DRAWS_RNG
+    return planner, ""
 
 
 def _holder_main(job: Job, spec: RunSpec, requests: int, replies: int) -> None:
-    """A holder's life: set the preset up (timed: setup_s), tell the server whether runs can be forked from here
-    (set up, and OMPL's RNG still unseeded), then fork one run per request with the set-up planner until EOF."""
+    """A holder's life (``process_per = "run"``): set the preset up (:func:`shared_setup`), tell the server whether
+    runs can be forked from here, then fork one process per requested run from the set-up state until EOF."""
     _set_pdeathsig()
     sys.path.extend(p for p in spec.sys_path if p not in sys.path)
-    planner = set_up(job.preset, job.problem)
-    if planner[0] is None:
-        send(replies, ("ready", "setup failed"))
-        return
-    if not ompl_rng_unused():
-        send(replies, ("ready", "draws from OMPL's RNG"))
+    planner, why = shared_setup(job.preset, job.problem)
+    if planner is None:
+        send(replies, ("ready", why))
         return
     gc.collect()
     gc.freeze()  # as the server does: the set-up state is then not traversed (and copied) by a run's collections
     send(replies, ("ready", ""))
+    runner = _RunProcess(1, planner, job.problem, spec.token)  # each run forked from this set-up state
     while True:
         message = receive(requests)
         if message is None or message[0] != "run":
+            runner.close()
             return
         run_spec: RunSpec = message[1]
-        row = _fork_run(job_of(run_spec, job.problem), run_spec, requests, replies, planner=planner)
+        row = runner.run(None, job_of(run_spec, job.problem), run_spec, requests, (requests, replies))
         send(replies, ("row", row))
 
 
 class SharedSetups:
-    """The worker server's set-up planners: runs of one (problem, preset) are forked from one holder process that
-    did the preset's setup once, so setup_s is paid once per problem and preset, and every run is still a fresh
-    process (its own OMPL seed, crash and time limits as before). Holders live while their problem is being run (the
-    jobs are problem-major) and are closed when the next problem comes. A setup that fails, crashes or exceeds
-    setup_timeout_s makes its group run the old way (setup in every run's own process, which reports the failure in
-    its row). So does a preset whose setup draws from OMPL's RNG (every OMPL preset: SpaceInformation.setup samples
-    states), on every problem: a process forked after that could not be seeded per run. Rows say which way they
-    ran (``setup_shared``)."""
+    """The worker server's processes and shared setups. A preset's setup is done once per problem where it can be,
+    for all the preset's runs on that problem (setup_s is then that one setup's, in every row).
+
+    ``process_per = "preset"`` (default): each preset's runs run one after another in one process forked from the
+    server, on every problem; it sets the preset up on each problem before that problem's first run. A run that
+    crashes or is killed ends the process, and the next run gets a fresh one (which sets up again).
+    ``process_per = "run"`` (and every task): every run in a fresh process, forked from a *holder* (a process that
+    did the problem's shared setup: holders are closed when the next problem comes, the jobs being problem-major)
+    or, unshared, from the server.
+
+    A setup that fails, crashes or exceeds setup_timeout_s makes its (problem, preset) unshared (setup in every run,
+    which reports the failure in its row). So does a preset whose setup draws from OMPL's RNG (every OMPL preset:
+    SpaceInformation.setup samples states), on every problem: its runs could not then be seeded each as in a
+    fresh process. Rows say which way they ran (``setup_shared``, ``process_runs_before``)."""
 
     def __init__(self, proto_in: int, proto_out: int) -> None:
         self.proto_in, self.proto_out = proto_in, proto_out
         self.holders: dict[tuple[str, str], _Holder] = {}
+        self.processes: dict[str, _RunProcess] = {}  # preset key -> its process
         self.unshared: set[tuple[str, str]] = set()  # (problem token, preset key) whose setup failed
         self.draws_rng: set[str] = set()  # preset keys
         self.token: str | None = None
+        self.ending: list[int] = []  # killed, reaped later: their teardown overlaps the next runs
 
-    def run(self, job: Job, spec: RunSpec) -> Row:
-        """One run of ``job``: forked from its group's holder (started on first use) or, unshared, on its own."""
+    def _fds(self) -> tuple[int, ...]:
+        """Every descriptor a process forked from the server must close."""
+        return (self.proto_in, self.proto_out, *(fd for h in self.holders.values() for fd in h.fds()),
+                *(fd for p in self.processes.values() for fd in p.fds()))
+
+    def run(self, job: Job, spec: RunSpec, problem: Any, pickled: bytes) -> Row:
+        """One run of ``job`` on ``problem`` (``pickled``), in its preset's process or in a process of its own."""
         preset = _preset_key(spec.preset)
         key = (spec.token, preset)
-        if spec.task is None and spec.config.share_setup and key not in self.unshared and preset not in self.draws_rng:
-            if spec.token != self.token:
-                self.close()
-                self.token = spec.token
-            if key not in self.holders:
-                holder, why = self._start(job, spec)
-                if holder is not None:
-                    self.holders[key] = holder
-                elif why == "draws from OMPL's RNG":
-                    self.draws_rng.add(preset)
-                else:
-                    self.unshared.add(key)
-            holder = self.holders.get(key)
+        if spec.token != self.token:
+            self._end_holders()
+            self.token = spec.token
+        share = (spec.task is None and spec.config.share_setup and key not in self.unshared
+                 and preset not in self.draws_rng)
+        if spec.task is not None or spec.config.process_per == "run":
+            return self._run_alone(job, spec, pickled, key, share)
+        process = self.processes.setdefault(preset, _RunProcess(None))
+        row = process.run(pickled, job, spec, self.proto_in, self._fds(), share=share)
+        row["setup_shared"] = process.shared
+        if share:
+            self._learn(key, process.share_why)
+        return row
+
+    def _run_alone(self, job: Job, spec: RunSpec, pickled: bytes, key: tuple[str, str], share: bool) -> Row:
+        """A run in a fresh process: forked from the problem's holder for the preset (started on first use), or
+        from the server."""
+        if share and key not in self.holders:
+            holder, why = self._start(job, spec)
             if holder is not None:
-                row = holder.run(spec, self.proto_in)
-                if row is not None:
-                    row["setup_shared"] = True
-                    return row
-                self.holders.pop(key).close()  # the holder itself failed: this group runs unshared from now on
-                self.unshared.add(key)
-        row = _fork_run(job, spec, self.proto_in, self.proto_out)
+                self.holders[key] = holder
+            self._learn(key, why)
+        holder = self.holders.get(key)
+        if holder is not None:
+            row = holder.run(spec, self.proto_in)
+            if row is not None:
+                row["setup_shared"] = True
+                return row
+            self.holders.pop(key).close()  # the holder itself failed: this group runs unshared from now on
+            self.unshared.add(key)
+        row = _RunProcess(1).run(pickled, job, spec, self.proto_in, self._fds())
         row["setup_shared"] = False
         return row
 
-    def _start(self, job: Job, spec: RunSpec) -> tuple[_Holder | None, str]:
+    def _learn(self, key: tuple[str, str], why: str | None) -> None:
+        """Remember a shared setup that could not be shared (None: its process ended before it said)."""
+        if why == DRAWS_RNG:
+            self.draws_rng.add(key[1])
+        elif why != "":
+            self.unshared.add(key)
+
+    def _start(self, job: Job, spec: RunSpec) -> tuple[_Holder | None, str | None]:
         """A holder set up for ``job``'s group, or (None, why not)."""
         requests_r, requests_w = os.pipe()
         replies_r, replies_w = os.pipe()
@@ -547,8 +732,7 @@ class SharedSetups:
         pid = os.fork()
         if pid == 0:  # ------------------------------------------------------------- the holder
             try:
-                for fd in (self.proto_in, self.proto_out, requests_w, replies_r,
-                           *(fd for h in self.holders.values() for fd in h.fds())):
+                for fd in (*self._fds(), requests_w, replies_r):
                     os.close(fd)
                 if os.getppid() == server:
                     _holder_main(job, spec, requests_r, replies_w)
@@ -566,11 +750,18 @@ class SharedSetups:
         reply = receive(replies_r) if ready else None
         if not (isinstance(reply, tuple) and reply[0] == "ready" and reply[1] == ""):
             holder.close()
-            return None, reply[1] if isinstance(reply, tuple) else "no answer within setup_timeout_s"
+            return None, reply[1] if isinstance(reply, tuple) else None
         return holder, ""
 
-    def close(self) -> None:
-        """End every holder (their problem is done)."""
-        for holder in self.holders.values():
-            holder.close()
+    def _end_holders(self) -> None:
+        """End every holder (their problem is done), reaped later; reap those ended before that have exited."""
+        self.ending = [pid for pid in self.ending if os.waitpid(pid, os.WNOHANG)[0] == 0]
+        self.ending += [holder.end() for holder in self.holders.values()]
         self.holders.clear()
+
+    def close(self) -> None:
+        """End every holder and process."""
+        self._end_holders()
+        for process in self.processes.values():
+            process.close()
+        self.processes.clear()

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -136,11 +137,12 @@ def fork_floor(extra_mb: Sequence[float] = (0.0, 80.0), forks: int = 30) -> list
 
 
 def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RUNS,
-                  store_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+                  store_dir: str | os.PathLike | None = None, process_per: str = "preset") -> dict[str, Any]:
     """What one more run costs a whole ``fluidbench run``-style suite: :class:`StraightLine` on free space, SuiteRun
-    into a fresh result folder (every stage: fork, re-check, metrics, simplification, runs.jsonl, final tables),
+    into a fresh result folder (every stage: process, re-check, metrics, simplification, runs.jsonl, final tables),
     wall time T(n) for n = runs[0] and runs[1]; marginal_s = (T(runs[1]) - T(runs[0])) / (runs[1] - runs[0]), s.
-    Fixed costs (worker start, setup, the folder's files) cancel in the difference."""
+    Fixed costs (worker start, setup, the folder's files) cancel in the difference. ``process_per``: the process
+    executor's SuiteConfig.process_per ("preset": the runs share the preset's process; "run": a fresh one each)."""
     import tempfile
 
     from fluidbench.bench.executor import make_executor
@@ -158,7 +160,7 @@ def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RU
         preset_file.write_text(f'impl = "{StraightLine.algorithm}"\n', encoding="utf-8")
         preset = load_preset(preset_file)
         for n in (low, *runs):  # the first suite warms this process (imports, caches) and is not counted
-            config = SuiteConfig(runs=n, budget_s=1.0, suite="overhead")
+            config = SuiteConfig(runs=n, budget_s=1.0, suite="overhead", process_per=process_per)
             ex = make_executor(executor)
             try:
                 began = time.perf_counter()
@@ -166,7 +168,7 @@ def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RU
                 times[n] = time.perf_counter() - began
             finally:
                 ex.close()
-    return {"executor": executor, "runs": runs, "total_s": times,
+    return {"executor": executor, "process_per": process_per, "runs": runs, "total_s": times,
             "marginal_s": (times[high] - times[low]) / (high - low)}
 
 
@@ -187,9 +189,11 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
     a temporary folder); ``metrics_s`` (metrics.path_metrics, of which
     ``clearance_min_s`` is the FCL distance part), ``recheck_s`` (screened strict re-check) against
     ``recheck_fcl_s`` (FCL on every state), ``simplify_s``. Through a worker server with a planner that does
-    nothing: ``process_s`` (fork + reap), ``round_trip_s`` (the rest of a run's wall time in the caller: request,
-    row pickling, pipes) and ``server_start_s`` (once per worker). ``fresh_process_time_s`` / ``in_process_time_s``:
-    the preset's time_s in a fresh forked process and in a warm long-lived one.
+    nothing: ``round_trip_s`` (a run's wall time in the caller beyond its solve: request, pipes, row pickling; in
+    the preset's process, the default), ``process_s`` (fork + reap of a fresh process per run, process_per "run")
+    and ``round_trip_fresh_s`` (the rest of such a run's wall time), ``server_start_s`` (once per worker).
+    ``fresh_process_time_s`` / ``in_process_time_s``: the preset's time_s in a fresh forked process and in a warm
+    long-lived one.
     """
     import tempfile
 
@@ -257,24 +261,30 @@ def measure_overhead(problem_file: str | os.PathLike | None = None, preset_name:
     result_["bookkeeping_s"] = result_["timing_s"] + result_["row_s"] + result_["append_s"]
 
     null = Preset("null", Path("<overhead>"), "does nothing", NullPlanner.algorithm, False, {})
-    process, trip, spawn, exit_ = [], [], [], []
+    per_run = replace(config, process_per="run")
+    process, spawn, exit_ = [], [], []
+    trips: dict[str, list[float]] = {"preset": [], "run": []}
     with ProcessExecutor() as executor:
         jobs_ = [Job(problem, query, null, i, config.seed + i) for i in range(runs)]
-        list(executor.run(jobs_[:1], config))  # start the server
+        list(executor.run(jobs_[:1], config))  # start the server and the preset's process
         result_["server_start_s"] = executor._servers[0].start_s
         result_["server_anon_mb"] = anonymous_mb(executor._servers[0].pid)
-        began = time.perf_counter()
-        for row in executor.run(jobs_, config):
-            now = time.perf_counter()
-            process.append(row["process_s"])
-            spawn.append(row["process_spawn_s"])
-            exit_.append(row["process_exit_s"])
-            trip.append(now - began - row["process_s"] - row["time_s"] - (0.0 if row["setup_shared"] else row["setup_s"]))
-            began = now
+        for per, config_ in (("preset", config), ("run", per_run)):
+            began = time.perf_counter()
+            for row in executor.run(jobs_, config_):
+                now = time.perf_counter()
+                if per == "run":
+                    process.append(row["process_s"])
+                    spawn.append(row["process_spawn_s"])
+                    exit_.append(row["process_exit_s"])
+                trips[per].append(now - began - row["process_s"] - row["time_s"]
+                                  - (0.0 if row["setup_shared"] else row["setup_s"]))
+                began = now
         fresh = [row["time_s"] for row in executor.run(
-            [Job(problem, query, preset, i, config.seed + i) for i in range(runs)], config)]
+            [Job(problem, query, preset, i, config.seed + i) for i in range(runs)], per_run)]
     result_.update(process_s=_median(process), process_spawn_s=_median(spawn), process_exit_s=_median(exit_),
-                   round_trip_s=_median(trip), fresh_process_time_s=_median(fresh))
+                   round_trip_s=_median(trips["preset"]), round_trip_fresh_s=_median(trips["run"]),
+                   fresh_process_time_s=_median(fresh))
     result_.update(problem=problem.name, query=query.name, preset=preset.name, runs=runs)
     return result_
 
@@ -289,10 +299,11 @@ ROWS = (
     ("recheck_s", "strict re-check, screened (recheck_s)"),
     ("recheck_fcl_s", "strict re-check with FCL on every state (for comparison)"),
     ("simplify_s", "shared simplification stage (simplify_s)"),
-    ("process_s", "fresh process per run: fork + reap (process_s)"),
+    ("round_trip_s", "caller <-> worker <-> the preset's process, round trip"),
+    ("process_s", "--process-per run: fork + reap (process_s)"),
     ("process_spawn_s", "  fork() to the run's first statement"),
     ("process_exit_s", "  the run's last statement to waitpid() returning"),
-    ("round_trip_s", "caller <-> worker round trip beyond process_s"),
+    ("round_trip_fresh_s", "  round trip beyond process_s"),
     ("server_start_s", "worker server start, once per worker (imports, kernels)"),
     ("in_process_time_s", "planner time_s in a warm long-lived process"),
     ("fresh_process_time_s", "planner time_s in a fresh forked process"),
@@ -329,10 +340,11 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{m['process_s'] * 1e3:.3f} ms (above)")
     print(f"marginal cost of one run of a whole suite (straight line on free space, every stage; "
           f"(T({marginal_runs[1]}) - T({marginal_runs[0]})) / {marginal_runs[1] - marginal_runs[0]}):")
-    for executor in ("inline", "process"):
-        cost = marginal_cost(executor, marginal_runs, args.store_dir)
+    for executor, per, label in (("inline", "preset", "--executor inline"), ("process", "preset", "default"),
+                                 ("process", "run", "--process-per run")):
+        cost = marginal_cost(executor, marginal_runs, args.store_dir, per)
         totals = ", ".join(f"T({n}) = {t:.2f} s" for n, t in cost["total_s"].items())
-        print(f"  {executor:8s} {cost['marginal_s'] * 1e3:7.3f} ms per run   ({totals})")
+        print(f"  {label:18s} {cost['marginal_s'] * 1e3:7.3f} ms per run   ({totals})")
     return 0
 
 

@@ -114,7 +114,8 @@ def test_grace_default():
     assert SuiteConfig(budget_s=5.0, grace_s=0.0).solve_limit_s == 5.0
 
 
-def test_worker_env_is_pinned_and_each_run_is_a_fresh_process(tmp_path, executor):
+@pytest.mark.parametrize("process_per", ["preset", "run"])
+def test_worker_env_is_pinned_and_runs_get_their_processes(tmp_path, executor, process_per):
     """The run's process sees the pinned environment (set before imports in the server)."""
     code = ("import os, json\nfrom fluidbench.planning.contract import PlanResult, Status\n"
             "class EnvReport:\n"
@@ -134,15 +135,21 @@ def test_worker_env_is_pinned_and_each_run_is_a_fresh_process(tmp_path, executor
 
     sys.path.insert(0, str(tmp_path))
     try:
-        rows = run_suite(load_problems([FREE]), [load_preset(preset)], SuiteConfig(runs=2, budget_s=0.2),
-                         executor=executor)
+        rows = run_suite(load_problems([FREE]), [load_preset(preset)],
+                         SuiteConfig(runs=2, budget_s=0.2, process_per=process_per), executor=executor)
     finally:
         sys.path.remove(str(tmp_path))
     reports = [json.loads(r["message"]) for r in rows]
     for report in reports:
         assert report[:-2] == [PIN_ENV[k] for k in sorted(PIN_ENV)]
         assert report[-2] == 1
-    assert reports[0][-1] != reports[1][-1] != os.getpid()  # a fresh process per run
+    pids = [report[-1] for report in reports]
+    assert os.getpid() not in pids
+    if process_per == "run":
+        assert pids[0] != pids[1] and [r["process_runs_before"] for r in rows] == [0, 0]
+    else:  # one process for the preset's two runs
+        assert pids[0] == pids[1] and [r["process_runs_before"] for r in rows] == [0, 1]
+        assert rows[0]["process_s"] > 0 and rows[1]["process_s"] == 0.0
 
 
 def test_a_dead_server_is_a_crash_row_and_is_restarted(tmp_path):
@@ -222,7 +229,7 @@ def test_dask_local_cluster_gives_the_same_table(reference):
     assert described["executor"] == "dask" and len(described["workers"]) == 2
     assert len(streamed) == len(out) == len(rows)
     pd.testing.assert_frame_equal(_comparable(out), _comparable(rows))
-    assert all(r["process_s"] > 0 for r in out)
+    assert all((r["process_s"] > 0) == (r["process_runs_before"] == 0) for r in out)
 
 
 def test_inline_executor_runs_in_this_process():
@@ -233,30 +240,38 @@ def test_inline_executor_runs_in_this_process():
 
 
 # --- setup shared per (problem, preset) ---------------------------------------------------------------------------
-def _logged_suite(tmp_path, share_setup: bool, runs: int = 3):
-    log = tmp_path / f"log_{share_setup}.txt"
+def _logged_suite(tmp_path, share_setup: bool, runs: int = 3, process_per: str = "preset"):
+    log = tmp_path / f"log_{share_setup}_{process_per}.txt"
     preset = tmp_path / "logs.toml"
     preset.write_text(f'impl = "tests.faulty_planners:LogsProcesses"\n[params]\nnote = "{log}"\n', encoding="utf-8")
     problems = load_problems([FREE, PAPER])
-    rows = run_suite(problems, [load_preset(preset)], SuiteConfig(runs=runs, budget_s=0.5, share_setup=share_setup))
+    rows = run_suite(problems, [load_preset(preset)],
+                     SuiteConfig(runs=runs, budget_s=0.5, share_setup=share_setup, process_per=process_per))
     lines = [line.split() for line in log.read_text().splitlines()]
     return rows, [int(p) for w, p in lines if w == "setup"], [int(p) for w, p in lines if w == "solve"]
 
 
-def test_the_setup_is_done_once_per_problem_and_preset_and_every_run_is_its_own_process(tmp_path):
-    rows, setups, solves = _logged_suite(tmp_path, share_setup=True)
+@pytest.mark.parametrize("process_per", ["preset", "run"])
+def test_the_setup_is_done_once_per_problem_and_preset(tmp_path, process_per):
+    rows, setups, solves = _logged_suite(tmp_path, share_setup=True, process_per=process_per)
     queries = sum(len(p.queries) for p in load_problems([FREE, PAPER]))
     assert len(rows) == len(solves) == 3 * queries
     assert len(setups) == 2  # one per problem
-    assert len(set(solves)) == len(solves) and not set(solves) & set(setups) and os.getpid() not in solves
+    assert os.getpid() not in solves
+    if process_per == "run":  # every run its own process, forked from the holder that did the setup
+        assert len(set(solves)) == len(solves) and not set(solves) & set(setups)
+    else:  # one process for the preset's runs, which did each problem's setup itself
+        assert len(set(solves)) == 1 and setups == [solves[0]] * 2
     assert all(r["setup_shared"] is True and r["status"] == "EXACT_SOLUTION" for r in rows)
     per_problem = {p: {r["setup_s"] for r in rows if r["problem"] == p} for p in ("free_space", "paper_walls")}
     assert all(len(s) == 1 for s in per_problem.values())  # every run reports its problem's one setup
 
 
-def test_setup_per_run_sets_up_in_every_run(tmp_path):
-    rows, setups, solves = _logged_suite(tmp_path, share_setup=False, runs=2)
-    assert sorted(setups) == sorted(solves) and len(set(setups)) == len(rows)  # set up and solved in one process
+@pytest.mark.parametrize("process_per", ["preset", "run"])
+def test_setup_per_run_sets_up_in_every_run(tmp_path, process_per):
+    rows, setups, solves = _logged_suite(tmp_path, share_setup=False, runs=2, process_per=process_per)
+    assert setups == solves and len(setups) == len(rows)  # each run set up and solved in its process
+    assert len(set(setups)) == (len(rows) if process_per == "run" else 1)  # (preset: one process for all)
     assert all(r["setup_shared"] is False for r in rows)
 
 
@@ -270,6 +285,36 @@ def test_shared_setup_gives_the_same_rows_as_setup_per_run():
     assert tables[0]["setup_shared"].eq(fluid).all()  # OMPL's setup draws from its RNG: never shared
     assert not tables[1]["setup_shared"].any()
     pd.testing.assert_frame_equal(tables[0].drop(columns="setup_shared"), tables[1].drop(columns="setup_shared"))
+
+
+def test_runs_in_a_shared_process_give_the_rows_of_fresh_processes():
+    """The k-th run of a preset's process is seeded, set up (or handed the shared setup) and graded as in a process
+    of its own: every non-timing column agrees, path for path, with OMPL's own seeding and the fluid planner."""
+    problems, presets = load_problems([PAPER]), resolve_presets(["rrtconnect", "rrtconnect_exact", "fluid"])
+    rows = {per: run_suite(problems, presets, SuiteConfig(runs=3, budget_s=0.5, process_per=per))
+            for per in ("preset", "run")}
+    assert [r["process_runs_before"] for r in rows["run"]] == [0] * len(rows["run"])
+    assert max(r["process_runs_before"] for r in rows["preset"]) == 3 * len(problems[0].queries) - 1
+    pd.testing.assert_frame_equal(_comparable(rows["preset"]), _comparable(rows["run"]))
+    assert [r["path"] for r in rows["preset"]] == [r["path"] for r in rows["run"]]
+    rrt = [r["path"] for r in rows["preset"] if r["preset"] == "rrtconnect"]
+    assert len({json.dumps(p) for p in rrt}) == len(rrt)  # (every seed its own tree)
+
+
+@pytest.mark.parametrize("share_setup", [True, False])
+def test_a_crash_or_kill_ends_the_presets_process_and_the_next_run_gets_a_fresh_one(tmp_path, share_setup):
+    preset = load_preset(write_preset(tmp_path, "FaultsOnSeeds"))
+    config = SuiteConfig(runs=6, budget_s=0.2, grace_s=0.3, share_setup=share_setup)
+    rows = sorted(run_suite(load_problems([FREE]), [preset], config), key=lambda r: r["run"])
+    assert [r["seed"] for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert [r["status"] for r in rows] == ["EXACT_SOLUTION", "CRASH", "EXACT_SOLUTION", "TIMEOUT",
+                                           "EXACT_SOLUTION", "EXACT_SOLUTION"]
+    assert "SIGSEGV" in rows[1]["message"] and "budget" in rows[3]["message"]
+    assert [r["process_runs_before"] for r in rows] == [0, 1, 0, 1, 0, 1]
+    pids = [json.loads(r["info"]).get("pid") for r in rows]
+    assert pids[2] != pids[0] and pids[4] not in (pids[0], pids[2]) and pids[5] == pids[4]
+    assert [r["process_s"] > 0 for r in rows] == [True, True, True, True, True, False]  # a fork or an exit on its way
+    assert all(r["setup_shared"] is share_setup for r in rows)
 
 
 def test_a_setup_that_draws_from_ompls_rng_is_not_shared_and_stays_seeded(tmp_path):
@@ -295,10 +340,13 @@ def test_failures_in_a_shared_group_are_each_runs_own_rows(tmp_path):
     assert all(r["status"] == "EXACT_SOLUTION" for r in by["straight"])
 
 
-def test_the_rng_probe_sees_a_drawn_seed_and_leaves_seeding_working():
-    code = ("from ompl import util as ou\nfrom fluidbench.bench.worker import ompl_rng_unused\n"
-            "a = ompl_rng_unused(); ou.RNG.setSeed(42); x = ou.RNG().uniform01()\n"
-            "print(a, ompl_rng_unused(), ou.RNG.getSeed(), x)")
-    out = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-           for _ in range(2)]
-    assert out[0][:3] == ["True", "False", "42"] and out[0] == out[1]  # seeded after the probe: the same draw
+def test_the_rng_probe_sees_a_drawn_seed_in_any_process():
+    """draws_ompl_seeds tells an action that makes an OMPL RNG from one that does not, before and after the process
+    drew seeds itself, and seeding still works after it (the same seed, the same first draw)."""
+    code = ("from ompl import util as ou\nfrom fluidbench.bench.worker import draws_ompl_seeds\n"
+            "probe = lambda: [draws_ompl_seeds(ou.RNG)[1], draws_ompl_seeds(lambda: None)[1]]\n"
+            "fresh = probe(); ou.RNG.setSeed(42); x = ou.RNG().uniform01(); later = probe()\n"
+            "ou.RNG.setSeed(42); print(*fresh, *later, x == ou.RNG().uniform01())")
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+        assert out == ["True", "False", "True", "False", "True"]

@@ -283,7 +283,7 @@ def test_rows_copy_what_the_planner_reported_and_time_the_solve(tmp_path: Path) 
         assert 0.0 <= row[column] < 60.0, column
     assert row["time_s"] >= Reports.SPIN_S + Reports.SLEEP_S
     assert Reports.SPIN_S <= row["cpu_s"] < row["time_s"] - 0.5 * Reports.SLEEP_S
-    assert set(TIMING_COLUMNS) - {"process_s"} <= set(row)  # process_s is the executor's
+    assert set(TIMING_COLUMNS) - {"process_s", "process_runs_before"} <= set(row)  # (the executor's)
 
 
 @pytest.mark.parametrize("cls, message", [("RaisesInSolve", "RuntimeError: deliberate failure in solve"),

@@ -227,7 +227,8 @@ def test_same_command_twice_gives_the_same_table(tmp_path, capsys):
     capsys.readouterr()
     a, b = frames
     assert len(a) == 8 and (a["status"] == "EXACT_SOLUTION").all() and a["valid"].all()
-    assert a["process_s"].notna().all() and (a["process_s"] > 0).all()
+    assert a["process_s"].notna().all() and ((a["process_s"] > 0) == (a["process_runs_before"] == 0)).all()
+    assert sorted(a["process_runs_before"]) == [0, 0, 1, 1, 2, 2, 3, 3]  # a process per preset, four runs each
     assert (a["seed"] == 1 + a["run"]).all()
     timing = [c for c in TIMING_COLUMNS if c in a.columns]
     pd.testing.assert_frame_equal(a.drop(columns=timing), b.drop(columns=timing))

@@ -12,7 +12,8 @@ from tests import ROOT
 def test_overhead_measurement():
     m = measure_overhead(runs=2)
     for key in ("bookkeeping_s", "timing_s", "row_s", "append_s", "metrics_s", "recheck_s", "recheck_fcl_s",
-                "simplify_s", "process_s", "round_trip_s", "server_start_s", "fresh_process_time_s"):
+                "simplify_s", "process_s", "round_trip_s", "round_trip_fresh_s", "server_start_s",
+                "fresh_process_time_s"):
         assert m[key] >= 0 and math.isfinite(m[key]), key
     assert m["server_anon_mb"] > 20  # numpy, FCL, OMPL, numba and the loaded kernels
     assert m["recheck_s"] < m["recheck_fcl_s"]
@@ -29,9 +30,10 @@ def test_the_trivial_planner_is_the_straight_line():
         StraightLine.from_params("s", {"x": 1})
 
 
-@pytest.mark.parametrize("executor", ["inline", "process"])
-def test_marginal_cost_runs_two_whole_suites(executor):
-    cost = marginal_cost(executor, (2, 5))
+@pytest.mark.parametrize(("executor", "process_per"), [("inline", "preset"), ("process", "preset"), ("process", "run")])
+def test_marginal_cost_runs_two_whole_suites(executor, process_per):
+    cost = marginal_cost(executor, (2, 5), process_per=process_per)
+    assert cost["process_per"] == process_per
     assert sorted(cost["total_s"]) == [2, 5] and all(t > 0 for t in cost["total_s"].values())
     assert cost["marginal_s"] == pytest.approx((cost["total_s"][5] - cost["total_s"][2]) / 3)
     with pytest.raises(ValueError):
