@@ -288,3 +288,12 @@ class FaultsOnSeeds(_Base):
         result = super().solve(query, budget_s, seed)
         result.info["pid"] = float(os.getpid())
         return result
+
+
+class ReportsCpus(_Base):
+    """The CPUs its process may run on, as a JSON list in the message (an INFEASIBLE result)."""
+
+    def solve(self, query, budget_s, seed):
+        import json
+
+        return PlanResult(Status.INFEASIBLE, message=json.dumps(sorted(os.sched_getaffinity(0))))

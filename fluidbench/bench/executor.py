@@ -11,6 +11,7 @@ through a worker server inside the Dask worker, so isolation and seeding are the
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -83,10 +84,43 @@ def make_task_specs(items: Sequence[tuple[Any, Task]], config: SuiteConfig) -> l
 
 
 # ----------------------------------------------------------------------------------------------- the caller's side
-class WorkerServer:
-    """The caller's handle on one worker server (started on first use, restarted after it dies)."""
+def cpu_plan(workers: int) -> tuple[list[int], set[int] | None]:
+    """Where ``workers`` worker servers and their caller run: one CPU per server (the last of the CPUs this thread
+    may use) and the rest for the caller; ([], None) (nothing pinned) where there are fewer CPUs than servers or no
+    CPU affinity (not Linux). A server's processes inherit its CPU, so a run never migrates mid-run and every hop
+    (caller, server, run process) finds its caches warm: on the 2-core VM a box-family sweep took 15.4-15.8 s
+    pinned against 16.4-17.7 s not (docs/design.md)."""
+    if not hasattr(os, "sched_getaffinity"):
+        return [], None
+    allowed = sorted(os.sched_getaffinity(0))
+    if workers > len(allowed):
+        return [], None
+    servers = allowed[len(allowed) - workers:][::-1]
+    rest = set(allowed[:len(allowed) - workers])
+    return servers, rest or None
 
-    def __init__(self) -> None:
+
+@contextlib.contextmanager
+def pinned(cpus: set[int] | None) -> Iterator[None]:
+    """Run the calling thread (and the threads it starts) on ``cpus`` for the block, then restore its affinity;
+    None: leave it as it is."""
+    if cpus is None:
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, cpus)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+class WorkerServer:
+    """The caller's handle on one worker server (started on first use, restarted after it dies), on ``cpu`` if given
+    (its processes inherit it)."""
+
+    def __init__(self, cpu: int | None = None) -> None:
+        self.cpu = cpu
         self._proc: subprocess.Popen | None = None
         self._sent: set[str] = set()
         self._problems: dict[str, Any] = {}
@@ -98,6 +132,8 @@ class WorkerServer:
         began = time.perf_counter()
         self._proc = subprocess.Popen([sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       env=env, close_fds=True, bufsize=0)
+        if self.cpu is not None:  # before it forks anything: its run processes inherit the CPU
+            os.sched_setaffinity(self._proc.pid, {self.cpu})
         self._sent = set()
         ready = self._receive(SERVER_START_TIMEOUT_S)
         if not (isinstance(ready, tuple) and ready[0] == "ready"):
@@ -190,13 +226,16 @@ class Executor(Protocol):
 class ProcessExecutor:
     """Local worker servers: ``workers=1`` (default) runs sequentially, ``workers=N`` runs N runs at a time.
 
-    Servers are kept between calls to run() until close(); usable as a context manager.
+    ``pin``: each server (with its processes) on a CPU of its own and the caller, while runs execute, on the others
+    (:func:`cpu_plan`; the caller's affinity is restored after). Servers are kept between calls to run() until
+    close(); usable as a context manager.
     """
 
-    def __init__(self, workers: int = 1) -> None:
+    def __init__(self, workers: int = 1, pin: bool = True) -> None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError("workers must be an integer >= 1")
         self.workers = workers
+        self._cpus, self._caller_cpus = cpu_plan(workers) if pin else ([], None)
         self._servers: list[WorkerServer] = []
         self._idle: queue.SimpleQueue[WorkerServer] = queue.SimpleQueue()
 
@@ -210,7 +249,8 @@ class ProcessExecutor:
         try:
             return self._idle.get_nowait()
         except queue.Empty:
-            server = WorkerServer()
+            cpus = self._cpus
+            server = WorkerServer(cpus[len(self._servers)] if len(self._servers) < len(cpus) else None)
             self._servers.append(server)
             return server
 
@@ -231,17 +271,18 @@ class ProcessExecutor:
     def run_specs(self, jobs: Sequence[Any], specs: Sequence[RunSpec],
                   on_start: Callable[[Any], None] | None = None) -> Iterator[Row]:
         """Run prepared specs (one per job, e.g. :func:`make_task_specs`), yielding rows as they complete."""
-        if self.workers == 1 or len(jobs) <= 1:
-            for job, spec in zip(jobs, specs):
-                yield self._one(job, spec, on_start)
-            return
-        pool = ThreadPoolExecutor(max_workers=self.workers, thread_name_prefix="fluidbench-worker")
-        try:
-            futures = [pool.submit(self._one, job, spec, on_start) for job, spec in zip(jobs, specs)]
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        with pinned(self._caller_cpus):
+            if self.workers == 1 or len(jobs) <= 1:
+                for job, spec in zip(jobs, specs):
+                    yield self._one(job, spec, on_start)
+                return
+            pool = ThreadPoolExecutor(max_workers=self.workers, thread_name_prefix="fluidbench-worker")
+            try:
+                futures = [pool.submit(self._one, job, spec, on_start) for job, spec in zip(jobs, specs)]
+                for future in as_completed(futures):
+                    yield future.result()
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
 
     def close(self) -> None:
         for server in self._servers:
@@ -250,7 +291,8 @@ class ProcessExecutor:
         self._idle = queue.SimpleQueue()
 
     def describe(self) -> dict[str, Any]:
-        return {"executor": "process", "workers": self.workers,
+        return {"executor": "process", "workers": self.workers, "server_cpus": list(self._cpus),
+                "caller_cpus": sorted(self._caller_cpus) if self._caller_cpus else None,
                 "isolation": "forked processes per worker: one per preset (a fresh one after a crash or kill; "
                              "process_per=\"run\": one per run), setups shared per (problem, preset)",
                 "worker_env": dict(PIN_ENV)}

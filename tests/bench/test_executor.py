@@ -21,6 +21,7 @@ from fluidbench.bench.executor import (
     InlineExecutor,
     ProcessExecutor,
     WorkerServer,
+    cpu_plan,
     make_executor,
     make_specs,
 )
@@ -150,6 +151,26 @@ def test_worker_env_is_pinned_and_runs_get_their_processes(tmp_path, executor, p
     else:  # one process for the preset's two runs
         assert pids[0] == pids[1] and [r["process_runs_before"] for r in rows] == [0, 1]
         assert rows[0]["process_s"] > 0 and rows[1]["process_s"] == 0.0
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="CPU affinity is Linux's")
+def test_each_server_and_its_runs_are_pinned_and_the_caller_is_restored(tmp_path):
+    before = os.sched_getaffinity(0)
+    servers, caller = cpu_plan(1)
+    assert len(servers) == 1 and servers[0] in before and (caller is None or servers[0] not in caller)
+    assert cpu_plan(len(before) + 1) == ([], None)  # more servers than CPUs: nothing pinned
+    preset = load_preset(write_preset(tmp_path, "ReportsCpus"))
+    with ProcessExecutor() as ex:
+        during: list[set[int]] = []
+        rows = run_suite(load_problems([FREE]), [preset], SuiteConfig(runs=2, budget_s=0.5), executor=ex,
+                         on_row=lambda row: during.append(os.sched_getaffinity(0)))
+        assert [json.loads(r["message"]) for r in rows] == [servers, servers]  # the run's process inherits its CPU
+        assert os.sched_getaffinity(ex._servers[0].pid) == set(servers)
+        assert during == [caller or before] * 2 and ex.describe()["server_cpus"] == servers
+    assert os.sched_getaffinity(0) == before
+    with ProcessExecutor(pin=False) as ex:
+        rows = run_suite(load_problems([FREE]), [preset], SuiteConfig(runs=1, budget_s=0.5), executor=ex)
+        assert json.loads(rows[0]["message"]) == sorted(before)
 
 
 def test_a_dead_server_is_a_crash_row_and_is_restarted(tmp_path):
