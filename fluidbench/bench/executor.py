@@ -88,8 +88,7 @@ def cpu_plan(workers: int) -> tuple[list[int], set[int] | None]:
     """Where ``workers`` worker servers and their caller run: one CPU per server (the last of the CPUs this thread
     may use) and the rest for the caller; ([], None) (nothing pinned) where there are fewer CPUs than servers or no
     CPU affinity (not Linux). A server's processes inherit its CPU, so a run never migrates mid-run and every hop
-    (caller, server, run process) finds its caches warm: on the 2-core VM a box-family sweep took 15.4-15.8 s
-    pinned against 16.4-17.7 s not (docs/design.md)."""
+    (caller, server, run process) finds its caches warm (docs/design.md, "CPU pinning")."""
     if not hasattr(os, "sched_getaffinity"):
         return [], None
     allowed = sorted(os.sched_getaffinity(0))
@@ -133,7 +132,8 @@ class WorkerServer:
         self._proc = subprocess.Popen([sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       env=env, close_fds=True, bufsize=0)
         if self.cpu is not None:  # before it forks anything: its run processes inherit the CPU
-            os.sched_setaffinity(self._proc.pid, {self.cpu})
+            with contextlib.suppress(OSError):  # (best effort: a server that is already gone is reported below)
+                os.sched_setaffinity(self._proc.pid, {self.cpu})
         self._sent = set()
         ready = self._receive(SERVER_START_TIMEOUT_S)
         if not (isinstance(ready, tuple) and ready[0] == "ready"):
