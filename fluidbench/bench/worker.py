@@ -322,7 +322,7 @@ class _RunProcess:
         asked = spec.token != self.token
         if asked:
             requests.append(("problem", spec.token, problem, spec.preset if share else None))
-            self.token, self.share_why = spec.token, None if share else "not asked"
+            self.token, self.share_why = spec.token, "not asked"  # (if asked, the process's answer follows)
         requests.append(("run", replace(spec, problem=None)))
         try:
             for request in requests:

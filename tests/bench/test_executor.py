@@ -334,7 +334,12 @@ def test_a_crash_or_kill_ends_the_presets_process_and_the_next_run_gets_a_fresh_
     assert [r["process_runs_before"] for r in rows] == [0, 1, 0, 1, 0, 1]
     pids = [json.loads(r["info"]).get("pid") for r in rows]
     assert pids[2] != pids[0] and pids[4] not in (pids[0], pids[2]) and pids[5] == pids[4]
-    assert [r["process_s"] > 0 for r in rows] == [True, True, True, True, True, False]  # a fork or an exit on its way
+    # process_s = fork -> first statement (fresh processes) + last statement -> reaped (the process ended with the run)
+    assert [r["process_spawn_s"] > 0 for r in rows] == [True, False, True, False, True, False]
+    assert [r["process_exit_s"] > 0 for r in rows] == [False, True, False, True, False, False]
+    for r in rows:
+        assert 0 <= r["process_spawn_s"] < 1 and 0 <= r["process_exit_s"] < 1
+        assert r["process_s"] == r["process_spawn_s"] + r["process_exit_s"]
     assert all(r["setup_shared"] is share_setup for r in rows)
 
 
