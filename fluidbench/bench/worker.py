@@ -209,7 +209,7 @@ def server_main() -> None:
 class _RunProcess:
     """A process forked to execute runs, and the forking process's handle on it. It serves the runs it is sent one
     after another, each seeded, timed and graded by :func:`fluidbench.bench.harness.execute` as in a fresh process,
-    until it has served ``limit`` runs (then it exits after the last row) or is closed; None: no limit. A run that
+    until it is closed, or after its first row if ``once`` (a fresh process per run). A run that
     kills it (crash, TIMEOUT) ends it, and the next run starts a fresh one.
 
     The process holds one problem at a time: ``problem`` (with its ``token``) and ``planner`` ((planner, setup_s,
@@ -217,9 +217,9 @@ class _RunProcess:
     problem, and ``run(share=True)`` has it set the run's preset up on it for all its runs on that problem (see
     ``share_why``). Without a planner, each run sets its planner up itself."""
 
-    def __init__(self, limit: int | None, planner: tuple[Any, float, str] | None = None, problem: Any = None,
+    def __init__(self, once: bool, planner: tuple[Any, float, str] | None = None, problem: Any = None,
                  token: str | None = None) -> None:
-        self.limit = limit
+        self.once = once
         self._inherited = (planner, problem, token)
         self.planner, self.problem, self.token = self._inherited
         self.pid: int | None = None
@@ -283,10 +283,9 @@ class _RunProcess:
 
     def _serve(self, requests: int, messages: int) -> None:
         """The run process's loop: take each problem it is sent (setting its preset up if asked: "ready"), execute
-        each run, send its row; return at EOF or after ``limit`` runs."""
-        served = 0
+        each run, send its row; return at EOF, or after the first row if ``once``."""
         phase = lambda name, data: send(messages, ("phase", name, data))
-        while self.limit is None or served < self.limit:
+        while True:
             message = receive(requests)
             if message is None:
                 return
@@ -304,8 +303,9 @@ class _RunProcess:
                    else execute(job, spec.config, phase=phase, planner=self.planner))
             sys.stdout.flush()
             sys.stderr.flush()
-            served += 1
             send(messages, ("row", row, time.perf_counter()))
+            if self.once:
+                return
 
     def run(self, problem: bytes | None, job: Any, spec: RunSpec, proto_in: int, close: Sequence[int],
             share: bool = False) -> Row:
@@ -333,11 +333,10 @@ class _RunProcess:
                 return self.run(problem, job, spec, proto_in, close, share)
             # (a fresh one already gone: its watch sees the EOF and makes the CRASH row)
         before, self.served = self.served, self.served + 1
-        last = self.limit is not None and self.served >= self.limit
         watch = _Watch(job, spec.config, self.pid, t_begin, spec.task, fresh)
         open_fds = [self.messages, self.errors, proto_in]
         ended = False
-        while not (watch.result is not None and not last):
+        while not (watch.result is not None and not self.once):  # (once: it exits after the row; wait for that)
             timeout = watch.deadline - time.perf_counter()
             if timeout <= 0:
                 watch.kill()
@@ -368,7 +367,7 @@ class _RunProcess:
             watch.output(data)
         if asked and share:
             self.share_why = watch.ready
-        if ended or last:
+        if ended or self.once:
             watch.reap()
             self._forget()
         row = watch.row()
@@ -636,7 +635,7 @@ def _holder_main(job: Job, spec: RunSpec, requests: int, replies: int) -> None:
     gc.collect()
     gc.freeze()  # as the server does: the set-up state is then not traversed (and copied) by a run's collections
     send(replies, ("ready", ""))
-    runner = _RunProcess(1, planner, job.problem, spec.token)  # each run forked from this set-up state
+    runner = _RunProcess(True, planner, job.problem, spec.token)  # each run forked from this set-up state
     while True:
         message = receive(requests)
         if message is None or message[0] != "run":
@@ -688,7 +687,7 @@ class SharedSetups:
                  and preset not in self.draws_rng)
         if spec.task is not None or spec.config.process_per == "run":
             return self._run_alone(job, spec, pickled, key, share)
-        process = self.processes.setdefault(preset, _RunProcess(None))
+        process = self.processes.setdefault(preset, _RunProcess(False))
         row = process.run(pickled, job, spec, self.proto_in, self._fds(), share=share)
         row["setup_shared"] = process.shared
         if share:
@@ -711,7 +710,7 @@ class SharedSetups:
                 return row
             self.holders.pop(key).close()  # the holder itself failed: this group runs unshared from now on
             self.unshared.add(key)
-        row = _RunProcess(1).run(pickled, job, spec, self.proto_in, self._fds())
+        row = _RunProcess(True).run(pickled, job, spec, self.proto_in, self._fds())
         row["setup_shared"] = False
         return row
 
