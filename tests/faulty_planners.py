@@ -229,14 +229,17 @@ class LogsProcesses(_Base):
 
 
 class DrawsOmplRngInSetup(_Base):
-    """Draws from OMPL's RNG in setup (a process forked after it could not be seeded any more) and reports the
-    solve's first draw in info["draw"]."""
+    """Draws from OMPL's RNG in setup (a process forked after it could not be seeded any more), appends "setup PID"
+    to the file params["note"] if given, and reports the solve's first draw in info["draw"]."""
 
     def setup(self, problem):
         from ompl import util as ou
 
         super().setup(problem)
         ou.RNG().uniform01()
+        if "note" in self.params:
+            with open(self.params["note"], "a", encoding="utf-8") as log:
+                log.write(f"setup {os.getpid()}\n")
 
     def solve(self, query, budget_s, seed):
         from ompl import util as ou

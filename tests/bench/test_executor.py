@@ -353,6 +353,19 @@ def test_a_setup_that_draws_from_ompls_rng_is_not_shared_and_stays_seeded(tmp_pa
     assert draws[0] == draws[1] and draws[0][0] != draws[0][1]  # seeded per run, reproducibly
 
 
+def test_a_setup_that_draws_from_ompls_rng_is_tried_as_shared_once_per_worker(tmp_path):
+    """The first problem's shared setup finds the draw; every later run of the preset, on any problem, sets up
+    itself without another try."""
+    log = tmp_path / "setups.txt"
+    preset = tmp_path / "draws.toml"
+    preset.write_text(f'impl = "tests.faulty_planners:DrawsOmplRngInSetup"\n[params]\nnote = "{log}"\n',
+                      encoding="utf-8")
+    problems = load_problems([FREE, PAPER])
+    rows = run_suite(problems, [load_preset(preset)], SuiteConfig(runs=2, budget_s=0.5))
+    assert len(rows) == 2 * sum(len(p.queries) for p in problems) and not any(r["setup_shared"] for r in rows)
+    assert len(log.read_text().splitlines()) == len(rows) + 1  # each run's own setup, and the one shared try
+
+
 def test_failures_in_a_shared_group_are_each_runs_own_rows(tmp_path):
     """A run that crashes leaves its group's holder alive for the next run; a setup that raises makes its group
     run unshared, each row carrying the setup's error."""
@@ -370,7 +383,8 @@ def test_the_rng_probe_sees_a_drawn_seed_in_any_process():
     """draws_ompl_seeds tells an action that makes an OMPL RNG from one that does not, before and after the process
     drew seeds itself, and seeding still works after it (the same seed, the same first draw)."""
     code = ("from ompl import util as ou\nfrom fluidbench.bench.worker import draws_ompl_seeds\n"
-            "probe = lambda: [draws_ompl_seeds(ou.RNG)[1], draws_ompl_seeds(lambda: None)[1]]\n"
+            "probe = lambda: [all(draws_ompl_seeds(lambda: [ou.RNG() for _ in range(k)])[1] for k in range(1, 9)),\n"
+            "                 draws_ompl_seeds(lambda: None)[1]]\n"
             "fresh = probe(); ou.RNG.setSeed(42); x = ou.RNG().uniform01(); later = probe()\n"
             "ou.RNG.setSeed(42); print(*fresh, *later, x == ou.RNG().uniform01())")
     for _ in range(2):
