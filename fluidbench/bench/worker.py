@@ -290,7 +290,7 @@ class _RunProcess:
             if message is None:
                 return
             if message[0] == "problem":
-                _, self.token, data, preset = message
+                _, data, preset = message
                 self.problem = self.planner = None  # the last problem's planner goes before the next is set up
                 self.problem = pickle.loads(data)
                 if preset is not None:
@@ -321,7 +321,7 @@ class _RunProcess:
         requests: list[tuple] = []
         asked = spec.token != self.token
         if asked:
-            requests.append(("problem", spec.token, problem, spec.preset if share else None))
+            requests.append(("problem", problem, spec.preset if share else None))
             self.token, self.share_why = spec.token, "not asked"  # (if asked, the process's answer follows)
         requests.append(("run", replace(spec, problem=None)))
         try:
