@@ -18,9 +18,10 @@ from tqdm import tqdm
 
 from fluidbench import __version__
 from fluidbench.analysis.export import export_results
-from fluidbench.analysis.report import GROUPINGS, METRICS, render, report_table, write_report, write_summary
+from fluidbench.analysis.report import GROUPINGS, METRICS, render_compact, report_table, write_report, write_summary
 from fluidbench.bench.harness import evaluate, solve_timed
 from fluidbench.bench.jobs import PROCESS_PER, Job, SuiteConfig
+from fluidbench.bench.progress import progress_bar
 from fluidbench.bench.results import to_frame
 from fluidbench.planning.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.studies.families import FAMILIES
@@ -32,7 +33,6 @@ from fluidbench.world.problem import Problem, load_problems
 DEFAULT_PROBLEMS = ("problems/paper_walls.toml", "problems/free_space.toml")
 BAD_PATH_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOENT, errno.ENOTDIR, errno.EISDIR})
 """OSError numbers that mean a bad path given on the command line (exit 2); other OSErrors exit 1."""
-SUMMARY_METRICS = ("time_s", "path_length", "path_length_simplified", "smoothness")  # what `run` prints
 
 
 def _names(text: str, flag: str) -> list[str]:
@@ -96,8 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if suite.stored:
         print(f"fluidbench: resuming {args.out}: {suite.stored} of {suite.total} runs stored, "
               f"{suite.total - suite.stored} to run", file=sys.stderr)
-    bar = tqdm(total=suite.total, initial=suite.stored, unit="run", disable=not sys.stderr.isatty(),
-               file=sys.stderr, dynamic_ncols=True)
+    bar = progress_bar(suite.total, initial=suite.stored, unit="run")
 
     def started(job: Job) -> None:
         bar.set_postfix_str(f"{job.problem.name} / {job.query.name} / {job.preset.name}")
@@ -113,9 +112,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         bar.close()
         executor.close()
     out = Path(args.out)
-    write_summary(out, report_table(runs))
-    print(render(report_table(runs, by="query"), "md", metrics=SUMMARY_METRICS, iqr=False))
-    print(f"\n{len(runs)} runs in {out}/ (runs.parquet, runs.csv, paths.parquet, runs.jsonl, summary.md, meta.json)")
+    table = report_table(runs)
+    write_summary(out, table)
+    print(render_compact(table))
+    print(f"\n{len(runs)} runs in {out}/ (runs.parquet, runs.csv, paths.parquet, runs.jsonl, meta.json); the full "
+          "table with intervals: summary.md")
     return 0
 
 
@@ -412,8 +413,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     if total > todo:
         print(f"fluidbench: resuming {args.out}: {total - todo} of {total} episodes stored, {todo} to run",
               file=sys.stderr)
-    bar = tqdm(total=total, initial=total - todo, unit="episode", disable=not sys.stderr.isatty(), file=sys.stderr,
-               dynamic_ncols=True)
+    bar = progress_bar(total, initial=total - todo, unit="episode")
     try:
         episodes = suite.execute(args.jobs, on_row=lambda row: bar.update(), executor=args.executor)
     except KeyboardInterrupt:
@@ -564,11 +564,11 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
     report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
     report.add_argument("--by", choices=tuple(GROUPINGS), default=None,
-                        help="one row per family, problem (default for runs) or query, and preset; a dynamic folder "
-                             "pools its problems by default")
+                        help="one row per family, problem (default for runs), query or (family, difficulty tier), and "
+                             "preset; a dynamic folder pools its problems by default")
     report.add_argument("--metrics", metavar="a,b,...",
                         help=f"metric columns to show, comma-separated, of {','.join(METRICS)} (default: all for md; "
-                             "time_s,path_length,smoothness for latex)")
+                             "time_s,time_censored_s,path_length,smoothness for latex)")
     report.set_defaults(func=cmd_report)
 
     bench = sub.add_parser("bench", help="speed ratios: fluid vs the strongest OMPL configurations, interleaved")

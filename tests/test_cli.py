@@ -54,13 +54,15 @@ def test_run_takes_planner_and_keeps_summary_per_problem(result_dir):
     assert "| query" not in summary
 
 
-def test_run_summary_is_per_query(tmp_path, capsys):
-    assert main(_quick_run(tmp_path / "r", "--planners", "rrtconnect")) == 0
+def test_run_prints_a_compact_summary_per_problem(tmp_path, capsys):
+    assert main(_quick_run(tmp_path / "r", "--planners", "rrtconnect,fluid_paper")) == 0
     out = capsys.readouterr().out
-    header = out.splitlines()[0]
-    assert "query" in header
-    rows = [line for line in out.splitlines() if line.startswith("| paper")]
-    assert {row.split("|")[3].strip() for row in rows} == {"paper", "alt_goal"}
+    lines = out.splitlines()
+    assert lines[0] == "paper_walls (paper)"
+    assert lines[1].split() == ["preset", "valid", "time", "ms", "to", "valid", "ms", "length", "rad", "smooth"]
+    assert {line.split()[0] for line in lines[2:4]} == {"fluid_paper", "rrtconnect"}
+    assert max(len(line) for line in lines[:-1]) <= 100  # the last line names the folder
+    assert "summary.md" in lines[-1]
 
 
 def test_plan_takes_planners_too(capsys):

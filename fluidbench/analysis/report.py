@@ -14,17 +14,26 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from fluidbench.analysis.stats import as_float as _as_float
+from fluidbench.analysis.stats import CENSORED_RULE, VALID_TIME_RULE, bootstrap_median_ci, censored_times, solved_mask, valid_mask, wilson_interval
 from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
+
+__all__ = ["GROUPINGS", "METRICS", "best_marks", "render_compact", "bootstrap_median_ci", "latex_escape", "render", "report_table",
+           "wilson_interval", "write_report", "write_summary"]
 
 #: Metrics summarised by median, IQR and a bootstrap interval of the median, in table order.
 METRICS: tuple[str, ...] = (
-    "time_s", "setup_s", "path_length", "path_length_simplified", "ee_path_length", "smoothness", "clearance_min",
-    "checks", "field_evals", "models",
+    "time_s", "time_censored_s", "first_solution_s", "setup_s", "path_length", "path_length_simplified",
+    "ee_path_length", "smoothness", "clearance_min", "checks", "field_evals", "models",
 )
-#: Metrics taken over every eligible run (a failed run still spent time and checks); the others over solved runs.
-ALL_RUN_METRICS: frozenset[str] = frozenset({"time_s", "setup_s", "checks", "field_evals", "models"})
+#: Times: over valid runs only (fluidbench.analysis.stats.VALID_TIME_RULE): a failed run has no time.
+VALID_RUN_METRICS: frozenset[str] = frozenset({"time_s", "first_solution_s", "setup_s"})
+#: Work counters over every eligible run (a failed run still made its checks and field evaluations).
+ALL_RUN_METRICS: frozenset[str] = frozenset({"time_censored_s", "checks", "field_evals", "models"})
+#: Derived metrics: name -> the run column it is computed from, failures censored at budget_s (stats.CENSORED_RULE).
+CENSORED: dict[str, str] = {"time_censored_s": "time_s"}
 #: The metric columns of a LaTeX table by default (with the keys and rates it fits a column once scaled).
-LATEX_METRICS: tuple[str, ...] = ("time_s", "path_length", "smoothness")
+LATEX_METRICS: tuple[str, ...] = ("time_s", "time_censored_s", "path_length", "smoothness")
 #: Columns where larger is better; every other marked column is better when smaller.
 HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate", "clearance_min_median"})
 #: The columns ``best_marks`` compares (field_evals and models describe the fluid planner's work: not compared).
@@ -40,6 +49,8 @@ HEADERS: dict[str, str] = {
     "success_rate": "success",
     "valid_rate": "valid",
     "time_s": "time (ms)",
+    "time_censored_s": "time to valid (ms, fail = budget)",
+    "first_solution_s": "first solution (ms)",
     "setup_s": "setup (ms)",
     "path_length": "path length (rad)",
     "path_length_simplified": "simplified length (rad)",
@@ -50,68 +61,14 @@ HEADERS: dict[str, str] = {
     "field_evals": "field evals",
     "models": "models",
 }
-_SCALE = {"time_s": 1e3, "setup_s": 1e3}
+_SCALE = {"time_s": 1e3, "time_censored_s": 1e3, "first_solution_s": 1e3, "setup_s": 1e3}
 #: ``by`` of report_table -> the key columns of a row before ``preset`` (a query is keyed by its problem too).
 GROUPINGS: dict[str, tuple[str, ...]] = {
-    "family": ("family",), "problem": ("family", "problem"), "query": ("family", "problem", "query")}
+    "family": ("family",), "problem": ("family", "problem"), "query": ("family", "problem", "query"),
+    "tier": ("family", "tier")}
 
 
 # --------------------------------------------------------------------------------------------- statistics
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion successes / n; (nan, nan) when n == 0.
-
-    z = 1.96 is the 95 % two-sided normal quantile (scipy's binomtest uses the exact 1.959964...).
-    """
-    if n <= 0:
-        return (math.nan, math.nan)
-    if not 0 <= successes <= n:
-        raise ValueError(f"successes={successes} outside [0, n={n}]")
-    p = successes / n
-    z2 = z * z
-    denom = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / denom
-    half = z / denom * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def _as_float(values) -> np.ndarray:
-    """values as floats, NaN where a value is missing or not a number (NA, None, text)."""
-    if isinstance(values, np.ndarray) and values.dtype.kind == "f":
-        return values.astype(float, copy=False)
-    arr = pd.to_numeric(pd.Series(values, dtype=object) if not isinstance(values, pd.Series) else values,
-                        errors="coerce")
-    return np.asarray(arr.to_numpy(dtype=float, na_value=np.nan), dtype=float)
-
-
-def _finite(values) -> np.ndarray:
-    arr = _as_float(values)
-    return arr[np.isfinite(arr)]
-
-
-def bootstrap_median_ci(values, n_boot: int = 2000, seed: int = 0, level: float = 0.95) -> tuple[float, float]:
-    """Percentile-bootstrap interval for the median of ``values`` (NaN/NA dropped); (nan, nan) when empty.
-
-    Resamples with a seeded ``numpy.random.default_rng(seed)``, so the same input gives the same interval.
-    Vectorised in chunks of at most ~4M drawn values.
-    """
-    x = _finite(values)
-    n = x.size
-    if n == 0:
-        return (math.nan, math.nan)
-    if n == 1:
-        return (float(x[0]), float(x[0]))
-    rng = np.random.default_rng(seed)
-    medians = np.empty(n_boot)
-    chunk = max(1, 4_000_000 // n)
-    for start in range(0, n_boot, chunk):
-        stop = min(n_boot, start + chunk)
-        idx = rng.integers(0, n, size=(stop - start, n))
-        medians[start:stop] = np.median(x[idx], axis=1)
-    alpha = (1.0 - level) / 2.0
-    lo, hi = np.percentile(medians, [100 * alpha, 100 * (1 - alpha)])
-    return (float(lo), float(hi))
 
 
 def _median_iqr(x: np.ndarray) -> tuple[float, float]:
@@ -134,43 +91,45 @@ def _bool(series: pd.Series, default: bool) -> np.ndarray:
     return series.astype("boolean").fillna(default).to_numpy(dtype=bool)
 
 
-def _solved(frame: pd.DataFrame) -> np.ndarray:
-    """solved, or where it is NA, status == EXACT_SOLUTION."""
-    solved = frame["solved"].astype("boolean") if "solved" in frame else pd.Series(pd.NA, index=frame.index,
-                                                                                    dtype="boolean")
-    if "status" in frame:
-        exact = frame["status"].astype("string").eq("EXACT_SOLUTION").fillna(False).astype("boolean")
-        solved = solved.fillna(exact)
-    return solved.fillna(False).to_numpy(dtype=bool)
+def _finite(values) -> np.ndarray:
+    arr = _as_float(values)
+    return arr[np.isfinite(arr)]
 
 
 def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
     """Tidy summary: one row per (family, problem, preset) (by="problem"), per (family, problem, query, preset)
-    (by="query") or per (family, preset) (by="family", pooling the family's problems and queries).
+    (by="query"), per (family, preset) (by="family", pooling the family's problems and queries) or per
+    (family, tier, preset) (by="tier", the queries' difficulty tiers; runs without a tier are left out).
 
     Eligible runs are those on queries labelled solvable or unlabelled (solvable NA counts as solvable); queries
     labelled solvable=False are left out entirely, and a group with no eligible run gets no row.
 
-    Columns: the keys; ``runs`` (eligible runs); ``success_rate`` = solved runs / runs with its Wilson 95 % interval
-    ``success_lo``/``success_hi``; ``valid_rate`` = runs solved AND passing the strict FCL re-check / runs, with
-    ``valid_lo``/``valid_hi``; for each metric M in METRICS: ``M_median``, ``M_iqr`` (q75 - q25) and the bootstrap
-    95 % interval of the median ``M_lo``/``M_hi`` (seeded, so reproducible). ``time_s`` and ``checks`` are taken over
-    all eligible runs (a failed run still spent them); the path metrics (path_length, path_length_simplified,
-    ee_path_length, smoothness, clearance_min) over solved runs only. NaN values are dropped before every statistic;
-    a statistic over no value is NaN. Rows are sorted by the keys (query before preset, so the presets compared for
-    one query are adjacent).
+    Columns: the keys; ``runs`` (eligible runs); ``valid_runs`` (solved AND passing the strict FCL re-check);
+    ``success_rate`` = solved runs / runs with its Wilson 95 % interval ``success_lo``/``success_hi``;
+    ``valid_rate`` = valid_runs / runs, with ``valid_lo``/``valid_hi``; for each metric M in METRICS: ``M_median``,
+    ``M_iqr`` (q75 - q25) and the bootstrap 95 % interval of the median ``M_lo``/``M_hi`` (seeded, so reproducible).
+    Times (time_s, first_solution_s, setup_s) are taken over valid runs only, so a group without a valid run has
+    none (stats.VALID_TIME_RULE); ``time_censored_s`` is time_s over every run with a failed or invalid run counted
+    as its budget_s (stats.CENSORED_RULE), its median equal to ``budget_s`` (the group's largest budget) when half
+    the runs or more failed; checks, field_evals and models over every run (work spent); the path metrics
+    (path_length, path_length_simplified, ee_path_length, smoothness, clearance_min) over solved runs. NaN values
+    are dropped before every statistic; a statistic over no value is NaN. Rows are sorted by the keys (query before
+    preset, so the presets compared for one query are adjacent).
     """
     keys = _key_columns(by)
     missing = [k for k in keys if k not in runs]
     if missing:
-        raise KeyError(f"run table lacks key columns {missing}")
-    solvable = _bool(runs["solvable"], True) if "solvable" in runs else np.ones(len(runs), dtype=bool)
-    eligible = runs[solvable]
+        raise ValueError(f"the run table has no {', '.join(missing)} column (report --by {by} needs it)")
+    eligible = runs[_bool(runs["solvable"], True)] if "solvable" in runs else runs
+    if by == "tier":
+        eligible = eligible[eligible["tier"].notna().to_numpy(dtype=bool)]
     # whole columns converted once; each group then takes its rows by position (pandas per group is ~100x slower)
-    solved_all = _solved(eligible)
-    valid_all = solved_all & (_bool(eligible["valid"], False) if "valid" in eligible
-                              else np.zeros(len(eligible), dtype=bool))
+    solved_all = solved_mask(eligible)
+    valid_all = valid_mask(eligible)
+    budget_all = _as_float(eligible["budget_s"]) if "budget_s" in eligible else np.full(len(eligible), np.nan)
     values = {m: _as_float(eligible[m]) for m in METRICS if m in eligible}
+    values.update({m: censored_times(values[col], valid_all, budget_all)
+                   for m, col in CENSORED.items() if col in values})
     checker_all = eligible["checker"].to_numpy(dtype=object) if "checker" in eligible else None
     rows = []
     key_values = eligible[keys].to_numpy(dtype=object)
@@ -181,30 +140,36 @@ def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, se
         n = len(positions)
         row: dict = dict(zip(keys, key))
         row["runs"] = n
+        row["valid_runs"] = int(valid.sum())
         checkers = pd.Series(checker_all[positions]).dropna().astype(str).unique() if checker_all is not None else []
         row["checker"] = ",".join(sorted(checkers)) if len(checkers) else pd.NA
         s_lo, s_hi = wilson_interval(int(solved.sum()), n)
         v_lo, v_hi = wilson_interval(int(valid.sum()), n)
+        budgets = budget_all[positions]
         row.update(success_rate=solved.mean(), success_lo=s_lo, success_hi=s_hi,
-                   valid_rate=valid.mean(), valid_lo=v_lo, valid_hi=v_hi)
+                   valid_rate=valid.mean(), valid_lo=v_lo, valid_hi=v_hi,
+                   budget_s=float(np.nanmax(budgets)) if np.isfinite(budgets).any() else math.nan)
         for metric in METRICS:
             if metric not in values:
                 x = np.empty(0)
             else:
                 col = values[metric][positions]
-                x = _finite(col if metric in ALL_RUN_METRICS else col[solved])
+                x = _finite(col if metric in ALL_RUN_METRICS else col[valid] if metric in VALID_RUN_METRICS
+                            else col[solved])
             med, iqr = _median_iqr(x)
             lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
             row.update({f"{metric}_median": med, f"{metric}_iqr": iqr, f"{metric}_lo": lo, f"{metric}_hi": hi})
         rows.append(row)
-    columns = keys + ["runs", "checker", "success_rate", "success_lo", "success_hi", "valid_rate", "valid_lo", "valid_hi"] + [
+    columns = keys + ["runs", "valid_runs", "checker", "success_rate", "success_lo", "success_hi", "valid_rate",
+                      "valid_lo", "valid_hi", "budget_s"] + [
         f"{m}_{s}" for m in METRICS for s in ("median", "iqr", "lo", "hi")]
     table = pd.DataFrame(rows, columns=columns)
     for k in keys:
         table[k] = table[k].astype("string")
     table["runs"] = table["runs"].astype("int64")
+    table["valid_runs"] = table["valid_runs"].astype("int64")
     table["checker"] = table["checker"].astype("string")
-    for c in columns[len(keys) + 2:]:
+    for c in columns[len(keys) + 3:]:
         table[c] = table[c].astype(float)
     return table.reset_index(drop=True)
 
@@ -218,7 +183,7 @@ def _positions(codes: np.ndarray) -> list[np.ndarray]:
 
 def _group_keys(table: pd.DataFrame) -> list[str]:
     """The columns whose values form one comparison group of a report table (its keys without preset)."""
-    return [c for c in ("family", "problem", "query") if c in table.columns]
+    return [c for c in ("family", "tier", "problem", "query") if c in table.columns]
 
 
 def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
@@ -283,7 +248,7 @@ def _cell(point: str, lo: str, hi: str, bold, missing: str) -> str:
 
 def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metrics: Sequence[str], iqr: bool,
              escape=lambda s: s) -> pd.DataFrame:
-    keys = [c for c in ("family", "problem", "query", "preset") if c in table.columns]
+    keys = [c for c in ("family", "tier", "problem", "query", "preset") if c in table.columns]
     out = pd.DataFrame(index=table.index)
     for k in keys:
         out[escape(k)] = [escape(str(v)) if not pd.isna(v) else missing for v in table[k]]
@@ -298,14 +263,20 @@ def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metri
         out[escape(HEADERS[rate])] = [
             _cell(_rate(r), _rate(lo), _rate(hi), bold if best else plain, missing)
             for r, lo, hi, best in zip(column(rate), column(f"{stem}_lo"), column(f"{stem}_hi"), marked(rate))]
+    if "valid_runs" in table.columns:  # the n of every time column (times are over valid runs only)
+        out[escape("valid n")] = table["valid_runs"].astype(str)
+    budget = column("budget_s") if "budget_s" in table.columns else np.full(len(table), np.nan)
     for m in metrics:
         scale = _SCALE.get(m, 1.0)
         col = f"{m}_median"
         cells = []
-        for v, lo, hi, best in zip(column(col) * scale, column(f"{m}_lo") * scale, column(f"{m}_hi") * scale,
-                                   marked(col)):
+        for v, lo, hi, best, b in zip(column(col) * scale, column(f"{m}_lo") * scale, column(f"{m}_hi") * scale,
+                                      marked(col), budget * scale):
             d = _decimals(v)  # the interval is printed to the median's precision
-            cells.append(_cell(_num(v, d), _num(lo, d), _num(hi, d), bold if best else plain, missing))
+            point = _num(v, d)
+            if m in CENSORED and point and np.isfinite(b) and v >= b:  # half the runs or more failed
+                point = f">= {_num(b)}"
+            cells.append(_cell(point, _num(lo, d), _num(hi, d), bold if best else plain, missing))
         out[escape(HEADERS[m])] = cells
         if iqr:
             out[escape(HEADERS[m].replace(" (", " IQR (", 1) if "(" in HEADERS[m] else HEADERS[m] + " IQR")] = [
@@ -343,12 +314,12 @@ def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] | None =
     marks = best_marks(table)
     if fmt == "md":
         shown = _display(table, marks, lambda s: f"**{s}**", "-", metrics, iqr)
-        n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
+        n_keys = sum(c in table.columns for c in ("family", "tier", "problem", "query", "preset"))
         align = ["left"] * n_keys + ["right"] * (shown.shape[1] - n_keys)
         return shown.to_markdown(index=False, disable_numparse=True, colalign=align)
     if fmt == "latex":
         shown = _display(table, marks, lambda s: rf"\textbf{{{s}}}", "--", metrics, iqr, escape=latex_escape)
-        n_keys = sum(c in table.columns for c in ("family", "problem", "query", "preset"))
+        n_keys = sum(c in table.columns for c in ("family", "tier", "problem", "query", "preset"))
         lines = ["% needs \\usepackage{booktabs,graphicx}; scaled to the width of the column or page it is put in",
                  r"\resizebox{\linewidth}{!}{%",
                  r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
@@ -368,20 +339,46 @@ SUMMARY_HEADER = """\
 
 One row per {rows} and preset, over queries labelled solvable or unlabelled (queries labelled
 unsolvable are left out). `runs` = those runs. `success` = solved (EXACT_SOLUTION) / runs and `valid` = solved AND
-passing the harness's strict FCL re-check / runs, each with its Wilson 95 % interval `[lo, hi]`. Metric cells are
-`median [lo, hi]` with a seeded bootstrap 95 % interval of the median, and the IQR column beside it; time, setup
-(ms), checks, field evals and models over all those runs, the path metrics (lengths in rad, end-effector length and
-clearance in m, smoothness unitless, lower is smoother) over solved runs. `checker` = the validity checker used
-while planning (fcl, exact, none). **Bold** = best preset of its {group} (highest rates and clearance, lowest of the
-rest; ties all bold; smoothness within 1 counts as a tie; checks only among presets with the same checker; a preset
-that solved nothing is never bold; field evals and models describe the fluid planner's work and are not marked).
-'-' = no value. Columns: docs/results.md.
+passing the harness's strict FCL re-check / runs, each with its Wilson 95 % interval `[lo, hi]`; `valid n` = the
+valid runs, the n of every time column. Metric cells are `median [lo, hi]` with a seeded bootstrap 95 % interval of
+the median, and the IQR column beside it. {valid_time}. Time to valid: {censored}. Checks, field evals and models
+over all runs; the path metrics (lengths in rad, end-effector length and clearance in m, smoothness unitless, lower
+is smoother) over solved runs. `checker` = the validity checker used while planning (fcl, exact, none). **Bold** =
+best preset of its {group} (highest rates and clearance, lowest of the rest; ties all bold; smoothness within 1
+counts as a tie; checks only among presets with the same checker; a preset that solved nothing is never bold; field
+evals and models describe the fluid planner's work and are not marked). '-' = no value. Columns: docs/results.md.
 
 """
 SUMMARY_FILES: dict[str, str] = {
-    "problem": "summary.md", "query": "summary_by_query.md", "family": "summary_by_family.md"}
+    "problem": "summary.md", "query": "summary_by_query.md", "family": "summary_by_family.md",
+    "tier": "summary_by_tier.md"}
 """The markdown summary each grouping writes into a result folder."""
-_SUMMARY_ROWS = {"problem": "family, problem", "query": "family, problem, query", "family": "family"}
+_SUMMARY_ROWS = {"problem": "family, problem", "query": "family, problem, query", "family": "family",
+                 "tier": "family, difficulty tier"}
+#: What the compact summary (``render_compact``: what ``fluidbench run`` prints) shows per preset.
+COMPACT_METRICS: tuple[str, ...] = ("time_s", "time_censored_s", "path_length_simplified", "smoothness")
+_COMPACT_HEADERS = {"time_s": "time ms", "time_censored_s": "to valid ms", "path_length_simplified": "length rad",
+                    "smoothness": "smooth"}
+
+
+def render_compact(table: pd.DataFrame) -> str:
+    """A report table (by="problem") as short text blocks, one per problem, at most 100 columns wide: preset, valid
+    runs / runs, and the medians of COMPACT_METRICS (no intervals: the full table is summary.md)."""
+    blocks = []
+    for (family, problem), rows in table.groupby(["family", "problem"], sort=True, dropna=False):
+        shown = pd.DataFrame({"preset": rows["preset"].astype(str).str.slice(0, 28),
+                              "valid": [f"{v}/{n}" for v, n in zip(rows["valid_runs"], rows["runs"])]})
+        for m in COMPACT_METRICS:
+            scale = _SCALE.get(m, 1.0)
+            cells = []
+            for v, b in zip(rows[f"{m}_median"].to_numpy(float) * scale, rows["budget_s"].to_numpy(float) * scale):
+                cell = _num(v) or "-"
+                cells.append(f">= {_num(b)}" if m in CENSORED and np.isfinite(b) and np.isfinite(v) and v >= b
+                             else cell)
+            shown[_COMPACT_HEADERS[m]] = cells
+        text = shown.to_string(index=False)
+        blocks.append(f"{problem} ({family})\n{text}")
+    return "\n\n".join(blocks)
 
 
 def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Sequence[str] | None = None) -> str:
@@ -405,6 +402,7 @@ def write_report(dir: Path, fmt: str = "md", by: str = "problem", metrics: Seque
 def write_summary(dir: Path, table: pd.DataFrame, by: str = "problem") -> str:
     """Render a report table as markdown into DIR/SUMMARY_FILES[by]; return the table text."""
     text = render(table, "md")
-    header = SUMMARY_HEADER.format(rows=_SUMMARY_ROWS[by], group=GROUPINGS[by][-1])
+    header = SUMMARY_HEADER.format(rows=_SUMMARY_ROWS[by], group=GROUPINGS[by][-1],
+                                   valid_time=VALID_TIME_RULE[0].upper() + VALID_TIME_RULE[1:], censored=CENSORED_RULE)
     (Path(dir) / SUMMARY_FILES[by]).write_text(header + text + "\n", encoding="utf-8")
     return text

@@ -86,7 +86,7 @@ def _row(preset, query, run, solved, *, solvable=True, valid=True, time_s=0.01, 
          checks=100, problem="p1"):
     base = dict(suite="default", family="fam", problem=problem, query=query, solvable=solvable, preset=preset,
                 planner=preset, params="{}", seed=1 + run, run=run, message="", time_s=time_s, cpu_s=time_s,
-                checks=checks)
+                checks=checks, budget_s=1.0)
     if solved:
         base.update(status="EXACT_SOLUTION", solved=True, valid=valid, path_length=length,
                     path_length_simplified=0.8 * length, ee_path_length=2 * length, smoothness=0.5,
@@ -134,12 +134,17 @@ def test_report_table_rates_and_medians(runs):
     assert slow["valid_rate"] == pytest.approx(7 / 11)
     assert (fast["success_lo"], fast["success_hi"]) == pytest.approx(R.wilson_interval(11, 11))
     assert (slow["valid_lo"], slow["valid_hi"]) == pytest.approx(R.wilson_interval(7, 11))
-    # time over all eligible runs (failed runs included), never the excluded 9 s ones
-    fast_times = [0.010 + 0.001 * i for i in range(10)] + [0.02]
+    # time over valid runs only (fast's run 0 failed the re-check), never the excluded 9 s ones
+    assert fast["valid_runs"] == 10 and slow["valid_runs"] == 7
+    fast_times = [0.010 + 0.001 * i for i in range(1, 10)] + [0.02]
     assert fast["time_s_median"] == pytest.approx(np.median(fast_times))
     assert fast["time_s_iqr"] == pytest.approx(np.percentile(fast_times, 75) - np.percentile(fast_times, 25))
     assert slow["time_s_median"] == pytest.approx(0.5)
     assert fast["time_s_lo"] <= fast["time_s_median"] <= fast["time_s_hi"]
+    # time to a valid path: every run, a failed or invalid one as its budget (1 s)
+    assert fast["time_censored_s_median"] == pytest.approx(np.median(fast_times + [1.0]))
+    assert slow["time_censored_s_median"] == pytest.approx(np.median([0.5] * 6 + [1.0] * 4 + [0.4]))
+    assert fast["budget_s"] == 1.0
     # path metrics over solved runs only
     slow_len = [4.0 + 0.1 * i for i in range(6)] + [3.0]
     assert slow["path_length_median"] == pytest.approx(np.median(slow_len))
@@ -167,8 +172,9 @@ def test_group_with_no_solved_run_has_nan_path_metrics(runs):
     rows = [_row("never", "q1", i, False, time_s=1.0, checks=10) for i in range(4)]
     t = R.report_table(pd.concat([runs, to_frame(rows)], ignore_index=True))
     never = t[t["preset"] == "never"].iloc[0]
-    assert never["success_rate"] == 0.0 and never["runs"] == 4
-    assert never["time_s_median"] == 1.0
+    assert never["success_rate"] == 0.0 and never["runs"] == 4 and never["valid_runs"] == 0
+    assert math.isnan(never["time_s_median"])  # no valid run: no time, never the time it took to fail
+    assert never["time_censored_s_median"] == 1.0  # every run censored at the 1 s budget
     for m in ("path_length", "path_length_simplified", "ee_path_length", "smoothness", "clearance_min"):
         for s in ("median", "iqr", "lo", "hi"):
             assert math.isnan(never[f"{m}_{s}"])
@@ -230,7 +236,7 @@ def test_render_md(runs):
     assert f"0.64 [{lo:.2f}, {hi:.2f}]" in slow_line and "**0.64**" not in slow_line
     # time in ms: slow median 0.5 s -> 500 ms
     assert "500 [" in slow_line
-    assert "**15.0** [" in fast_line  # median of 10..19 ms and 20 ms, 3 significant digits
+    assert "**15.5** [" in fast_line  # median of the valid 11..19 ms and 20 ms, 3 significant digits
     assert "**0.200** [0.200, 0.200]" in slow_line  # best clearance
 
 
@@ -246,7 +252,7 @@ def test_render_latex(runs):
     tex = R.render(R.report_table(runs, by="query"), "latex")
     lines = tex.splitlines()
     assert lines[0].startswith("% needs \\usepackage{booktabs,graphicx}") and lines[1] == r"\resizebox{\linewidth}{!}{%"
-    assert lines[2] == r"\begin{tabular}{llll" + "r" * 7 + "}"  # runs, checker, 2 rates, LATEX_METRICS, no IQR
+    assert lines[2] == r"\begin{tabular}{llll" + "r" * 9 + "}"  # runs, checker, 2 rates, valid n, LATEX_METRICS
     assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex and tex.rstrip().endswith(
         r"\end{tabular}}")
     assert r"\textbf{1.00}" in tex
@@ -396,7 +402,7 @@ def test_render_md_prints_time_intervals_and_iqr_in_ms_and_the_checker(runs):
     assert cells[cells.index("fast") + 2] == "exact"  # preset, runs, checker
     fast = t[t["preset"] == "fast"].iloc[0]
     lo, hi = 1e3 * fast["time_s_lo"], 1e3 * fast["time_s_hi"]
-    assert f"**15.0** [{lo:.1f}, {hi:.1f}]" in cells  # the interval to the median's precision, in ms
+    assert f"**15.5** [{lo:.1f}, {hi:.1f}]" in cells  # the interval to the median's precision, in ms
     assert R._num(1e3 * fast["time_s_iqr"]) in cells and 1e3 * fast["time_s_iqr"] > 1.0
 
 
@@ -442,3 +448,42 @@ def test_best_marks_ties_within_rtol_unknown_success_and_missing_keys():
     assert not m.loc[2, "time_s_median"]  # unknown success rate: not a solution's time
     assert m.loc[3, "time_s_median"] and not m.loc[4:5, "time_s_median"].any()  # (NA, b) is its own group
     assert not R.best_marks(t.assign(time_s_median=[1.0, 1.001, np.nan, 3.0, 4.0, 5.0])).loc[1, "time_s_median"]
+
+
+def test_a_planner_that_fails_fast_shows_no_time_and_its_censored_time_at_the_budget(runs):
+    """A preset whose every run gives up at once (approximate, 0.03 ms) has no time in any column below a solver's."""
+    quitter = [dict(_row("quitter", "q1", i, True, valid=False, time_s=3e-5), status="APPROXIMATE_SOLUTION",
+                    solved=False) for i in range(10)]
+    t = R.report_table(pd.concat([runs, to_frame(quitter)], ignore_index=True))
+    q, fast = t[t["preset"] == "quitter"].iloc[0], t[t["preset"] == "fast"].iloc[0]
+    assert math.isnan(q["time_s_median"]) and q["valid_runs"] == 0
+    assert q["time_censored_s_median"] == 1.0 > fast["time_censored_s_median"]
+    marks = R.best_marks(t)
+    assert not marks.loc[q.name, ["time_s_median", "time_censored_s_median"]].any()
+    line = next(line for line in R.render(t, "md").splitlines() if "| quitter" in line)
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[cells.index("quitter") + 5] == "0"  # valid n
+    assert cells[cells.index("quitter") + 6] == "-"  # time (ms): no valid run
+    assert cells[cells.index("quitter") + 8].startswith(">= 1000 [")  # time to valid: half or more failed
+
+
+def test_report_by_tier_groups_each_family_by_difficulty(runs):
+    tiers = {"q1": "hard", "q2": pd.NA, "q_blocked": "easy"}
+    tiered = runs.assign(tier=runs["query"].map(tiers).astype("string"))
+    t = R.report_table(tiered, by="tier")
+    assert list(t.columns[:3]) == ["family", "tier", "preset"]
+    assert list(zip(t["tier"], t["preset"])) == [("hard", "fast"), ("hard", "slow")]  # q2 has no tier, q_blocked unsolvable
+    assert t.iloc[0]["runs"] == 10
+    with pytest.raises(ValueError, match="no tier column"):
+        R.report_table(runs, by="tier")
+    assert R.SUMMARY_FILES["tier"] == "summary_by_tier.md"
+
+
+def test_render_compact_is_at_most_100_columns_and_names_every_problem(runs):
+    long = [_row("rrtconnect_exact@0.03", "q1", i, True, problem="a_problem_with_a_long_name", time_s=0.123456)
+            for i in range(10)]
+    text = R.render_compact(R.report_table(pd.concat([runs, to_frame(long)], ignore_index=True)))
+    assert max(len(line) for line in text.splitlines()) <= 100
+    assert "p1 (fam)" in text and "a_problem_with_a_long_name (fam)" in text
+    fast = next(line for line in text.splitlines() if line.strip().startswith("fast"))
+    assert "10/11" in fast and "15.5" in fast
