@@ -141,6 +141,7 @@ class ExactMotionValidator(ob.MotionValidator):
     ``checkMotion(s1, s2, lastValid)`` with this 2-argument check and never fills ``lastValid`` (Python never sees
     that call), so planners that use it (og.PRM's roadmap expansion, KPIECE, STRIDE, PDST, RLRT) must keep OMPL's
     own validator (``compiled_motions=False``); and the motion counters (``getValidMotionCount``...) stay 0.
+    OMPL's PathSimplifier only makes 2-argument calls (see :func:`simplify_path`), so it can use this validator.
     """
 
     def __init__(self, si: ob.SpaceInformation, checker: ExactChecker) -> None:
@@ -241,32 +242,41 @@ def _dof(si: ob.SpaceInformation) -> int:
     return int(si.getStateDimension())
 
 
+# Element by element: a nanobind slice assignment or read of a RealVector state costs ~1.5 us, three single items
+# ~0.5 us (and a path is converted state by state).
+def _write_state(state: ob.State, q: list[float], wrap: tuple[bool, ...] | None) -> ob.State:
+    """``state`` set to configuration q (rad, a list of floats); wrapped joints are mapped into [-pi, pi]."""
+    if wrap is None:
+        for i, x in enumerate(q):
+            state[i] = x
+    else:
+        for i, x in enumerate(q):
+            if wrap[i]:
+                state[i].value = _wrap_angle(x)
+            else:
+                state[i][0] = x
+    return state
+
+
+def _read_state(state: ob.State, dof: int, wrap: tuple[bool, ...] | None) -> list[float]:
+    """The configuration (rad) held by ``state``, as a list of ``dof`` floats."""
+    if wrap is None:
+        return [state[i] for i in range(dof)]
+    return [state[i].value if wrap[i] else state[i][0] for i in range(dof)]
+
+
 def array_to_state(si: ob.SpaceInformation, q: Sequence[float], state: ob.State | None = None) -> ob.State:
     """An OMPL state holding configuration q (rad); wrapped joints are mapped into [-pi, pi]."""
     q = np.asarray(q, dtype=float)
     dof = _dof(si)
     if q.shape != (dof,):
         raise ValueError(f"a configuration must have shape ({dof},), got {q.shape}")
-    s = si.allocState() if state is None else state
-    wrap = wrap_flags(si)
-    if wrap is None:
-        s[0:dof] = q.tolist()
-    else:
-        for i, x in enumerate(q.tolist()):
-            if wrap[i]:
-                s[i].value = _wrap_angle(x)
-            else:
-                s[i][0] = x
-    return s
+    return _write_state(si.allocState() if state is None else state, q.tolist(), wrap_flags(si))
 
 
 def state_to_array(si: ob.SpaceInformation, state: ob.State) -> np.ndarray:
     """The configuration (rad, shape (dof,)) held by an OMPL state of ``si``'s space."""
-    dof = _dof(si)
-    wrap = wrap_flags(si)
-    if wrap is None:
-        return np.array(state[0:dof], dtype=float)
-    return np.array([state[i].value if wrap[i] else state[i][0] for i in range(dof)], dtype=float)
+    return np.array(_read_state(state, _dof(si), wrap_flags(si)), dtype=float)
 
 
 # ------------------------------------------------------------------------------------------------ paths
@@ -277,8 +287,9 @@ def to_path_geometric(si: ob.SpaceInformation, path: np.ndarray) -> og.PathGeome
         raise ValueError(f"a path must have shape (n >= 1, {_dof(si)}), got {p.shape}")
     pg = og.PathGeometric(si)
     state = si.allocState()
-    for q in p:
-        pg.append(array_to_state(si, q, state))  # append copies the state
+    wrap = wrap_flags(si)
+    for q in p.tolist():
+        pg.append(_write_state(state, q, wrap))  # append copies the state
     return pg
 
 
@@ -309,9 +320,8 @@ def from_path_geometric(pg: og.PathGeometric, si: ob.SpaceInformation, start: np
     ``si`` is needed because an OMPL RealVector state does not know its dimension. With ``start`` the first
     waypoint is set exactly to it when it is the same configuration (modulo 2 pi on wrapped joints).
     """
-    n = pg.getStateCount()
-    p = np.array([state_to_array(si, pg.getState(i)) for i in range(n)], dtype=float).reshape(n, _dof(si))
-    wrap = wrap_flags(si)
+    n, dof, wrap = pg.getStateCount(), _dof(si), wrap_flags(si)
+    p = np.array([_read_state(pg.getState(i), dof, wrap) for i in range(n)], dtype=float).reshape(n, dof)
     p = unwrap_path(p, wrap, start)
     if start is not None and n > 0:
         s = np.asarray(start, dtype=float)
@@ -371,8 +381,17 @@ def simplify_path(
     """``path`` simplified by OMPL's PathSimplifier (shortcutting, B-spline smoothing, vertex reduction), rad.
 
     checker: the validity checker of the simplifier's space (default "exact": the compiled planar checker, FCL's
-    verdict outside a 1e-10 m band, behind OMPL's own DiscreteMotionValidator, so the algorithm, the states it
-    checks and their order are OMPL's; ~20x cheaper a state than "fcl"). Ignored when ``si`` is given.
+    verdict outside a 1e-10 m band; "fcl": the Scene, ~20x dearer a state). Ignored when ``si`` is given.
+    With "exact" on R^n, motions are checked by :class:`ExactMotionValidator`: one compiled call per motion
+    instead of one Python validity callback per state (a 50-waypoint line, seeds 1-3: ~11 000 callbacks -> ~200
+    motion calls and 30-200 state callbacks; python -m fluidbench.studies.overhead), with the states, order, verdicts and counts of OMPL's DiscreteMotionValidator, so
+    the seeded result is the same waypoints (tests/planning/ompl/test_space.py). That validator answers only the
+    2-argument ``checkMotion``, which is all ``PathSimplifier::simplify`` calls (OMPL 2.0.1
+    src/ompl/geometric/src/PathSimplifier.cpp: partialShortcutPath, smoothBSpline, reduceVertices,
+    collapseCloseVertices; PathGeometric.cpp: checkAndRepair); its other checks are ``si->isValid`` of single states
+    (smoothBSpline, checkAndRepair and its UniformValidStateSampler::sampleNear), which stay Python callbacks.
+    findBetterGoal runs only with a goal given to the simplifier (none here); perturbPath and ropeShortcutPath are
+    not part of simplify. Compound spaces (wrapped joints) keep OMPL's validator and a callback per state.
 
     time_s: the simplifier's time limit, s (its loop also ends when nothing improves; one pass always runs);
     None runs ``simplifyMax`` (until nothing improves). The endpoints are kept. The simplifier draws random
@@ -384,7 +403,7 @@ def simplify_path(
     p = np.asarray(path, dtype=float)
     if len(p) < 3:
         return p.copy()
-    si = make_space_information(problem, checker=checker, compiled_motions=False) if si is None else si
+    si = make_space_information(problem, checker=checker) if si is None else si
     if seed is not None:
         ou.RNG.setSeed(int(seed))
     pg = to_path_geometric(si, p)

@@ -1,5 +1,6 @@
 """ompl_space: conversions round-trip, the validity checker is the Scene, OMPL's motion checks are at the problem's
-resolution (counted state by state), wrapped joints are SO2, and the PathSimplifier stage keeps the endpoints."""
+resolution (counted state by state), wrapped joints are SO2, and the PathSimplifier stage keeps the endpoints and, with
+its compiled motion checks, gives what OMPL's own motion validator gives."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from ompl import base as ob
 
+from fluidbench.bench.harness import seed_ompl, set_up
 from fluidbench.bench.metrics import path_length
 from fluidbench.planning.ompl.space import (
     array_to_state,
@@ -21,11 +23,14 @@ from fluidbench.planning.ompl.space import (
     unwrap_path,
     wrap_flags,
 )
+from fluidbench.planning.registry import resolve_presets
 from fluidbench.world.problem import Query, load_problem, parse_problem
 from tests import ROOT
 
 PAPER = load_problem(ROOT / "problems" / "paper_walls.toml")
 FREE = load_problem(ROOT / "problems" / "free_space.toml")
+BOXES_0 = load_problem(ROOT / "problems" / "boxes" / "boxes-1-000.toml")
+BOXES_4 = load_problem(ROOT / "problems" / "boxes" / "boxes-1-004.toml")
 
 
 def _wrap_problem(resolution: float = 0.01):
@@ -215,3 +220,53 @@ def test_the_shared_simplification_gives_the_same_path_with_either_checker(seed)
     fcl = simplify_path(PAPER, path, None, seed=seed, checker="fcl")
     np.testing.assert_array_equal(exact, fcl)
     assert path_length(exact) < path_length(path) - 0.5  # it did simplify
+
+
+def _rrtconnect_path(problem, query: str, seed: int) -> np.ndarray:
+    """A real path of the committed preset rrtconnect_exact (og.RRTConnect), planned as run ``seed`` of a suite."""
+    planner, _, error = set_up(resolve_presets(["rrtconnect_exact"])[0], problem)
+    assert planner is not None, error
+    seed_ompl(seed)
+    result = planner.solve(problem.query(query), 1.0, seed)
+    assert result.solved
+    return np.asarray(result.path, dtype=float)
+
+
+def _simplified(problem, path: np.ndarray, seed: int, per_state: bool) -> tuple[np.ndarray, int]:
+    """The harness's simplification of ``path`` (time limit 1 s, its seed) and the states it checked; per_state: on
+    OMPL's DiscreteMotionValidator calling the exact checker's Python callback once per state (the former stage)."""
+    si = make_space_information(problem, checker="exact", compiled_motions=False) if per_state else None
+    problem.scene.reset_checks()
+    out = simplify_path(problem, path, 1.0, seed=seed, si=si)
+    return out, problem.scene.checks
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize(("problem", "query"), [(PAPER, "paper"), (PAPER, "alt_goal"), (BOXES_0, "random-000"),
+                                                (BOXES_4, "random-000")], ids=["walls", "walls-alt", "boxes0", "boxes4"])
+def test_compiled_motions_simplify_as_ompl_s_own_validator(problem, query, seed) -> None:
+    """The stage's compiled motion checks (ExactMotionValidator) check the states OMPL's DiscreteMotionValidator
+    checks, in its order, so the seeded PathSimplifier draws and decides the same: the same waypoints bit for bit,
+    the same number of states checked, on real RRTConnect paths."""
+    path = _rrtconnect_path(problem, query, seed)
+    compiled, checks = _simplified(problem, path, seed, per_state=False)
+    per_state, per_state_checks = _simplified(problem, path, seed, per_state=True)
+    np.testing.assert_array_equal(compiled, per_state)
+    assert checks == per_state_checks > 1000
+    assert path_length(compiled) < path_length(path) - 0.1  # it did simplify
+    np.testing.assert_array_equal(compiled[[0, -1]], path[[0, -1]])
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_compiled_motions_repair_as_ompl_s_own_validator(seed) -> None:
+    """A path whose inner waypoints are in the wall: the shortcuts fail, and PathGeometric::checkAndRepair resamples
+    waypoints (UniformValidStateSampler::sampleNear, state checks between the motion checks); the same repaired path
+    and checks either way."""
+    query = PAPER.query("paper")
+    path = np.array([query.start, [-0.3, -0.3, -0.3], [0.0, 0.0, 0.0], [0.3, 0.3, 0.3], query.goal])
+    assert [PAPER.scene.is_valid(q) for q in path] == [True, False, False, False, True]
+    compiled, checks = _simplified(PAPER, path, seed, per_state=False)
+    per_state, per_state_checks = _simplified(PAPER, path, seed, per_state=True)
+    np.testing.assert_array_equal(compiled, per_state)
+    assert checks == per_state_checks
+    assert PAPER.scene.path_valid(compiled)  # repaired
