@@ -285,9 +285,20 @@ def cmd_paper(args: argparse.Namespace) -> int:
 def cmd_claims(args: argparse.Namespace) -> int:
     """fluidbench claims DIR: the paper's claims with their measured evidence and verdicts; with --compare DIR2,
     the verdicts of two runs side by side (exit 1 if any differs)."""
-    from fluidbench.analysis.claims import claims_table, compare_verdicts, dynamic_claims_table, write_claims
+    from fluidbench.analysis.claims import (
+        claims_table,
+        compare_verdicts,
+        dynamic_claims_table,
+        rules_markdown,
+        write_claims,
+    )
     from fluidbench.analysis.episode_report import finished_episodes_dir, result_kind
 
+    if args.rules:
+        print(rules_markdown())
+        return 0
+    if args.dir is None:
+        raise InputError("command line", "DIR", "give a result folder (or --rules)")
     if result_kind(args.dir) == "episodes":  # a dynamic folder alone: the dynamic claim only
         for flag, value in (("--scaling", args.scaling), ("--dynamic", args.dynamic)):
             if value:
@@ -322,6 +333,16 @@ def cmd_claims(args: argparse.Namespace) -> int:
         return _print_compared(both)
     print(write_claims(result_dir, scaling=scaling, fmt=args.format, dynamic=dynamic))
     return 0
+
+
+def _claims_rules_help() -> str:
+    """The verdict rules for `claims --help`: the text of `claims --rules`, wrapped."""
+    import textwrap
+
+    from fluidbench.analysis.claims import rules_markdown
+
+    items = [textwrap.fill(line.replace("**", ""), 100, subsequent_indent="  ") for line in rules_markdown().splitlines()]
+    return "verdict rules:\n" + "\n".join(items)
 
 
 def _print_compared(both) -> int:
@@ -603,9 +624,11 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
     paper.set_defaults(func=cmd_paper)
 
-    claims = sub.add_parser("claims", help="the paper's claims: evidence and verdicts from a result folder")
-    claims.add_argument("dir", help="a folder written by `fluidbench run` (or by `fluidbench dynamic`: the dynamic "
-                                    "claim alone)")
+    claims = sub.add_parser("claims", help="the paper's claims: evidence and verdicts from a result folder",
+                            formatter_class=argparse.RawDescriptionHelpFormatter, epilog=_claims_rules_help())
+    claims.add_argument("dir", nargs="?", help="a folder written by `fluidbench run` (or by `fluidbench dynamic`: the "
+                                               "dynamic claim alone)")
+    claims.add_argument("--rules", action="store_true", help="print the verdict rules (markdown) and exit")
     claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
     claims.add_argument("--dynamic", metavar="DYNDIR", help="a folder written by `fluidbench dynamic` (for the "
                                                             "dynamic-environments claim)")

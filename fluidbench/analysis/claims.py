@@ -6,7 +6,12 @@ seeded bootstrap 95 % intervals, rates with Wilson 95 % intervals, the baseline 
 applied and a verdict: ``holds``, ``holds with caveats``, ``does not hold`` or ``not measured`` (a needed input is
 missing: no scaling run, no anytime planner in the run, too few runs). :func:`render_claims` prints it.
 
-The rules, all in code below, the same in both directions:
+The rules, all in code below, the same in both directions (their texts: RULES and GENERAL_RULES, printed by
+:func:`rules_markdown`, ``fluidbench claims --rules``, ``--help`` and docs/cli.md from that one source):
+
+- **Minimum evidence** (:data:`fluidbench.analysis.stats.MIN_EVIDENCE`): a row whose compared configurations have
+  fewer than 10 runs on a query it is judged on (episodes, for the pooled dynamic claim; runs per N, for scaling)
+  reads ``inconclusive (n = K)``; the evidence still says what the numbers alone would give.
 
 - **A difference needs separated intervals and an effect** (:func:`compare`): A is lower than B on a query only when
   the 95 % bootstrap interval of A's median lies entirely below B's *and* B's median is at least MIN_RATIO (1.1)
@@ -73,7 +78,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.report import bootstrap_median_ci, wilson_interval
+from fluidbench.analysis.stats import (
+    CENSORED_RULE,
+    EVIDENCE_RULE,
+    MIN_EVIDENCE,
+    VALID_TIME_RULE,
+    Stat,
+    evidence_verdict,
+    flag,
+    is_inconclusive,
+    valid_mask,
+    wilson_interval,
+)
+from fluidbench.analysis.stats import number_text as _fmt
 from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
 from fluidbench.bench.results import read_table
 
@@ -96,6 +113,7 @@ __all__ = [
     "dynamic_verdict",
     "episode_kinds",
     "render_claims",
+    "rules_markdown",
     "write_claims",
 ]
 
@@ -103,7 +121,6 @@ HOLDS = "holds"
 CAVEATS = "holds with caveats"
 FAILS = "does not hold"
 NOT_MEASURED = "not measured"
-VERDICTS = (HOLDS, CAVEATS, FAILS, NOT_MEASURED)
 
 REAL_TIME_S = 0.010
 """Real-time threshold, s: one cycle of a 100 Hz loop (see the module docstring)."""
@@ -184,48 +201,26 @@ RULES: dict[str, str] = {
 }
 
 COLUMNS = ("claim", "preset", "verdict", "evidence", "compared", "problems", "rule", "paper", "key")
+GENERAL_RULES: tuple[tuple[str, str], ...] = (
+    ("evidence", EVIDENCE_RULE),
+    ("times", VALID_TIME_RULE),
+    ("time to valid", CENSORED_RULE),
+    ("differences", f"a difference needs separated 95 % intervals and a >= {round((MIN_RATIO - 1) * 100)} % ratio of "
+                    f"medians, and at least {MIN_RUNS} valid values on each side of a query (fewer: that query is "
+                    "not counted)"),
+)
+"""The rules every claim follows, (name, text): printed by ``claims`` output, ``claims --help`` and docs/cli.md."""
+
+
+def rules_markdown() -> str:
+    """Every rule as a markdown list: the general rules, then one item per claim (its RULES text). The one source of
+    the rule texts in the claims output, ``fluidbench claims --help`` and docs/cli.md (tests/test_docs.py)."""
+    lines = [f"- **{name}**: {text}." for name, text in GENERAL_RULES]
+    lines += [f"- **{CLAIMS[key][0]}**: {RULES[key]}." for key in CLAIMS]
+    return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------------------------- statistics
-@dataclass(frozen=True)
-class Stat:
-    """A median with its bootstrap 95 % interval over n finite values (NaN when n == 0)."""
-
-    median: float
-    lo: float
-    hi: float
-    n: int
-
-    @classmethod
-    def of(cls, values: Any, n_boot: int = 2000, seed: int = 0) -> Stat:
-        x = pd.to_numeric(pd.Series(values, dtype=object) if not isinstance(values, pd.Series) else values,
-                          errors="coerce").to_numpy(dtype=float, na_value=np.nan)
-        x = x[np.isfinite(x)]
-        if len(x) == 0:
-            return cls(math.nan, math.nan, math.nan, 0)
-        lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
-        return cls(float(np.median(x)), lo, hi, len(x))
-
-    def text(self, scale: float = 1.0, unit: str = "") -> str:
-        if self.n == 0:
-            return "-"
-        f = _fmt
-        return f"{f(self.median * scale)} [{f(self.lo * scale)}, {f(self.hi * scale)}]{unit}"
-
-
-def _fmt(v: float) -> str:
-    if not np.isfinite(v):
-        return "-"
-    if v == 0:
-        return "0"
-    a = abs(v)
-    if a >= 100:
-        return f"{v:.0f}"
-    if a >= 1e-3:
-        return f"{v:.3g}"
-    return f"{v:.2e}"
-
-
 def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS, min_ratio: float = MIN_RATIO, floor: float = 0.0) -> str:
     """'lower' / 'higher' if a's median is below / above b's by separated intervals, a ratio of medians of at
     least min_ratio and a difference above floor; 'same' otherwise; 'few' if either side has fewer than min_runs
@@ -244,10 +239,6 @@ def compare(a: Stat, b: Stat, min_runs: int = MIN_RUNS, min_ratio: float = MIN_R
 # --------------------------------------------------------------------------------------------- inputs
 def _load(source: str | Path | pd.DataFrame) -> pd.DataFrame:
     return read_table(source, "runs.parquet", "no run table (run a suite first)")
-
-
-def _flag(series: pd.Series) -> np.ndarray:
-    return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
 
 
 def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
@@ -283,7 +274,7 @@ def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
             except Exception:  # noqa: BLE001 - a broken preset file must not hide the run's own evidence
                 anytime = None
         if anytime is None:
-            solved = group[_flag(group["solved"])]
+            solved = group[flag(group["solved"])]
             ratio = (solved["time_s"] / solved["budget_s"]).median() if len(solved) and "budget_s" in solved else 0.0
             anytime = bool(ratio >= 0.9)
         out[str(preset)] = "anytime" if anytime else "first"
@@ -297,6 +288,7 @@ class _Ctx:
     n_boot: int
     seed: int
     min_runs: int
+    min_evidence: int = MIN_EVIDENCE
 
     def stat(self, values: Any) -> Stat:
         return Stat.of(values, self.n_boot, self.seed)
@@ -317,6 +309,10 @@ class _Ctx:
         pairs = set(groups)
         return r[[(p, q) in pairs for p, q in zip(r["problem"], r["query"])]]
 
+    def counts(self, presets: Sequence[str], groups: Sequence[tuple[str, str]]) -> list[int]:
+        """Runs of each preset on each (problem, query): the evidence a row is judged on."""
+        return [len(self.of(p, problem, query)) for p in presets for problem, query in groups]
+
     def describe(self, preset: str) -> str:
         """'og.RRTConnect, exact checker, 0.109 rad' from the run's planner, checker and resolution_rad columns."""
         r = self.runs[self.runs["preset"] == preset]
@@ -329,12 +325,12 @@ class _Ctx:
 
 
 def _valid(frame: pd.DataFrame) -> pd.DataFrame:
-    return frame[_flag(frame["solved"]) & _flag(frame["valid"])]
+    return frame[valid_mask(frame)]
 
 
 def _valid_rate(frame: pd.DataFrame) -> tuple[int, int]:
     """(solved and valid runs, runs)."""
-    return int((_flag(frame["solved"]) & _flag(frame["valid"])).sum()), len(frame)
+    return int(valid_mask(frame).sum()), len(frame)
 
 
 # --------------------------------------------------------------------------------------------- baselines
@@ -400,7 +396,15 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
 
 # --------------------------------------------------------------------------------------------- rows
 def _row(key: str, preset: str, verdict: str, evidence: str, compared: Sequence[str] = (),
-         problems: Sequence[str] = ()) -> dict[str, Any]:
+         problems: Sequence[str] = (), counts: Sequence[int] = (), minimum: int = MIN_EVIDENCE) -> dict[str, Any]:
+    """One claims row; ``counts`` = the runs (episodes) of each compared configuration on each query judged: with
+    one below ``minimum`` the verdict is 'inconclusive (n = K)' (stats.evidence_verdict)."""
+    judged = evidence_verdict(counts, verdict, minimum)
+    if judged != verdict:
+        evidence = (f"too little evidence ({EVIDENCE_RULE})"
+                    + (f"; on these numbers alone the verdict would read '{verdict}'" if verdict != NOT_MEASURED
+                       else "") + "; " + evidence)
+        verdict = judged
     claim, paper = CLAIMS[key]
     return {"claim": claim, "preset": preset, "verdict": verdict, "evidence": evidence,
             "compared": ", ".join(compared), "problems": ", ".join(problems), "rule": RULES[key], "paper": paper,
@@ -409,8 +413,8 @@ def _row(key: str, preset: str, verdict: str, evidence: str, compared: Sequence[
 
 def _collision_free(ctx: _Ctx, preset: str) -> dict[str, Any]:
     runs = ctx.runs[ctx.runs["preset"] == preset]
-    solved = _flag(runs["solved"])
-    valid = solved & _flag(runs["valid"])
+    solved = flag(runs["solved"])
+    valid = solved & flag(runs["valid"])
     n, s, v = len(runs), int(solved.sum()), int(valid.sum())
     problems = sorted(f"{p}/{q}" for p, q in runs[["problem", "query"]].drop_duplicates().astype(str).to_numpy())
     if s == 0:
@@ -424,9 +428,9 @@ def _collision_free(ctx: _Ctx, preset: str) -> dict[str, Any]:
              f"[{v_lo:.2f}, {v_hi:.2f}])", f"{s}/{n} runs solved ({s / n:.2f} [{s_lo:.2f}, {s_hi:.2f}])"]
     unsolved = []
     for (p, q), g in runs.groupby(["problem", "query"], sort=True):
-        k = int(_flag(g["solved"]).sum())
+        k = int(flag(g["solved"]).sum())
         if k < len(g):
-            why = g.loc[~_flag(g["solved"]), "message"].dropna().astype(str)
+            why = g.loc[~flag(g["solved"]), "message"].dropna().astype(str)
             reason = f": {why.iloc[0][:80]}" if len(why) and why.iloc[0] else ""
             unsolved.append(f"{p}/{q} {k}/{len(g)} solved{reason}")
     if unsolved:
@@ -437,10 +441,11 @@ def _collision_free(ctx: _Ctx, preset: str) -> dict[str, Any]:
                                              for r in bad.head(MAX_DETAILS).itertuples()))
     others = ctx.runs[ctx.runs["preset"].map(ctx.kinds).isin(["first", "anytime"])]
     if len(others):
-        os_, ov = int(_flag(others["solved"]).sum()), int((_flag(others["solved"]) & _flag(others["valid"])).sum())
+        os_, ov = int(flag(others["solved"]).sum()), int((flag(others["solved"]) & flag(others["valid"])).sum())
         parts.append(f"sampling planners for reference: {ov}/{os_} solved paths pass")
     verdict = FAILS if v < s else (CAVEATS if s < n else HOLDS)
-    return _row("collision_free", preset, verdict, "; ".join(parts), problems=problems)
+    return _row("collision_free", preset, verdict, "; ".join(parts), problems=problems,
+                counts=ctx.counts([preset], ctx.groups(preset)), minimum=ctx.min_evidence)
 
 
 @dataclass(frozen=True)
@@ -550,7 +555,8 @@ def _smooth(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
     if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} solved runs on both sides")
     return _row(key, preset, verdict, "; ".join(parts), [baseline.preset],
-                sorted({f"{c.problem}/{c.query}" for c in cmps}))
+                sorted({f"{c.problem}/{c.query}" for c in cmps}),
+                counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence)
 
 
 def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Series:
@@ -591,7 +597,8 @@ def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[s
     if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} valid runs on both sides")
     return _row(key, preset, verdict, " | ".join(parts), [baseline.preset],
-                sorted({f"{c.problem}/{c.query}" for c in plain}))
+                sorted({f"{c.problem}/{c.query}" for c in plain}),
+                counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence)
 
 
 def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
@@ -637,7 +644,8 @@ def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
             f"runs above {ms:g} ms with the re-check, slowest {_fmt(worst * 1e3)} ms"]
     shown = details if len(details) <= MAX_DETAILS else details[:MAX_DETAILS] + ["..."]
     problems = sorted(f"{p}/{q}" for p, q in runs[["problem", "query"]].drop_duplicates().astype(str).to_numpy())
-    return _row("real_time", preset, verdict, "; ".join(head + shown), problems=problems)
+    return _row("real_time", preset, verdict, "; ".join(head + shown), problems=problems,
+                counts=ctx.counts([preset], ctx.groups(preset)), minimum=ctx.min_evidence)
 
 
 def _scaling_frame(scaling: Any, n_boot: int, seed: int) -> pd.DataFrame | None:
@@ -656,7 +664,7 @@ def _contains(lo: float, hi: float, x: float) -> bool:
     return lo <= x <= hi
 
 
-def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
+def _scaling(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EVIDENCE) -> dict[str, Any]:
     if table is None:
         return _row("scaling", preset, NOT_MEASURED, "no scaling run given (fluidbench.studies.scaling.run_scaling)")
     mine = table[table["preset"] == preset]
@@ -679,9 +687,9 @@ def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
             parts.append(f"{what} over N >= 8 only: slope {tails[metric][0]:.2f} [{tails[metric][1]:.2f}, "
                          f"{tails[metric][2]:.2f}]")
     if per_query:
-        parts.insert(1, f"per query (solved runs): slope {t:.2f} [{t_lo:.2f}, {t_hi:.2f}]")
+        parts.insert(1, f"per query (valid runs): slope {t:.2f} [{t_lo:.2f}, {t_hi:.2f}]")
     else:
-        parts.append("per query: not measured (no solved runs at two or more N)")
+        parts.append("per query: not measured (no valid runs at two or more N)")
     solved = f"{int(mine['solved'].sum())}/{int(mine['runs'].sum())}"
     parts.append(f"{preset} solved {solved} scaling runs")
     compared = []
@@ -717,7 +725,8 @@ def _scaling(table: pd.DataFrame | None, preset: str) -> dict[str, Any]:
         else:
             parts.insert(0, "grows slower than linearly per query over this range")
     problems = sorted(f"scaling_walls_{int(c):03d}" for c in mine["obstacles"])
-    return _row("scaling", preset, verdict, "; ".join(parts), compared, problems)
+    return _row("scaling", preset, verdict, "; ".join(parts), compared, problems,
+                counts=mine["runs"].astype(int).tolist(), minimum=min_evidence)
 
 
 # --------------------------------------------------------------------------------------------- dynamic environments
@@ -764,7 +773,8 @@ def dynamic_verdict(fluid: tuple[int, int], baseline: tuple[int, int] | None, re
     return HOLDS if rt_lo >= holds_share else CAVEATS
 
 
-def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, seed: int = 0) -> dict[str, Any]:
+def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, seed: int = 0,
+             min_evidence: int = MIN_EVIDENCE) -> dict[str, Any]:
     """The "dynamic environments" row of one fluid preset from an episodes table (None: not measured)."""
     from fluidbench.analysis.episode_report import configuration_label, real_time_mask, summarise
 
@@ -838,12 +848,13 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
     verdict = dynamic_verdict((int(fluid["reached"]), int(fluid["episodes"])),
                               None if baseline is None else (int(baseline["reached"]), int(baseline["episodes"])),
                               real_time)
+    counts = [int(fluid["episodes"])] + ([] if baseline is None else [int(baseline["episodes"])])
     return _row("dynamic", preset, verdict, "; ".join(parts), [] if baseline is None else [baseline["label"]],
-                problems)
+                problems, counts=counts, minimum=min_evidence)
 
 
 def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: Sequence[str] | None = None,
-                         n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+                         n_boot: int = 2000, seed: int = 0, min_evidence: int = MIN_EVIDENCE) -> pd.DataFrame:
     """The claims table of a dynamic folder alone: one "dynamic environments" row per fluid preset of its episodes
     (or per given preset), columns COLUMNS; the static claims need a run folder (``claims_table``)."""
     from fluidbench.analysis.episode_report import load_episodes
@@ -851,7 +862,7 @@ def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: S
     episodes = load_episodes(dynamic)
     kinds = episode_kinds(episodes) if len(episodes) else {}
     chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
-    rows = [_dynamic(episodes, preset, n_boot, seed) for preset in chosen] or [
+    rows = [_dynamic(episodes, preset, n_boot, seed, min_evidence) for preset in chosen] or [
         _row("dynamic", "-", NOT_MEASURED, "no fluid preset in the episodes")]
     return pd.DataFrame(rows, columns=list(COLUMNS))
 
@@ -860,7 +871,7 @@ def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: S
 def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.DataFrame | None = None, *,
                  dynamic: str | Path | pd.DataFrame | None = None, fluid_presets: Sequence[str] | None = None,
                  n_boot: int = 2000, seed: int = 0, real_time_s: float = REAL_TIME_S,
-                 min_runs: int = MIN_RUNS) -> pd.DataFrame:
+                 min_runs: int = MIN_RUNS, min_evidence: int = MIN_EVIDENCE) -> pd.DataFrame:
     """The claims table of a run: one row per (claim, fluid preset), columns COLUMNS.
 
     source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
@@ -877,7 +888,7 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
         runs = runs.assign(**{col: runs[col].astype(str)})
     kinds = classify_presets(runs) if len(runs) else {}
     chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
-    ctx = _Ctx(runs, kinds, n_boot, seed, min_runs)
+    ctx = _Ctx(runs, kinds, n_boot, seed, min_runs, min_evidence)
     table = _scaling_frame(scaling, n_boot, seed)
     if dynamic is not None:
         from fluidbench.analysis.episode_report import load_episodes
@@ -894,13 +905,13 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
             for key in CLAIMS:
                 if key not in ("scaling", "dynamic"):
                     rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
-            rows += [_dynamic(episodes, preset, n_boot, seed), _scaling(table, preset)]
+            rows += [_dynamic(episodes, preset, n_boot, seed, min_evidence), _scaling(table, preset, min_evidence)]
             continue
         rows += [_collision_free(ctx, preset), _smooth(ctx, preset, "first"), _smooth(ctx, preset, "anytime")]
         rows += [_efficient(ctx, preset, kind, queries) for kind in ("first", "anytime")
                  for queries in (None, *SETUP_QUERIES)]
-        rows += [_real_time(ctx, preset, real_time_s), _dynamic(episodes, preset, n_boot, seed),
-                 _scaling(table, preset)]
+        rows += [_real_time(ctx, preset, real_time_s), _dynamic(episodes, preset, n_boot, seed, min_evidence),
+                 _scaling(table, preset, min_evidence)]
     order = {k: i for i, k in enumerate(CLAIMS)}
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["_o"] = frame["key"].map(order)
@@ -923,13 +934,9 @@ def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
         for _, r in table.iterrows():
             verdict = f"**{r['verdict']}**"
             lines.append(f"| {_md_cell(r['claim'])} | {_md_cell(r['preset'])} | {verdict} | {_md_cell(r['evidence'])} |")
-        if set(table["key"]) <= {"dynamic"}:
-            intro = ("Rules (fluidbench/analysis/claims.py; a difference of success rates needs separated Wilson 95 % "
-                     "intervals; the comparison is against the strongest OMPL configuration named in the evidence):")
-        else:
-            intro = ("Rules (fluidbench/analysis/claims.py; a difference needs separated 95 % intervals and a >= 10 % "
-                     "ratio of medians; each comparison is against the strongest baseline named in the evidence):")
-        lines += ["", intro, ""]
+        lines += ["", "Rules (each comparison is against the strongest baseline named in the evidence):", ""]
+        lines += [f"- **{name}**: {text}." for name, text in GENERAL_RULES if name in ("evidence", "times")
+                  or not set(table["key"]) <= {"dynamic"}]
         seen = set()
         for _, r in table.iterrows():
             if r["key"] in seen:
@@ -973,8 +980,8 @@ def write_claims(result_dir: str | Path, scaling: str | Path | pd.DataFrame | No
         if scaling is not None or dynamic is not None:
             raise ValueError(f"{result_dir} is a dynamic folder: give a run folder as DIR to add a scaling or "
                              "dynamic run")
-        table = dynamic_claims_table(result_dir, **{k: v for k, v in options.items() if k in ("fluid_presets",
-                                                                                             "n_boot", "seed")})
+        table = dynamic_claims_table(result_dir, **{k: v for k, v in options.items()
+                                                    if k in ("fluid_presets", "n_boot", "seed", "min_evidence")})
     else:
         table = claims_table(result_dir, scaling, dynamic=dynamic, **options)
     text = render_claims(table, fmt)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.report import bootstrap_median_ci, wilson_interval
+from fluidbench.analysis.stats import bootstrap_median_ci, valid_mask, wilson_interval
 
 NAME = "scaling_walls_{:03d}"
 """The problem name of the scaling scene with N walls."""
@@ -87,14 +87,13 @@ def fit_loglog_slope(counts: Sequence[float], samples: Sequence[Sequence[float]]
     return (slope, float(lo), float(hi))
 
 
-METRICS = {"time_s": "time per query (s; solved runs)", "eval_s": "time per velocity evaluation (s)",
+METRICS = {"time_s": "time per query (s; valid runs)", "eval_s": "time per velocity evaluation (s)",
            "check_s": "time per FCL check (s)"}
 
 
 def _values(group: pd.DataFrame, metric: str) -> np.ndarray:
-    if metric == "time_s":
-        solved = group["solved"].astype("boolean").fillna(False).to_numpy(dtype=bool)
-        return group.loc[solved, "time_s"].to_numpy(dtype=float)
+    if metric == "time_s":  # a time is the time of a valid run (fluidbench.analysis.stats.VALID_TIME_RULE)
+        return group.loc[valid_mask(group), "time_s"].to_numpy(dtype=float)
     return group[metric].to_numpy(dtype=float)
 
 
@@ -102,7 +101,7 @@ def scaling_table(runs: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> pd.D
     """One row per (preset, obstacles) of :func:`scaling_runs` output.
 
     Columns: preset, planner, obstacles, runs, solved, success_rate (+ Wilson success_lo/hi), models_median,
-    field_evals_median, and for each metric M in time_s (solved runs), eval_s (fluid: runs with evaluations),
+    field_evals_median, and for each metric M in time_s (valid runs), eval_s (fluid: runs with evaluations),
     check_s (runs with checks): M_median, M_lo, M_hi (bootstrap 95 % interval of the median, NaN without data);
     and per preset (repeated on each of its rows) the log-log slopes M_slope, M_slope_lo, M_slope_hi over all its
     counts (:func:`fit_loglog_slope`) and M_tail_slope, M_tail_slope_lo, M_tail_slope_hi over the counts >= TAIL_MIN
@@ -206,7 +205,7 @@ def _count_ticks(ax: Any, table: pd.DataFrame) -> None:
 
 
 def plot_scaling(table: pd.DataFrame, out: str | Path, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
-    """Three panels against the number of obstacles N (log-log): time per query (ms, solved runs) of every preset;
+    """Three panels against the number of obstacles N (log-log): time per query (ms, valid runs) of every preset;
     time per velocity evaluation (fluid presets) and per FCL check (others), us; success rate (Wilson interval).
     Medians with their bootstrap 95 % intervals, the fitted power law as a dashed line (slope in the legend) and a
     slope-1 reference. ``out`` is the file stem; returns the files written."""

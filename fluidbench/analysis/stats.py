@@ -40,6 +40,7 @@ __all__ = [
     "flag",
     "inconclusive",
     "is_inconclusive",
+    "number_text",
     "solved_mask",
     "valid_mask",
     "wilson_interval",
@@ -169,10 +170,10 @@ class Stat:
         """'median [lo, hi]' (times scale, with unit), '-' without a value."""
         if self.n == 0:
             return "-"
-        return f"{_fmt(self.median * scale)} [{_fmt(self.lo * scale)}, {_fmt(self.hi * scale)}]{unit}"
+        return f"{number_text(self.median * scale)} [{number_text(self.lo * scale)}, {number_text(self.hi * scale)}]{unit}"
 
 
-def _fmt(v: float) -> str:
+def number_text(v: float) -> str:
     """3 significant digits, no exponent from 1e-3 up; '-' for NaN."""
     if not np.isfinite(v):
         return "-"

@@ -19,7 +19,7 @@ computational cost of the algorithm is proportional to the number of obstacles".
 - The suite: every scene x presets (default fluid, fluid_paper, rrtconnect, rrtconnect_exact) x ``runs``, run by
   the harness (:class:`fluidbench.bench.suite.SuiteRun`, each run in a fresh worker process), so the numbers are the
   benchmark's.
-- Per (preset, N) (:func:`scaling_table`): time per query = median time_s over solved runs (a failed run's time
+- Per (preset, N) (:func:`scaling_table`): time per query = median time_s over valid runs (a failed run's time
   is not the cost of a plan); time per velocity evaluation = time_s / info.field_evals over every run that
   evaluated the field (fluid presets; a failed integration still evaluated the field). Both with seeded bootstrap
   95 % intervals of the median. RRTConnect (beside it, on the same scenes): time per query and time per FCL check

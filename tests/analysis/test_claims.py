@@ -90,7 +90,7 @@ def test_missing_inputs_are_not_measured():
     assert _verdict(table, "efficient_anytime") == C.NOT_MEASURED
     assert "no anytime" in table.loc[table["key"] == "efficient_anytime", "evidence"].iloc[0]
     few = C.claims_table(_runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.1, 0.1)}}, n=3))
-    assert _verdict(few, "efficient_first") == C.NOT_MEASURED  # 3 runs per side < MIN_RUNS
+    assert _verdict(few, "efficient_first") == "inconclusive (n = 3)"  # 3 runs per side < MIN_EVIDENCE
     none = C.claims_table(_runs({"rrtconnect": {}}))
     assert set(none["verdict"]) == {C.NOT_MEASURED} and set(none["preset"]) == {"-"}
 
@@ -130,7 +130,7 @@ def _scaling_table(slope_eval, slope_query, eval_ci=0.05, query_ci=0.05):
     rows = []
     for preset, planner in (("fluid", "fluidbench.planning.fluid:FluidPlanner"), ("rrtconnect", "og.RRTConnect")):
         for n in counts:
-            rows.append({"preset": preset, "planner": planner, "obstacles": n, "runs": 5, "solved": 5,
+            rows.append({"preset": preset, "planner": planner, "obstacles": n, "runs": 10, "solved": 10,
                          "success_rate": 1.0, "models_median": 2.0 * n, "field_evals_median": 700.0,
                          "eval_s_median": 1e-6 * n ** slope_eval if preset == "fluid" else np.nan,
                          "time_s_median": 1e-3 * n ** slope_query,
@@ -390,3 +390,40 @@ def test_a_result_folder_from_the_flat_layout_is_still_read_as_fluid():
     runs = _runs({"fluid": {}, "rrtconnect": {}}, n=2)
     runs.loc[runs["preset"] == "fluid", "planner"] = "fluidbench.fluid:FluidPlanner"  # the column before 2026-12-15
     assert C.classify_presets(runs) == {"fluid": "fluid", "rrtconnect": "first"}
+
+
+@pytest.mark.parametrize("n, expected", [(10, C.HOLDS), (9, "inconclusive (n = 9)"), (2, "inconclusive (n = 2)")])
+def test_every_per_query_claim_needs_the_minimum_of_runs(n, expected):
+    runs = _runs({"fluid": {"time_s": (0.001, 0.1), "recheck_s": (0.0005, 0.1), "smoothness": (10.0, 0.1)},
+                  "rrtconnect": {"time_s": (0.02, 0.1), "recheck_s": (0.0005, 0.1), "smoothness": (500.0, 0.1)}}, n=n)
+    table = C.claims_table(runs)
+    for key in ("collision_free", "efficient_first", "efficient_first_setup10", "smooth_first", "real_time"):
+        assert _verdict(table, key) == expected, key
+    if C.MIN_RUNS <= n < C.MIN_EVIDENCE:  # enough values to compare, too few runs for a verdict
+        evidence = table.loc[table["key"] == "efficient_first", "evidence"].iloc[0]
+        assert "on these numbers alone the verdict would read 'holds'" in evidence
+
+
+def test_the_baselines_runs_count_as_evidence_too():
+    runs = _runs({"fluid": {"time_s": (0.001, 0.1)}, "rrtconnect": {"time_s": (0.02, 0.1)}}, n=12)
+    short = runs[~((runs["preset"] == "rrtconnect") & (runs["run"] >= 8))]  # 8 baseline runs left
+    table = C.claims_table(short)
+    assert _verdict(table, "efficient_first") == "inconclusive (n = 8)"
+    assert _verdict(table, "collision_free") == C.HOLDS  # judged on the fluid preset's 12 runs alone
+    assert _verdict(C.claims_table(short, min_evidence=8), "efficient_first") == C.HOLDS
+
+
+def test_scaling_needs_the_minimum_of_runs_per_obstacle_count():
+    runs = _runs({"fluid": {}, "rrtconnect": {}})
+    scaling = _scaling_table(1.0, 1.0)
+    scaling.loc[(scaling["preset"] == "fluid") & (scaling["obstacles"] == 4), "runs"] = 3
+    assert _verdict(C.claims_table(runs, scaling=scaling), "scaling") == "inconclusive (n = 3)"
+
+
+def test_the_rules_have_one_source():
+    text = C.rules_markdown()
+    assert text.splitlines()[0].startswith("- **evidence**: a verdict needs at least 10 runs")
+    for key, (claim, _) in C.CLAIMS.items():
+        assert f"- **{claim}**: {C.RULES[key]}." in text
+    rendered = C.render_claims(C.claims_table(_runs({"fluid": {}, "rrtconnect": {}})))
+    assert f"- **evidence**: {C.EVIDENCE_RULE}." in rendered

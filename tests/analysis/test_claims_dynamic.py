@@ -147,3 +147,18 @@ def test_claims_cli_bad_dynamic_folders(dynamic_dir, tmp_path, capsys):
     assert not (runs_dir / "claims.md").exists()
     assert main(["claims", str(dynamic_dir), "--dynamic", str(dynamic_dir)]) == 2
     assert "--dynamic: " in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fluid_episodes, baseline_episodes, expected", [
+    (1, 12, "inconclusive (n = 1)"),      # one episode: 1/1 reached used to read "holds with caveats"
+    (2, 12, "inconclusive (n = 2)"),      # 0/2 in real time used to read "holds with caveats" too
+    (12, 9, "inconclusive (n = 9)"),      # the baseline is judged by the same rule
+    (10, 10, C.FAILS),                    # at the minimum: a verdict (0/10 in real time: upper bound 0.28)
+])
+def test_the_dynamic_claim_needs_the_minimum_of_episodes_on_both_sides(fluid_episodes, baseline_episodes, expected):
+    episodes = table(config("fluid", "reactive", ["reached"] * fluid_episodes, p99=0.05),
+                     config("rrtconnect_exact", "on-invalid", ["reached"] * baseline_episodes, p99=0.004))
+    row = _dynamic_row(episodes)
+    assert row["verdict"] == expected
+    if expected.startswith("inconclusive"):
+        assert row["evidence"].startswith("too little evidence (a verdict needs at least 10 runs")
