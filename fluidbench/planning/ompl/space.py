@@ -384,14 +384,15 @@ def simplify_path(
     verdict outside a 1e-10 m band; "fcl": the Scene, ~20x dearer a state). Ignored when ``si`` is given.
     With "exact" on R^n, motions are checked by :class:`ExactMotionValidator`: one compiled call per motion
     instead of one Python validity callback per state (a 50-waypoint line, seeds 1-3: ~11 000 callbacks -> ~200
-    motion calls and 30-200 state callbacks; python -m fluidbench.studies.overhead), with the states, order, verdicts and counts of OMPL's DiscreteMotionValidator, so
-    the seeded result is the same waypoints (tests/planning/ompl/test_space.py). That validator answers only the
-    2-argument ``checkMotion``, which is all ``PathSimplifier::simplify`` calls (OMPL 2.0.1
-    src/ompl/geometric/src/PathSimplifier.cpp: partialShortcutPath, smoothBSpline, reduceVertices,
-    collapseCloseVertices; PathGeometric.cpp: checkAndRepair); its other checks are ``si->isValid`` of single states
-    (smoothBSpline, checkAndRepair and its UniformValidStateSampler::sampleNear), which stay Python callbacks.
-    findBetterGoal runs only with a goal given to the simplifier (none here); perturbPath and ropeShortcutPath are
-    not part of simplify. Compound spaces (wrapped joints) keep OMPL's validator and a callback per state.
+    motion calls and 30-200 state callbacks; ``python -m fluidbench.studies.overhead``), with the states, order,
+    verdicts and counts of OMPL's DiscreteMotionValidator, so the seeded result is the same waypoints
+    (tests/planning/ompl/test_space.py). That validator answers only the 2-argument ``checkMotion``, which is all
+    ``PathSimplifier::simplify`` calls (OMPL 2.0.1 src/ompl/geometric/src/PathSimplifier.cpp: partialShortcutPath,
+    smoothBSpline, reduceVertices, collapseCloseVertices; PathGeometric.cpp: checkAndRepair); its other checks are
+    ``si->isValid`` of single states (smoothBSpline, checkAndRepair and its UniformValidStateSampler::sampleNear),
+    which stay Python callbacks. findBetterGoal runs only with a goal given to the simplifier (none here);
+    perturbPath and ropeShortcutPath are not part of simplify. Compound spaces (wrapped joints) keep OMPL's
+    validator and a callback per state.
 
     time_s: the simplifier's time limit, s (its loop also ends when nothing improves; one pass always runs);
     None runs ``simplifyMax`` (until nothing improves). The endpoints are kept. The simplifier draws random
