@@ -2,21 +2,25 @@
 
 Prints the medians of :func:`fluidbench.studies.overhead.measure_overhead` (bookkeeping, metrics, strict re-check screened and
 FCL-only, simplification, worker process cost, round trip, server start) for one preset on one problem's first query,
-the fork + exit floor (:func:`fork_floor`: what the kernel charges to fork and reap a process, by its anonymous
-memory) and the marginal cost of one run of a whole suite (:func:`marginal_cost`).
+the shared simplification stage on the paths planners return (:func:`simplify_costs`: straight lines of 2 and 50
+waypoints, real rrtconnect_exact and fluid paths; against OMPL's validator calling Python once per state), the fork +
+exit floor (:func:`fork_floor`: what the kernel charges to fork and reap a process, by its anonymous memory) and the
+marginal cost of one run of a whole suite (:func:`marginal_cost`), with a 2- and a 50-waypoint path.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import functools
 import json
 import math
 import os
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+import types
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -53,18 +57,24 @@ class NullPlanner:
 
 class StraightLine:
     """The trivial planner of the marginal-cost measurement: the straight C-space line from start to goal (valid on
-    free space), so every stage of a run (re-check, metrics, simplification, storage) runs on a real path."""
+    free space) through ``waypoints`` evenly spaced waypoints (>= 2), so every stage of a run (re-check, metrics,
+    simplification, storage) runs on a real path. Two waypoints leave the simplifier nothing to do (it returns a
+    path of < 3 states at once); sampling and fluid planners return tens, which it works on (:func:`simplify_costs`)."""
 
     algorithm = "fluidbench.studies.overhead:StraightLine"
 
-    def __init__(self, name: str = "straight") -> None:
+    def __init__(self, name: str = "straight", waypoints: int = 2) -> None:
+        if isinstance(waypoints, bool) or not isinstance(waypoints, int) or waypoints < 2:
+            raise ValueError(f"waypoints must be an integer >= 2, got {waypoints!r}")
         self.name = name
+        self.waypoints = waypoints
 
     @classmethod
     def from_params(cls, name: str, params: dict[str, Any]) -> StraightLine:
-        if params:
-            raise ValueError(f"unknown param {sorted(params)[0]!r} (StraightLine has none)")
-        return cls(name)
+        unknown = sorted(set(params) - {"waypoints"})
+        if unknown:
+            raise ValueError(f"unknown param {unknown[0]!r} (StraightLine has: waypoints)")
+        return cls(name, **params)
 
     def setup(self, problem: Any) -> None:
         pass
@@ -74,10 +84,13 @@ class StraightLine:
 
         from fluidbench.planning.contract import PlanResult
 
-        return PlanResult(Status.EXACT_SOLUTION, np.vstack([query.start, query.goal]), first_solution_s=0.0)
+        path = np.linspace(query.start, query.goal, self.waypoints)
+        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=0.0)
 
 
 MARGINAL_RUNS = (100, 300)
+MARGINAL_WAYPOINTS = (2, 50)
+"""Waypoints of the marginal-cost paths: 2 (nothing to simplify) and 50 (what sampling and fluid planners return)."""
 
 _FORK_PROBE = """
 import json, mmap, os, statistics, sys, time
@@ -137,12 +150,15 @@ def fork_floor(extra_mb: Sequence[float] = (0.0, 80.0), forks: int = 30) -> list
 
 
 def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RUNS,
-                  store_dir: str | os.PathLike | None = None, process_per: str = "preset") -> dict[str, Any]:
-    """What one more run costs a whole ``fluidbench run``-style suite: :class:`StraightLine` on free space, SuiteRun
-    into a fresh result folder (every stage: process, re-check, metrics, simplification, runs.jsonl, final tables),
-    wall time T(n) for n = runs[0] and runs[1]; marginal_s = (T(runs[1]) - T(runs[0])) / (runs[1] - runs[0]), s.
-    Fixed costs (worker start, setup, the folder's files) cancel in the difference. ``process_per``: the process
-    executor's SuiteConfig.process_per ("preset": the runs share the preset's process; "run": a fresh one each)."""
+                  store_dir: str | os.PathLike | None = None, process_per: str = "preset",
+                  waypoints: int = 2) -> dict[str, Any]:
+    """What one more run costs a whole ``fluidbench run``-style suite: :class:`StraightLine` with ``waypoints``
+    waypoints on free space, SuiteRun into a fresh result folder (every stage: process, re-check, metrics,
+    simplification, runs.jsonl, final tables), wall time T(n) for n = runs[0] and runs[1];
+    marginal_s = (T(runs[1]) - T(runs[0])) / (runs[1] - runs[0]), s. Fixed costs (worker start, setup, the folder's
+    files) cancel in the difference. ``process_per``: the process executor's SuiteConfig.process_per ("preset": the
+    runs share the preset's process; "run": a fresh one each). The result also gives the last suite's medians of
+    the rows' ``waypoints`` and ``simplify_s`` (s), read from its table: what was run, not what was asked."""
     import tempfile
 
     from fluidbench.bench.executor import make_executor
@@ -157,19 +173,129 @@ def marginal_cost(executor: str = "process", runs: tuple[int, int] = MARGINAL_RU
     times = {}
     with tempfile.TemporaryDirectory(dir=store_dir) as tmp:
         preset_file = Path(tmp) / "straight.toml"
-        preset_file.write_text(f'impl = "{StraightLine.algorithm}"\n', encoding="utf-8")
+        preset_file.write_text(f'impl = "{StraightLine.algorithm}"\n[params]\nwaypoints = {int(waypoints)}\n',
+                               encoding="utf-8")
         preset = load_preset(preset_file)
         for n in (low, *runs):  # the first suite warms this process (imports, caches) and is not counted
             config = SuiteConfig(runs=n, budget_s=1.0, suite="overhead", process_per=process_per)
             ex = make_executor(executor)
             try:
                 began = time.perf_counter()
-                SuiteRun.prepare(Path(tmp) / f"out_{n}", problems, [preset], config, force=True).execute(ex)
+                table = SuiteRun.prepare(Path(tmp) / f"out_{n}", problems, [preset], config, force=True).execute(ex)
                 times[n] = time.perf_counter() - began
             finally:
                 ex.close()
     return {"executor": executor, "process_per": process_per, "runs": runs, "total_s": times,
-            "marginal_s": (times[high] - times[low]) / (high - low)}
+            "marginal_s": (times[high] - times[low]) / (high - low),
+            "waypoints": float(table["waypoints"].median()), "simplify_s": float(table["simplify_s"].median())}
+
+
+def python_callbacks(action: Callable[[], Any]) -> tuple[Any, int]:
+    """``action()`` and the number of calls OMPL made into Python meanwhile to check validity: calls of the exact
+    checker's state callback (the ``valid`` closures of ``make_space_information``) and of
+    ``ExactMotionValidator.checkMotion``, counted with ``sys.setprofile`` (a count, not a timing: the hook slows
+    every Python call). Checkers other than "exact" are not counted."""
+    from fluidbench.planning.ompl import space
+
+    codes = {space.ExactMotionValidator.checkMotion.__code__}
+    codes.update(c for c in space.make_space_information.__code__.co_consts
+                 if isinstance(c, types.CodeType) and c.co_name == "valid")
+    count = 0
+
+    def hook(frame: types.FrameType, event: str, arg: Any) -> None:
+        nonlocal count
+        if event == "call" and frame.f_code in codes:
+            count += 1
+
+    previous = sys.getprofile()
+    sys.setprofile(hook)
+    try:
+        result = action()
+    finally:
+        sys.setprofile(previous)
+    return result, count
+
+
+SIMPLIFY_SOURCES = (
+    ("straight, 2 waypoints", "free_space.toml", 2),
+    ("straight, 50 waypoints", "free_space.toml", 50),
+    ("rrtconnect_exact", "paper_walls.toml", "rrtconnect_exact"),
+    ("fluid", "paper_walls.toml", "fluid"),
+)
+"""Paths of :func:`simplify_costs`: (label, problem file, a StraightLine's waypoints or a committed preset)."""
+
+
+def simplify_costs(runs: int = 10, seed: int = 1,
+                   sources: Sequence[tuple[str, str, int | str]] = SIMPLIFY_SOURCES) -> list[dict[str, Any]]:
+    """The shared simplification stage on the paths planners return, per source (problem's first query; path i
+    planned and simplified with seed + i, as run i of a suite; medians over the ``runs`` paths, s).
+
+    Per source: ``waypoints`` (of the planner's paths), ``simplified_waypoints``, ``simplify_s`` (the harness's
+    stage, :func:`~fluidbench.planning.ompl.space.simplify_path` as ``harness.evaluate`` calls it), ``per_state_s``
+    (the same simplifier on OMPL's DiscreteMotionValidator calling the Python state callback once per state:
+    ``compiled_motions=False``, its SpaceInformation built inside the timing as the stage builds its own),
+    ``checks`` and ``per_state_checks`` (states checked, ``problem.scene.checks``), ``callbacks`` and
+    ``per_state_callbacks`` (calls from OMPL into Python, :func:`python_callbacks`), ``same`` (the fraction of
+    paths that both gave exactly the same simplified waypoints) and ``paths`` (how many paths were solved)."""
+    import numpy as np
+
+    from fluidbench.bench.harness import seed_ompl
+    from fluidbench.planning.ompl.space import make_space_information, simplify_path
+    from fluidbench.planning.registry import PROJECT_ROOT, resolve_presets
+    from fluidbench.world.problem import load_problems
+
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs!r}")
+    time_s = SuiteConfig(runs=1).simplify_time_s
+    out = []
+    for label, problem_file, source in sources:
+        problem = load_problems([PROJECT_ROOT / "problems" / problem_file])[0]
+        query, scene = problem.queries[0], problem.scene
+        if isinstance(source, int):
+            planner = StraightLine(label, source)
+            planner.setup(problem)
+        else:
+            planner, _, error = set_up(resolve_presets([source])[0], problem)
+            if planner is None:
+                raise ValueError(error)
+        stages = {  # time key -> (prefix of its counts, the stage)
+            "simplify_s": ("", lambda path, s: simplify_path(problem, path, time_s, seed=s)),
+            "per_state_s": ("per_state_", lambda path, s: simplify_path(
+                problem, path, time_s, seed=s,
+                si=make_space_information(problem, checker="exact", compiled_motions=False))),
+        }
+        record: dict[str, list[float]] = {k: [] for k in (
+            "waypoints", "simplified_waypoints", "same", *stages,
+            *(f"{prefix}{count}" for prefix, _ in stages.values() for count in ("checks", "callbacks")))}
+        for i in range(-1, runs):  # path -1 warms every stage up (kernel loads) and is not recorded
+            s = seed + max(i, 0)
+            seed_ompl(s)
+            result = planner.solve(query, 1.0, s)
+            if not result.solved or result.path is None:
+                continue
+            path = np.asarray(result.path, dtype=float)
+            got: dict[str, float] = {}
+            simplified = {}
+            for key in sorted(stages, reverse=i % 2 == 1):  # alternate which stage runs first
+                prefix, stage = stages[key]
+                scene.reset_checks()
+                began = time.perf_counter()
+                simplified[key] = stage(path, s)
+                got[key] = time.perf_counter() - began
+                got[f"{prefix}checks"] = scene.checks
+                got[f"{prefix}callbacks"] = python_callbacks(functools.partial(stage, path, s))[1]
+            got["waypoints"] = len(path)
+            got["simplified_waypoints"] = len(simplified["simplify_s"])
+            got["same"] = float(np.array_equal(simplified["simplify_s"], simplified["per_state_s"]))
+            if i >= 0:
+                for key, value in got.items():
+                    record[key].append(value)
+        row: dict[str, Any] = {"source": label, "problem": problem.name, "query": query.name,
+                               "paths": len(record["same"])}
+        row.update({key: float(np.mean(values)) if key == "same" and values else _median(values)
+                    for key, values in record.items()})
+        out.append(row)
+    return out
 
 
 def _median(values: Sequence[float]) -> float:
@@ -310,6 +436,16 @@ ROWS = (
 )
 
 
+def simplify_table(costs: Sequence[dict[str, Any]]) -> str:
+    """The rows of :func:`simplify_costs` as a text table (times in ms), one line per source under a header."""
+    lines = [f"  {'path':24s} {'problem':12s} {'waypoints':>13s} {'simplify_s':>11s} {'per state':>11s} "
+             f"{'checks':>7s} {'callbacks':>9s} {'per state':>9s} {'same':>5s}"]
+    lines += [f"  {c['source']:24s} {c['problem']:12s} {c['waypoints']:6.0f} -> {c['simplified_waypoints']:3.0f} "
+              f"{c['simplify_s'] * 1e3:8.3f} ms {c['per_state_s'] * 1e3:8.3f} ms {c['checks']:7.0f} "
+              f"{c['callbacks']:9.0f} {c['per_state_callbacks']:9.0f} {c['same']:5.0%}" for c in costs]
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m fluidbench.studies.overhead", description=__doc__.splitlines()[0])
     parser.add_argument("--problem", help="problem file (default problems/paper_walls.toml)")
@@ -319,8 +455,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "default: the system's temporary folder)")
     parser.add_argument("--marginal-runs", default=",".join(map(str, MARGINAL_RUNS)), metavar="A,B",
                         help="suite sizes of the marginal-cost measurement (default 100,300)")
+    parser.add_argument("--marginal-waypoints", default=",".join(map(str, MARGINAL_WAYPOINTS)), metavar="N,...",
+                        help="waypoints of the marginal-cost paths, one measurement each (default 2,50)")
+    parser.add_argument("--simplify-runs", type=int, default=10,
+                        help="paths per source of the simplification measurement (default 10)")
     args = parser.parse_args(argv)
     marginal_runs = tuple(int(n) for n in args.marginal_runs.split(","))
+    marginal_waypoints = tuple(int(n) for n in args.marginal_waypoints.split(","))
     m = measure_overhead(args.problem, args.planner, args.runs, args.store_dir)
     print(f"harness overhead per run: {m['preset']} on {m['problem']} / {m['query']}, median of {m['runs']} runs "
           f"({m['states']:.0f} strict re-check states per path)")
@@ -338,13 +479,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         heavy["anon_mb"] - bare["anon_mb"], 1e-9)
     print(f"  {slope * 1e6:6.1f} us of fork + exit per MB of anonymous memory; the worker server itself: "
           f"{m['process_s'] * 1e3:.3f} ms (above)")
+    print(f"shared simplification stage by path (medians of {args.simplify_runs} paths, seeds 1, 2, ...; "
+          f"'per state': OMPL's DiscreteMotionValidator calling Python once per state, for comparison):")
+    print(simplify_table(simplify_costs(args.simplify_runs)))
     print(f"marginal cost of one run of a whole suite (straight line on free space, every stage; "
           f"(T({marginal_runs[1]}) - T({marginal_runs[0]})) / {marginal_runs[1] - marginal_runs[0]}):")
-    for executor, per, label in (("inline", "preset", "--executor inline"), ("process", "preset", "default"),
-                                 ("process", "run", "--process-per run")):
-        cost = marginal_cost(executor, marginal_runs, args.store_dir, per)
-        totals = ", ".join(f"T({n}) = {t:.2f} s" for n, t in cost["total_s"].items())
-        print(f"  {label:18s} {cost['marginal_s'] * 1e3:7.3f} ms per run   ({totals})")
+    for waypoints in marginal_waypoints:
+        for executor, per, label in (("inline", "preset", "--executor inline"), ("process", "preset", "default"),
+                                     ("process", "run", "--process-per run")):
+            cost = marginal_cost(executor, marginal_runs, args.store_dir, per, waypoints)
+            totals = ", ".join(f"T({n}) = {t:.2f} s" for n, t in cost["total_s"].items())
+            print(f"  {cost['waypoints']:3.0f} waypoints {label:18s} {cost['marginal_s'] * 1e3:7.3f} ms per run "
+                  f"(simplify_s {cost['simplify_s'] * 1e3:6.3f} ms; {totals})")
     return 0
 
 
