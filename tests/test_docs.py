@@ -50,7 +50,8 @@ def test_every_episode_summary_column_is_documented(column):
 def test_results_doc_has_no_column_the_tables_lack():
     documented = {name for name in _table_names(_text("results.md")) if "." not in name and "/" not in name}
     files = {"runs.jsonl", "meta.json", "runs.parquet, runs.csv", "paths.parquet", "summary.md",
-             "summary_by_query.md", "figures/", "claims.md", "arena.db", "runs", "checker", "success", "valid"}
+             "summary_by_query.md", "figures/", "claims.md", "arena.db", "runs", "checker", "success", "valid",
+             "valid n"}
     assert documented - set(COLUMNS) - set(EPISODE_COLUMNS) - set(EPISODE_SUMMARY_COLUMNS) - files == set()
 
 
@@ -155,3 +156,14 @@ def test_every_subcommand_and_flag_is_in_the_cli_doc():
                 continue
             for flag in action.option_strings or [action.dest.upper()]:
                 assert f"`{flag}" in section, f"fluidbench {name}: {flag} is not in its section of docs/cli.md"
+
+
+def test_the_rule_texts_in_the_docs_are_the_codes():
+    """docs/cli.md's rules block is `fluidbench claims --rules`; docs/results.md's statistics rules are stats'."""
+    from fluidbench.analysis import stats
+    from fluidbench.analysis.claims import rules_markdown
+
+    block = _text("cli.md").split("<!-- claims-rules:begin", 1)[1].split("-->", 1)[1]
+    assert block.split("<!-- claims-rules:end -->", 1)[0].strip() == rules_markdown()
+    rules = dict(re.findall(r"<!-- rule:([a-z ]+) -->(.*?)<!-- /rule -->", _text("results.md")))
+    assert rules == {"times": stats.VALID_TIME_RULE, "time to valid": stats.CENSORED_RULE}

@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.report import _num, bootstrap_median_ci, latex_escape, wilson_interval
+from fluidbench.analysis.report import _num, latex_escape
+from fluidbench.analysis.stats import bootstrap_median_ci, censored_times, wilson_interval
 from fluidbench.bench.results import read_table
 from fluidbench.bench.store import resume_hint
 from fluidbench.world.errors import InputError
@@ -58,6 +59,7 @@ SUMMARY_FILES: dict[str, str] = {
 STATS: tuple[str, ...] = (
     "episodes", *OUTCOMES, "success_rate", "success_lo", "success_hi",
     "time_to_goal_s_median", "time_to_goal_s_lo", "time_to_goal_s_hi",
+    "time_to_goal_censored_s_median", "time_to_goal_censored_s_lo", "time_to_goal_censored_s_hi",
     "compute_p99_s_median", "compute_p99_s_lo", "compute_p99_s_hi", "compute_max_s_max",
     "real_time", "real_time_rate", "deadline_misses", "ticks", "deadline_miss_rate", "period_s",
 )
@@ -134,7 +136,9 @@ def group_stats(group: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> dict[
 
     ``episodes`` = rows; one count per outcome; ``success_rate`` = reached / episodes with its Wilson 95 % interval
     (``success_lo``/``success_hi``); ``time_to_goal_s_*`` = median simulated time to goal (s) over reached episodes
-    with a seeded bootstrap 95 % interval; ``compute_p99_s_*`` = median over episodes of the episode's 99th percentile
+    with a seeded bootstrap 95 % interval (stats.VALID_TIME_RULE: an episode that did not reach the goal has no time
+    to goal); ``time_to_goal_censored_s_*`` = the same over every episode, one that did not reach the goal counted as
+    its horizon (s; stats.CENSORED_RULE; NaN for tables without ``horizon_s``); ``compute_p99_s_*`` = median over episodes of the episode's 99th percentile
     of policy-call wall time (s) with its bootstrap interval; ``compute_max_s_max`` = the slowest call of the group
     (s); ``real_time`` / ``real_time_rate`` = episodes with compute p99 <= dt (count, share of the episodes);
     ``deadline_misses`` / ``ticks`` = sums over the episodes, ``deadline_miss_rate`` their ratio (calls longer than dt
@@ -147,6 +151,10 @@ def group_stats(group: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> dict[
     lo, hi = wilson_interval(counts["reached"], n)
     reached = group[(outcome == "reached").to_numpy(dtype=bool)]
     ttg = _values(reached["time_to_goal_s"])
+    horizon = group["horizon_s"] if "horizon_s" in group else pd.Series(math.nan, index=group.index)
+    censored = censored_times(group["time_to_goal_s"], (outcome == "reached").to_numpy(dtype=bool), horizon)
+    censored = censored[np.isfinite(censored)]
+    k_lo, k_hi = bootstrap_median_ci(censored, n_boot=n_boot, seed=seed)
     p99 = _values(group["compute_p99_s"])
     worst = _values(group["compute_max_s"])
     misses = int(_values(group["deadline_misses"]).sum())
@@ -160,6 +168,8 @@ def group_stats(group: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> dict[
         "success_rate": counts["reached"] / n if n else math.nan, "success_lo": lo, "success_hi": hi,
         "time_to_goal_s_median": float(np.median(ttg)) if ttg.size else math.nan,
         "time_to_goal_s_lo": t_lo, "time_to_goal_s_hi": t_hi,
+        "time_to_goal_censored_s_median": float(np.median(censored)) if censored.size else math.nan,
+        "time_to_goal_censored_s_lo": k_lo, "time_to_goal_censored_s_hi": k_hi,
         "compute_p99_s_median": float(np.median(p99)) if p99.size else math.nan,
         "compute_p99_s_lo": c_lo, "compute_p99_s_hi": c_hi,
         "compute_max_s_max": float(worst.max()) if worst.size else math.nan,
@@ -203,7 +213,8 @@ def episode_table(source: str | Path | pd.DataFrame, by: str = "all", n_boot: in
 # ------------------------------------------------------------------------------------------------ rendering
 HEADERS: dict[str, str] = {
     "episodes": "episodes", "reached": "reached", "collision": "collision", "timeout": "timeout", "error": "error",
-    "success": "success [Wilson 95 %]", "time_to_goal": "time to goal (s)", "compute_p99": "compute p99 (ms)",
+    "success": "success [Wilson 95 %]", "time_to_goal": "time to goal (s, reached)",
+    "time_to_goal_censored": "time to goal (s, miss = horizon)", "compute_p99": "compute p99 (ms)",
     "compute_max": "compute max (ms)", "real_time": "p99 <= dt", "deadline": "deadline misses (% of ticks)",
     "period": "dt (ms)",
 }
@@ -236,6 +247,9 @@ def _display(table: pd.DataFrame, missing: str = "-") -> pd.DataFrame:
                                for r in table.itertuples()]
     out[HEADERS["time_to_goal"]] = [_interval(r.time_to_goal_s_median, r.time_to_goal_s_lo, r.time_to_goal_s_hi,
                                               missing=missing) for r in table.itertuples()]
+    out[HEADERS["time_to_goal_censored"]] = [
+        _interval(r.time_to_goal_censored_s_median, r.time_to_goal_censored_s_lo, r.time_to_goal_censored_s_hi,
+                  missing=missing) for r in table.itertuples()]
     out[HEADERS["compute_p99"]] = [_interval(r.compute_p99_s_median, r.compute_p99_s_lo, r.compute_p99_s_hi, 1e3,
                                              missing) for r in table.itertuples()]
     out[HEADERS["compute_max"]] = [_num(v * 1e3) or missing for v in table["compute_max_s_max"]]

@@ -36,6 +36,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from fluidbench.analysis.stats import flag, valid_mask, wilson_interval  # noqa: E402
 from fluidbench.bench.metrics import resample  # noqa: E402
 from fluidbench.world.geometry import collides  # noqa: E402
 from fluidbench.world.problem import Problem, Query, load_problem  # noqa: E402
@@ -57,13 +58,13 @@ log = logging.getLogger(__name__)
 
 FORMATS = ("png", "pdf")
 DPI = 120
-METRICS: tuple[tuple[str, str, bool], ...] = (
-    # (column, axis label with unit, over solved runs only)
-    ("time_s", "solve time (s)", False),
-    ("path_length", "path length (rad)", True),
-    ("path_length_simplified", "simplified path length (rad)", True),
-    ("smoothness", "smoothness (1/rad², lower = smoother)", True),
-    ("clearance_min", "min clearance (m)", True),
+METRICS: tuple[tuple[str, str, str], ...] = (
+    # (column, axis label with unit, the runs it is drawn over: "valid" (times: stats.VALID_TIME_RULE) or "solved")
+    ("time_s", "solve time (s, valid runs)", "valid"),
+    ("path_length", "path length (rad)", "solved"),
+    ("path_length_simplified", "simplified path length (rad)", "solved"),
+    ("smoothness", "smoothness (1/rad², lower = smoother)", "solved"),
+    ("clearance_min", "min clearance (m)", "solved"),
 )
 _OBSTACLE_COLORS = ("dimgray", "sienna", "darkkhaki", "rosybrown", "slategray", "tan")  # not in tab10
 
@@ -86,11 +87,6 @@ def save_figure(fig: plt.Figure, stem: Path, formats: Sequence[str] = FORMATS) -
         out.append(path)
     plt.close(fig)
     return out
-
-
-def _flag(series: pd.Series) -> np.ndarray:
-    """A nullable boolean column as a plain bool array (NA -> False)."""
-    return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
 
 
 def preset_colors(presets: Iterable[str]) -> dict[str, str]:
@@ -118,16 +114,6 @@ def _progress(text: object) -> np.ndarray:
     a = np.array(rows, dtype=float)
     a[~np.isfinite(a[:, 1]), 1] = np.inf
     return a[np.argsort(a[:, 0], kind="stable")]
-
-
-def _wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score 95% interval of a rate k / n."""
-    if n <= 0:
-        return (math.nan, math.nan)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 # ------------------------------------------------------------------------------------------------- arm frames
@@ -200,15 +186,15 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
 
     The panels form a grid of metrics_grid(presets) columns, so many presets give a readable page, not a strip.
 
-    Solve time is over all runs (a failed run shows the time it used; red x), the path metrics over solved runs
-    (a path failing the strict FCL re-check is a red x). Each box has its run count under the axis.
+    Solve time is over valid runs only (a failed run has no time: stats.VALID_TIME_RULE), the path metrics over
+    solved runs (a path failing the strict FCL re-check is a red x). Each box has its run count under the axis.
     """
     written: list[Path] = []
     colors = preset_colors(runs["preset"].dropna())
     for problem, group in runs.groupby("problem", sort=True):
         presets = sorted(group["preset"].dropna().unique())
-        solved = _flag(group["solved"])
-        valid = _flag(group["valid"])
+        solved = flag(group["solved"])
+        valid = flag(group["valid"])
         width = max(2.4, 0.75 * len(presets) + 1.2)
         ncols = metrics_grid(len(presets))
         nrows = math.ceil(len(METRICS) / ncols)
@@ -216,12 +202,12 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
         for ax in axes.flat[len(METRICS):]:
             ax.set_visible(False)
         rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
-        for ax, (column, label, solved_only) in zip(axes.flat, METRICS):
+        for ax, (column, label, over) in zip(axes.flat, METRICS):
             data, bad, counts = [], [], []
             for preset in presets:
-                mask = (group["preset"] == preset).to_numpy() & (solved if solved_only else True)
+                mask = (group["preset"] == preset).to_numpy() & (solved & valid if over == "valid" else solved)
                 values = group.loc[mask, column].to_numpy(dtype=float)
-                flags = (~valid[mask]) if solved_only else (~solved[mask])
+                flags = ~valid[mask]
                 keep = np.isfinite(values)
                 data.append(values[keep])
                 bad.append(flags[keep])
@@ -254,8 +240,7 @@ def plot_metrics(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FOR
             ax.set_title(label.split(" (")[0], fontsize=10)
             ax.grid(axis="y", alpha=0.3)
         queries = group["query"].nunique()
-        handles = [Line2D([], [], ls="", marker="x", color="tab:red",
-                          label="failed run (time) / path failing the strict FCL re-check")]
+        handles = [Line2D([], [], ls="", marker="x", color="tab:red", label="path failing the strict FCL re-check")]
         fig.legend(handles=handles, loc="upper right", fontsize=8, frameon=False)
         fig.suptitle(f"{problem}: {queries} quer{'y' if queries == 1 else 'ies'} pooled, "
                      f"{len(group)} runs", fontsize=11)
@@ -288,9 +273,9 @@ def plot_rates(runs: pd.DataFrame, out_dir: Path, formats: Sequence[str] = FORMA
                 g = eligible[(eligible["problem"] == problem) & (eligible["preset"] == preset)]
                 if g.empty:
                     continue
-                hit = _flag(g["solved"]) & (_flag(g["valid"]) if kind == "valid" else True)
+                hit = flag(g["solved"]) & (flag(g["valid"]) if kind == "valid" else True)
                 k, n = int(hit.sum()), len(g)
-                a, b = _wilson(k, n)
+                a, b = wilson_interval(int(k), int(n))
                 xs.append(i - 0.4 + width * (j + 0.5))
                 ys.append(k / n)
                 lo.append(max(0.0, k / n - a))
@@ -329,12 +314,12 @@ def _best_cost_on_grid(progress: np.ndarray, grid: np.ndarray) -> np.ndarray:
 
 
 def first_solutions(group: pd.DataFrame, presets: Sequence[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """preset -> (time_s, path_length) of its solved runs in ``group``: the one solution of a first-solution planner
+    """preset -> (time_s, path_length) of its valid runs in ``group``: the one solution of a first-solution planner
     (the fluid planner, RRTConnect, PRM), which records no cost over time."""
-    solved = _flag(group["solved"])
+    valid = valid_mask(group)
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for preset in presets:
-        mask = solved & (group["preset"] == preset).to_numpy()
+        mask = valid & (group["preset"] == preset).to_numpy()
         t = group.loc[mask, "time_s"].to_numpy(dtype=float)
         c = group.loc[mask, "path_length"].to_numpy(dtype=float)
         keep = np.isfinite(t) & np.isfinite(c) & (t > 0)
@@ -433,7 +418,7 @@ def _first_solved_paths(runs: pd.DataFrame, paths: pd.DataFrame) -> dict[tuple[s
     if paths is None or paths.empty:
         return {}
     keys = ["suite", "problem", "query", "preset", "run"]
-    left = runs[_flag(runs["solved"])].copy()
+    left = runs[flag(runs["solved"])].copy()
     right = paths.copy()
     for col in keys:  # parquet / to_frame dtypes differ (string vs object, Int64 vs int): align them
         if col == "run":

@@ -52,7 +52,7 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "suite", "family", "problem", "query", "preset", "planner", "policy", "checker", "latency", "period_s",
     "max_joint_speed", "speed_scale", "seed", "run", "outcome", "success", "message", "time_to_goal_s", "sim_time_s",
     "collision_time_s", "path_length", "clearance_min", "ticks", "replans", "compute_median_s", "compute_p99_s",
-    "compute_max_s", "deadline_misses",
+    "compute_max_s", "deadline_misses", "horizon_s",
 )
 EPISODE_KEY = ("suite", "problem", "query", "preset", "policy", "latency", "speed_scale", "run")
 """An episode's identity in the store and the tables (every episode exactly once)."""
@@ -148,7 +148,7 @@ def _base_row(job: EpisodeJob, config: DynamicConfig) -> Row:
         "preset": job.preset.name, "planner": job.preset.algorithm, "policy": job.policy,
         "checker": job.preset.checker, "latency": config.latency.value, "period_s": dyn.period,
         "max_joint_speed": dyn.max_joint_speed, "speed_scale": float(job.speed_scale), "seed": job.seed,
-        "run": job.run,
+        "run": job.run, "horizon_s": dyn.horizon,
     }
 
 

@@ -7,7 +7,9 @@ it: the per-scene cost a planner pays for each new or changed scene), gets one u
 runs interleave: round i solves every preset once with seed + i, in the preset order on even rounds and reversed on
 odd ones, so drift in the machine's speed (frequency scaling, other load) hits every preset alike. Each solve is
 timed by the harness's own :func:`fluidbench.bench.harness.solve_timed` and graded by its strict re-check
-(:func:`fluidbench.bench.grading.recheck`); only valid runs count.
+(:func:`fluidbench.bench.grading.recheck`); only valid runs count: ``time_us_median`` is over valid runs
+(``valid`` of ``runs``), ``to_valid_us_median`` over every run with a failure counted as the budget
+(fluidbench.analysis.stats.CENSORED_RULE).
 
 Ratios: for each baseline B, median(time_B) / median(time_fluid) over valid runs, with a paired percentile
 bootstrap interval (rounds are resampled, so a slow round slows both sides), plus the same with setup counted
@@ -33,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from fluidbench.analysis.claims import MIN_RATIO
+from fluidbench.analysis.stats import censored_times
 from fluidbench.bench.grading import recheck
 from fluidbench.bench.harness import seed_ompl, solve_timed
 from fluidbench.bench.jobs import Job
@@ -148,8 +151,10 @@ def speed_bench(problem_file: str | Path = SPEED_PROBLEM, query: str = "paper",
     for row in setups.to_dict("records"):
         mine = table[table["preset"] == row["preset"]]
         ok = mine[mine["valid"]]
+        to_valid = censored_times(mine["time_s"], mine["valid"].to_numpy(dtype=bool), budget_s)
         summary.append({**row, "runs": len(mine), "valid": int(len(ok)),
                         "time_us_median": float(ok["time_s"].median()) * 1e6 if len(ok) else math.nan,
+                        "to_valid_us_median": float(np.median(to_valid)) * 1e6 if len(to_valid) else math.nan,
                         "recheck_us_median": float(ok["recheck_s"].median()) * 1e6 if len(ok) else math.nan,
                         "checks_median": float(ok["checks"].median()) if len(ok) else math.nan})
     summary = pd.DataFrame(summary)

@@ -38,7 +38,7 @@ def config(preset: str, policy: str, outcomes: Sequence[str], p99: float | Seque
             else math.nan, "sim_time_s": 6.0, "collision_time_s": 0.5 if outcome == "collision" else math.nan,
             "path_length": 3.0, "clearance_min": 0.1, "ticks": ticks, "replans": math.nan if preset in PLANNERS
             else 1, "compute_median_s": c / 2, "compute_p99_s": c, "compute_max_s": 1.5 * c,
-            "deadline_misses": misses})
+            "deadline_misses": misses, "horizon_s": 20.0})
     return rows
 
 

@@ -123,3 +123,16 @@ def test_folders_that_are_not_finished_dynamic_folders(tmp_path, dynamic_dir):
         E.result_kind(tmp_path)
     with pytest.raises(InputError, match="not a dynamic folder"):
         E.finished_episodes_dir(tmp_path)
+
+
+def test_time_to_goal_is_over_reached_episodes_and_censored_at_the_horizon():
+    """A configuration that never reaches the goal has no time to goal; its censored time is the horizon."""
+    episodes = table(config("fluid", "reactive", ["reached", "reached", "collision"], ttg=5.0),
+                     config("crasher", "on-invalid", ["collision"] * 3))
+    rows = E.summarise(episodes, ("preset",)).set_index("preset")
+    assert rows.loc["fluid", "time_to_goal_s_median"] == pytest.approx(5.05)  # 5.0 and 5.1 s
+    assert rows.loc["fluid", "time_to_goal_censored_s_median"] == pytest.approx(5.1)  # 5.0, 5.1, 20 s
+    assert np.isnan(rows.loc["crasher", "time_to_goal_s_median"])
+    assert rows.loc["crasher", "time_to_goal_censored_s_median"] == 20.0
+    text = E.render_episodes(E.episode_table(episodes))
+    assert "time to goal (s, miss = horizon)" in text

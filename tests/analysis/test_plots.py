@@ -122,13 +122,14 @@ def test_cost_vs_time_has_a_log_axis_and_the_first_solution_planners(result_dir)
     runs = pd.read_parquet(result_dir / "runs.parquet")
     group = runs[runs["query"] == "paper"].assign(_progress=runs["progress"].map(plots._progress))
     firsts = plots.first_solutions(group, ["rrtconnect"])
-    # rrtconnect records no progress: its solved runs (0 and 2; run 1 failed) are points at (time_s, path_length)
-    assert firsts["rrtconnect"][0].tolist() == [0.002, 0.006]
+    # rrtconnect records no progress: its valid runs are points at (time_s, path_length): run 0 only (run 1 failed,
+    # run 2's path fails the strict re-check: a time is the time of a valid path)
+    assert firsts["rrtconnect"][0].tolist() == [0.002]
     fig = plots.cost_vs_time_figure(group, ["rrtstar"], plots.preset_colors(["rrtconnect", "rrtstar"]))
     ax, ax_n = fig.axes
     assert ax_n.get_xscale() == "log" and ax_n.get_xlim()[0] < 0.002 and ax_n.get_xlim()[1] == pytest.approx(0.3)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert labels == ["rrtstar (median of 3 runs, band 25-75%)", "rrtconnect (first solution: 2 of 3 runs, median)"]
+    assert labels == ["rrtstar (median of 3 runs, band 25-75%)", "rrtconnect (first solution: 1 of 3 runs, median)"]
     plots.plt.close(fig)
 
 

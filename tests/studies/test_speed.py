@@ -38,6 +38,9 @@ def test_speed_bench_interleaves_and_names_the_strongest_baseline(tmp_path):
     assert np.all(coarse < fcl)
     presets = result.presets.set_index("preset")
     assert presets.loc["rrtconnect_exact@ompl", "checker"] == "exact" and (presets["setup_s"] > 0).all()
+    mine = runs[runs["preset"] == "fluid"]
+    assert presets.loc["fluid", "time_us_median"] == pytest.approx(1e6 * mine["time_s"].median())  # all 4 valid
+    assert presets.loc["fluid", "to_valid_us_median"] == pytest.approx(presets.loc["fluid", "time_us_median"])
     ratios = result.ratios
     assert set(ratios["setup"]) == {"none", "setup_s / 10", "setup_s / 1"}
     assert ratios["strongest"].sum() == 3 and result.meta["strongest_baseline"] in ("rrtconnect",
