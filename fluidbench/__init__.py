@@ -9,7 +9,9 @@ pandas are imported by the functions that need them.
 - :func:`run_suite`: problems x presets x queries x runs, timed, re-checked and graded like ``fluidbench run``
   -> the run table as a DataFrame (docs/results.md); into a result folder with ``out``.
 - :func:`load_results`: the run table of a result folder.
-- :class:`Status`, :class:`PlanResult`: what a solve returns (a status prints as its name).
+- :class:`Planner`, :class:`Status`, :class:`PlanResult`: the contract a planner implements and what a solve
+  returns (a status prints as its name); a planner class can be given to :func:`make_planner` and :func:`run_suite`
+  directly (docs/planners.md, "Adding a planner").
 """
 
 from __future__ import annotations
@@ -27,15 +29,16 @@ if TYPE_CHECKING:
     from fluidbench.planning.registry import Preset
     from fluidbench.world.problem import Problem, Query
 
-__all__ = ["__version__", "load_problem", "load_problems", "make_planner", "run_suite", "load_results", "Status",
-           "PlanResult", "Problem", "Query"]
+__all__ = ["__version__", "load_problem", "load_problems", "make_planner", "run_suite", "load_results", "Planner",
+           "Status", "PlanResult", "Problem", "Query"]
 
-_LAZY = {"Status": "fluidbench.planning.contract", "PlanResult": "fluidbench.planning.contract",
+_LAZY = {"Planner": "fluidbench.planning.contract", "Status": "fluidbench.planning.contract",
+         "PlanResult": "fluidbench.planning.contract",
          "Problem": "fluidbench.world.problem", "Query": "fluidbench.world.problem"}
 
 
 def __getattr__(name: str) -> Any:
-    """Status, PlanResult, Problem and Query, imported on first use."""
+    """Planner, Status, PlanResult, Problem and Query, imported on first use."""
     if name in _LAZY:
         import importlib
 
@@ -57,8 +60,9 @@ def load_problems(paths: str | Path | Sequence[str | Path]) -> list[Problem]:
     return load(paths)
 
 
-def make_planner(name: str) -> Planner:
-    """A fresh planner of the preset ``name``: a file stem of planners/, ``NAME@RES`` or a path to a .toml.
+def make_planner(name: str | type) -> Planner:
+    """A fresh planner of the preset ``name``: a file stem of planners/, ``NAME@RES``, a path to a .toml, or a
+    planner class (made by its ``from_params``, else by ``Class()``).
 
     Call ``setup(problem)`` once per problem, then ``solve(query, budget_s, seed)`` per query. This runs in the
     calling process; :func:`run_suite` adds the harness (isolated processes, seeds, strict re-check, metrics).
@@ -66,7 +70,7 @@ def make_planner(name: str) -> Planner:
     return _presets([name])[0].build()
 
 
-def _presets(planners: str | Sequence[str | Preset] | None) -> list[Preset]:
+def _presets(planners: str | type | Sequence[str | type | Preset] | None) -> list[Preset]:
     from fluidbench.planning.registry import Preset, resolve_presets
     from fluidbench.world.errors import InputError
 
@@ -74,21 +78,27 @@ def _presets(planners: str | Sequence[str | Preset] | None) -> list[Preset]:
         planners = [n.strip() for n in planners.split(",")]
     if planners is None:
         return resolve_presets(None)
-    if not planners or not all(isinstance(p, Preset) or (isinstance(p, str) and p) for p in planners):
-        raise InputError("run_suite", "planners", f"expected preset names, got {planners!r}")
+    if isinstance(planners, type):
+        planners = [planners]
+    if not planners or not all(isinstance(p, (Preset, type)) or (isinstance(p, str) and p) for p in planners):
+        raise InputError("run_suite", "planners", f"expected preset names, Preset objects or planner classes, got "
+                                                  f"{planners!r}")
     names = [p for p in planners if isinstance(p, str)]
     by_name = iter(resolve_presets(names)) if names else iter(())
-    return [p if isinstance(p, Preset) else next(by_name) for p in planners]
+    return [p if isinstance(p, Preset) else Preset.from_class(p) if isinstance(p, type) else next(by_name)
+            for p in planners]
 
 
 def run_suite(problems: Problem | str | Path | Sequence[Problem | str | Path],
-              planners: str | Sequence[str | Preset] | None = None, *, runs: int = 10, budget_s: float = 1.0,
+              planners: str | type | Sequence[str | type | Preset] | None = None, *, runs: int = 10,
+              budget_s: float = 1.0,
               seed: int = 1, suite: str = "default", out: str | Path | None = None, executor: str = "process",
               jobs: int = 1, resume: bool = False, force: bool = False, process_per: str = "preset") -> pd.DataFrame:
     """Run a suite and return its run table (one row per run; columns: docs/results.md).
 
     problems: Problem objects, problem files or folders. planners: preset names (a list or "a,b"), Preset objects,
-    or None for every preset plus the default resolution variants. Run i uses seed ``seed + i``; ``budget_s``
+    planner classes (docs/planners.md, "Adding a planner"), or None for every preset plus the default resolution
+    variants. Run i uses seed ``seed + i``; ``budget_s``
     seconds per solve. executor: "process" (runs in forked worker processes: isolation and reproducible OMPL
     seeds; ``jobs`` at a time), "inline" (in this process) or "dask" (a local cluster of ``jobs`` workers).
     process_per: "preset" (a process per preset, replaced after a crash or kill) or "run" (a fresh one per run).

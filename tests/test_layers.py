@@ -51,7 +51,8 @@ def floor(module: str) -> int:
 
 
 def test_the_package_is_laid_out_in_floors():
-    stray = [m for m in MODULES if floor(m) == TOP and m not in ("fluidbench", "fluidbench.cli")]
+    # fluidbench.planner: the contract's first module path, kept as an alias (docs/planners.md)
+    stray = [m for m in MODULES if floor(m) == TOP and m not in ("fluidbench", "fluidbench.cli", "fluidbench.planner")]
     assert not stray, f"modules outside the floors: {stray}"
 
 

@@ -110,8 +110,8 @@ def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, se
     ``M_iqr`` (q75 - q25) and the bootstrap 95 % interval of the median ``M_lo``/``M_hi`` (seeded, so reproducible).
     Times (time_s, first_solution_s, setup_s) are taken over valid runs only, so a group without a valid run has
     none (stats.VALID_TIME_RULE); ``time_censored_s`` is time_s over every run with a failed or invalid run counted
-    as its budget_s (stats.CENSORED_RULE), its median equal to ``budget_s`` (the group's largest budget) when half
-    the runs or more failed; checks, field_evals and models over every run (work spent); the path metrics
+    as its budget_s (stats.CENSORED_RULE), its median equal to ``budget_s`` (the group's largest budget) when more
+    than half the runs failed; checks, field_evals and models over every run (work spent); the path metrics
     (path_length, path_length_simplified, ee_path_length, smoothness, clearance_min) over solved runs. NaN values
     are dropped before every statistic; a statistic over no value is NaN. Rows are sorted by the keys (query before
     preset, so the presets compared for one query are adjacent).
@@ -274,7 +274,7 @@ def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metri
                                       marked(col), budget * scale):
             d = _decimals(v)  # the interval is printed to the median's precision
             point = _num(v, d)
-            if m in CENSORED and point and np.isfinite(b) and v >= b:  # half the runs or more failed
+            if m in CENSORED and point and np.isfinite(b) and v >= b:  # more than half the runs failed
                 point = f">= {_num(b)}"
             cells.append(_cell(point, _num(lo, d), _num(hi, d), bold if best else plain, missing))
         out[escape(HEADERS[m])] = cells

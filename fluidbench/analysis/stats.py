@@ -8,8 +8,8 @@ One definition each, used by ``report``, ``claims``, ``plot``, ``bench`` and the
   failed or returned a path the strict re-check rejects has no time. A configuration without a valid run has no
   time ("-"), never a number, so a planner that gives up at once cannot look fast.
 - **Time to a valid path, failures censored at the budget** (:func:`censored_times`): every run counts, a failure
-  as the budget (the solver-competition convention, PAR1). It reads speed and reliability together: when half the
-  runs or more fail, its median is the budget itself (shown as ``>= budget``).
+  as the budget (the solver-competition convention, PAR1). It reads speed and reliability together: when more than
+  half the runs fail, its median is the budget itself (shown as ``>= budget``).
 - **Minimum evidence** (:data:`MIN_EVIDENCE`, :func:`evidence_verdict`): a verdict needs at least MIN_EVIDENCE runs
   (or episodes) of every compared configuration on every query it is judged on; below that the verdict reads
   ``inconclusive (n = K)`` with K the smallest count. :data:`EVIDENCE_RULE` states it; docs, ``--help`` and the
@@ -56,7 +56,7 @@ VALID_TIME_RULE = ("times (solve, first solution, setup, time to goal) are media
                    "interval and their n; without a valid run a time is '-', never a number")
 CENSORED_RULE = ("time to a valid path counts every run, a failed or invalid run as the budget (the episode's "
                  "horizon for time to goal): the solver-competition convention; a median equal to the budget "
-                 "(half the runs or more failed) reads '>= budget'")
+                 "(more than half the runs failed) reads '>= budget'")
 EVIDENCE_RULE = (f"a verdict needs at least {MIN_EVIDENCE} runs (episodes) of every compared configuration on every "
                  "query it is judged on; with fewer the verdict reads 'inconclusive (n = K)', K the smallest count")
 

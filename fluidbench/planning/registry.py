@@ -19,9 +19,11 @@ resolution_rad replaced by RES; it is accepted wherever a preset name is (``--pl
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import importlib
 import json
 import math
+import sys
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -119,18 +121,38 @@ class Preset:
         """The params as canonical JSON (the `params` column)."""
         return json.dumps(self.params, sort_keys=True)
 
+    @classmethod
+    def from_class(cls, planner: type, name: str | None = None) -> Preset:
+        """The preset of a planner class given directly (``run_suite(problems, [MyPlanner])``): named by its
+        ``name`` class attribute (else the class name), ``impl`` = its module:Class, no params; its ``checker`` and
+        ``anytime`` class attributes if it has them (defaults "none", False). The class must be importable by that
+        path where the runs execute: defined at module level (a script's or notebook's own classes count: worker
+        processes are forked from it)."""
+        impl = f"{planner.__module__}:{planner.__qualname__}"
+        where = Path(getattr(sys.modules.get(planner.__module__), "__file__", None) or planner.__module__)
+        if "<locals>" in planner.__qualname__:
+            raise PresetError(where, "impl", f"{impl} is defined inside a function: define it at module level so "
+                                             "that worker processes can import it")
+        label = name or getattr(planner, "name", None)
+        label = label if isinstance(label, str) and label else planner.__name__
+        checker = getattr(planner, "checker", "none")
+        if checker not in CHECKERS:
+            raise PresetError(where, "checker", f"must be one of {', '.join(CHECKERS)}, not {checker!r}")
+        return cls(label, where, (planner.__doc__ or "").strip().split("\n")[0], impl,
+                   bool(getattr(planner, "anytime", False)), {}, checker)
+
     def build(self) -> Planner:
-        """A fresh planner instance for this preset (raises PresetError naming the field)."""
+        """A fresh planner instance for this preset (raises PresetError naming the field).
+
+        An ``impl`` class is made by its ``from_params(name, params)`` if it has one, else by ``Class(**params)``.
+        Its module is imported from sys.path, else from the preset file's folder (a planner module beside its
+        preset needs no PYTHONPATH)."""
         if ":" in self.algorithm:
-            module_name, _, class_name = self.algorithm.partition(":")
+            cls = _import_class(self.algorithm, self.path)
             try:
-                cls = getattr(importlib.import_module(module_name), class_name)
-            except Exception as error:  # noqa: BLE001 - any failure to import a user module is bad input
-                raise PresetError(self.path, "impl", f"cannot import {self.algorithm!r}: {error}") from None
-            if not hasattr(cls, "from_params"):
-                raise PresetError(self.path, "impl", f"{self.algorithm!r} has no from_params(name, params)")
-            try:
-                return cls.from_params(self.name, dict(self.params))
+                if hasattr(cls, "from_params"):
+                    return cls.from_params(self.name, dict(self.params))
+                return cls(**self.params)
             except (TypeError, ValueError) as error:
                 raise PresetError(self.path, "params", str(error)) from None
         from fluidbench.planning.ompl.planners import OmplPlanner
@@ -141,6 +163,30 @@ class Preset:
         except (TypeError, ValueError) as error:
             where = "params" if "param" in str(error) else "planner"
             raise PresetError(self.path, where, str(error)) from None
+
+
+def _import_class(impl: str, preset_path: Path) -> type:
+    """The class ``module:Class`` names, its module imported from sys.path or else from the folder of the preset
+    file (which is then added to sys.path, so forked worker processes find it too); PresetError naming `impl`."""
+    module_name, _, class_name = impl.partition(":")
+    try:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as error:
+            folder = str(Path(preset_path).resolve().parent)
+            top = module_name.split(".")[0]
+            beside = (Path(folder) / f"{top}.py").is_file() or (Path(folder) / top).is_dir()
+            if error.name != top or not beside:
+                raise
+            if folder not in sys.path:
+                sys.path.append(folder)
+            module = importlib.import_module(module_name)
+        obj = module
+        for part in class_name.split("."):
+            obj = getattr(obj, part)
+        return obj
+    except Exception as error:  # noqa: BLE001 - any failure to import a user module is bad input
+        raise PresetError(preset_path, "impl", f"cannot import {impl!r}: {error}") from None
 
 
 def default_preset_dir() -> Path:
@@ -245,7 +291,9 @@ def resolve_presets(names: Sequence[str] | None, directory: Path | None = None) 
         elif base in known:
             preset = load_preset(known[base])
         else:
-            raise PresetError(where, "--planners", f"unknown preset {base!r} (known: {', '.join(known) or 'none'})")
+            close = difflib.get_close_matches(base, list(known), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise PresetError(where, "--planners", f"unknown preset {base!r}{hint} (known: {', '.join(known) or 'none'})")
         if resolution is not None:
             try:
                 preset = preset.with_resolution(resolution)
