@@ -632,7 +632,8 @@ def build_parser() -> argparse.ArgumentParser:
     claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
     claims.add_argument("--dynamic", metavar="DYNDIR", help="a folder written by `fluidbench dynamic` (for the "
                                                             "dynamic-environments claim)")
-    claims.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
+    claims.add_argument("--format", choices=("md", "summary", "latex", "csv"), default="md",
+                        help="output format (default md; summary: one row per claim, the README's table)")
     claims.add_argument("--compare", metavar="DIR2", help="print the verdicts of DIR and DIR2 side by side (a second "
                                                          "run of the same command); exit 1 if any differs")
     claims.set_defaults(func=cmd_claims)

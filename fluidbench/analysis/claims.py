@@ -200,7 +200,7 @@ RULES: dict[str, str] = {
                "N >= 8 (else over all N) containing 1 = linear (holds); otherwise caveats",
 }
 
-COLUMNS = ("claim", "preset", "verdict", "evidence", "compared", "problems", "rule", "paper", "key")
+COLUMNS = ("claim", "preset", "verdict", "evidence", "compared", "problems", "rule", "paper", "key", "headline")
 GENERAL_RULES: tuple[tuple[str, str], ...] = (
     ("evidence", EVIDENCE_RULE),
     ("times", VALID_TIME_RULE),
@@ -396,9 +396,11 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
 
 # --------------------------------------------------------------------------------------------- rows
 def _row(key: str, preset: str, verdict: str, evidence: str, compared: Sequence[str] = (),
-         problems: Sequence[str] = (), counts: Sequence[int] = (), minimum: int = MIN_EVIDENCE) -> dict[str, Any]:
+         problems: Sequence[str] = (), counts: Sequence[int] = (), minimum: int = MIN_EVIDENCE,
+         headline: str = "") -> dict[str, Any]:
     """One claims row; ``counts`` = the runs (episodes) of each compared configuration on each query judged: with
-    one below ``minimum`` the verdict is 'inconclusive (n = K)' (stats.evidence_verdict)."""
+    one below ``minimum`` the verdict is 'inconclusive (n = K)' (stats.evidence_verdict). ``headline``: the evidence
+    in a few words (the summary format)."""
     judged = evidence_verdict(counts, verdict, minimum)
     if judged != verdict:
         evidence = (f"too little evidence ({EVIDENCE_RULE})"
@@ -408,7 +410,7 @@ def _row(key: str, preset: str, verdict: str, evidence: str, compared: Sequence[
     claim, paper = CLAIMS[key]
     return {"claim": claim, "preset": preset, "verdict": verdict, "evidence": evidence,
             "compared": ", ".join(compared), "problems": ", ".join(problems), "rule": RULES[key], "paper": paper,
-            "key": key}
+            "key": key, "headline": headline}
 
 
 def _collision_free(ctx: _Ctx, preset: str) -> dict[str, Any]:
@@ -445,7 +447,8 @@ def _collision_free(ctx: _Ctx, preset: str) -> dict[str, Any]:
         parts.append(f"sampling planners for reference: {ov}/{os_} solved paths pass")
     verdict = FAILS if v < s else (CAVEATS if s < n else HOLDS)
     return _row("collision_free", preset, verdict, "; ".join(parts), problems=problems,
-                counts=ctx.counts([preset], ctx.groups(preset)), minimum=ctx.min_evidence)
+                counts=ctx.counts([preset], ctx.groups(preset)), minimum=ctx.min_evidence,
+                headline=f"{v}/{s} solved paths valid, {s}/{n} runs solved")
 
 
 @dataclass(frozen=True)
@@ -527,6 +530,31 @@ def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: fl
     return parts
 
 
+def _headline(cmps: Sequence[_Cmp], words: dict[str, str]) -> str:
+    """'2.4-3.9x slower on 3/3 queries' / 'smoother on 1/3 (1.9x), indistinguishable on 2/3': the tally of the
+    counted comparisons with the range of the ratios of medians where a difference was found."""
+    counted = [c for c in cmps if c.outcome in ("better", "worse", "same", "no_mine")]
+    if not counted:
+        return "too few runs to compare"
+    n = len(counted)
+    parts = []
+    for outcome in ("better", "worse"):
+        hits = [c for c in counted if c.outcome == outcome]
+        ratios = sorted(max(c.mine.median, c.theirs.median) / min(c.mine.median, c.theirs.median)
+                        for c in hits if c.mine.median > 0 and c.theirs.median > 0)
+        if hits:
+            span = "" if not ratios else (f"{ratios[0]:.2g}x " if ratios[0] == ratios[-1] or len(ratios) == 1
+                                          else f"{ratios[0]:.2g}-{ratios[-1]:.2g}x ")
+            parts.append(f"{span}{words[outcome]} on {len(hits)}/{n} quer{'y' if n == 1 else 'ies'}")
+    same = sum(c.outcome == "same" for c in counted)
+    if same:
+        parts.append(f"{words['same']} on {same}/{n}")
+    lost = sum(c.outcome == "no_mine" for c in counted)
+    if lost:
+        parts.append(f"no valid path on {lost}/{n}")
+    return ", ".join(parts)
+
+
 def _ratio_words(c: _Cmp, words: dict[str, str]) -> str:
     """'4.1x slower' (how many times the larger median is the smaller) for a comparison that found a difference,
     else ''."""
@@ -556,7 +584,8 @@ def _smooth(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} solved runs on both sides")
     return _row(key, preset, verdict, "; ".join(parts), [baseline.preset],
                 sorted({f"{c.problem}/{c.query}" for c in cmps}),
-                counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence)
+                counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence,
+                headline=_headline(cmps, _WORDS["smooth"]))
 
 
 def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Series:
@@ -598,7 +627,8 @@ def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[s
         parts.insert(0, f"no comparison with >= {ctx.min_runs} valid runs on both sides")
     return _row(key, preset, verdict, " | ".join(parts), [baseline.preset],
                 sorted({f"{c.problem}/{c.query}" for c in plain}),
-                counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence)
+                counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence,
+                headline=_headline(plain, _WORDS["time"]))
 
 
 def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
@@ -645,7 +675,10 @@ def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
     shown = details if len(details) <= MAX_DETAILS else details[:MAX_DETAILS] + ["..."]
     problems = sorted(f"{p}/{q}" for p, q in runs[["problem", "query"]].drop_duplicates().astype(str).to_numpy())
     return _row("real_time", preset, verdict, "; ".join(head + shown), problems=problems,
-                counts=ctx.counts([preset], ctx.groups(preset)), minimum=ctx.min_evidence)
+                counts=ctx.counts([preset], ctx.groups(preset)), minimum=ctx.min_evidence,
+                headline=f"{verified_pass}/{total} queries below {ms:g} ms with the re-check"
+                         + (f", {setup_pass}/{total} also with setup" if setup_known else "")
+                         + f"; slowest run {_fmt(worst * 1e3)} ms")
 
 
 def _scaling_frame(scaling: Any, n_boot: int, seed: int) -> pd.DataFrame | None:
@@ -725,8 +758,11 @@ def _scaling(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EV
         else:
             parts.insert(0, "grows slower than linearly per query over this range")
     problems = sorted(f"scaling_walls_{int(c):03d}" for c in mine["obstacles"])
+    headline = (f"per query slope {t:.2f} [{t_lo:.2f}, {t_hi:.2f}]" if per_query else "per query not measured") + (
+        f", over N >= 8 {tails['time_s'][0]:.2f} [{tails['time_s'][1]:.2f}, {tails['time_s'][2]:.2f}]"
+        if "time_s" in tails else "")
     return _row("scaling", preset, verdict, "; ".join(parts), compared, problems,
-                counts=mine["runs"].astype(int).tolist(), minimum=min_evidence)
+                counts=mine["runs"].astype(int).tolist(), minimum=min_evidence, headline=headline)
 
 
 # --------------------------------------------------------------------------------------------- dynamic environments
@@ -849,8 +885,11 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
                               None if baseline is None else (int(baseline["reached"]), int(baseline["episodes"])),
                               real_time)
     counts = [int(fluid["episodes"])] + ([] if baseline is None else [int(baseline["episodes"])])
+    headline = (f"reached {int(fluid['reached'])}/{int(fluid['episodes'])}"
+                + ("" if baseline is None else f" vs {int(baseline['reached'])}/{int(baseline['episodes'])}")
+                + f"; compute p99 <= dt in {real_time[0]}/{real_time[1]} episodes")
     return _row("dynamic", preset, verdict, "; ".join(parts), [] if baseline is None else [baseline["label"]],
-                problems, counts=counts, minimum=min_evidence)
+                problems, counts=counts, minimum=min_evidence, headline=headline)
 
 
 def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: Sequence[str] | None = None,
@@ -925,10 +964,12 @@ def _md_cell(text: Any) -> str:
 
 def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
     """The claims table as text. md: a pipe table (claim, preset, verdict, evidence) followed by the rules and the
-    paper's words per claim; latex: a booktabs longtable-free tabular with wrapped columns (needs booktabs); csv:
-    every column."""
+    paper's words per claim; summary: one row per claim, a column per preset with its verdict and headline;
+    latex: a booktabs longtable-free tabular with wrapped columns (needs booktabs); csv: every column."""
     if fmt == "csv":
         return table.to_csv(index=False)
+    if fmt == "summary":
+        return _render_summary(table)
     if fmt == "md":
         lines = ["| claim | preset | verdict | evidence |", "|:--|:--|:--|:--|"]
         for _, r in table.iterrows():
@@ -954,7 +995,28 @@ def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
                          + r" \\")
         lines += [r"\bottomrule", r"\end{tabular}"]
         return "\n".join(lines) + "\n"
-    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+    raise ValueError(f"unknown format {fmt!r}; use md, summary, latex or csv")
+
+
+def _render_summary(table: pd.DataFrame) -> str:
+    """One markdown row per claim, one column per judged preset (``**verdict**: headline``) and the baselines
+    the first preset was judged against: the claims at a glance (the README's table)."""
+    presets = list(dict.fromkeys(table["preset"].astype(str)))
+    lines = ["| claim of the paper | " + " | ".join(f"`{p}`" for p in presets) + " | judged against |",
+             "|:--|" + ":--|" * len(presets) + ":--|"]
+    for key in dict.fromkeys(table["key"]):
+        rows = table[table["key"] == key].set_index("preset")
+        cells = []
+        for p in presets:
+            if p not in rows.index:
+                cells.append("-")
+                continue
+            r = rows.loc[p]
+            cells.append(f"**{r['verdict']}**" + (f": {r['headline']}" if r["headline"] else ""))
+        against = next((rows.loc[p, "compared"] for p in presets if p in rows.index and rows.loc[p, "compared"]), "")
+        lines.append(f"| {_md_cell(rows['claim'].iloc[0])} | " + " | ".join(_md_cell(c) for c in cells)
+                     + f" | {_md_cell(against) or '-'} |")
+    return "\n".join(lines)
 
 
 def compare_verdicts(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:

@@ -427,3 +427,18 @@ def test_the_rules_have_one_source():
         assert f"- **{claim}**: {C.RULES[key]}." in text
     rendered = C.render_claims(C.claims_table(_runs({"fluid": {}, "rrtconnect": {}})))
     assert f"- **evidence**: {C.EVIDENCE_RULE}." in rendered
+
+
+def test_the_summary_format_has_one_row_per_claim_with_verdict_and_headline():
+    runs = _runs({"fluid": {"time_s": (0.001, 0.1), "recheck_s": (0.0005, 0.1), "smoothness": (10.0, 0.1)},
+                  "rrtconnect": {"time_s": (0.02, 0.1), "recheck_s": (0.0005, 0.1), "smoothness": (500.0, 0.1)}})
+    table = C.claims_table(runs)
+    text = C.render_claims(table, "summary")
+    lines = text.splitlines()
+    assert lines[0] == "| claim of the paper | `fluid` | judged against |" and len(lines) == 2 + len(C.CLAIMS)
+    efficient = next(line for line in lines if line.startswith("| computationally efficient: vs first-solution "
+                                                               "planners (planning time)"))
+    ratio = 0.02 / 0.001
+    assert f"**holds**: {ratio:.2g}x faster on 1/1 query" in efficient and efficient.endswith("| rrtconnect |")
+    assert "**holds**: 10/10 solved paths valid, 10/10 runs solved" in text
+    assert table["headline"].notna().all()
