@@ -83,3 +83,22 @@ def test_valid_mask_on_a_run_table():
             dict(preset="a", solved=True, valid=False, status="EXACT_SOLUTION"),
             dict(preset="a", solved=False, status="TIMEOUT")]
     assert S.valid_mask(to_frame(rows)).tolist() == [True, False, False]
+
+
+@pytest.mark.parametrize("value, text", [
+    (0.0, "0"), (100.0, "100"), (99.94, "99.9"), (250.4, "250"), (-0.5, "-0.5"), (1e-3, "0.001"),
+    (9.99e-4, "9.99e-04"), (1.0, "1"), (np.nan, "-"), (np.inf, "-"),
+])
+def test_numbers_are_written_with_three_significant_digits(value, text):
+    assert S.number_text(value) == text
+
+
+def test_a_stat_is_written_as_median_and_interval_scaled():
+    assert S.Stat(0.002, 0.001, 0.003, 5).text(1e3, " ms") == "2 [1, 3] ms"
+    assert S.Stat(1.5, 1.0, 2.0, 3).text() == "1.5 [1, 2]"  # scale 1 by default
+    assert S.Stat(0.0, 0.0, 0.0, 2).text() == "0 [0, 0]"
+
+
+def test_one_value_is_its_own_interval_and_two_values_span_both():
+    assert S.Stat.of([5.0]) == S.Stat(5.0, 5.0, 5.0, 1)
+    assert S.bootstrap_median_ci([1.0, 3.0]) == (1.0, 3.0)  # resampled medians are 1, 2 or 3
