@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import errno
 import json
+import math
 import os
 import sys
 import time
@@ -60,14 +61,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     from fluidbench.bench.suite import SuiteRun
 
     where = "command line"
-    for flag, value, ok, need in (("--runs", args.runs, args.runs >= 1, "an integer >= 1"),
-                                  ("--budget", args.budget, 0 < args.budget < float("inf"), "seconds > 0"),
-                                  ("--seed", args.seed, args.seed >= 1, "an integer >= 1"),
-                                  ("--jobs", args.jobs, args.jobs >= 1, "an integer >= 1"),
-                                  ("--grace", args.grace, args.grace is None or 0 <= args.grace < float("inf"),
-                                   "seconds >= 0")):
-        if not ok:
-            raise InputError(where, flag, f"must be {need}, got {value!r}")
     if args.executor == "inline" and args.jobs != 1:
         raise InputError(where, "--jobs", "the inline executor runs one run at a time")
     if args.scheduler and args.executor not in ("process", "dask"):
@@ -671,10 +664,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+NUMBER_FLAGS: tuple[tuple[str, str, str], ...] = (
+    # (argument, flag, what it must be): checked alike on every command that has the flag
+    ("runs", "--runs", "an integer >= 1"),
+    ("budget", "--budget", "a finite number of seconds > 0"),
+    ("label_budget", "--label-budget", "a finite number of seconds > 0"),
+    ("seed", "--seed", "an integer >= 1 (OMPL replaces seed 0 by 1)"),
+    ("jobs", "--jobs", "an integer >= 1"),
+    ("count", "--count", "an integer >= 1"),
+    ("grace", "--grace", "a finite number of seconds >= 0"),
+)
+
+
+def _check_numbers(args: argparse.Namespace) -> None:
+    """The numeric flags of any command, one rule and one error format each (NUMBER_FLAGS): InputError
+    "command line: FLAG: must be ..., got VALUE"."""
+    for name, flag, need in NUMBER_FLAGS:
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        if name in ("budget", "label_budget"):
+            ok = math.isfinite(value) and value > 0
+        elif name == "grace":
+            ok = math.isfinite(value) and value >= 0
+        else:
+            ok = value >= 1
+        if not ok:
+            raise InputError("command line", flag, f"must be {need}, got {value!r}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
     args = build_parser().parse_args(argv)
     try:
+        _check_numbers(args)
         return args.func(args)
     except InputError as error:
         print(f"fluidbench: {error}", file=sys.stderr)

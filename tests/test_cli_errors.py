@@ -35,7 +35,7 @@ BAD_PRESET_CASES = {
     "unknown_top_field": "colour: unknown field (allowed: description, planner, impl, anytime, checker, "
                          "resolution_rad, params)",
     "unknown_checker": "checker: must be one of fcl, exact, not 'fast'",
-    "impl_with_resolution": "resolution_rad: only OMPL presets (planner = ...) take a motion resolution",
+    "impl_with_resolution": "resolution_rad: unknown param 'resolution_rad'",
     "negative_resolution": "resolution_rad: must be a positive number of rad or \"ompl\", not -0.01",
     "resolution_not_a_number": "resolution_rad: must be a positive number of rad or \"ompl\", not 'coarse'",
     "syntax_error": "toml: Invalid value (at line 2, column 11)",
@@ -80,17 +80,18 @@ def test_bad_preset_file(stem, capsys, tmp_path):
 
 @pytest.mark.parametrize("args, expected", [
     (["--planners", "rrtconnect,nope"], "--planners: unknown preset 'nope' (known: "),
+    (["--planners", "rrtconect"], "--planners: unknown preset 'rrtconect'; did you mean 'rrtconnect'? (known: "),
     (["--planners", ""], "command line: --planners: expected comma-separated names, got ''"),
     (["--planners", "rrtconnect,,prm"], "command line: --planners: expected comma-separated names"),
     (["--planners", "rrtconnect@-1"], "--planners: 'rrtconnect@-1': must be a positive number of rad or \"ompl\""),
-    (["--planners", "fluid@0.03"], "--planners: 'fluid@0.03': a resolution variant needs an OMPL preset"),
+    (["--planners", "fluid@0"], "--planners: 'fluid@0': must be a positive number of rad or \"ompl\""),
     (["--problems", "no/such/file.toml"], "no/such/file.toml: file: no such file"),
     (["--runs", "0"], "command line: --runs: must be an integer >= 1, got 0"),
-    (["--budget", "-1"], "command line: --budget: must be seconds > 0, got -1.0"),
-    (["--budget", "nan"], "command line: --budget: must be seconds > 0, got nan"),
-    (["--seed", "0"], "command line: --seed: must be an integer >= 1, got 0"),
+    (["--budget", "-1"], "command line: --budget: must be a finite number of seconds > 0, got -1.0"),
+    (["--budget", "nan"], "command line: --budget: must be a finite number of seconds > 0, got nan"),
+    (["--seed", "0"], "command line: --seed: must be an integer >= 1 (OMPL replaces seed 0 by 1), got 0"),
     (["--jobs", "0"], "command line: --jobs: must be an integer >= 1, got 0"),
-    (["--grace", "-2"], "command line: --grace: must be seconds >= 0, got -2.0"),
+    (["--grace", "-2"], "command line: --grace: must be a finite number of seconds >= 0, got -2.0"),
     (["--executor", "inline", "--jobs", "2"], "command line: --jobs: the inline executor runs one run at a time"),
     (["--executor", "inline", "--scheduler", "tcp://127.0.0.1:1"], "command line: --scheduler: needs --executor dask"),
 ])
@@ -154,3 +155,12 @@ def test_paper_writes_results_paper_unless_told():
 
     assert build_parser().parse_args(["paper"]).out == "results/paper"
     assert build_parser().parse_args(["paper", "--out", "results/reference"]).out == "results/reference"
+
+
+@pytest.mark.parametrize("command", [
+    ["plan", str(PAPER), "--planner", "rrtconnect"], ["bench"], ["resolution"], ["paper", "--out", "unused"],
+    ["run", "--problems", str(PAPER)],
+])
+def test_every_command_words_a_bad_budget_the_same(command, capsys):
+    assert main([*command, "--budget", "-1"]) == 2
+    assert capsys.readouterr().err == "fluidbench: command line: --budget: must be a finite number of seconds > 0, got -1.0\n"
