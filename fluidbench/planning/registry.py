@@ -7,13 +7,16 @@ A preset names either an OMPL geometric planner or a Python class:
     anytime = true                    # OMPL only: run to the budget (unless params.cost_threshold)
     checker = "exact"                 # OMPL: "fcl" (python-fcl through the Scene, default) or "exact" (compiled
                                       # planar geometry); impl: a label, "none" (default), "fcl" or "exact"
-    resolution_rad = 0.03             # OMPL only: motion-check resolution, rad, or "ompl" (OMPL's default: 1 % of
-                                      # the space's extent); default: the problem's resolution_rad
+    resolution_rad = 0.03             # motion-check resolution, rad, or "ompl" (OMPL's default: 1 % of the space's
+                                      # extent); default: the problem's resolution_rad. An impl preset gets it as its
+                                      # param `resolution_rad` (the fluid planner certifies its streamline at it)
     [params]                          # planner parameters; an unknown one is an error naming it
 Every preset is built (and so validated) before anything runs.
 
-A *resolution variant* ``NAME@RES`` (``rrtconnect_exact@0.03``, ``rrtconnect_exact@ompl``) is preset NAME with its
-resolution_rad replaced by RES; it is accepted wherever a preset name is (``--planners``) and is its own ``preset``.
+A *resolution variant* ``NAME@RES`` (``rrtconnect_exact@0.03``, ``rrtconnect_exact@ompl``, ``fluid@ompl``) is preset
+NAME with its resolution_rad replaced by RES; it is accepted wherever a preset name is (``--planners``) and is its own
+``preset``. Both sides take one: an OMPL planner checks its motions at RES, a fluid planner certifies its streamline
+and its hops at RES (an impl class that has no ``resolution_rad`` param refuses the variant).
 """
 
 from __future__ import annotations
@@ -74,9 +77,11 @@ DEFAULT_VARIANTS: tuple[tuple[str, float | str], ...] = (
     ("rrtconnect", 0.03), ("rrtconnect", OMPL_DEFAULT_RESOLUTION),
     ("rrtconnect_exact", 0.03), ("rrtconnect_exact", OMPL_DEFAULT_RESOLUTION),
     ("prm_exact", 0.03), ("prm_exact", OMPL_DEFAULT_RESOLUTION),
+    ("fluid", 0.03), ("fluid", OMPL_DEFAULT_RESOLUTION),
 )
 """Resolution variants the default suite runs beside every preset file: first-solution planners are cheap to run,
-and the strongest baseline of a speed verdict is taken over checkers *and* resolutions (docs/design.md)."""
+and the strongest configuration of each side of a speed verdict is taken over checkers *and* resolutions
+(docs/design.md)."""
 
 
 class PresetError(InputError):
@@ -102,16 +107,19 @@ class Preset:
         return ":" not in self.algorithm
 
     def with_resolution(self, resolution: float | str) -> Preset:
-        """The resolution variant NAME@RES of an OMPL preset (PresetError for a Python-class preset)."""
+        """The resolution variant NAME@RES (PresetError for a Python class that takes no ``resolution_rad``)."""
         value = _resolution_value(self.path, "resolution_rad", resolution)
+        variant = dataclasses.replace(self, name=f"{split_variant(self.name)[0]}@{_resolution_text(value)}",
+                                      resolution_rad=value)
         if not self.is_ompl:
-            raise PresetError(self.path, "resolution_rad", "a resolution variant needs an OMPL preset (planner = ...)")
-        return dataclasses.replace(self, name=f"{split_variant(self.name)[0]}@{_resolution_text(value)}",
-                                   resolution_rad=value)
+            variant.build()  # an impl class without the param refuses here, naming it
+        return variant
 
     def motion_resolution(self, problem: Any) -> float:
-        """The motion-check resolution this preset plans with on ``problem``, rad (the ``resolution_rad`` column)."""
-        if not self.is_ompl or self.resolution_rad is None:
+        """The motion-check resolution this preset plans with on ``problem``, rad (the ``resolution_rad`` column):
+        OMPL's longest valid segment for RES (:func:`fluidbench.planning.ompl.space.motion_resolution`), for the
+        OMPL and the fluid planners alike."""
+        if self.resolution_rad is None:
             return float(problem.resolution_rad)
         from fluidbench.planning.ompl.space import motion_resolution
 
@@ -149,12 +157,23 @@ class Preset:
         preset needs no PYTHONPATH)."""
         if ":" in self.algorithm:
             cls = _import_class(self.algorithm, self.path)
+            params = dict(self.params)
+            if self.resolution_rad is not None:  # a resolution variant (or field) of an impl preset: a param
+                params["resolution_rad"] = self.resolution_rad
             try:
-                if hasattr(cls, "from_params"):
-                    return cls.from_params(self.name, dict(self.params))
-                return cls(**self.params)
+                planner = cls.from_params(self.name, params) if hasattr(cls, "from_params") else cls(**params)
             except (TypeError, ValueError) as error:
-                raise PresetError(self.path, "params", str(error)) from None
+                if not hasattr(cls, "from_params"):
+                    raise PresetError(self.path, "impl", f"{self.algorithm!r} has no from_params(name, params), and "
+                                                         f"{cls.__name__}(**params) failed: {error}") from None
+                where = "resolution_rad" if self.resolution_rad is not None and "resolution_rad" in str(error) \
+                    else "params"
+                raise PresetError(self.path, where, str(error)) from None
+            if self.resolution_rad is not None and hasattr(planner, "resolution_rule"):
+                from fluidbench.planning.ompl.space import motion_resolution
+
+                planner.resolution_rule = motion_resolution  # RES -> rad by OMPL's rule, as for an OMPL preset
+            return planner
         from fluidbench.planning.ompl.planners import OmplPlanner
 
         try:
@@ -234,10 +253,10 @@ def load_preset(path: str | Path) -> Preset:
     checker = data.get("checker", "fcl" if key == "planner" else "none")
     if checker not in allowed:
         raise PresetError(path, "checker", f"must be one of {', '.join(allowed)}, not {checker!r}")
+    if "resolution_rad" in params:  # one source for the planner and the resolution_rad column
+        raise PresetError(path, "params", "resolution_rad is a preset field (resolution_rad = ...), not a param")
     resolution = data.get("resolution_rad")
     if resolution is not None:
-        if key != "planner":
-            raise PresetError(path, "resolution_rad", "only OMPL presets (planner = ...) take a motion resolution")
         resolution = _resolution_value(path, "resolution_rad", resolution)
     preset = Preset(path.stem, path, description, algorithm, anytime, params, checker, resolution)
     preset.build()

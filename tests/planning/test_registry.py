@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from fluidbench.planning.ompl.space import motion_resolution
@@ -61,11 +62,52 @@ def test_a_preset_file_can_set_the_resolution(tmp_path):
     assert preset.resolution_rad == "ompl" and preset.motion_resolution(PAPER) == pytest.approx(OMPL_DEFAULT)
 
 
+@pytest.mark.parametrize("text, value", [("0.03", 0.03), ("ompl", OMPL_DEFAULT)])
+def test_fluid_resolution_variants_certify_at_their_resolution(text, value):
+    """fluid@RES: the same rule as an OMPL variant (OMPL's motion_resolution), reaching the planner's certification
+    and hops; the streamline is the same (the certification rejects nothing on the paper query), its checks fewer."""
+    (preset,) = resolve_presets([f"fluid@{text}"], ROOT / "planners")
+    assert preset.name == f"fluid@{text}" and preset.algorithm == "fluidbench.planning.fluid:FluidPlanner"
+    assert preset.motion_resolution(PAPER) == pytest.approx(value, rel=1e-12)
+    paths, checks = [], []
+    for p in (load_preset(ROOT / "planners" / "fluid.toml"), preset):
+        planner = p.build()
+        planner.setup(PAPER)
+        assert planner.resolution_rad == pytest.approx(p.motion_resolution(PAPER), rel=1e-12)
+        PAPER.scene.reset_checks()
+        result = planner.solve(PAPER.query("paper"), 5.0, 1)
+        assert result.solved and result.info["rejected_steps"] == 0
+        paths.append(result.path)
+        checks.append(PAPER.scene.checks)
+    np.testing.assert_array_equal(paths[0], paths[1])
+    assert checks[1] < checks[0]
+
+
+def test_a_fluid_preset_file_can_set_the_resolution(tmp_path):
+    path = tmp_path / "coarse_fluid.toml"
+    path.write_text('impl = "fluidbench.planning.fluid:FluidPlanner"\nresolution_rad = "ompl"\n', encoding="utf-8")
+    preset = load_preset(path)
+    assert preset.motion_resolution(PAPER) == pytest.approx(OMPL_DEFAULT)
+    planner = preset.build()
+    planner.setup(PAPER)
+    assert planner.resolution_rad == pytest.approx(OMPL_DEFAULT)
+    path.write_text('impl = "fluidbench.planning.fluid:FluidPlanner"\n[params]\nresolution_rad = 0.03\n',
+                    encoding="utf-8")
+    with pytest.raises(InputError, match="a preset field"):
+        load_preset(path)
+
+
 @pytest.mark.parametrize("name, reason", [("rrtconnect@0", "positive number"), ("rrtconnect@fine", "positive number"),
-                                          ("fluid@0.03", "needs an OMPL preset"), ("nope@0.03", "unknown preset")])
+                                          ("fluid@0", "positive number"), ("nope@0.03", "unknown preset")])
 def test_bad_variants_are_input_errors(name, reason):
     with pytest.raises(InputError, match=reason):
         resolve_presets([name], ROOT / "planners")
+
+
+def test_an_impl_without_a_resolution_refuses_the_variant(tmp_path):
+    (tmp_path / "plain.toml").write_text('impl = "tests.faulty_planners:Straight"\n', encoding="utf-8")
+    with pytest.raises(InputError, match="resolution_rad"):
+        resolve_presets(["plain@0.03"], tmp_path)
 
 
 def test_the_default_suite_is_every_preset_plus_the_resolution_variants():

@@ -42,6 +42,8 @@ def test_resolution_table_prefers_valid_over_fast():
     assert not table.loc["a@ompl", "strongest"]
 
 
-def test_resolution_cli_rejects_an_impl_preset(tmp_path, capsys):
-    assert main(["resolution", "--planners", "fluid", "--runs", "1", "--out", str(tmp_path / "r")]) == 2
-    assert "needs an OMPL preset" in capsys.readouterr().err
+def test_resolution_cli_rejects_an_impl_preset_without_a_resolution(tmp_path, capsys):
+    plain = tmp_path / "plain.toml"
+    plain.write_text('impl = "tests.faulty_planners:Straight"\n', encoding="utf-8")
+    assert main(["resolution", "--planners", str(plain), "--runs", "1", "--out", str(tmp_path / "r")]) == 2
+    assert "resolution_rad" in capsys.readouterr().err

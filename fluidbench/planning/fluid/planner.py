@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +36,7 @@ from fluidbench.world.problem import Problem, Query
 from fluidbench.world.scene import Obstacle
 
 INTEGRATORS = ("midpoint", "bs23")
+OMPL_DEFAULT = "ompl"  # resolution_rad: OMPL's default longest valid segment (fluidbench.planning.ompl.space)
 CHECKERS = ("fcl", "exact")
 RECOVERIES = ("kick", "subgoal")
 RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_MODEL, Termination.CROSSED_OBSTACLE)
@@ -69,9 +70,12 @@ class FluidOptions:
     in a row (0 = entering a model ends the run, as in the paper's scheme).
     checker: the planner's own collision checks: "fcl" (the problem's Scene) or "exact" (the compiled
     :class:`~fluidbench.world.exact_checker.ExactChecker`, FCL's verdicts; what RRTConnect gets in rrtconnect_exact).
-    certify: check every step of the streamline (OMPL's discrete motion check at the problem's resolution_rad) and
+    certify: check every step of the streamline (OMPL's discrete motion check at the motion resolution) and
     treat a rejected step as a recoverable stop (CROSSED_OBSTACLE: cut the path at the step, recover, go on), so a path
     through a sliver no model covers is never returned as a solution.
+    resolution_rad: the motion resolution of every check along a motion (the certification and the hops), rad, or
+    "ompl" (OMPL's default longest valid segment, 1 % of the space's maximum extent), as an OMPL preset's; None: the
+    problem's resolution_rad. The resolution variant NAME@RES of a fluid preset sets it.
     """
 
     model: str = "exact"
@@ -100,8 +104,14 @@ class FluidOptions:
     max_projections: int = 10
     checker: str = "fcl"
     certify: bool = False
+    resolution_rad: float | str | None = None
 
     def __post_init__(self) -> None:
+        res = self.resolution_rad
+        if not (res is None or res == OMPL_DEFAULT or (isinstance(res, (int, float)) and not isinstance(res, bool)
+                                                       and math.isfinite(res) and res > 0)):
+            raise ValueError(f"resolution_rad: must be a finite number > 0 (rad), {OMPL_DEFAULT!r} or unset, "
+                             f"not {res!r}")
         if self.checker not in CHECKERS:
             raise ValueError(f"checker: must be one of {list(CHECKERS)}, not {self.checker!r}")
         if self.model not in MODEL_KINDS:
@@ -147,6 +157,10 @@ class FluidPlanner:
         self.models: ObstacleModels | None = None
         self.not_applicable = ""
         self._exact: ExactChecker | None = None
+        self.resolution_rad: float | None = None  # the motion resolution in use (rad), known after setup
+        # how options.resolution_rad becomes rad on a problem: the registry gives OMPL's own rule,
+        # fluidbench.planning.ompl.space.motion_resolution (this package cannot import it: that package imports this)
+        self.resolution_rule: Callable[[Problem, float | str], float] | None = None
 
     @classmethod
     def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
@@ -165,11 +179,20 @@ class FluidPlanner:
         """Build the S-space models of the problem's obstacles and compile/warm the kernels."""
         self.problem = problem
         opts = self.options
+        self.resolution_rad = float(problem.resolution_rad)
+        if opts.resolution_rad is not None:
+            if self.resolution_rule is not None:
+                self.resolution_rad = float(self.resolution_rule(problem, opts.resolution_rad))
+            elif opts.resolution_rad == OMPL_DEFAULT:
+                raise ValueError(f"resolution_rad {OMPL_DEFAULT!r} needs OMPL's rule (resolution_rule): build the "
+                                 f"planner through the registry (NAME@{OMPL_DEFAULT})")
+            else:
+                self.resolution_rad = float(opts.resolution_rad)
         self._exact = None
         if opts.checker == "exact":
             self._exact = ExactChecker(problem)
             # the certification kernel loads here (tens of ms once per process), not in the first solve
-            self._exact.first_invalid_segment(np.zeros((2, problem.arm.dof)), problem.resolution_rad)
+            self._exact.first_invalid_segment(np.zeros((2, problem.arm.dof)), self.resolution_rad)
         clear_model_cache()
         try:
             self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
@@ -324,20 +347,21 @@ class FluidPlanner:
 
     def _motion_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether the segment a -> b (rad; both ends included) is collision-free by the preset's checker at the
-        problem's resolution_rad."""
-        assert self.problem is not None
+        motion resolution (resolution_rad)."""
+        assert self.problem is not None and self.resolution_rad is not None
         if self._exact is None:
-            return self.problem.scene.motion_valid(a, b)
-        return self._exact.is_valid(a) and self._exact.motion_valid(a, b, self.problem.resolution_rad)
+            return self.problem.scene.motion_valid(a, b, self.resolution_rad)
+        return self._exact.is_valid(a) and self._exact.motion_valid(a, b, self.resolution_rad)
 
     def _first_invalid_step(self, polyline: np.ndarray) -> int:
         """Index i of the first segment polyline[i] -> polyline[i + 1] (polyline[0] valid) the preset's checker
-        rejects at the problem's resolution_rad, or -1."""
-        assert self.problem is not None
+        rejects at the motion resolution (resolution_rad), or -1."""
+        assert self.problem is not None and self.resolution_rad is not None
         if self._exact is not None:
-            return self._exact.first_invalid_segment(polyline, self.problem.resolution_rad)
-        scene = self.problem.scene
-        return next((i for i in range(len(polyline) - 1) if not scene.motion_valid(polyline[i], polyline[i + 1])), -1)
+            return self._exact.first_invalid_segment(polyline, self.resolution_rad)
+        scene, res = self.problem.scene, self.resolution_rad
+        return next((i for i in range(len(polyline) - 1) if not scene.motion_valid(polyline[i], polyline[i + 1], res)),
+                    -1)
 
     def solve(self, query: Query, budget_s: float, seed: int) -> PlanResult:
         """Integrate the fluid field from query.start to query.goal within budget_s seconds."""
