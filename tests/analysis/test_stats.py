@@ -102,3 +102,41 @@ def test_a_stat_is_written_as_median_and_interval_scaled():
 def test_one_value_is_its_own_interval_and_two_values_span_both():
     assert S.Stat.of([5.0]) == S.Stat(5.0, 5.0, 5.0, 1)
     assert S.bootstrap_median_ci([1.0, 3.0]) == (1.0, 3.0)  # resampled medians are 1, 2 or 3
+
+
+def test_the_bootstrap_interval_is_the_percentiles_of_resampled_medians():
+    """Against an independent computation with the same seeded draws, at two levels."""
+    x = np.random.default_rng(5).lognormal(size=37)
+    for level in (0.95, 0.5):
+        idx = np.random.default_rng(0).integers(0, x.size, size=(2000, x.size))
+        medians = np.median(x[idx], axis=1)
+        tail = 100 * (1 - level) / 2
+        expected = tuple(np.percentile(medians, [tail, 100 - tail]))
+        assert S.bootstrap_median_ci(x, level=level) == pytest.approx(expected, rel=0, abs=0)
+    assert S.Stat.of(x) == S.Stat(float(np.median(x)), *S.bootstrap_median_ci(x, seed=0), 37)  # seed 0, 2000 draws
+
+
+def test_wilson_refuses_counts_outside_zero_to_n():
+    with pytest.raises(ValueError, match="outside"):
+        S.wilson_interval(-1, 5)
+    with pytest.raises(ValueError, match="outside"):
+        S.wilson_interval(6, 5)
+    assert S.wilson_interval(0, 5)[0] == 0.0 and S.wilson_interval(5, 5)[1] == 1.0
+
+
+def test_an_empty_stat_warns_of_nothing_and_a_stat_is_frozen():
+    import dataclasses
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "mean of empty slice": an empty sample is not a statistic
+        empty = S.Stat.of([np.nan])
+    assert empty.n == 0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        empty.n = 3
+
+
+def test_a_run_without_solved_or_status_is_not_solved():
+    f = pd.DataFrame({"solved": pd.array([None, None], dtype="boolean"), "status": pd.array([None, "EXACT_SOLUTION"],
+                                                                                          dtype="string")})
+    assert S.solved_mask(f).tolist() == [False, True]
