@@ -2,11 +2,18 @@
 
 For every query of the given problems: setup_s (the first setup in this process, which loads the numba kernels, and
 the median of warm repeats), the median of warm solves, the kernel's counters (steps, field evaluations, model
-inversions and flow terms per evaluation) and the solve split into its parts, measured by timing wrappers around the
-planner's calls: the integration kernel itself (either integrator), the Python around it (source placement, array
-set-up), the collision checks by the preset's checker (start/goal validity, the escape hops, the final hop and, with
-``certify``, every streamline step), the escape and inside tests against the models, and the stall-recovery kicks.
-"ns per model" divides the kernel's time by its model inversions.
+inversions and flow terms per evaluation) and the solve split into disjoint parts by timing wrappers around the
+planner's calls: ``kernel`` (the compiled streamline, :func:`fluidbench.planning.fluid.streamline.trace`: one call
+per piece), ``checks`` (the checks made from Python by the preset's checker: start and goal validity, the hops out
+of a model and the final hop; and, with the FCL checker, the certification), ``recovery`` (drawing a subgoal or a
+kick) and ``other`` (the rest of ``solve``'s Python: arrays, the path, the result).
+
+The kernel's own stages are replayed outside it on the solved query, each the median of ``repeats`` calls of the
+same compiled code on the same inputs: ``ends`` (every model inverted cold at the start and the goal: the escape,
+inside and placement inversions of the first piece), ``certify`` (the exact checker's certification of the solved
+path at the preset's resolution, the states the kernel checks) and ``field`` = kernel - ends - certify (the
+integration: field evaluations and the integrator). ``us_per_eval`` = field / field evaluations; ``ns_per_model`` =
+field / model inversions.
 """
 
 from __future__ import annotations
@@ -17,15 +24,20 @@ import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from typing import Any
 
-from fluidbench.planning.fluid import planner as planner_module
+import numpy as np
+
+from fluidbench.planning.fluid import maps, streamline
+from fluidbench.planning.fluid.superposition import invert_all
 from fluidbench.planning.registry import PROJECT_ROOT as ROOT
-from fluidbench.planning.registry import load_preset
+from fluidbench.planning.registry import resolve_presets
+from fluidbench.world.exact_checker import path_checks
 from fluidbench.world.problem import Problem, load_problem
 
-PARTS = ("kernel", "integrate_py", "checks", "escape", "inside", "kick")
+PARTS = ("kernel", "checks", "recovery", "other")
+STAGES = ("ends", "certify", "field")
 
 
 @contextmanager
@@ -48,25 +60,54 @@ def _timed(obj: Any, name: str, part: str, totals: dict[str, float]) -> Iterator
 
 
 def _breakdown(planner: Any, solve: Callable[[], Any]) -> dict[str, float]:
-    """Seconds per part of one solve (PARTS, plus "total"); "integrate_py" is _integrate minus its kernel call."""
+    """Seconds per part of one solve (PARTS, plus "total")."""
     totals: dict[str, float] = defaultdict(float)
-    with (_timed(planner_module, "integrate", "kernel", totals),
-          _timed(planner_module, "integrate_bs23", "kernel", totals),
-          _timed(planner, "_integrate", "integrate_all", totals),
-          _timed(planner, "_valid", "checks", totals), _timed(planner, "_motion_valid", "checks", totals),
-          _timed(planner, "_first_invalid_step", "checks", totals),
-          _timed(planner, "_escape", "escape", totals), _timed(planner, "_inside", "inside", totals),
-          _timed(planner, "_kick", "kick", totals)):
+    with ExitStack() as stack:
+        stack.enter_context(_timed(streamline, "trace", "kernel", totals))
+        for name in ("_valid", "_motion_valid", "_first_invalid_step"):
+            stack.enter_context(_timed(planner, name, "checks", totals))
+        for name in ("_subgoal", "_kick"):
+            stack.enter_context(_timed(planner, name, "recovery", totals))
         began = time.perf_counter()
         solve()
         totals["total"] = time.perf_counter() - began
-    totals["integrate_py"] = totals.pop("integrate_all", 0.0) - totals["kernel"]
+    totals["other"] = totals["total"] - sum(totals[p] for p in PARTS if p != "other")
     return dict(totals)
+
+
+def _median_call(call: Callable[[], Any], repeats: int) -> float:
+    """Median wall time of `repeats` calls, s."""
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        call()
+        times.append(time.perf_counter() - began)
+    return statistics.median(times)
+
+
+def _stages(planner: Any, problem: Problem, query: Any, path: np.ndarray, repeats: int) -> dict[str, float]:
+    """The replayed kernel stages "ends" and "certify" (module doc), s."""
+    models = planner.models
+    m = len(models)
+    dists, grads, svals, aux = np.zeros(m), np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(maps.AUX)
+    start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
+
+    def ends() -> None:
+        for q in (start, goal):
+            invert_all(models.kinds, models.rows, models.dims, models.table, q, dists, grads, svals, aux)
+
+    out = {"ends": _median_call(ends, repeats), "certify": 0.0}
+    if planner.options.certify and planner._exact is not None and path is not None and len(path) > 1:
+        world, res = planner._exact.world, planner.resolution_rad
+        trimmed = np.ascontiguousarray(path[:-1] if len(path) > 2 else path)  # the final hop is checked in Python
+        out["certify"] = _median_call(lambda: path_checks(trimmed, res, world), repeats)
+    return out
 
 
 def profile_query(problem: Problem, preset: str, query: str, repeats: int, setup_repeats: int) -> dict[str, float]:
     """The numbers of one (problem, query): medians over warm setups and `repeats` warm solves (seconds)."""
-    planner = load_preset(ROOT / "planners" / f"{preset}.toml").build()
+    (chosen,) = resolve_presets([preset])
+    planner = chosen.build()
     began = time.perf_counter()
     planner.setup(problem)
     first_setup = time.perf_counter() - began
@@ -85,24 +126,30 @@ def profile_query(problem: Problem, preset: str, query: str, repeats: int, setup
     parts = [_breakdown(planner, lambda: planner.solve(q, 10.0, 1)) for _ in range(repeats)]
     info = result.info
     evals = max(info.get("field_evals", 0.0), 1.0)
-    kernel = statistics.median(p["kernel"] for p in parts)
     out = {
         "setup_first_s": first_setup, "setup_s": statistics.median(setups), "solve_s": statistics.median(solves),
         "solve_min_s": min(solves), "solved": float(result.solved), "models": info.get("models", 0.0),
         "steps": info.get("steps", 0.0), "evals": info.get("field_evals", 0.0),
         "states_per_eval": info.get("model_states", 0.0) / evals, "flows_per_eval": info.get("model_flows", 0.0) / evals,
-        "ns_per_model": 1e9 * kernel / max(info.get("model_states", 0.0), 1.0),
     }
     for part in (*PARTS, "total"):
         out[part + "_s"] = statistics.median(p.get(part, 0.0) for p in parts)
+    if planner.models is not None:
+        stages = _stages(planner, problem, q, result.path, repeats)
+        out["ends_s"], out["certify_s"] = stages["ends"], stages["certify"]
+        out["field_s"] = max(out["kernel_s"] - stages["ends"] - stages["certify"], 0.0)
+    else:
+        out["ends_s"] = out["certify_s"] = out["field_s"] = 0.0
+    out["us_per_eval"] = 1e6 * out["field_s"] / evals
+    out["ns_per_model"] = 1e9 * out["field_s"] / max(info.get("model_states", 0.0), 1.0)
     return out
 
 
 ROW = ("{label:28s} {solved:3.0f} {models:4.0f} {steps:5.0f} {evals:5.0f} {states_per_eval:6.2f} {flows_per_eval:6.2f} "
-       "{ns_per_model:6.0f} {setup_ms:8.3f} {solve_ms:8.3f} {kernel_ms:8.3f} {integrate_py_ms:7.3f} {checks_ms:7.3f} "
-       "{escape_ms:7.3f} {inside_ms:7.3f} {kick_ms:7.3f}")
-HEADER = ("query                        ok   m  steps evals st/ev  fl/ev  ns/mod setup_ms solve_ms kern_ms  py_ms  "
-          "chk_ms  esc_ms  ins_ms kick_ms")
+       "{us_per_eval:6.2f} {ns_per_model:6.0f} {setup_ms:8.3f} {solve_ms:8.3f} {kernel_ms:8.3f} {ends_ms:7.3f} "
+       "{field_ms:7.3f} {certify_ms:7.3f} {checks_ms:7.3f} {recovery_ms:7.3f} {other_ms:7.3f}")
+HEADER = ("query                        ok   m  steps evals st/ev  fl/ev  us/ev ns/mod setup_ms solve_ms  kern_ms  "
+          "ends_ms field_ms cert_ms  chk_ms  rec_ms  oth_ms")
 
 
 def _row(label: str, r: dict[str, float]) -> str:
@@ -113,7 +160,7 @@ def _row(label: str, r: dict[str, float]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m fluidbench.studies.fluid_profile", description=__doc__.splitlines()[0])
     parser.add_argument("problems", nargs="*", help="problem files (default problems/paper_walls.toml)")
-    parser.add_argument("--preset", default="fluid", help="preset (default fluid)")
+    parser.add_argument("--preset", default="fluid", help="preset, NAME@RES too (default fluid)")
     parser.add_argument("--query", help="only this query (default: every query of each problem)")
     parser.add_argument("--repeats", type=int, default=30, help="warm solves measured (default 30)")
     parser.add_argument("--setup-repeats", type=int, default=5, help="warm setups measured (default 5)")

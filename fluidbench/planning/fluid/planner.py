@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from fluidbench.planning.contract import PlanResult, Status
-from fluidbench.planning.fluid import maps
-from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination, integrate, integrate_bs23
+from fluidbench.planning.fluid import maps, streamline
+from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination
 from fluidbench.planning.fluid.obstacles import (
     MODEL_KINDS,
     ModelNotApplicable,
@@ -43,6 +43,8 @@ RECOVERABLE = (Termination.STALLED, Termination.STAGNATION, Termination.ENTERED_
 # whether this process has run the kernels once (every call has the same argument types, so numba compiles or loads
 # them once per process; a forked worker inherits the flag of a server that warmed them)
 _kernels_loaded = False
+_NO_WORLD = np.zeros(0)  # the streamline kernel's world argument when it certifies nothing
+_traced = [False]  # the same for the streamline kernel (per arm dof it is one specialisation: arrays of any shape)
 
 
 @dataclass(frozen=True)
@@ -138,6 +140,31 @@ class FluidOptions:
                 raise ValueError(f"{name}: must be true or false, not {getattr(self, name)!r}")
 
 
+def _settings(opts: FluidOptions, problem: Problem, resolution_rad: float) -> np.ndarray:
+    """The streamline kernel's settings array (fluidbench.planning.fluid.streamline, its slots)."""
+    out = np.zeros(streamline.SETTINGS)
+    out[streamline.OFFSET] = opts.source_offset_rad
+    out[streamline.Q_SOURCE] = opts.source_strength
+    out[streamline.Q_SINK] = opts.sink_strength
+    out[streamline.MOVING] = opts.source_offset_rad if opts.moving_source else 0.0
+    out[streamline.BAND] = opts.guard_band_rad
+    out[streamline.STEP] = opts.step_rad
+    out[streamline.MAX_STEP] = max(opts.max_step_rad, opts.step_rad)
+    out[streamline.GAIN] = opts.step_gain
+    out[streamline.ERROR_TOL] = opts.error_tol_rad
+    out[streamline.TOL] = opts.goal_tolerance_rad
+    out[streamline.MAX_LENGTH] = opts.max_path_rad
+    out[streamline.WINDOW] = opts.stall_window
+    out[streamline.MAX_PROJECTIONS] = opts.max_projections
+    out[streamline.BS23] = 1.0 if opts.integrator == "bs23" else 0.0
+    out[streamline.ESCAPE] = opts.escape_rad
+    out[streamline.RESOLUTION] = resolution_rad
+    dof = problem.arm.dof
+    out[streamline.LOWER : streamline.LOWER + dof] = problem.bounds.lower
+    out[streamline.UPPER : streamline.UPPER + dof] = problem.bounds.upper
+    return out
+
+
 def _padded(q: np.ndarray) -> np.ndarray:
     """q as a fresh writable 3-vector (zeros past the arm's joints), the kernels' layout."""
     out = np.zeros(3)
@@ -161,6 +188,7 @@ class FluidPlanner:
         # how options.resolution_rad becomes rad on a problem: the registry gives OMPL's own rule,
         # fluidbench.planning.ompl.space.motion_resolution (this package cannot import it: that package imports this)
         self.resolution_rule: Callable[[Problem, float | str], float] | None = None
+        self._inputs_key: tuple[Any, ...] | None = None
 
     @classmethod
     def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
@@ -188,11 +216,11 @@ class FluidPlanner:
                                  f"planner through the registry (NAME@{OMPL_DEFAULT})")
             else:
                 self.resolution_rad = float(opts.resolution_rad)
-        self._exact = None
-        if opts.checker == "exact":
-            self._exact = ExactChecker(problem)
-            # the certification kernel loads here (tens of ms once per process), not in the first solve
-            self._exact.first_invalid_segment(np.zeros((2, problem.arm.dof)), self.resolution_rad)
+        self._exact = ExactChecker(problem) if opts.checker == "exact" else None
+        dof = problem.arm.dof
+        self._ends = np.zeros((streamline.ENDS, dof))
+        self._stats = np.zeros(streamline.STATS, dtype=np.int64)
+        self._kernel_inputs()
         clear_model_cache()
         try:
             self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
@@ -202,14 +230,30 @@ class FluidPlanner:
             return
         global _kernels_loaded
         if not _kernels_loaded:  # numba compile/cache load of solve's kernels happens here, not in solve; once
-            q = np.asarray(problem.bounds.lower, dtype=float) * 0.0  # per process
-            for integrator in INTEGRATORS:
-                warm = FluidPlanner(dataclasses.replace(opts, integrator=integrator))
-                warm.problem, warm.models = problem, self.models
-                warm._integrate(q, q + 1e-3, max_steps=2)
-            self._inside(q)  # model_distances (solve's inside and escape tests)
+            q = np.zeros(dof)  # per process
+            self._inside(q)  # model_distances (the recoveries' inside tests)
             self.direction(q, q + 1e-3)  # the field kernel called directly (the reactive episodes' step)
+            if self._exact is not None:
+                self._exact.first_invalid_segment(np.zeros((2, dof)), self.resolution_rad)  # the FCL-free hops
             _kernels_loaded = True
+        if not _traced[0]:  # the streamline kernel: one specialisation, loaded on a two-step piece
+            self._trace(np.zeros(dof), np.full(dof, 1e-3), 2, prepare=False, prev=np.zeros(dof), has_prev=False,
+                        cut_from=0, world=self._exact.world if self._exact is not None else _NO_WORLD)
+            _traced[0] = True
+
+    def _kernel_inputs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(settings, world) of the streamline kernel for the current options, problem and checker (rebuilt when one
+        of them was replaced since the last call): world is the exact checker's packed world when it certifies the
+        streamline itself, else empty (the FCL checker certifies in Python, :meth:`_piece`)."""
+        key = (self.options, self.problem, self._exact)
+        if self._inputs_key is None or any(a is not b for a, b in zip(key, self._inputs_key)):
+            assert self.problem is not None and self.resolution_rad is not None
+            opts = self.options
+            world = self._exact.world if self._exact is not None and opts.certify else _NO_WORLD
+            self._inputs = (_settings(opts, self.problem, self.resolution_rad), world)
+            self._path = np.zeros((int(math.ceil(opts.max_path_rad / opts.step_rad)) + 2, self.problem.arm.dof))
+            self._inputs_key = key
+        return self._inputs
 
     def _placement(self, q0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(sources, source_images, sinks, sink_images): a sink at the goal and a source source_offset_rad behind q0
@@ -281,55 +325,31 @@ class FluidPlanner:
                         dists, grads)
         return dists, grads
 
+    def _trace(self, q0: np.ndarray, target: np.ndarray, max_steps: int, prepare: bool, prev: np.ndarray,
+               has_prev: bool, cut_from: int, world: np.ndarray | None = None) -> np.ndarray:
+        """One compiled call of :func:`fluidbench.planning.fluid.streamline.trace` from q0 towards target (rad);
+        returns the stats array (streamline.STATS slots); the piece is in self._path, the escaped ends in
+        self._ends. world: the exact world to certify with (default: the preset's, empty without certify)."""
+        assert self.models is not None
+        models, ends = self.models, self._ends
+        settings, certify_with = self._kernel_inputs()
+        ends[streamline.Q0] = q0
+        ends[streamline.TARGET] = target
+        ends[streamline.PREV] = prev
+        streamline.trace(models.kinds, models.rows, models.dims, models.table, settings, ends,
+                         certify_with if world is None else world, prepare, has_prev, cut_from, max_steps,
+                         self._path, self._stats)
+        return self._stats
+
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,
                    max_steps: int) -> tuple[np.ndarray, Termination, tuple[int, int, int]]:
-        """Run the kernel from q0 with source and sink placed for (q0, goal) in every model's S-space.
-
-        Returns the waypoints, why the kernel stopped, and its cost counters (field evaluations, model inversions,
-        model flow terms)."""
-        assert self.models is not None and self.problem is not None
-        opts, models = self.options, self.models
-        sources, source_images, sinks, sink_images = self._placement(q0, goal)
-        path = np.zeros((max_steps + 1, len(q0)))
-        moving = opts.source_offset_rad if opts.moving_source else 0.0
-        bounds = self.problem.bounds
-        common = (  # fresh writable arrays: numba compiles read-only ones separately
-            np.array(q0, float), np.array(goal, float), np.array(bounds.lower, float), np.array(bounds.upper, float),
-            models.kinds, models.rows, models.dims, models.table, sources, source_images, sinks, sink_images,
-            opts.source_strength, opts.sink_strength, moving, opts.guard_band_rad, opts.step_rad,
-            max(opts.max_step_rad, opts.step_rad))
-        if opts.integrator == "bs23":
-            count, code, evals, states, flows = integrate_bs23(
-                *common, opts.error_tol_rad, opts.goal_tolerance_rad, max_steps, opts.max_path_rad,
-                opts.stall_window, opts.max_projections, path)
-        else:
-            count, code, evals, states, flows = integrate(
-                *common, opts.step_gain, opts.goal_tolerance_rad, max_steps, opts.stall_window, opts.max_projections,
-                path)
-        return path[:count].copy(), Termination(code), (evals, states, flows)
-
-    def _escape(self, q: np.ndarray) -> np.ndarray:
-        """q pushed along grad d out of every model that contains it, to escape_rad beyond the surface (or q)."""
-        assert self.models is not None
-        models = self.models
-        out = np.array(q, float)
-        dists, grads = np.zeros(len(models)), np.zeros((len(models), 3))
-        for _ in range(4):
-            model_distances(models.kinds, models.rows, models.dims, models.table, _padded(out), dists, grads)
-            if not np.any(dists < 0.0):  # the usual case: inside no model
-                break
-            moved = False
-            for i in range(len(models)):  # one model at a time, each at the point the previous ones moved
-                model_distances(models.kinds[i : i + 1], models.rows[i : i + 1], models.dims[i : i + 1],
-                                models.table, _padded(out), dists[i : i + 1], grads[i : i + 1])
-                if dists[i] < 0.0:
-                    dim = int(models.dims[i])
-                    grad = grads[i, :dim]
-                    out[:dim] += (self.options.escape_rad - dists[i]) * grad / max(grad @ grad, 1e-12)
-                    moved = True
-            if not moved:
-                break
-        return out
+        """The streamline from q0 towards goal (rad), uncertified: the waypoints, why it stopped, and its cost
+        counters (field evaluations, model inversions, model flow terms)."""
+        stats = self._trace(np.asarray(q0, float), np.asarray(goal, float), max_steps, prepare=False, prev=q0,
+                            has_prev=False, cut_from=0, world=_NO_WORLD)
+        count = stats[streamline.RAW]
+        return (self._path[1 : 1 + count].copy(), Termination(stats[streamline.CODE]),
+                (int(stats[streamline.EVALS]), int(stats[streamline.STATES]), int(stats[streamline.FLOWS])))
 
     def _inside(self, q: np.ndarray) -> str:
         """Name of the first model whose interior contains q, or ''."""
@@ -363,6 +383,31 @@ class FluidPlanner:
         return next((i for i in range(len(polyline) - 1) if not scene.motion_valid(polyline[i], polyline[i + 1], res)),
                     -1)
 
+    def _piece(self, q0: np.ndarray, target: np.ndarray, max_steps: int, pieces: list[np.ndarray],
+               prepare: bool) -> tuple[np.ndarray, Termination, np.ndarray]:
+        """The next piece of the path from q0 towards target (one kernel call), certified from the last certified
+        point (the previous piece's end, or the start): its kept waypoints, why it stopped (CROSSED_OBSTACLE for a
+        rejected step) and the stats. prepare: the first piece (pieces = [start]), escape and inside tests first."""
+        has_prev = bool(pieces) and len(pieces[-1]) > 0
+        prev = pieces[-1][-1] if has_prev else q0
+        stats = self._trace(q0, target, max_steps, prepare, prev, has_prev, 1 if pieces else 0)
+        if stats[streamline.CODE] == streamline.NOT_INTEGRATED:
+            return self._path[:0], Termination.REACHED, stats
+        if self._exact is not None:
+            self.problem.scene.checks += int(stats[streamline.CHECKS])
+        first, count = int(stats[streamline.KEEP_FROM]), int(stats[streamline.COUNT])
+        piece, why = self._path[first : first + count].copy(), Termination(stats[streamline.CODE])
+        if self.options.certify and self._exact is None:  # the FCL checker: certified here, step by step
+            if prepare:  # the path so far: the start, unless the escaped q0 is the start itself
+                pieces = pieces if np.any(self._ends[streamline.Q0] != pieces[-1][-1]) else []
+            polyline = np.vstack([pieces[-1][-1:], piece]) if pieces else piece
+            bad = self._first_invalid_step(polyline)
+            if bad >= 0:  # keep the waypoints before the rejected step
+                piece = polyline[1 : bad + 1] if pieces else polyline[: bad + 1]
+                why = Termination.CROSSED_OBSTACLE
+                stats[streamline.REJECTED] = 1
+        return piece, why, stats
+
     def solve(self, query: Query, budget_s: float, seed: int) -> PlanResult:
         """Integrate the fluid field from query.start to query.goal within budget_s seconds."""
         if self.problem is None:
@@ -379,46 +424,45 @@ class FluidPlanner:
         q0 = start.copy()
         inward = 1.0 if start[0] + opts.symmetry_break_rad <= self.problem.bounds.upper[0] else -1.0
         q0[0] += inward * opts.symmetry_break_rad
-        approach = goal
-        if opts.escape_rad > 0:  # a valid start/goal inside a conservative model: collision-checked hop out/in
-            q0, approach = self._escape(q0), self._escape(goal)
-            if not (self._motion_valid(start, q0) and self._motion_valid(approach, goal)):
-                return PlanResult(Status.INFEASIBLE, message="model not applicable: no valid hop out of a model")
-        for label, q in (("start", q0), ("goal", approach)):
-            inside = self._inside(q)
-            if inside:
-                return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {label} inside {inside}")
         max_steps = int(math.ceil(opts.max_path_rad / opts.step_rad))
-        rng = np.random.default_rng(seed)
+        # the first piece: the start and goal escaped out of any model holding them, then the flow (one call)
+        piece, why, stats = self._piece(q0, goal, max_steps, [start[None, :]], prepare=True)
+        q0, approach = self._ends[streamline.Q0].copy(), self._ends[streamline.TARGET].copy()
+        if opts.escape_rad > 0 and not (self._motion_valid(start, q0) and self._motion_valid(approach, goal)):
+            return PlanResult(Status.INFEASIBLE, message="model not applicable: no valid hop out of a model")
+        for label, slot in (("start", streamline.INSIDE_Q0), ("goal", streamline.INSIDE_TARGET)):
+            if stats[slot] >= 0:
+                return PlanResult(Status.INFEASIBLE,
+                                  message=f"model not applicable: {label} inside {self.models.names[stats[slot]]}")
+        rng = None  # made at the first recovery (numpy's default_rng costs ~50 us, a fifth of a solve)
         pieces = [start[None, :]] if np.any(q0 != start) else []
         steps = evals = states = flows = recoveries = rejected = 0
         target = approach  # or, after a "subgoal" recovery, the subgoal until the flow to it stops
         while True:
-            piece, why, used = self._integrate(q0, target, max_steps - steps)
-            steps, evals, states, flows = steps + len(piece), evals + used[0], states + used[1], flows + used[2]
-            if opts.certify:  # every step, from the last certified point (the previous piece's end, or start)
-                polyline = np.vstack([pieces[-1][-1:], piece]) if pieces else piece
-                bad = self._first_invalid_step(polyline)
-                if bad >= 0:  # keep the waypoints before the rejected step
-                    piece = polyline[1 : bad + 1] if pieces else polyline[: bad + 1]
-                    why = Termination.CROSSED_OBSTACLE
-                    rejected += 1
+            steps += int(stats[streamline.RAW])
+            evals += int(stats[streamline.EVALS])
+            states += int(stats[streamline.STATES])
+            flows += int(stats[streamline.FLOWS])
+            rejected += int(stats[streamline.REJECTED])
             pieces.append(piece)
             at_subgoal = target is not approach and why == Termination.REACHED
             target = approach
             if at_subgoal:  # on toward the goal from the subgoal
                 q0 = piece[-1]
+                piece, why, stats = self._piece(q0, target, max_steps - steps, pieces, prepare=False)
                 continue
             if why not in RECOVERABLE or recoveries >= opts.recoveries or time.perf_counter() - began > budget_s:
                 break
             if why == Termination.STALLED:  # drop the oscillation, restart from where it began
                 pieces[-1] = piece[: max(1, len(piece) - opts.stall_window + 1)]
             stuck = next(p for p in reversed(pieces) if len(p))[-1]
+            rng = np.random.default_rng(seed) if rng is None else rng
             if opts.recovery == "subgoal":
                 q0, target = stuck, self._subgoal(stuck, rng)
             else:
                 q0 = self._kick(stuck, approach, rng)
             recoveries += 1
+            piece, why, stats = self._piece(q0, target, max_steps - steps, pieces, prepare=False)
         path = np.concatenate(pieces)
         info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
                 "model_states": float(states), "model_flows": float(flows), "recoveries": float(recoveries),

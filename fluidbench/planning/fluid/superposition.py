@@ -197,30 +197,42 @@ def field(
 
 
 @nb.njit(cache=True)
-def place_sources(
-    kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q0: np.ndarray, goal: np.ndarray,
-    offset: float, sources: np.ndarray, sinks: np.ndarray, source_images: np.ndarray, sink_images: np.ndarray,
-) -> None:
-    """Eq. 1 in every model's S-space: the sink at s_g = f^-1(goal), the source `offset` behind s_0 = f^-1(q0) on the
-    line s_g -> s_0; a model with a ball images both, the source only if it lies outside the ball (flow.py).
-    Each inversion starts cold (no warm start for rho), as maps.ModelMap.inverse does."""
-    aux = np.zeros(AUX)
-    s0 = np.zeros(3)
-    sg = np.zeros(3)
+def invert_one(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray, i: int,
+               dists: np.ndarray, grads: np.ndarray, svals: np.ndarray, aux: np.ndarray, x: np.ndarray) -> None:
+    """Model i's d_i(q), grad_q d_i and s_i = f_i^-1(q) into row i of dists, grads, svals (zero past its dims),
+    inverted cold (aux zeroed: no warm start for rho), as ``maps.ModelMap``'s views; x: a 3-vector work array."""
+    for k in range(3):
+        x[k] = q[k] if k < dims[i] and k < q.shape[0] else 0.0
+        svals[i, k] = 0.0
+    for k in range(AUX):
+        aux[k] = 0.0
+    dists[i] = model_state(kinds[i], rows[i], dims[i], x, svals[i], aux, table)
+    for k in range(3):
+        grads[i, k] = aux[9 + k] if k < dims[i] else 0.0
+
+
+@nb.njit(cache=True)
+def invert_all(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray,
+               dists: np.ndarray, grads: np.ndarray, svals: np.ndarray, aux: np.ndarray) -> None:
+    """:func:`invert_one` for every model (aux: a maps.AUX work array)."""
     x = np.zeros(3)
     for i in range(kinds.shape[0]):
+        invert_one(kinds, rows, dims, table, q, i, dists, grads, svals, aux, x)
+
+
+@nb.njit(cache=True)
+def place(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, s0: np.ndarray, sg: np.ndarray, offset: float,
+          sources: np.ndarray, sinks: np.ndarray, source_images: np.ndarray, sink_images: np.ndarray) -> None:
+    """Eq. 1 in every model's S-space from the inversions s0 = f^-1(q0) and sg = f^-1(goal) (rows): the sink at sg,
+    the source ``offset`` behind s0 on the line sg -> s0; a model with a ball images both, the source only if it lies
+    outside the ball (flow.py)."""
+    for i in range(kinds.shape[0]):
         dim = dims[i]
-        for which in range(2):
-            for k in range(3):
-                x[k] = (q0[k] if which == 0 else goal[k]) if k < dim else 0.0
-            for k in range(AUX):
-                aux[k] = 0.0
-            model_state(kinds[i], rows[i], dim, x, s0 if which == 0 else sg, aux, table)
-        direction = sg[:dim] - s0[:dim]
+        direction = sg[i, :dim] - s0[i, :dim]
         norm = max(np.sqrt(np.dot(direction, direction)), 1e-12)  # np.dot: numpy's norm, bit for bit
         for k in range(dim):
-            sources[i, k] = s0[k] - offset * direction[k] / norm
-            sinks[i, k] = sg[k]
+            sources[i, k] = s0[i, k] - offset * direction[k] / norm
+            sinks[i, k] = sg[i, k]
         outside = sources[i, :dim] - rows[i, :dim]
         has_ball = kinds[i] != FREE
         source_images[i] = has_ball and np.sqrt(np.dot(outside, outside)) > rows[i, 7]
@@ -228,17 +240,24 @@ def place_sources(
 
 
 @nb.njit(cache=True)
+def place_sources(
+    kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q0: np.ndarray, goal: np.ndarray,
+    offset: float, sources: np.ndarray, sinks: np.ndarray, source_images: np.ndarray, sink_images: np.ndarray,
+) -> None:
+    """:func:`place` from cold inversions at q0 and goal (every model's, as maps.ModelMap.inverse)."""
+    m = kinds.shape[0]
+    aux = np.zeros(AUX)
+    dists = np.zeros(m)
+    grads = np.zeros((m, 3))
+    s0 = np.zeros((m, 3))
+    sg = np.zeros((m, 3))
+    invert_all(kinds, rows, dims, table, q0, dists, grads, s0, aux)
+    invert_all(kinds, rows, dims, table, goal, dists, grads, sg, aux)
+    place(kinds, rows, dims, s0, sg, offset, sources, sinks, source_images, sink_images)
+
+
+@nb.njit(cache=True)
 def model_distances(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray,
                     dists: np.ndarray, grads: np.ndarray) -> None:
-    """d_i(q) and grad_q d_i (rows of grads) of every model, each inversion cold, as maps.ModelMap.distance."""
-    aux = np.zeros(AUX)
-    s = np.zeros(3)
-    x = np.zeros(3)
-    for i in range(kinds.shape[0]):
-        for k in range(3):
-            x[k] = q[k] if k < dims[i] else 0.0
-        for k in range(AUX):
-            aux[k] = 0.0
-        dists[i] = model_state(kinds[i], rows[i], dims[i], x, s, aux, table)
-        for k in range(3):
-            grads[i, k] = aux[9 + k] if k < dims[i] else 0.0
+    """d_i(q) and grad_q d_i (rows of grads) of every model, each inversion cold (:func:`invert_all`)."""
+    invert_all(kinds, rows, dims, table, q, dists, grads, np.zeros((kinds.shape[0], 3)), np.zeros(AUX))
