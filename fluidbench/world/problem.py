@@ -10,16 +10,19 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
 
 from fluidbench.world.arm import PlanarArm
+from fluidbench.world.difficulty import Tier, query_tier
 from fluidbench.world.errors import InputError
 from fluidbench.world.motion import MOTION_TYPES, Dynamics, Linear, Motion, Moving, Oscillate, Waypoints, base_covered
 from fluidbench.world.scene import Box, Obstacle, Scene, Wall
+from fluidbench.world.witness import STRICT_FACTOR, witness_error
 
 DEFAULT_RESOLUTION_RAD = 0.01
 """Default motion-check resolution, rad (docs/problems.md)."""
@@ -44,7 +47,7 @@ _MOTION_FIELDS = {  # motion type -> (allowed fields, required fields); docs/dyn
     "waypoints": (("type", "times", "points"), ("times", "points")),
 }
 _DYNAMICS_FIELDS = ("period", "max_joint_speed", "horizon", "goal_tolerance")
-_QUERY_FIELDS = ("name", "start", "goal", "solvable")
+_QUERY_FIELDS = ("name", "start", "goal", "solvable", "tier", "witness")
 _RANDOM_FIELDS = ("count", "seed")
 
 
@@ -60,27 +63,38 @@ def _frozen_array(values: Any) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Query:
-    """One planning query: start and goal configurations (rad, shape (dof,)); `solvable` if known."""
+    """One planning query: start and goal configurations (rad, shape (dof,)); `solvable` if known; its difficulty
+    `tier` and `witness` (a valid path start -> goal, shape (n >= 2, dof), rad) if known (docs/problems.md)."""
 
     name: str
     start: np.ndarray
     goal: np.ndarray
     solvable: bool | None = None
+    tier: Tier | None = None
+    witness: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _frozen_array(self.start))
         object.__setattr__(self, "goal", _frozen_array(self.goal))
         if self.start.ndim != 1 or self.start.shape != self.goal.shape:
             raise ValueError("start and goal must be 1-D arrays of the same length")
+        if self.tier is not None:
+            object.__setattr__(self, "tier", Tier(self.tier))
+        if self.witness is not None:
+            object.__setattr__(self, "witness", _frozen_array(self.witness))
+            if self.witness.ndim != 2 or len(self.witness) < 2 or self.witness.shape[1] != len(self.start):
+                raise ValueError("a witness must have shape (n >= 2, dof)")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Query):
             return NotImplemented
-        return (self.name == other.name and self.solvable == other.solvable
-                and np.array_equal(self.start, other.start) and np.array_equal(self.goal, other.goal))
+        same_witness = (self.witness is None) == (other.witness is None) and (
+            self.witness is None or np.array_equal(self.witness, other.witness))
+        return (self.name == other.name and self.solvable == other.solvable and self.tier == other.tier
+                and np.array_equal(self.start, other.start) and np.array_equal(self.goal, other.goal) and same_witness)
 
     def __hash__(self) -> int:
-        return hash((self.name, self.start.tobytes(), self.goal.tobytes(), self.solvable))
+        return hash((self.name, self.start.tobytes(), self.goal.tobytes(), self.solvable, self.tier))
 
 
 @dataclass(frozen=True, eq=False)
@@ -384,6 +398,36 @@ def _check_state(ck: _Checker, q: tuple[float, ...], field: str, bounds: Bounds,
         ck.fail(field, "in collision (the arm touches an obstacle)")
 
 
+def _parse_witness(ck: _Checker, raw: Any, field: str, start: tuple[float, ...], goal: tuple[float, ...],
+                   bounds: Bounds, scene: Scene, strict: float) -> np.ndarray:
+    """A query's witness: 2 or more states of dof angles (rad), a valid path from start to goal
+    (:func:`fluidbench.world.witness.witness_error`)."""
+    if not isinstance(raw, list) or len(raw) < 2:
+        got = _kind(raw) if not isinstance(raw, list) else f"{len(raw)} state{'s' * (len(raw) != 1)}"
+        ck.fail(field, f"expected an array of 2 or more states (a path from start to goal), got {got}")
+    witness = np.array([ck.vector(q, f"{field}[{i}]", bounds.dof, "one per link") for i, q in enumerate(raw)])
+    error = witness_error(witness, np.asarray(start), np.asarray(goal), bounds.lower, bounds.upper, bounds.wrap,
+                          scene, strict)
+    if error is not None:
+        ck.fail(field + error[0], error[1])
+    return witness
+
+
+def _parse_tier(ck: _Checker, rq: dict, field: str, query: Query, bounds: Bounds, scene: Scene,
+                strict: float) -> Tier:
+    """A query's tier: one of Tier, with a witness, and the tier the rule gives for that witness."""
+    text = ck.string(rq["tier"], f"{field}.tier")
+    if text not in tuple(Tier):
+        ck.fail(f"{field}.tier", f"unknown tier {text!r} (expected {', '.join(repr(t.value) for t in Tier)})")
+    if query.witness is None:
+        ck.fail(f"{field}.tier", "a tier needs the witness it is computed from (`fluidbench problems label` adds both)")
+    rule = query_tier(scene, query.start, query.goal, query.witness, bounds.wrap, strict)
+    if rule != text:
+        ck.fail(f"{field}.tier", f"{text!r} does not follow from the witness: the rule gives {rule.value!r} "
+                                 f"(docs/problems.md; `fluidbench problems label` computes it)")
+    return rule
+
+
 def _random_queries(ck: _Checker, raw: Any, bounds: Bounds, scene: Scene) -> list[Query]:
     """count valid (start, goal) pairs drawn uniformly in the bounds with default_rng(seed), named random-000 ..."""
     rq = ck.table(raw, "random_queries", _RANDOM_FIELDS, required=("count", "seed"))
@@ -442,6 +486,7 @@ def parse_problem(data: Mapping[str, Any], source: str | Path = "<problem>", fam
 
     queries: list[Query] = []
     seen: dict[str, int] = {}
+    strict = resolution / STRICT_FACTOR
     raw_q = ck.array_of_tables(data.get("queries", []), "queries")
     per = "one per link"
     for i, rq in enumerate(raw_q):
@@ -456,7 +501,15 @@ def parse_problem(data: Mapping[str, Any], source: str | Path = "<problem>", fam
         solvable = ck.boolean(rq["solvable"], f"{field}.solvable") if "solvable" in rq else None
         _check_state(ck, start, f"{field}.start", bounds, scene)
         _check_state(ck, goal, f"{field}.goal", bounds, scene)
-        queries.append(Query(name=qname, start=start, goal=goal, solvable=solvable))
+        query = Query(name=qname, start=start, goal=goal, solvable=solvable)
+        if "witness" in rq:
+            if solvable is False:
+                ck.fail(f"{field}.witness", "a witness proves the query solvable, but solvable = false")
+            witness = _parse_witness(ck, rq["witness"], f"{field}.witness", start, goal, bounds, scene, strict)
+            query = replace(query, witness=witness)
+        if "tier" in rq:
+            query = replace(query, tier=_parse_tier(ck, rq, field, query, bounds, scene, strict))
+        queries.append(query)
 
     if "random_queries" in data:
         for q in _random_queries(ck, data["random_queries"], bounds, scene):
@@ -495,6 +548,14 @@ def load_problem(path: str | Path) -> Problem:
     except tomllib.TOMLDecodeError as e:
         raise ProblemError(path, "toml", f"invalid TOML syntax: {e}") from None
     return parse_problem(data, source=path, family=path.resolve().parent.name)
+
+
+def write_problem(path: str | Path, data: Mapping[str, Any], header: str = "") -> Problem:
+    """Write a problem table (the TOML's contents) to ``path`` with tomli_w after ``header`` (comment lines, each
+    ending in a newline), and load it back: what is written must load (ProblemError otherwise)."""
+    path = Path(path)
+    path.write_text(header + tomli_w.dumps(dict(data)), encoding="utf-8")
+    return load_problem(path)
 
 
 def _expand(paths: Sequence[str | Path]) -> list[Path]:

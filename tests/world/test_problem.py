@@ -275,6 +275,20 @@ BAD_CASES = {
     "random_negative_seed": "random_queries.seed: must be >= 0, got -1",
     "random_impossible": "random_queries: no valid start found in 10000 uniform draws",
     "solvable_type": "queries[0].solvable: expected a boolean, got a string",
+    # witnesses and tiers (docs/problems.md "Witnesses and tiers")
+    "witness_collides": "queries[0].witness: collides with an obstacle on segment 0 (waypoints 0 -> 1) at the strict "
+                        "resolution 0.001 rad",
+    "witness_clips_box": "queries[0].witness: collides with an obstacle on segment 0",
+    "witness_wrong_start": "queries[0].witness: does not start at the start (off by 0.1 rad)",
+    "witness_wrong_end": "queries[0].witness: does not end at the goal (off by 0.1 rad)",
+    "witness_arity": "queries[0].witness[1]: expected 3 numbers (one per link), got 2",
+    "witness_one_state": "queries[0].witness: expected an array of 2 or more states (a path from start to goal), got 1 "
+                         "state",
+    "witness_outside_bounds": "queries[0].witness[1][2]: -3.5 rad is outside the bounds",
+    "witness_unsolvable": "queries[0].witness: a witness proves the query solvable, but solvable = false",
+    "tier_unknown": "queries[0].tier: unknown tier 'extreme' (expected 'trivial', 'easy', 'medium', 'hard')",
+    "tier_without_witness": "queries[0].tier: a tier needs the witness it is computed from",
+    "tier_wrong": "queries[0].tier: 'easy' does not follow from the witness: the rule gives 'trivial'",
     # moving obstacles (docs/dynamic.md "Moving obstacles")
     "motion_unknown_type": "obstacles[0].motion.type: unknown motion type 'spin' (expected 'linear', 'oscillate', "
                            "'waypoints')",
