@@ -58,6 +58,7 @@ def test_stat_of_drops_missing_values_and_is_seeded():
 @pytest.mark.parametrize("counts, expected", [
     ([10, 10], "holds"),                         # exactly the minimum on both sides
     ([S.MIN_EVIDENCE, 50], "holds"),
+    ([11, 30], "holds"),                         # above the minimum everywhere
     ([9, 10], "inconclusive (n = 9)"),           # one run short on one side
     ([10, 9], "inconclusive (n = 9)"),           # ... or on the other: the same rule both ways
     ([1, 30, 2], "inconclusive (n = 1)"),        # K is the smallest count
@@ -122,6 +123,7 @@ def test_wilson_refuses_counts_outside_zero_to_n():
     with pytest.raises(ValueError, match="outside"):
         S.wilson_interval(6, 5)
     assert S.wilson_interval(0, 5)[0] == 0.0 and S.wilson_interval(5, 5)[1] == 1.0
+    assert all(np.isnan(S.wilson_interval(0, n)).all() for n in (0, -1))  # no runs: no rate
 
 
 def test_an_empty_stat_warns_of_nothing_and_a_stat_is_frozen():
