@@ -34,8 +34,8 @@ def base_row(job: Job, config: SuiteConfig) -> Row:
     problem, query, preset = job.problem, job.query, job.preset
     return {
         "suite": config.suite, "family": problem.family, "problem": problem.name, "query": query.name,
-        "solvable": query.solvable, "preset": preset.name, "planner": preset.algorithm,
-        "params": preset.params_json(), "seed": job.seed, "run": job.run,
+        "solvable": query.solvable, "tier": None if query.tier is None else str(query.tier), "preset": preset.name,
+        "planner": preset.algorithm, "params": preset.params_json(), "seed": job.seed, "run": job.run,
         "resolution_rad": preset.motion_resolution(problem), "checker": preset.checker, "budget_s": config.budget_s,
         "strict_resolution_rad": problem.resolution_rad / config.strict_factor,
         "problem_file": str(problem.source) if problem.source else None,

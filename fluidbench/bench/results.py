@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 COLUMNS: tuple[str, ...] = (
-    "suite", "family", "problem", "query", "solvable", "preset", "planner", "params", "seed", "run", "status",
+    "suite", "family", "problem", "query", "solvable", "tier", "preset", "planner", "params", "seed", "run", "status",
     "solved", "valid", "message", "time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s", "first_solution_s",
     "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
     "smoothness_simplified", "valid_simplified", "clearance_min", "checks", "waypoints", "resolution_rad",
@@ -27,6 +27,7 @@ COLUMNS: tuple[str, ...] = (
 PATH_KEYS = ("suite", "problem", "query", "preset", "run")
 
 COLUMN_DOCS: dict[str, str] = {
+    "tier": "the query's difficulty tier from its problem file: trivial, easy, medium or hard (NA: none given)",
     "path_length": "C-space length of the returned path, rad",
     "path_length_simplified": "C-space length after the shared OMPL PathSimplifier stage, rad",
     "ee_path_length": "end-effector path length on the path resampled every 0.05 rad, m",
@@ -52,8 +53,8 @@ COLUMN_DOCS: dict[str, str] = {
 
 BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified", "setup_shared")
 INT_COLUMNS = ("seed", "run", "checks", "waypoints", "process_runs_before")
-TEXT_COLUMNS = ("suite", "family", "problem", "query", "preset", "planner", "params", "status", "message", "checker",
-                "recheck_message", "info", "progress", "problem_file")
+TEXT_COLUMNS = ("suite", "family", "problem", "query", "tier", "preset", "planner", "params", "status", "message",
+                "checker", "recheck_message", "info", "progress", "problem_file")
 
 
 def to_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:

@@ -214,6 +214,15 @@ def test_failed_row_has_nan_metrics_and_na_booleans():
     assert pd.isna(frame.at[0, "valid"]) and pd.isna(frame.at[0, "valid_simplified"])
 
 
+def test_rows_carry_the_querys_tier_as_text_and_na_without_one():
+    preset = resolve_presets(["rrtconnect"])[0]
+    small = Query("small", np.full(3, -1.5), [-1.2, -1.5, -1.7], True, "trivial", [np.full(3, -1.5), [-1.2, -1.5, -1.7]])
+    rows = [failed_row(Job(PAPER, query, preset, 0, 1), SuiteConfig(), Status.CRASH, "x")
+            for query in (small, PAPER.queries[0])]
+    frame = to_frame(rows)
+    assert str(frame["tier"].dtype) == "string" and frame.at[0, "tier"] == "trivial" and pd.isna(frame.at[1, "tier"])
+
+
 # --- a whole command, twice --------------------------------------------------------------------------------------
 
 def test_same_command_twice_gives_the_same_table(tmp_path, capsys):
