@@ -12,10 +12,9 @@ import math
 import os
 import sys
 import time
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
-
-from tqdm import tqdm
 
 from fluidbench import __version__
 from fluidbench.analysis.export import export_results
@@ -26,8 +25,10 @@ from fluidbench.bench.progress import progress_bar
 from fluidbench.bench.results import to_frame
 from fluidbench.planning.registry import PROJECT_ROOT, available_presets, load_preset, resolve_presets
 from fluidbench.studies.families import FAMILIES
+from fluidbench.studies.labels import Reference, label_file, needs_labels
 from fluidbench.studies.speed import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
 from fluidbench.studies.speed import SPEED_PROBLEM
+from fluidbench.world.difficulty import TIERS
 from fluidbench.world.errors import InputError
 from fluidbench.world.problem import Problem, load_problems
 
@@ -446,20 +447,44 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reference(args: argparse.Namespace) -> Reference:
+    """The reference planner of --label-iterations, --label-seeds (and --seed for `problems label`)."""
+    return Reference(iterations=args.label_iterations, seeds=args.label_seeds, seed=getattr(args, "reference_seed", 1))
+
+
 def cmd_problems_generate(args: argparse.Namespace) -> int:
-    """fluidbench problems generate FAMILY: seeded scene files with solvable-labelled queries."""
+    """fluidbench problems generate FAMILY: seeded scene files with non-trivial, labelled queries."""
     from fluidbench.studies.families import generate_family
 
+    if args.queries < 1:
+        raise InputError("command line", "--queries", f"must be an integer >= 1, got {args.queries!r}")
     out = Path(args.out) if args.out else Path("problems") / args.family
-    bar = tqdm(total=args.count, unit="scene", disable=not sys.stderr.isatty(), file=sys.stderr)
-    paths = generate_family(args.family, args.count, args.seed, out, queries=args.queries,
-                            label_budget_s=args.label_budget, progress=lambda _: bar.update())
+    bar = progress_bar(args.count, unit="scene")
+    paths = generate_family(args.family, args.count, args.seed, out, queries=args.queries, reference=_reference(args),
+                            keep_trivial=args.keep_trivial, progress=lambda _: bar.update())
     bar.close()
     problems = load_problems(paths)
-    solvable = sum(bool(q.solvable) for p in problems for q in p.queries)
+    tiers = Counter(str(q.tier) for p in problems for q in p.queries if q.tier is not None)
     total = sum(len(p.queries) for p in problems)
-    labels = f"{solvable} of {total} queries solvable" if args.family != "dynamic" else f"{total} queries, unlabelled"
+    unsolvable = sum(q.solvable is False for p in problems for q in p.queries)
+    counts = ", ".join([f"{tiers[t]} {t}" for t in TIERS if tiers[t]] + [f"{unsolvable} unsolvable"])
+    labels = f"{total} queries: {counts}" if args.family != "dynamic" else f"{total} queries, unlabelled"
     print(f"{len(paths)} {args.family} scenes written to {out}/ ({labels})")
+    return 0
+
+
+def cmd_problems_label(args: argparse.Namespace) -> int:
+    """fluidbench problems label FILE_OR_DIR...: add solvable, witness and tier where queries lack them."""
+    problems = load_problems(args.file_or_dir)  # every file loads before any is written
+    reference = _reference(args)
+    bar = progress_bar(sum(needs_labels(q) for p in problems for q in p.queries), unit="query")
+    for problem in problems:
+        done = label_file(problem, reference, progress=bar.update)
+        line = f"{done.path}: {done.labelled} queries labelled" if done.labelled else f"{done.path}: nothing to label"
+        if done.no_witness:
+            line += f"; no witness found for {', '.join(done.no_witness)} (labelled solvable by the file)"
+        print(line)
+    bar.close()
     return 0
 
 
@@ -477,6 +502,15 @@ def _add_study_flags(parser: argparse.ArgumentParser, unit: str) -> None:
     parser.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
     parser.add_argument("--force", action="store_true", help="replace a study in --out (unfinished, or finished "
                                                               "with other settings)")
+
+
+def _add_reference_flags(parser: argparse.ArgumentParser) -> None:
+    """--label-iterations and --label-seeds: the reference planner that labels queries (docs/problems.md)."""
+    parser.add_argument("--label-iterations", type=int, default=100_000, metavar="N",
+                        help="reference planner (RRTConnect) iterations per solve, ~10 s (default 100000)")
+    parser.add_argument("--label-seeds", type=int, default=10, metavar="K",
+                        help="reference solves per solvable query; the shortest simplified path is the witness "
+                             "(default 10)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -560,15 +594,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     problems = sub.add_parser("problems", help="problem families")
     problems_sub = problems.add_subparsers(dest="problems_command", required=True)
-    generate = problems_sub.add_parser("generate", help="write N seeded scenes of a family with labelled queries")
+    generate = problems_sub.add_parser("generate", help="write N seeded scenes of a family with non-trivial labelled "
+                                                        "queries")
     generate.add_argument("family", choices=FAMILIES, help="problem family")
     generate.add_argument("--count", type=int, default=50, help="number of scenes (default 50)")
     generate.add_argument("--seed", type=int, default=1, help="scene i uses seed + i (default 1)")
     generate.add_argument("--out", help="output folder (default problems/FAMILY)")
-    generate.add_argument("--queries", type=int, default=10, help="solvable random queries per scene (default 10)")
-    generate.add_argument("--label-budget", type=float, default=10.0,
-                          help="reference planner (RRTConnect) budget per query for the solvable label, s")
+    generate.add_argument("--queries", type=int, default=10,
+                          help="non-trivial solvable random queries per scene (default 10)")
+    generate.add_argument("--keep-trivial", action="store_true",
+                          help="also write the trivial queries drawn (tier trivial; not counted in --queries)")
+    _add_reference_flags(generate)
     generate.set_defaults(func=cmd_problems_generate)
+    label = problems_sub.add_parser("label", help="add solvable, witness and tier to queries that lack them "
+                                                  "(files rewritten in place)")
+    label.add_argument("file_or_dir", nargs="+", metavar="FILE_OR_DIR", help="problem files or folders")
+    label.add_argument("--seed", dest="reference_seed", metavar="N", type=int, default=1,
+                       help="the reference planner's first seed (default 1)")
+    _add_reference_flags(label)
+    label.set_defaults(func=cmd_problems_label)
 
     lst = sub.add_parser("list", help="list planner presets and problems (grouped by family)")
     lst.add_argument("--problems", action="store_true", help="one line per problem instead of one per family")
@@ -668,7 +712,9 @@ NUMBER_FLAGS: tuple[tuple[str, str, str], ...] = (
     # (argument, flag, what it must be): checked alike on every command that has the flag
     ("runs", "--runs", "an integer >= 1"),
     ("budget", "--budget", "a finite number of seconds > 0"),
-    ("label_budget", "--label-budget", "a finite number of seconds > 0"),
+    ("label_iterations", "--label-iterations", "an integer >= 1"),
+    ("label_seeds", "--label-seeds", "an integer >= 1"),
+    ("reference_seed", "--seed", "an integer >= 1 (OMPL replaces seed 0 by 1)"),
     ("seed", "--seed", "an integer >= 1 (OMPL replaces seed 0 by 1)"),
     ("jobs", "--jobs", "an integer >= 1"),
     ("count", "--count", "an integer >= 1"),
@@ -683,7 +729,7 @@ def _check_numbers(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         if value is None:
             continue
-        if name in ("budget", "label_budget"):
+        if name == "budget":
             ok = math.isfinite(value) and value > 0
         elif name == "grace":
             ok = math.isfinite(value) and value >= 0

@@ -109,9 +109,40 @@ def test_an_interrupted_folder_points_to_resume(tmp_path, capsys, command):
 @pytest.mark.parametrize("family", ["mixed", "walls"])
 def test_problems_generate_writes_labelled_scenes_of_every_family(tmp_path, capsys, family):
     assert main(["problems", "generate", family, "--count", "2", "--seed", "3", "--queries", "2",
-                 "--label-budget", "0.5", "--out", str(tmp_path)]) == 0
+                 "--label-iterations", "3000", "--label-seeds", "2", "--out", str(tmp_path)]) == 0
     from fluidbench.world.problem import load_problems
 
     problems = load_problems([tmp_path])
     assert len(problems) == 2 and all(p.family == family for p in problems)
-    assert f"2 {family} scenes written" in capsys.readouterr().out
+    solvable = [q for p in problems for q in p.queries if q.solvable]
+    assert len(solvable) == 4 and all(q.tier in ("easy", "medium", "hard") and q.witness is not None for q in solvable)
+    out = capsys.readouterr().out
+    assert f"2 {family} scenes written" in out and " unsolvable)" in out
+
+
+def test_problems_label_labels_once_and_then_changes_nothing(tmp_path, capsys):
+    path = tmp_path / "mine.toml"
+    path.write_text((ROOT / "docs" / "examples" / "wall_and_box.toml").read_text(encoding="utf-8"), encoding="utf-8")
+    flags = ["--label-iterations", "5000", "--label-seeds", "2", "--seed", "3"]
+    assert main(["problems", "label", str(tmp_path), *flags]) == 0
+    assert capsys.readouterr().out == f"{path}: 7 queries labelled\n"
+    labelled = path.read_bytes()
+    assert main(["problems", "label", str(path), *flags]) == 0
+    assert capsys.readouterr().out == f"{path}: nothing to label\n" and path.read_bytes() == labelled
+    from fluidbench.world.problem import load_problem
+
+    assert all(q.tier is not None for q in load_problem(path).queries)
+
+
+@pytest.mark.parametrize("args, message", [
+    ([str(ROOT / "tests" / "bad_problems" / "witness_collides.toml")],
+     "witness_collides.toml: queries[0].witness: collides with an obstacle on segment 0"),
+    (["nope.toml"], "nope.toml: file: no such file"),
+    ([str(PAPER), "--label-seeds", "0"], "command line: --label-seeds: must be an integer >= 1, got 0"),
+])
+def test_problems_label_bad_input_is_one_line_and_writes_nothing(args, message, capsys, tmp_path):
+    before = PAPER.read_bytes()
+    assert main(["problems", "label", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("fluidbench: ") and err.count("\n") == 1 and message in err, err
+    assert PAPER.read_bytes() == before

@@ -1,14 +1,21 @@
-"""Seeded problem families (`fluidbench problems generate FAMILY`): walls, boxes, narrow, mixed.
+"""Seeded problem families (`fluidbench problems generate FAMILY`): walls, boxes, narrow, mixed, dynamic.
 
-Each generated file is one scene with explicit random queries labelled `solvable` by a long-budget reference planner
-(OMPL RRTConnect, 10 s by default: a query it cannot solve in that time is labelled unsolvable, so the success rates
-of the suite are measured on queries known to be solvable). Everything is drawn from numpy's default_rng(seed + i)
-for file i, so a (family, seed, count) triple always gives the same files. Lengths in metres, angles in radians.
+Each static file is one scene with explicit random queries labelled by the reference planner
+(:mod:`fluidbench.studies.labels`: `solvable`, and for a solvable query its `witness` and `tier`). A file holds
+`queries` non-trivial solvable queries: pairs are drawn until that many are neither unsolvable nor `trivial` (the
+straight segment valid at the strict resolution); trivial pairs are left out (``keep_trivial``: kept, tier
+`trivial`, not counted), unsolvable ones are kept labelled false, at most `queries` of them. A scene that does not
+fill within MAX_DRAWS_PER_QUERY x `queries` draws is an error. Everything is drawn from numpy's
+default_rng(seed + i) for file i, the scene first, then the queries, so a (family, seed, count, queries, reference)
+tuple always gives the same files, byte for byte. Lengths in metres, angles in radians.
 - walls: 3 random links in [0.6, 1.2] m; one or two walls on random lines, each at a distance from the base between
   link 1's reach + 0.1 m and 90 % of the arm's reach (so link 1 never touches it).
 - boxes: the same random arms; 1-4 boxes (sides 0.2-0.6 m, random yaw) placed beyond link 1's reach.
-- narrow: the paper's arm between two boxes whose gap is the arm's width + 4-12 cm, across the arm's way up.
-- mixed: any scene a user might write (issue 9): 3 random links in [0.5, 1.3] m; 0-2 walls on random lines at
+- narrow: the paper's arm (links 1 m) and a barrier across its way up: two boxes 3.5 m long and 0.1 m thick whose
+  gap is the arm's width + 6-14 cm, the barrier 1.2-1.8 m from the base (its centre within 0.4 m of the way up,
+  turned by up to 0.3 rad); its ends lie beyond the arm's reach, so the gap is the only way through. Each query joins a state with the whole arm on the base's side of the barrier to
+  one with the tip beyond it (either way round): every path passes the gap.
+- mixed: any scene a user might write: 3 random links in [0.5, 1.3] m; 0-2 walls on random lines at
   0.2 m to 90 % of the arm's reach from the base (floors, ceilings, side walls; link 1 may reach them) and 0-4 boxes
   (sides 0.1-0.6 m, random yaw, centre 0.3 m + half the diagonal to 95 % of the reach from the base, so the base is
   never inside; link 1 may reach them), at least one obstacle; kind i mod 3 of file i: walls only, boxes only, both.
@@ -30,12 +37,28 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomli_w
 
-from fluidbench.world.problem import Problem, load_problem, parse_problem
+from fluidbench.studies.labels import Labeller, Reference
+from fluidbench.world.difficulty import Tier
+from fluidbench.world.geometry import collides
+from fluidbench.world.problem import Problem, parse_problem, write_problem
+from fluidbench.world.scene import Box
 
 FAMILIES = ("walls", "boxes", "narrow", "mixed", "dynamic")
 WIDTH = 0.04
+NARROW_LENGTH = 3.5
+"""Length of each narrow box, m: from any centre offset the barrier's ends lie beyond the paper arm's 3 m reach."""
+NARROW_THICKNESS = 0.1
+"""Thickness of the narrow barrier, m (a thicker one makes the passage a long slot that RRTConnect rarely threads
+within 10 s)."""
+MAX_DRAWS_PER_QUERY = 200
+"""A scene must fill its file within this many drawn pairs per asked query."""
+DRAW_BATCH = 4096
+"""States drawn at once when a valid state is sought (screened by the planar geometry, confirmed by FCL)."""
+MAX_DRAW_BATCHES = 1000
+"""Batches tried for one valid state before the scene is declared empty."""
+Accept = Callable[[np.ndarray], np.ndarray]
+"""Which of the states Q (n, dof; rad) a query end may be: bool (n,)."""
 
 
 def _arm(rng: np.random.Generator) -> list[float]:
@@ -70,7 +93,7 @@ def _boxes(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]
 
 def _narrow(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
     links = [1.0, 1.0, 1.0]
-    gap = WIDTH + float(rng.uniform(0.04, 0.12))
+    gap = WIDTH + float(rng.uniform(0.06, 0.14))
     height = float(rng.uniform(1.2, 1.8))  # the passage lies across the way up, at this distance from the base
     centre = float(rng.uniform(-0.4, 0.4))
     angle = float(rng.uniform(-0.3, 0.3))
@@ -78,11 +101,26 @@ def _narrow(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]
     mid = height * np.array([-np.sin(angle), np.cos(angle)]) + centre * along
     obstacles = []
     for side in (-1.0, 1.0):
-        length = 1.5
-        c = mid + side * (gap / 2 + length / 2) * along
-        obstacles.append({"type": "box", "center": [round(float(v), 4) for v in c], "size": [length, 0.3],
-                          "yaw": round(angle, 4)})
+        c = mid + side * (gap / 2 + NARROW_LENGTH / 2) * along
+        obstacles.append({"type": "box", "center": [round(float(v), 4) for v in c],
+                          "size": [NARROW_LENGTH, NARROW_THICKNESS], "yaw": round(angle, 4)})
     return links, obstacles
+
+
+def _narrow_sides(problem: Problem) -> tuple[Accept, Accept]:
+    """(the whole arm on the base's side of the barrier, the tip beyond it): the ends of a narrow query."""
+    box = problem.obstacles[0]
+    assert isinstance(box, Box)
+    across = np.array([-np.sin(box.yaw), np.cos(box.yaw)])  # away from the base, across the barrier
+    height = float(np.dot(box.center, across))
+
+    def below(Q: np.ndarray) -> np.ndarray:
+        return np.all(problem.arm.joint_positions(Q)[..., 1:, :] @ across < height - box.size[1] / 2, axis=-1)
+
+    def beyond(Q: np.ndarray) -> np.ndarray:
+        return problem.arm.end_effector(Q) @ across > height + box.size[1] / 2
+
+    return below, beyond
 
 
 def _mixed(rng: np.random.Generator, kind: int = 2) -> tuple[list[float], list[dict[str, Any]]]:
@@ -115,24 +153,53 @@ SCENES: dict[str, Callable[[np.random.Generator], tuple[list[float], list[dict[s
 MIXED_KINDS = ("walls", "boxes", "walls-and-boxes")
 
 
-def _random_state(problem: Problem, rng: np.random.Generator) -> np.ndarray:
-    """A valid configuration drawn uniformly in the bounds (bounded number of draws)."""
-    for _ in range(10_000):
-        q = rng.uniform(problem.bounds.lower, problem.bounds.upper)
-        if problem.scene.is_valid(q):
-            return q
-    raise RuntimeError(f"{problem.name}: no valid state in 10000 uniform draws")
+def _draw_state(problem: Problem, rng: np.random.Generator, accept: Accept | None = None) -> np.ndarray:
+    """A valid configuration drawn uniformly in the bounds among those ``accept`` takes (rad): batches of
+    DRAW_BATCH states, screened by the planar geometry, the first that FCL also finds free."""
+    bounds = problem.bounds
+    for _ in range(MAX_DRAW_BATCHES):
+        Q = rng.uniform(bounds.lower, bounds.upper, size=(DRAW_BATCH, bounds.dof))
+        keep = ~collides(problem.arm, problem.obstacles, Q)
+        if accept is not None:
+            keep &= accept(Q)
+        for q in Q[keep]:
+            if problem.scene.is_valid(q):
+                return q
+    raise RuntimeError(f"{problem.name}: no valid state in {MAX_DRAW_BATCHES * DRAW_BATCH} uniform draws")
 
 
-def label_solvable(problem: Problem, start: np.ndarray, goal: np.ndarray, budget_s: float, seed: int) -> bool:
-    """Whether the reference planner (OMPL RRTConnect) solves the query within budget_s seconds."""
-    from fluidbench.planning.ompl.planners import OmplPlanner
-    from fluidbench.world.problem import Query
+def _draw_query(family: str, problem: Problem, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(start, goal) of a random query, rad: uniform valid states, or for narrow one on each side (module doc)."""
+    if family != "narrow":
+        return _draw_state(problem, rng), _draw_state(problem, rng)
+    below, beyond = _narrow_sides(problem)
+    ends = _draw_state(problem, rng, below), _draw_state(problem, rng, beyond)
+    return ends if rng.uniform() < 0.5 else ends[::-1]
 
-    planner = OmplPlanner(planner="og.RRTConnect", params={}, anytime=False, name="reference")
-    planner.setup(problem)
-    result = planner.solve(Query("label", start, goal), budget_s, seed)
-    return bool(result.solved and problem.scene.path_valid(result.path, problem.resolution_rad / 10))
+
+def _labelled_queries(family: str, problem: Problem, rng: np.random.Generator, queries: int, reference: Reference,
+                      keep_trivial: bool) -> list[dict[str, Any]]:
+    """The queries of one scene file (module doc): drawn until `queries` are non-trivial and solvable."""
+    labeller = Labeller(problem, reference)
+    kept: list[dict[str, Any]] = []
+    solved = unsolvable = 0
+    for _ in range(MAX_DRAWS_PER_QUERY * queries):
+        start, goal = _draw_query(family, problem, rng)
+        label = labeller.label(start, goal)
+        if label.tier == Tier.TRIVIAL and not keep_trivial:
+            continue
+        if not label.solvable:
+            if unsolvable == queries:
+                continue
+            unsolvable += 1
+        if label.solvable and label.tier != Tier.TRIVIAL:
+            solved += 1
+        kept.append({"name": f"random-{len(kept):03d}", "start": [float(v) for v in start],
+                     "goal": [float(v) for v in goal], **label.fields()})
+        if solved == queries:
+            return kept
+    raise RuntimeError(f"{problem.name}: {solved} of {queries} non-trivial solvable queries in "
+                       f"{MAX_DRAWS_PER_QUERY * queries} draws")
 
 
 HALF_PI = float(np.pi / 2)
@@ -208,16 +275,19 @@ def generate_dynamic(count: int, seed: int, out: Path, progress: Callable[[str],
 
 
 def generate_family(family: str, count: int, seed: int, out: Path, queries: int = 10,
-                    label_budget_s: float = 10.0, progress: Callable[[str], None] | None = None) -> list[Path]:
-    """Write `count` problem files of a family into out/, one scene each, with random queries drawn until
-    `queries` of them are solvable (at most 3 x `queries` drawn; the unsolvable ones are kept, labelled false).
-    The dynamic family has its own fixed queries (:func:`generate_dynamic`)."""
+                    reference: Reference = Reference(), keep_trivial: bool = False,
+                    progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Write `count` problem files of a family into out/, one scene each, with random queries drawn until `queries`
+    of them are non-trivial and solvable (module doc), labelled by the reference planner. The dynamic family has
+    its own fixed queries (:func:`generate_dynamic`)."""
     if family == "dynamic":
         return generate_dynamic(count, seed, out, progress)
     if family not in SCENES and family != "mixed":
         raise ValueError(f"unknown family {family!r} (known: {', '.join(FAMILIES)})")
     out.mkdir(parents=True, exist_ok=True)
-    written = []
+    arguments = (f"{family} --count {count} --seed {seed} --queries {queries} --label-iterations {reference.iterations} "
+                 f"--label-seeds {reference.seeds}" + (" --keep-trivial" if keep_trivial else ""))
+    written: list[Path] = []
     for i in range(count):
         rng = np.random.default_rng(seed + i)
         links, obstacles = _mixed(rng, i % 3) if family == "mixed" else SCENES[family](rng)
@@ -225,29 +295,22 @@ def generate_family(family: str, count: int, seed: int, out: Path, queries: int 
         path = out / f"{name}.toml"
         data: dict[str, Any] = {
             "name": name, "family": family,
-            "description": f"fluidbench {family} family, seed {seed}, scene {i}; queries labelled solvable by "
-                           f"og.RRTConnect within {label_budget_s:g} s",
+            "description": f"fluidbench {family} family, seed {seed}, scene {i}; random queries that a straight "
+                           f"segment does not solve, labelled by og.RRTConnect ({reference.iterations} iterations, "
+                           f"witness: the shortest of {reference.seeds} seeds simplified)",
             "arm": {"links": links, "width": WIDTH}, "obstacles": obstacles,
         }
         # the scene validated by the loader (one throw-away random query, as the loader needs a query)
         scene_only = parse_problem({**data, "random_queries": {"count": 1, "seed": seed + i}}, source=path)
-        labelled: list[dict[str, Any]] = []
-        while sum(q["solvable"] for q in labelled) < queries and len(labelled) < 3 * queries:
-            start, goal = _random_state(scene_only, rng), _random_state(scene_only, rng)
-            labelled.append({"name": f"random-{len(labelled):03d}", "start": [float(v) for v in start],
-                             "goal": [float(v) for v in goal],
-                             "solvable": label_solvable(scene_only, start, goal, label_budget_s, seed + i)})
-        data["queries"] = labelled
-        _write(path, data, f"{family} --count {count} --seed {seed}", written, progress)
+        data["queries"] = _labelled_queries(family, scene_only, rng, queries, reference, keep_trivial)
+        _write(path, data, arguments, written, progress)
     return written
 
 
 def _write(path: Path, data: dict[str, Any], arguments: str, written: list[Path],
            progress: Callable[[str], None] | None) -> None:
     """Write one generated problem file (with the command that made it), check that it loads, record it."""
-    path.write_text(f"# generated by `fluidbench problems generate {arguments}`\n" + tomli_w.dumps(data),
-                    encoding="utf-8")
-    load_problem(path)  # what we wrote must load
+    write_problem(path, data, f"# generated by `fluidbench problems generate {arguments}`\n")
     written.append(path)
     if progress is not None:
         progress(str(path))
