@@ -5,7 +5,8 @@ Each static file is one scene with explicit random queries labelled by the refer
 `queries` non-trivial solvable queries: pairs are drawn until that many are neither unsolvable nor `trivial` (the
 straight segment valid at the strict resolution); trivial pairs are left out (``keep_trivial``: kept, tier
 `trivial`, not counted), unsolvable ones are kept labelled false, at most `queries` of them. A scene that does not
-fill within MAX_DRAWS_PER_QUERY x `queries` draws is an error. Everything is drawn from numpy's
+fill (within MAX_DRAWS_PER_QUERY x `queries` pairs, of which at most MAX_UNSOLVABLE_PER_QUERY x `queries`
+unsolvable) is replaced by the next scene drawn from the same generator. Everything is drawn from numpy's
 default_rng(seed + i) for file i, the scene first, then the queries, so a (family, seed, count, queries, reference)
 tuple always gives the same files, byte for byte. Lengths in metres, angles in radians.
 - walls: 3 random links in [0.6, 1.2] m; one or two walls on random lines, each at a distance from the base between
@@ -52,7 +53,11 @@ NARROW_THICKNESS = 0.1
 """Thickness of the narrow barrier, m (a thicker one makes the passage a long slot that RRTConnect rarely threads
 within 10 s)."""
 MAX_DRAWS_PER_QUERY = 200
-"""A scene must fill its file within this many drawn pairs per asked query."""
+"""A scene must fill its file within this many drawn pairs per asked query ..."""
+MAX_UNSOLVABLE_PER_QUERY = 2
+"""... and before this many pairs per asked query turn out unsolvable; else the next scene is drawn."""
+MAX_SCENE_DRAWS = 20
+"""Scenes drawn for one file before the family gives up."""
 DRAW_BATCH = 4096
 """States drawn at once when a valid state is sought (screened by the planar geometry, confirmed by FCL)."""
 MAX_DRAW_BATCHES = 1000
@@ -178,8 +183,10 @@ def _draw_query(family: str, problem: Problem, rng: np.random.Generator) -> tupl
 
 
 def _labelled_queries(family: str, problem: Problem, rng: np.random.Generator, queries: int, reference: Reference,
-                      keep_trivial: bool) -> list[dict[str, Any]]:
-    """The queries of one scene file (module doc): drawn until `queries` are non-trivial and solvable."""
+                      keep_trivial: bool) -> list[dict[str, Any]] | None:
+    """The queries of one scene file (module doc), drawn until `queries` are non-trivial and solvable; None when
+    the scene does not fill: MAX_DRAWS_PER_QUERY x `queries` pairs drawn, or MAX_UNSOLVABLE_PER_QUERY x `queries`
+    of them unsolvable."""
     labeller = Labeller(problem, reference)
     kept: list[dict[str, Any]] = []
     solved = unsolvable = 0
@@ -189,17 +196,18 @@ def _labelled_queries(family: str, problem: Problem, rng: np.random.Generator, q
         if label.tier == Tier.TRIVIAL and not keep_trivial:
             continue
         if not label.solvable:
-            if unsolvable == queries:
-                continue
             unsolvable += 1
+            if unsolvable > MAX_UNSOLVABLE_PER_QUERY * queries:
+                return None
+            if unsolvable > queries:  # kept: the first `queries` of them
+                continue
         if label.solvable and label.tier != Tier.TRIVIAL:
             solved += 1
         kept.append({"name": f"random-{len(kept):03d}", "start": [float(v) for v in start],
                      "goal": [float(v) for v in goal], **label.fields()})
         if solved == queries:
             return kept
-    raise RuntimeError(f"{problem.name}: {solved} of {queries} non-trivial solvable queries in "
-                       f"{MAX_DRAWS_PER_QUERY * queries} draws")
+    return None
 
 
 HALF_PI = float(np.pi / 2)
@@ -290,19 +298,26 @@ def generate_family(family: str, count: int, seed: int, out: Path, queries: int 
     written: list[Path] = []
     for i in range(count):
         rng = np.random.default_rng(seed + i)
-        links, obstacles = _mixed(rng, i % 3) if family == "mixed" else SCENES[family](rng)
         name = f"{family}-{seed}-{i:03d}"
         path = out / f"{name}.toml"
-        data: dict[str, Any] = {
-            "name": name, "family": family,
-            "description": f"fluidbench {family} family, seed {seed}, scene {i}; random queries that a straight "
-                           f"segment does not solve, labelled by og.RRTConnect ({reference.iterations} iterations, "
-                           f"witness: the shortest of {reference.seeds} seeds simplified)",
-            "arm": {"links": links, "width": WIDTH}, "obstacles": obstacles,
-        }
-        # the scene validated by the loader (one throw-away random query, as the loader needs a query)
-        scene_only = parse_problem({**data, "random_queries": {"count": 1, "seed": seed + i}}, source=path)
-        data["queries"] = _labelled_queries(family, scene_only, rng, queries, reference, keep_trivial)
+        for _ in range(MAX_SCENE_DRAWS):
+            links, obstacles = _mixed(rng, i % 3) if family == "mixed" else SCENES[family](rng)
+            data: dict[str, Any] = {
+                "name": name, "family": family,
+                "description": f"fluidbench {family} family, seed {seed}, scene {i}; random queries that a straight "
+                               f"segment does not solve, labelled by og.RRTConnect ({reference.iterations} iterations, "
+                               f"witness: the shortest of {reference.seeds} seeds simplified)",
+                "arm": {"links": links, "width": WIDTH}, "obstacles": obstacles,
+            }
+            # the scene validated by the loader (one throw-away random query, as the loader needs a query)
+            scene_only = parse_problem({**data, "random_queries": {"count": 1, "seed": seed + i}}, source=path)
+            labelled = _labelled_queries(family, scene_only, rng, queries, reference, keep_trivial)
+            if labelled is not None:
+                break
+        else:
+            raise RuntimeError(f"{name}: no scene out of {MAX_SCENE_DRAWS} drawn holds {queries} non-trivial "
+                               f"solvable queries")
+        data["queries"] = labelled
         _write(path, data, arguments, written, progress)
     return written
 

@@ -130,3 +130,16 @@ def test_dynamic_family_is_seeded_moving_and_loads(tmp_path):
     assert [p.name.split("-", 3)[3] for p in problems] == list(DYNAMIC_KINDS)
     assert generate_dynamic(1, 4, tmp_path / "c")[0].read_bytes() != a[0].read_bytes()
 
+
+def test_a_scene_that_does_not_fill_is_replaced_by_the_next_one(tmp_path, monkeypatch):
+    """With at most 2 pairs drawn per query, walls scene 0 of seed 1 does not fill (its first pairs are trivial):
+    the file holds a later scene of the same generator, and with one scene allowed the family gives up."""
+    import fluidbench.studies.families as F
+
+    monkeypatch.setattr(F, "MAX_DRAWS_PER_QUERY", 2)
+    (path,) = generate_family("walls", 1, 1, tmp_path / "a", queries=1, reference=FAST)
+    first = F._walls(np.random.default_rng(1))[1]
+    assert tomllib.loads(path.read_text())["obstacles"] != first
+    monkeypatch.setattr(F, "MAX_SCENE_DRAWS", 1)
+    with pytest.raises(RuntimeError, match="walls-1-000: no scene out of 1 drawn holds 1 non-trivial solvable"):
+        generate_family("walls", 1, 1, tmp_path / "b", queries=1, reference=FAST)
