@@ -477,10 +477,11 @@ def cmd_problems_label(args: argparse.Namespace) -> int:
     """fluidbench problems label FILE_OR_DIR...: add solvable, witness and tier where queries lack them."""
     problems = load_problems(args.file_or_dir)  # every file loads before any is written
     reference = _reference(args)
-    bar = progress_bar(sum(needs_labels(q) for p in problems for q in p.queries), unit="query")
+    bar = progress_bar(sum(needs_labels(q) for p in problems for q in p.queries), unit="query label")
     for problem in problems:
         done = label_file(problem, reference, progress=bar.update)
-        line = f"{done.path}: {done.labelled} queries labelled" if done.labelled else f"{done.path}: nothing to label"
+        count = f"{done.labelled} quer{'y' if done.labelled == 1 else 'ies'} labelled"
+        line = f"{done.path}: {count}" if done.labelled else f"{done.path}: nothing to label"
         if done.no_witness:
             line += f"; no witness found for {', '.join(done.no_witness)} (labelled solvable by the file)"
         print(line)

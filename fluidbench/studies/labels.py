@@ -141,39 +141,40 @@ def needs_labels(query: Query) -> bool:
 def label_file(problem: Problem, reference: Reference = Reference(),
                progress: Callable[[], None] | None = None) -> FileLabels:
     """Add `solvable`, `witness` and `tier` to the queries of ``problem``'s file that lack them and write it back in
-    place (tomli_w; comments other than the leading ones are not kept); nothing is written when every query has
-    them. A `[random_queries]` table is replaced by the queries it generates (the same names and states).
-    A query with a witness but no tier gets the tier of that witness. ``progress`` is called per query labelled."""
+    place (tomli_w; comments other than the leading ones are not kept); nothing is written when nothing changes.
+    A `[random_queries]` table is replaced by the queries it generates (the same names and states). A query with
+    a witness gets the tier of that witness (and `solvable = true`). ``progress`` is called per query tried."""
     assert problem.source is not None
     path = problem.source
     text = path.read_text(encoding="utf-8").removeprefix("\ufeff")
     data = tomllib.loads(text)
-    pending = [i for i, q in enumerate(problem.queries) if needs_labels(q)]
-    if not pending and "random_queries" not in data:
-        return FileLabels(path, 0)
     entries = list(data.get("queries", []))
     entries += [{"name": q.name, "start": q.start.tolist(), "goal": q.goal.tolist()}
                 for q in problem.queries[len(entries):]]
-    data.pop("random_queries", None)
-    labeller = Labeller(problem, reference) if pending else None
-    no_witness = []
-    for i in pending:
-        query, entry = problem.queries[i], entries[i]
+    changed = data.pop("random_queries", None) is not None
+    labeller: Labeller | None = None
+    labelled, no_witness = 0, []
+    for query, entry in zip(problem.queries, entries):
+        if not needs_labels(query):
+            continue
         if query.witness is not None:
-            entry["tier"] = str(query_tier(problem.scene, query.start, query.goal, query.witness,
-                                           problem.bounds.wrap, labeller.strict))
+            fields = {"solvable": True, "tier": str(query_tier(problem.scene, query.start, query.goal, query.witness,
+                                                               problem.bounds.wrap,
+                                                               problem.resolution_rad / STRICT_FACTOR))}
         else:
-            label = labeller.label(query.start, query.goal)
-            if query.solvable and not label.solvable:
-                no_witness.append(query.name)
-            else:
-                entry.update({k: v for k, v in label.fields().items() if k not in entry})
+            labeller = labeller or Labeller(problem, reference)
+            fields = labeller.label(query.start, query.goal).fields()
+        if query.solvable and not fields["solvable"]:
+            no_witness.append(query.name)
+        else:
+            entry.update({k: v for k, v in fields.items() if k not in entry})
+            labelled += 1
         if progress is not None:
             progress()
-    data["queries"] = entries
-    header = "".join(line for line in _leading_comments(text))
-    write_problem(path, data, header)
-    return FileLabels(path, len(pending) - len(no_witness), tuple(no_witness))
+    if labelled or changed:
+        data["queries"] = entries
+        write_problem(path, data, "".join(_leading_comments(text)))
+    return FileLabels(path, labelled, tuple(no_witness))
 
 
 def _leading_comments(text: str) -> list[str]:

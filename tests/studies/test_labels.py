@@ -83,3 +83,24 @@ def test_label_file_materialises_random_queries_and_is_idempotent(tmp_path):
         np.testing.assert_array_equal(old.goal, new.goal)
         assert not needs_labels(new) and new.solvable and (new.tier is not None) == (new.witness is not None)
     assert label_file(after, FAST).labelled == 0 and path.read_text(encoding="utf-8") == text
+
+
+def test_label_file_completes_a_witness_and_keeps_a_solvable_label_it_cannot_prove(tmp_path):
+    """`w` has a witness: it gets its tier and solvable = true; `q` (up -> down across link 1's slab) is labelled
+    solvable by the file but has no path: it keeps its label, named in no_witness; nothing changes the second time."""
+    up, down = [math.pi / 2] * 3, [-math.pi / 2] * 3
+    path = tmp_path / "slab.toml"
+    path.write_text(
+        'name = "slab"\n[arm]\nlinks = [1.0, 1.0, 1.0]\n[[obstacles]]\ntype = "wall"\npoint = [0.5, 0.0]\n'
+        'normal = [-1.0, 0.0]\n[[obstacles]]\ntype = "wall"\npoint = [-0.5, 0.0]\nnormal = [1.0, 0.0]\n'
+        f'[[queries]]\nname = "q"\nstart = {up}\ngoal = {down}\nsolvable = true\n'
+        '[[queries]]\nname = "w"\nstart = [1.5, 1.5, 1.5]\ngoal = [1.6, 1.5, 1.4]\n'
+        'witness = [[1.5, 1.5, 1.5], [1.6, 1.5, 1.4]]\n', encoding="utf-8")
+    reference = Reference(iterations=2000, seeds=1)
+    done = label_file(load_problem(path), reference)
+    assert (done.labelled, done.no_witness) == (1, ("q",))
+    q, w = load_problem(path).queries
+    assert q.solvable and q.witness is None and (w.solvable, w.tier) == (True, Tier.TRIVIAL)
+    text = path.read_text(encoding="utf-8")
+    assert label_file(load_problem(path), reference) == type(done)(path, 0, ("q",))
+    assert path.read_text(encoding="utf-8") == text
