@@ -360,25 +360,48 @@ def cmd_scaling(args: argparse.Namespace) -> int:
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    """fluidbench animate DIR: a GIF of one episode of `fluidbench dynamic` (arm, moving obstacles, goal, clock)."""
+    """fluidbench animate DIR: a GIF of one episode of `fluidbench dynamic` (arm, moving obstacles and their traces,
+    goal, clock)."""
     from fluidbench.analysis.animate import animate_episode
 
-    print(animate_episode(Path(args.dir), args.episode, args.out, args.every))
+    print(animate_episode(Path(args.dir), args.episode, args.out, args.every, fps=args.fps, dpi=args.dpi))
     return 0
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    """fluidbench plot DIR: figures (PNG + PDF) into DIR/figures (a dynamic folder: the episode figures)."""
-    from fluidbench.analysis.episode_report import result_kind
+    """fluidbench plot DIR: figures into DIR/figures, chosen by --kinds, --by, --queries, --formats (a dynamic
+    folder: the episode figures, --formats only)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    from fluidbench.analysis.episode_report import result_kind
+    from fluidbench.analysis.plots import GROUPINGS, KINDS
+
+    formats = _names(args.formats, "--formats")
+    supported = FigureCanvasAgg.get_supported_filetypes()
+    for fmt in formats:
+        if fmt not in supported:
+            raise InputError("command line", "--formats", f"unknown format {fmt!r} (known: {', '.join(supported)})")
     if result_kind(args.dir) == "episodes":
+        for flag, value in (("--kinds", args.kinds), ("--by", args.by), ("--queries", args.queries)):
+            if value is not None:
+                raise InputError("command line", flag, f"applies to a folder written by `fluidbench run`; {args.dir} "
+                                                       "holds episodes")
         from fluidbench.analysis.episode_plots import plot_episodes
 
-        written = plot_episodes(Path(args.dir))
+        written = plot_episodes(Path(args.dir), formats)
     else:
         from fluidbench.analysis.plots import plot_all
 
-        written = plot_all(_result_dir(args.dir))
+        by = args.by or "family"
+        if by not in GROUPINGS:
+            raise InputError("command line", "--by", f"expected one of {', '.join(GROUPINGS)}, got {by!r}")
+        kinds = _names(args.kinds, "--kinds") if args.kinds is not None else ["all"]
+        unknown = [k for k in kinds if k not in (*KINDS, "all")]
+        if unknown:
+            raise InputError("command line", "--kinds", f"unknown kind {unknown[0]!r} (known: {', '.join(KINDS)}, all)")
+        queries = _names(args.queries, "--queries") if args.queries is not None else None
+        written = plot_all(_result_dir(args.dir), formats, by=by, kinds=None if "all" in kinds else kinds,
+                           queries=queries)
     for path in written:
         print(path)
     return 0
@@ -689,10 +712,26 @@ def build_parser() -> argparse.ArgumentParser:
     animate.add_argument("--out", metavar="FILE.gif", help="output file (default DIR/figures/<episode>.gif)")
     animate.add_argument("--every", type=int, metavar="K",
                          help="a frame every K ticks (default 1, thinned to at most 300 frames)")
+    animate.add_argument("--fps", type=float, metavar="F",
+                         help="frames per second (default: real time, at most 50)")
+    animate.add_argument("--dpi", type=float, default=100.0, metavar="N",
+                         help="dots per inch of the 5.6 x 4.2 inch frames (default 100: 560 x 420 pixels)")
     animate.set_defaults(func=cmd_animate)
 
-    plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures")
+    plot = sub.add_parser("plot", help="figures (PNG + PDF) into DIR/figures: per-family summaries by default")
     plot.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
+    plot.add_argument("--kinds", metavar="a,b,...",
+                      help="figure kinds, comma-separated: rates, metrics, cost-vs-time, arm-frames, cspace, or all "
+                           "(default all; arm-frames, cspace and a query's own cost-vs-time are drawn only for the "
+                           "queries of --by query or --queries)")
+    plot.add_argument("--by", metavar="family|problem|query",
+                      help="summary figures per family (default) or per problem; query: per problem, plus every "
+                           "query's own figures (what `plot` wrote before it had options)")
+    plot.add_argument("--queries", metavar="NAME,...",
+                      help="also the per-query figures of these queries: QUERY (in every problem that has it) or "
+                           "PROBLEM/QUERY")
+    plot.add_argument("--formats", default="png,pdf", metavar="png,pdf",
+                      help="file formats, comma-separated (default png,pdf; svg and others matplotlib writes)")
     plot.set_defaults(func=cmd_plot)
 
     export = sub.add_parser("export", help="OMPL benchmark .log and Planner Arena database")

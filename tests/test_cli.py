@@ -1,5 +1,5 @@
 """The `fluidbench` command's behaviour beyond bad input (tests/test_cli_errors.py): version, list, both spellings
-of the preset flag, report groupings and metrics, the printed run summary."""
+of the preset flag, report groupings and metrics, the printed run summary, the plot options."""
 
 from __future__ import annotations
 
@@ -91,6 +91,35 @@ def test_report_metrics_narrow_the_table(result_dir, capsys):
     assert "time (ms)" in header and "path length (rad)" in header and "checks" not in header
     assert main(["report", str(result_dir), "--metrics", "speed"]) == 2
     assert "--metrics: unknown metric 'speed' (known: time_s," in capsys.readouterr().err
+
+
+def _printed(capsys) -> set[str]:
+    return {Path(line).name for line in capsys.readouterr().out.split()}
+
+
+def test_plot_options_choose_the_files(result_dir, capsys):
+    capsys.readouterr()
+    assert main(["plot", str(result_dir), "--kinds", "rates,metrics", "--formats", "png"]) == 0
+    assert _printed(capsys) == {"rates.png", "metrics-paper.png"}  # the default: a summary per family
+    assert main(["plot", str(result_dir), "--by", "problem", "--kinds", "metrics", "--formats", "svg"]) == 0
+    assert _printed(capsys) == {"metrics-paper_walls.svg"}
+    assert main(["plot", str(result_dir), "--kinds", "arm-frames", "--queries", "paper_walls/paper",
+                 "--formats", "png"]) == 0
+    assert _printed(capsys) == {"paths-paper_walls-paper.png"}
+    assert main(["plot", str(result_dir), "--by", "query", "--kinds", "arm-frames", "--formats", "png"]) == 0
+    assert _printed(capsys) == {"paths-paper_walls-paper.png", "paths-paper_walls-alt_goal.png"}
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--kinds", "bars"], "command line: --kinds: unknown kind 'bars' (known: rates, metrics, cost-vs-time, "
+                          "arm-frames, cspace, all)"),
+    (["--by", "tier"], "command line: --by: expected one of family, problem, query, got 'tier'"),
+    (["--formats", "png,docx"], "command line: --formats: unknown format 'docx'"),
+    (["--queries", "nope"], "--queries: no query 'nope' in the runs"),
+])
+def test_plot_options_are_checked(result_dir, capsys, flags, message):
+    assert main(["plot", str(result_dir), *flags]) == 2
+    assert message in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("command", [["report"], ["plot"], ["claims"], ["export", "--arena-db", "x.db"]])

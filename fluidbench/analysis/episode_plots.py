@@ -2,9 +2,10 @@
 
 Every function writes PNG and PDF through :func:`fluidbench.analysis.plots.save_figure` (PDF without a creation
 date: the same folder gives the same files) and returns the files it wrote. One panel per latency mode; one line
-(or box) per configuration (preset, policy): its colour is the preset's (:func:`~fluidbench.analysis.plots.preset_colors`
+(or box) per configuration (preset, policy): its colour is the preset's (:func:`~fluidbench.analysis.style.preset_colors`
 over the folder's sorted presets), its line style and marker the policy's (POLICY_STYLES), so both stay the same
-from figure to figure and from folder to folder with the same presets.
+from figure to figure and from folder to folder with the same presets. The figure style (fonts, legends below the
+panels, log axes) is :mod:`fluidbench.analysis.style`'s.
 
 - :func:`plot_success_vs_speed` -> ``dynamic-success-vs-speed``: the headline, success rate (reached / episodes,
   Wilson 95 % intervals) against the obstacle speed scale.
@@ -18,11 +19,14 @@ from figure to figure and from folder to folder with the same presets.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from fluidbench.analysis.episode_report import (
@@ -32,7 +36,8 @@ from fluidbench.analysis.episode_report import (
     real_time_mask,
     summarise,
 )
-from fluidbench.analysis.plots import FORMATS, plt, preset_colors, save_figure
+from fluidbench.analysis.plots import FORMATS, save_figure
+from fluidbench.analysis.style import log_axis, new_figure, panel_grid, preset_colors, styled, suptitle
 
 __all__ = ["POLICY_STYLES", "compute_figure", "plot_compute_vs_period", "plot_episodes", "plot_success_vs_speed",
            "plot_time_to_goal", "success_figure", "time_to_goal_figure"]
@@ -64,7 +69,7 @@ def _latencies(episodes: pd.DataFrame) -> list[str]:
     return sorted(episodes["latency"].astype(str).unique())
 
 
-def _speed_axis(ax: plt.Axes, scales: Sequence[float]) -> None:
+def _speed_axis(ax: Axes, scales: Sequence[float]) -> None:
     """A log2 axis of the speed scales with a tick at each one, labelled x0.5, x1, ..."""
     scales = sorted({float(s) for s in scales})
     ax.set_xscale("log", base=2)
@@ -75,18 +80,30 @@ def _speed_axis(ax: plt.Axes, scales: Sequence[float]) -> None:
     ax.set_xlabel("obstacle speed scale")
 
 
+def _legend(fig: Figure, handles: Sequence[object], labels: Sequence[str]) -> None:
+    """The figure's legend, below the panels in up to three columns (clear of the panels and the title)."""
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(3, max(1, len(labels))))
+
+
 def _dodge(i: int, count: int) -> float:
     """The factor that shifts configuration i of count at one speed scale (centred, log axis)."""
     return 2.0 ** (DODGE * (i - (count - 1) / 2.0))
 
 
-def _panels(latencies: Sequence[str], height: float = 4.2) -> tuple[plt.Figure, np.ndarray]:
-    """A figure with one axes per latency mode side by side (height in inches) and its axes."""
-    fig, axes = plt.subplots(1, len(latencies), figsize=(5.6 * len(latencies) + 1.8, height), squeeze=False)
-    return fig, axes[0]
+def _panels(latencies: Sequence[str], entries: int, height: float = 3.0,
+            width: float = 3.4) -> tuple[Figure, list[Axes]]:
+    """A figure with one axes per latency mode (panels of `width` x `height` inches, wrapped to at most 3:1, room for
+    a legend of `entries` below them: :func:`_legend`) and its axes."""
+    rows, cols, size = panel_grid(len(latencies), (width, height), (0.4, 0.6 + 0.15 * math.ceil(entries / 3)))
+    fig = new_figure(*size)
+    grid = fig.subplots(rows, cols, squeeze=False)
+    for ax in grid.flat[len(latencies):]:
+        ax.remove()
+    return fig, list(grid.flat[:len(latencies)])
 
 
-def success_figure(episodes: pd.DataFrame) -> plt.Figure | None:
+@styled
+def success_figure(episodes: pd.DataFrame) -> Figure | None:
     """Success rate with Wilson 95 % intervals against the speed scale, one line per (preset, policy), one panel per
     latency mode; the counts k/n beside the points when one scale is plotted. None without episodes."""
     if episodes.empty:
@@ -94,7 +111,7 @@ def success_figure(episodes: pd.DataFrame) -> plt.Figure | None:
     colors = preset_colors(episodes["preset"].astype(str))
     configs = _configurations(episodes)
     latencies = _latencies(episodes)
-    fig, axes = _panels(latencies)
+    fig, axes = _panels(latencies, len(configs))
     for ax, latency in zip(axes, latencies):
         table = summarise(episodes[episodes["latency"].astype(str) == latency], ("preset", "policy", "speed_scale"))
         for i, (preset, policy) in enumerate(configs):
@@ -106,25 +123,24 @@ def success_figure(episodes: pd.DataFrame) -> plt.Figure | None:
             err = [np.maximum(0.0, y - rows["success_lo"].to_numpy(float)),
                    np.maximum(0.0, rows["success_hi"].to_numpy(float) - y)]
             ls, marker = _style(policy)
-            ax.errorbar(x, y, yerr=err, color=colors[preset], ls=ls, marker=marker, ms=6, lw=1.6, capsize=3,
+            ax.errorbar(x, y, yerr=err, color=colors[preset], ls=ls, marker=marker, ms=5, lw=1.4, capsize=2.5,
                         label=configuration_label(preset, policy))
             if len(rows) == 1 or table["speed_scale"].nunique() == 1:
                 for xi, yi, k, n in zip(x, y, rows["reached"], rows["episodes"]):
-                    ax.annotate(f"{k}/{n}", (xi, yi), textcoords="offset points", xytext=(7, -3), fontsize=8,
+                    ax.annotate(f"{k}/{n}", (xi, yi), textcoords="offset points", xytext=(6, -3), fontsize=6,
                                 color=colors[preset])
         _speed_axis(ax, episodes["speed_scale"].astype(float))
         ax.set_ylim(-0.03, 1.05)
         ax.set_ylabel("success rate (reached / episodes)")
-        ax.set_title(f"latency {latency}", fontsize=10)
+        ax.set_title(f"latency {latency}")
         ax.grid(alpha=0.3)
-    axes[-1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8, frameon=False)
+    _legend(fig, *axes[-1].get_legend_handles_labels())
     n = len(episodes)
-    fig.suptitle(f"Closed-loop success against obstacle speed ({n} episodes; bars: Wilson 95 %)", fontsize=11)
-    fig.tight_layout()
+    suptitle(fig, f"Closed-loop success against obstacle speed ({n} episodes; bars: Wilson 95 %)")
     return fig
 
 
-def _save(fig: plt.Figure | None, out_dir: Path, stem: str, formats: Sequence[str]) -> list[Path]:
+def _save(fig: Figure | None, out_dir: Path, stem: str, formats: Sequence[str]) -> list[Path]:
     """out_dir/stem.<format> for a figure; [] for none (no data)."""
     return [] if fig is None else save_figure(fig, Path(out_dir) / stem, formats)
 
@@ -134,7 +150,8 @@ def plot_success_vs_speed(episodes: pd.DataFrame, out_dir: Path, formats: Sequen
     return _save(success_figure(episodes), out_dir, "dynamic-success-vs-speed", formats)
 
 
-def compute_figure(episodes: pd.DataFrame) -> plt.Figure | None:
+@styled
+def compute_figure(episodes: pd.DataFrame) -> Figure | None:
     """Per (preset, policy) every episode's compute p99 (dots, s) and slowest call
     (crosses), log y, with the control period dt as a dashed line (one per distinct dt), a box over the p99 values and
     the count of episodes with p99 <= dt under each box; speed scales pooled, one panel per latency mode. None when no
@@ -145,7 +162,7 @@ def compute_figure(episodes: pd.DataFrame) -> plt.Figure | None:
     colors = preset_colors(episodes["preset"].astype(str))
     configs = _configurations(episodes)
     latencies = _latencies(episodes)
-    fig, axes = _panels(latencies, height=4.6)
+    fig, axes = _panels(latencies, 3, height=3.4, width=max(3.4, 0.5 * len(configs)))
     rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
     for ax, latency in zip(axes, latencies):
         mine = episodes[episodes["latency"].astype(str) == latency]
@@ -165,25 +182,24 @@ def compute_figure(episodes: pd.DataFrame) -> plt.Figure | None:
             fine = np.isfinite(top)
             ax.plot(x[fine], top[fine], "x", ls="", color=colors[preset], ms=5, alpha=0.8)
             rt = int(real_time_mask(g).sum())
-            ax.text(i, -0.13, f"p99 <= dt\n{rt}/{len(g)}", transform=ax.get_xaxis_transform(), ha="center",
-                    va="top", fontsize=7)
+            ax.annotate(f"p99 <= dt\n{rt}/{len(g)}", (i, 0.0), xycoords=ax.get_xaxis_transform(), xytext=(0, -26),
+                        textcoords="offset points", ha="center", va="top", fontsize=6)
         periods = sorted(set(pd.to_numeric(mine["period_s"], errors="coerce").dropna().astype(float)))
         for dt in periods:
             ax.axhline(dt, color="tab:red", ls="--", lw=1.0)
             ax.annotate(f"dt = {dt * 1e3:g} ms", (1.0, dt), xycoords=("axes fraction", "data"), xytext=(-3, 3),
-                        textcoords="offset points", ha="right", va="bottom", fontsize=8, color="tab:red")
-        ax.set_yscale("log")
-        ax.set_xticks(range(len(configs)), [f"{p}\n{q}" for p, q in configs], fontsize=8)
+                        textcoords="offset points", ha="right", va="bottom", fontsize=6, color="tab:red")
+        ax.set_xticks(range(len(configs)), [f"{p}\n{q}" for p, q in configs], fontsize=6)
         ax.set_xlim(-0.6, len(configs) - 0.4)
+        log_axis(ax, "y")
         ax.set_ylabel("policy call wall time per tick (s)")
-        ax.set_title(f"latency {latency}", fontsize=10)
-        ax.grid(axis="y", alpha=0.3, which="both")
+        ax.set_title(f"latency {latency}")
+        ax.grid(axis="y", alpha=0.3)
     handles = [Line2D([], [], ls="", marker="o", color="0.3", label="episode p99"),
                Line2D([], [], ls="", marker="x", color="0.3", label="episode max"),
                Line2D([], [], ls="--", color="tab:red", label="control period dt")]
-    axes[-1].legend(handles=handles, loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8, frameon=False)
-    fig.suptitle("Compute per tick against the control period (speed scales pooled)", fontsize=11)
-    fig.tight_layout()
+    _legend(fig, handles, [h.get_label() for h in handles])
+    suptitle(fig, "Compute per tick against the control period (speed scales pooled)")
     return fig
 
 
@@ -192,7 +208,8 @@ def plot_compute_vs_period(episodes: pd.DataFrame, out_dir: Path, formats: Seque
     return _save(compute_figure(episodes), out_dir, "dynamic-compute-vs-period", formats)
 
 
-def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
+@styled
+def time_to_goal_figure(episodes: pd.DataFrame) -> Figure | None:
     """Median simulated time to goal (s) over reached episodes with bootstrap
     95 % intervals against the speed scale, one line per (preset, policy), each reached episode a faint dot; a
     configuration that reached nothing has no line (its name in the legend says 0 reached). None when no episode
@@ -203,7 +220,7 @@ def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
     colors = preset_colors(episodes["preset"].astype(str))
     configs = _configurations(episodes)
     latencies = _latencies(episodes)
-    fig, axes = _panels(latencies)
+    fig, axes = _panels(latencies, len(configs))
     for ax, latency in zip(axes, latencies):
         mine = episodes[episodes["latency"].astype(str) == latency]
         table = summarise(mine, ("preset", "policy", "speed_scale"))
@@ -222,8 +239,8 @@ def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
             y = rows["time_to_goal_s_median"].to_numpy(float)
             err = [np.maximum(0.0, y - rows["time_to_goal_s_lo"].to_numpy(float)),
                    np.maximum(0.0, rows["time_to_goal_s_hi"].to_numpy(float) - y)]
-            handles.append(ax.errorbar(x, y, yerr=err, color=colors[preset], ls=ls, marker=marker, ms=6, lw=1.6,
-                                       capsize=3, label=label))
+            handles.append(ax.errorbar(x, y, yerr=err, color=colors[preset], ls=ls, marker=marker, ms=5, lw=1.4,
+                                       capsize=2.5, label=label))
             labels.append(label)
             dots = mine[(mine["preset"].astype(str) == preset) & (mine["policy"].astype(str) == policy)
                         & (mine["outcome"].astype(str) == "reached")]
@@ -231,11 +248,10 @@ def time_to_goal_figure(episodes: pd.DataFrame) -> plt.Figure | None:
                     ls="", color=colors[preset], ms=3, alpha=0.25)
         _speed_axis(ax, episodes["speed_scale"].astype(float))
         ax.set_ylabel("time to goal (s, simulated; reached episodes)")
-        ax.set_title(f"latency {latency}", fontsize=10)
+        ax.set_title(f"latency {latency}")
         ax.grid(alpha=0.3)
-    axes[-1].legend(handles, labels, loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8, frameon=False)
-    fig.suptitle("Time to goal against obstacle speed (median, bootstrap 95 %; dots: episodes)", fontsize=11)
-    fig.tight_layout()
+    _legend(fig, handles, labels)
+    suptitle(fig, "Time to goal against obstacle speed (median, bootstrap 95 %; dots: episodes)")
     return fig
 
 

@@ -10,12 +10,15 @@ import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
 from fluidbench.analysis.stats import bootstrap_median_ci, valid_mask, wilson_interval
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 NAME = "scaling_walls_{:03d}"
 """The problem name of the scaling scene with N walls."""
@@ -198,31 +201,38 @@ def render_scaling(table: pd.DataFrame) -> str:
 
 # ------------------------------------------------------------------------------------------------ figure
 def _count_ticks(ax: Any, table: pd.DataFrame) -> None:
+    from matplotlib.ticker import NullLocator
+
     counts = sorted(int(c) for c in table["obstacles"].unique()) if not table.empty else []
     if counts:
         ax.set_xticks(counts, [str(c) for c in counts])
-        ax.xaxis.set_minor_locator(__import__("matplotlib").ticker.NullLocator())
+        ax.xaxis.set_minor_locator(NullLocator())
 
 
 def plot_scaling(table: pd.DataFrame, out: str | Path, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
-    """Three panels against the number of obstacles N (log-log): time per query (ms, valid runs) of every preset;
-    time per velocity evaluation (fluid presets) and per FCL check (others), us; success rate (Wilson interval).
-    Medians with their bootstrap 95 % intervals, the fitted power law as a dashed line (slope in the legend) and a
-    slope-1 reference. ``out`` is the file stem; returns the files written."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from fluidbench.analysis.plots import preset_colors, save_figure
+    """Three panels against the number of obstacles N (log-log), one above the other with their legends right of
+    them: time per query (ms, valid runs) of every preset; time per velocity evaluation (fluid presets) and per FCL
+    check (others), us; success rate (Wilson interval). Medians with their bootstrap 95 % intervals, the fitted power
+    law as a dashed line (slope in the legend) and a slope-1 reference. ``out`` is the file stem; returns the files
+    written. Drawn in the style of :mod:`fluidbench.analysis.style` (no pyplot)."""
+    from fluidbench.analysis.plots import save_figure
+    from fluidbench.analysis.style import styled
 
     out = Path(out)
     if out.suffix.lower() in (".png", ".pdf"):
         out = out.with_suffix("")
+    return save_figure(styled(_scaling_figure)(table), out, formats)
+
+
+def _scaling_figure(table: pd.DataFrame) -> Figure:
+    """The figure of :func:`plot_scaling` (matplotlib is imported only when a figure is drawn)."""
+    from fluidbench.analysis.style import log_axis, new_figure, preset_colors, suptitle
+
     colors = preset_colors(table["preset"]) if not table.empty else {}
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    fig = new_figure(7.0, 7.2)
+    axes = fig.subplots(3, 1, sharex=True)
     panels = ((axes[0], "time per query (ms)", lambda p: "time_s", 1e3),
-              (axes[1], "time per velocity evaluation / per FCL check (us)",
+              (axes[1], "time per evaluation\n/ per FCL check (us)",
                lambda p: "eval_s" if p.startswith("fluid") else "check_s", 1e6))
     for ax, label, pick, scale in panels:
         ref_drawn = False
@@ -255,12 +265,11 @@ def plot_scaling(table: pd.DataFrame, out: str | Path, formats: Sequence[str] = 
                             label="slope 1 (linear) reference")
                     ref_drawn = True
         ax.set_xscale("log", base=2)
-        ax.set_yscale("log")
         _count_ticks(ax, table)
-        ax.set_xlabel("number of obstacles N (walls)")
+        log_axis(ax, "y")
         ax.set_ylabel(label)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
     ax = axes[2]
     for k, (preset, g) in enumerate(table.groupby("preset", sort=True)):
         n = g["obstacles"].to_numpy(dtype=float) * 1.04 ** (k - 1)  # side by side where rates coincide
@@ -274,8 +283,7 @@ def plot_scaling(table: pd.DataFrame, out: str | Path, formats: Sequence[str] = 
     ax.set_xlabel("number of obstacles N (walls)")
     ax.set_ylabel("success rate (Wilson 95 %)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.suptitle("Cost against the number of obstacles: the same 3R query among N seeded walls "
-                 "(medians, bootstrap 95 % intervals; dashed: log-log fit)", fontsize=10)
-    fig.tight_layout()
-    return save_figure(fig, out, formats)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    suptitle(fig, "Cost against the number of obstacles: the same 3R query among N seeded walls "
+                  "(medians, bootstrap 95 % intervals; dashed: log-log fit)")
+    return fig

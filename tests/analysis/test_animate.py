@@ -1,4 +1,5 @@
-"""fluidbench animate: a GIF of a recorded episode, frame per tick (thinned when long), from trajectories.parquet."""
+"""fluidbench animate: a GIF of a recorded episode, frame per tick (thinned when long), from trajectories.parquet;
+the outcome only in the last frame, the moving obstacles' traces, --fps and --dpi."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from fluidbench.analysis.animate import MAX_FRAMES, animate_episode, select_episode
+from fluidbench.analysis.animate import MAX_FRAMES, animate_episode, episode_figure, load_episode, select_episode
 from fluidbench.cli import main
 from fluidbench.world.errors import InputError
 
@@ -87,3 +88,34 @@ def test_each_frame_draws_the_obstacles_at_its_tick(folder, tmp_path, monkeypatc
     centres = np.array(drawn[-len(times):])  # matplotlib may draw frame 0 once more before saving
     np.testing.assert_allclose(centres[:, 0], 1.6)
     np.testing.assert_allclose(centres[:, 1], 0.5 * times, atol=1e-12)  # linear motion: p0 + v t
+
+
+def _texts(fig) -> str:
+    return "\n".join(t.get_text() for t in fig.axes[0].texts)
+
+
+def test_the_outcome_shows_at_the_end_and_the_box_leaves_a_trace(folder):
+    episode = load_episode(folder, "slide/q/rrtconnect_exact/on-invalid/0")
+    last = len(episode.times) - 1
+    picks = [0, last // 2, last]
+    fig, draw = episode_figure(episode, picks)  # the figure holds frame 0
+    assert "running" in _texts(fig) and "outcome" not in _texts(fig)
+    draw(1)
+    assert "running" in _texts(fig) and "outcome" not in _texts(fig)
+    draw(2)
+    assert f"outcome: {episode.row['outcome']}" in _texts(fig) and "running" not in _texts(fig)
+    (trace,) = [line for line in fig.axes[0].get_lines() if line.get_gid() == "obstacle trace"]
+    np.testing.assert_allclose(trace.get_xdata(), 1.6)  # the box's centre, p0 + v t, up to the last tick
+    np.testing.assert_allclose(trace.get_ydata(), 0.5 * episode.times, atol=1e-12)
+    assert "obstacle trace" in [t.get_text() for t in fig.legends[0].get_texts()]
+
+
+def test_fps_and_dpi(folder, tmp_path, capsys):
+    gif = animate_episode(folder, None, tmp_path / "e.gif", every=10_000, fps=4, dpi=50)
+    image = Image.open(gif)
+    assert image.n_frames == 2 and image.size == (280, 210)  # the first and the last state, 5.6 x 4.2 in at 50 dpi
+    assert image.info["duration"] == 250  # ms per frame
+    with pytest.raises(InputError, match="--fps: must be a number > 0"):
+        animate_episode(folder, None, tmp_path / "f.gif", fps=0)
+    assert main(["animate", str(folder), "--out", str(tmp_path / "g.gif"), "--dpi", "-1"]) == 2
+    assert "--dpi: must be a number > 0" in capsys.readouterr().err

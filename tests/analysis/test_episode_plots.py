@@ -1,5 +1,6 @@
 """fluidbench.analysis.episode_plots: the dynamic figures (success vs speed with Wilson bars, compute per tick vs the
-period, time to goal vs speed) on a real folder and synthetic tables; files, determinism, the plotted numbers."""
+period, time to goal vs speed) on a real folder and synthetic tables; files, determinism, the plotted numbers, the
+layout (legends outside the data, at most 3:1), `plot --formats` on a dynamic folder."""
 
 import shutil
 
@@ -7,10 +8,11 @@ import numpy as np
 import pytest
 
 from fluidbench.analysis import episode_plots as P
-from fluidbench.analysis.plots import plt, preset_colors
 from fluidbench.analysis.report import wilson_interval
+from fluidbench.analysis.style import MAX_ASPECT, preset_colors
 from fluidbench.cli import main
 from tests.analysis.episodes_data import config, table
+from tests.analysis.figure_layout import layout_problems
 
 STEMS = ("dynamic-success-vs-speed", "dynamic-compute-vs-period", "dynamic-time-to-goal-vs-speed")
 
@@ -64,7 +66,6 @@ def test_success_figure_plots_the_wilson_intervals():
         assert (segment[0][1], segment[1][1]) == pytest.approx(wilson_interval(k, 4))
     assert bars["rrtconnect_exact/on-invalid"].lines[0].get_color() == colors["rrtconnect_exact"]
     assert bars["rrtconnect_exact/on-invalid"].lines[0].get_linestyle() == "--"  # the policy's style
-    plt.close(fig)
 
 
 def test_compute_figure_draws_every_episode_and_the_period():
@@ -78,7 +79,6 @@ def test_compute_figure_draws_every_episode_and_the_period():
     assert "p99 <= dt\n12/12" in texts
     fluid_p99 = [line for line in ax.get_lines() if line.get_marker() == "o" and line.get_linestyle() == "None"]
     assert sorted(np.concatenate([line.get_ydata() for line in fluid_p99])) == sorted([0.004, 0.008, 0.012, 0.5] * 3)
-    plt.close(fig)
 
 
 def test_time_to_goal_figure_uses_reached_episodes_only():
@@ -87,9 +87,26 @@ def test_time_to_goal_figure_uses_reached_episodes_only():
     ax = next(a for a in fig.axes if a.get_title() == "latency none")
     bars = {c.get_label(): c for c in ax.containers}
     assert np.allclose(bars["fluid/reactive"].lines[0].get_ydata(), [5.15, 5.1, 5.0])  # medians of reached
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["fluid/reactive", "rrtconnect_exact/every-tick (0 reached)", "rrtconnect_exact/on-invalid"]
-    plt.close(fig)
+
+
+@pytest.mark.parametrize("make", [P.success_figure, P.compute_figure, P.time_to_goal_figure])
+def test_figures_keep_legends_off_the_data_and_within_three_to_one(make):
+    fig = make(_sweep())
+    assert layout_problems(fig) == []
+    box = fig.get_tightbbox(fig.canvas.get_renderer())
+    assert box.width / box.height <= MAX_ASPECT
+
+
+def test_plot_formats_on_a_dynamic_folder(dynamic_dir, tmp_path, capsys):
+    copy = tmp_path / "copy"
+    shutil.copytree(dynamic_dir, copy, ignore=shutil.ignore_patterns("figures"))
+    capsys.readouterr()
+    assert main(["plot", str(copy), "--formats", "png"]) == 0
+    assert capsys.readouterr().out.split() == [str(copy / "figures" / f"{stem}.png") for stem in STEMS]
+    assert main(["plot", str(copy), "--kinds", "rates"]) == 2
+    assert "--kinds: applies to a folder written by `fluidbench run`" in capsys.readouterr().err
 
 
 def test_nothing_to_draw_writes_nothing(tmp_path):
