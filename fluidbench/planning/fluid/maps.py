@@ -30,9 +30,12 @@ Model kinds (one row of `params` per model, numba-friendly):
 - SLAB: an interval row[5] <= theta_a <= row[6] (link 1 reaching an obstacle: a slab across C-space). The map is
   the identity, d = max(row[5] - q_a, q_a - row[6]) (signed distance from the side q is on), and the flow mirrors
   source and sink in the face on that side, as for a joint limit.
+- WALL_TABLE: the set of RADIAL_WALL with a tabulated radius (fluid.tables: a table lookup and one Newton step,
+  inflated by a proved bound on the step's error, so rho >= the exact root by at most twice that bound); the table
+  block starts at row[9] of the shared `table`, one block for every image of the set. Same shell map.
 
-Row layout of params: [0:3] centre c, [3:6] link lengths l (RADIAL_WALL) or radii r (ELLIPSOID), [6] k, [7] R,
-[8] R_out. STAR_TABLE: [3] first table row, [4] table row count, [5] kappa, [6] b. PLANE: [3] axis a, [4] sign,
+Row layout of params: [0:3] centre c, [3:6] link lengths l (RADIAL_WALL, WALL_TABLE) or radii r (ELLIPSOID), [6] k,
+[7] R, [8] R_out, [9] first table row (WALL_TABLE). STAR_TABLE: [3] first table row, [4] table row count, [5] kappa, [6] b. PLANE: [3] axis a, [4] sign,
 [5] b. RAY_LINK: [3] first table row. SLAB: [3] axis a, [5] low, [6] high. Unused entries are 0.
 The `table` argument is an (T, 4) array of rows (u_x, u_y, u_z, h); kinds other than STAR_TABLE ignore it.
 """
@@ -43,6 +46,7 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid.linkset import ray_rho
+from fluidbench.planning.fluid.tables import table_rho
 
 FREE = 0
 ELLIPSOID = 1
@@ -51,9 +55,10 @@ STAR_TABLE = 3
 PLANE = 4
 RAY_LINK = 5
 SLAB = 6
+WALL_TABLE = 7
 IDENTITY_KINDS = (FREE, PLANE, SLAB)
 
-ROW = 9
+ROW = 10
 AUX = 13
 RHO_TOL = 1e-13
 LSE_CUT = 30.0
@@ -122,7 +127,7 @@ def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, 
     rhos = wall_rho_many(directions, links, k, dim)
     order = np.argsort(-rhos)
     best = rhos[order[0]]
-    row = np.zeros(9)
+    row = np.zeros(ROW)
     for i in range(dim):
         row[3 + i] = links[i]
     row[6] = k
@@ -133,7 +138,7 @@ def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, 
     for s in range(min(starts, count)):
         for i in range(3):
             u[i] = directions[order[s], i]
-        rho = model_rho(RADIAL_WALL, row, dim, u, g, row.reshape(1, 9)[:, :4], rhos[order[s]])
+        rho = model_rho(RADIAL_WALL, row, dim, u, g, row.reshape(1, ROW)[:, :4], rhos[order[s]])
         t = 0.5
         for _ in range(iters):
             norm = 0.0
@@ -143,7 +148,7 @@ def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, 
             norm = np.sqrt(norm)
             for i in range(dim):
                 trial[i] /= norm
-            rho_trial = model_rho(RADIAL_WALL, row, dim, trial, g_trial, row.reshape(1, 9)[:, :4], rho)
+            rho_trial = model_rho(RADIAL_WALL, row, dim, trial, g_trial, row.reshape(1, ROW)[:, :4], rho)
             if rho_trial > rho:
                 rho = rho_trial
                 for i in range(dim):
@@ -168,6 +173,8 @@ def model_rho(
         return 0.0
     if kind == RAY_LINK:
         rho = ray_rho(row[0:3], u, dim, table, int(row[3]), guess, grad)
+    elif kind == WALL_TABLE:
+        rho = table_rho(row, dim, u, grad, table, int(row[9]))
     elif kind == STAR_TABLE:
         first, count, kappa, b = int(row[3]), int(row[4]), row[5], row[6]
         top = -np.inf
@@ -262,7 +269,21 @@ def model_state(
     aux receives what J v needs: aux[0:3] = u, aux[3:6] = g, aux[6] = h', aux[7] = h / r, aux[8] = beta / r,
     aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space), and aux[12] = rho,
     which the next call on the same aux uses as a warm start (the integrator moves little between calls).
+    It is :func:`model_distance` (d, u, g, the normal, rho) then :func:`model_shell` (s, h', h / r, beta / r).
     """
+    d = model_distance(kind, row, dim, q, s, aux, table)
+    if d != -np.inf:
+        model_shell(kind, row, dim, q, s, aux)
+    return d
+
+
+@nb.njit(cache=True)
+def model_distance(
+    kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray, table: np.ndarray
+) -> float:
+    """The first half of :func:`model_state`: d = |q - c| - rho(u) (rad, -inf if not applicable) and aux[0:6], aux[9:13]
+    (u, g, the normal, rho); the identity kinds also get s and the rest of aux. What eq. 5's weights, the guard and
+    the projection read: the shell's inversion (:func:`model_shell`) is needed only where the model's flow is."""
     if kind == FREE or kind == PLANE or kind == SLAB:
         return identity_state(kind, row, dim, q, s, aux)
     rq = 0.0
@@ -282,11 +303,35 @@ def model_state(
     for i in range(dim):
         aux[9 + i] = u[i] - g[i] / rq
     d = rq - rho
+    if kind == RAY_LINK:  # the radial distance over |grad d|: a first-order Euclidean distance to the surface
+        nn = 0.0  # (a ray-cast piece is often met obliquely, where |q - c| - rho overstates the clearance)
+        for i in range(dim):
+            nn += aux[9 + i] ** 2
+        nn = np.sqrt(nn)
+        if nn > 1.0:
+            d /= nn
+            for i in range(dim):
+                aux[9 + i] /= nn
+    return d
+
+
+@nb.njit(cache=True)
+def model_shell(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> None:
+    """The second half of :func:`model_state`, after :func:`model_distance` at the same q with the same aux (a finite
+    d): s = f^-1(q) into s[:dim] and aux[6:9] (h', h / r, beta / r) of the shell map; nothing for the identity kinds."""
+    if kind == FREE or kind == PLANE or kind == SLAB:
+        return
+    rq = 0.0
+    for i in range(dim):
+        rq += (q[i] - row[i]) ** 2
+    rq = np.sqrt(rq)
+    rho = aux[12]
+    u = aux[0:3]
     big_r = row[7]
     if kind == ELLIPSOID:
         for i in range(dim):
             s[i] = row[i] + big_r * (q[i] - row[i]) / row[3 + i]
-        return d
+        return
     r_out = row[8]
     # solve h(r) = rq for r, h(r) = r + (rho - R) beta(r), monotone with h' >= 1
     if rq <= rho:
@@ -319,16 +364,6 @@ def model_state(
     aux[6] = 1.0 + (rho - big_r) * dbeta
     aux[7] = rq / r if r > 0.0 else 1.0
     aux[8] = beta / r if r > 0.0 else 0.0
-    if kind == RAY_LINK:  # the radial distance over |grad d|: a first-order Euclidean distance to the surface
-        nn = 0.0  # (a ray-cast piece is often met obliquely, where |q - c| - rho overstates the clearance)
-        for i in range(dim):
-            nn += aux[9 + i] ** 2
-        nn = np.sqrt(nn)
-        if nn > 1.0:
-            d /= nn
-            for i in range(dim):
-                aux[9 + i] /= nn
-    return d
 
 
 @nb.njit(cache=True)

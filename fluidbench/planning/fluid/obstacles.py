@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fluidbench.planning.fluid import maps
+from fluidbench.planning.fluid import maps, tables
 from fluidbench.planning.fluid.raycast import obstacle_pieces
 from fluidbench.planning.fluid.synthesis import SynthesisNotApplicable, obstacle_models, unit_directions
 from fluidbench.world.problem import Problem
@@ -28,6 +28,7 @@ from fluidbench.world.scene import Box, Obstacle, Wall
 
 MODEL_KINDS = ("exact", "paper")
 BOX_MODELS = ("ray", "grid")
+WALL_RHO = ("newton", "table")
 
 
 class ModelNotApplicable(ValueError):
@@ -46,9 +47,10 @@ class LinkOneReaches(ModelNotApplicable):
 class ObstacleModels:
     """The S-space obstacle models of one problem, as arrays the integration kernel reads.
 
-    kinds: (m,) map kind per model (maps.FREE / ELLIPSOID / RADIAL_WALL / STAR_TABLE); rows: (m, maps.ROW) map
-    parameters; dims: (m,) the number of leading joint angles the model lives in (2 or 3); names: what each model
-    is; table: the (T, 4) hull samples of the synthesised STAR_TABLE models (one dummy row if none).
+    kinds: (m,) map kind per model (the maps module's kinds); rows: (m, maps.ROW) map parameters; dims: (m,) the
+    number of leading joint angles the model lives in (2 or 3); names: what each model is; table: the shared (T, 4)
+    blocks the rows point into (WALL_TABLE radius tables, RAY_LINK piece parameters, STAR_TABLE hull samples; one
+    dummy row first).
     """
 
     kinds: np.ndarray
@@ -92,10 +94,82 @@ def _max_rho(links: tuple[float, ...], k: float, dim: int) -> float | None:
     return float(maps.wall_rho_max(_DIRECTIONS[dim], padded, k, dim, RHO_MAX_STARTS, RHO_MAX_ITERS))
 
 
+TABLE_CELLS = {2: (16, 32), 3: (16, 24)}  # cells per face axis tried in turn (fluid.tables) until the proved
+TABLE_K_RAD = 2.5e-4  # inflation K is at most this, else the finest table if its K is at most TABLE_K_MAX_RAD,
+TABLE_K_MAX_RAD = 1e-3  # else no table (a set close to wrapping around an axis: its Newton solve instead)
+
+
+@functools.lru_cache(maxsize=256)
+def _wall_table(links: tuple[float, ...], k: float, dim: int) -> tuple[np.ndarray, float] | None:
+    """The tabulated radius of a wall joint set (fluid.tables: its (T, 4) block, read-only, and R, rad), or None
+    (TABLE_CELLS, TABLE_K_RAD); cached like :func:`_max_rho` (every image of a set, and every wall at the same
+    distance, shares it)."""
+    padded = np.zeros(3)
+    padded[:dim] = links
+    found = None
+    for cells in TABLE_CELLS[dim]:
+        block = np.zeros((tables.block_rows(dim, cells), 4))
+        big_r, inflation = tables.build(padded, float(k), dim, cells, block, 0)
+        if big_r < 0.0 or inflation > TABLE_K_MAX_RAD:
+            continue
+        block.setflags(write=False)
+        found = (block, float(big_r))
+        if inflation <= TABLE_K_RAD:
+            break
+    return found
+
+
 def clear_model_cache() -> None:
-    """Forget the cached radius bounds (FluidPlanner.setup calls it: a setup, and the episode that follows it, never
-    profits from another problem's or another run's work)."""
+    """Forget the cached radius bounds and tables (FluidPlanner.setup calls it: a setup, and the episode that follows
+    it, never profits from another problem's or another run's work)."""
     _max_rho.cache_clear()
+    _wall_table.cache_clear()
+
+
+def _table_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str,
+               blocks: _Blocks) -> tuple[np.ndarray, float, int]:
+    """Params row (without centre), R (rad) and map kind of a wall joint set with a tabulated radius (WALL_TABLE,
+    its table block in ``blocks``), or of the exact radial map (RADIAL_WALL) where no table bound holds."""
+    if maps.wall_wraps(links, k):
+        raise SetWrapsAround(f"{label}: the set wraps around an axis (rho has no root in (0, pi))")
+    key = (tuple(float(l) for l in links), float(k), dim)
+    found = _wall_table(*key)
+    if found is None:
+        row, big_r = _exact_row(links, k, dim, shell_rad, label)
+        return row, big_r, maps.RADIAL_WALL
+    block, table_r = found
+    row = np.zeros(maps.ROW)
+    row[3 : 3 + dim] = links
+    row[6] = k
+    big_r = table_r + 1e-3  # R >= every model radius keeps h' >= 1 (one-to-one map), plus 1e-3 rad as for the exact
+    row[7] = big_r
+    row[8] = big_r + shell_rad
+    row[9] = blocks.shared(key, block)
+    return row, big_r, maps.WALL_TABLE
+
+
+class _Blocks:
+    """The models' shared (T, 4) table being assembled: row 0 a dummy, then blocks in order; ``shared`` adds a block
+    once per key (a wall table serves every image of its set) and returns its first row."""
+
+    def __init__(self) -> None:
+        self.blocks: list[np.ndarray] = [np.zeros((1, 4))]
+        self.rows = 1
+        self._firsts: dict[tuple, int] = {}
+
+    def add(self, block: np.ndarray) -> int:
+        first = self.rows
+        self.blocks.append(block)
+        self.rows += len(block)
+        return first
+
+    def shared(self, key: tuple, block: np.ndarray) -> int:
+        if key not in self._firsts:
+            self._firsts[key] = self.add(block)
+        return self._firsts[key]
+
+    def table(self) -> np.ndarray:
+        return np.ascontiguousarray(np.concatenate(self.blocks), dtype=float)
 
 
 def _exact_row(links: np.ndarray, k: float, dim: int, shell_rad: float, label: str) -> tuple[np.ndarray, float]:
@@ -136,9 +210,10 @@ def _images(center: float, radius: float, lower: np.ndarray, upper: np.ndarray) 
     return list(centres[np.sqrt((gap * gap).sum(axis=1)) < radius])
 
 
-def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: float,
-                 shell_rad: float) -> list[tuple[int, np.ndarray, int, str]]:
-    """(map kind, params row, dim, name) of every joint set of one wall, with its periodic images."""
+def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: float, shell_rad: float,
+                 wall_rho: str, blocks: _Blocks) -> list[tuple[int, np.ndarray, int, str]]:
+    """(map kind, params row, dim, name) of every joint set of one wall, with its periodic images; wall_rho "table":
+    the exact sets get tabulated radii (their table blocks into ``blocks``), "newton": the Newton solve."""
     arm = problem.arm
     links = np.asarray(arm.links)
     out = []
@@ -152,7 +227,9 @@ def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: 
         label = f"wall[{index}] joint {joint}"
         if joint == 1:
             raise LinkOneReaches(f"{label}: link 1 can reach the wall (an interval of theta_1, not a ball)")
-        if kind == "exact":
+        if kind == "exact" and wall_rho == "table":
+            row, radius, code = _table_row(links[:joint], k, joint, shell_rad, label, blocks)
+        elif kind == "exact":
             row, radius = _exact_row(links[:joint], k, joint, shell_rad, label)
             code = maps.RADIAL_WALL
         else:
@@ -162,25 +239,30 @@ def _wall_models(problem: Problem, wall: Wall, index: int, kind: str, margin_m: 
         for c in _images(wall.beta, radius, lower, upper):
             image = row.copy()
             image[:joint] = c
-            out.append((code, image, joint, f"{label} {kind} model at {np.round(c, 3).tolist()}"))
+            out.append((code, image, joint, f"{label} {kind} model at {np.round(c, 3).tolist()}"
+                        + (" (tabulated radius)" if code == maps.WALL_TABLE else "")))
     return out
 
 
 def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005, shell_rad: float = 1.0,
-                 joint_limits: bool = False, box_model: str = "ray") -> ObstacleModels:
+                 joint_limits: bool = False, box_model: str = "ray", wall_rho: str = "newton") -> ObstacleModels:
     """S-space models for every obstacle of the problem (and, with joint_limits, a plane model per joint-limit
-    face); raises ModelNotApplicable where none exists."""
+    face); raises ModelNotApplicable where none exists. wall_rho (exact models): "newton" (maps.RADIAL_WALL) or
+    "table" (maps.WALL_TABLE, fluid.tables)."""
     if kind not in MODEL_KINDS:
         raise ValueError(f"model must be one of {MODEL_KINDS}, not {kind!r}")
     if box_model not in BOX_MODELS:
         raise ValueError(f"box_model must be one of {BOX_MODELS}, not {box_model!r}")
+    if wall_rho not in WALL_RHO:
+        raise ValueError(f"wall_rho must be one of {WALL_RHO}, not {wall_rho!r}")
     arm = problem.arm
     dof = arm.dof
     if dof not in (2, 3):
         raise ModelNotApplicable(f"fluid flows exist in 2-D and 3-D only; this arm has {dof} joints")
     if any(problem.bounds.wrap):
         raise ModelNotApplicable("continuous (wrap) joints are not supported by the fluid planner's models")
-    kinds, rows, dims, names, tables = [], [], [], [], [np.zeros((1, 4))]
+    kinds, rows, dims, names = [], [], [], []
+    blocks = _Blocks()
 
     def raycast(obstacle: Obstacle, index: int) -> None:
         slabs, pieces = obstacle_pieces(arm, obstacle, index, problem.bounds.lower, problem.bounds.upper, margin_m,
@@ -195,8 +277,7 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
                          f"[{a:.4g}, {b:.4g}] rad of theta_1")
         for piece in pieces:
             row = piece.row.copy()
-            row[3] = sum(len(t) for t in tables)
-            tables.append(piece.table)
+            row[3] = blocks.add(piece.table)
             kinds.append(maps.RAY_LINK)
             rows.append(row)
             dims.append(piece.dim)
@@ -213,8 +294,7 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
             raise ModelNotApplicable(str(error)) from None
         for model in synthesised:
             row = model.row.copy()
-            row[3] = sum(len(t) for t in tables)  # first row of this model in the shared table
-            tables.append(model.table)
+            row[3] = blocks.add(model.table)  # first row of this model in the shared table
             kinds.append(maps.STAR_TABLE)
             rows.append(row)
             dims.append(model.dim)
@@ -228,7 +308,7 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
             continue
         assert isinstance(obstacle, Wall)
         try:
-            exact = _wall_models(problem, obstacle, w_index, kind, margin_m, shell_rad)
+            exact = _wall_models(problem, obstacle, w_index, kind, margin_m, shell_rad, wall_rho, blocks)
         except (SetWrapsAround, LinkOneReaches):
             if kind != "exact":
                 raise
@@ -255,5 +335,5 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
         rows=np.asarray(rows, dtype=float),
         dims=np.asarray(dims, dtype=np.int64),
         names=tuple(names),
-        table=np.ascontiguousarray(np.concatenate(tables), dtype=float),
+        table=blocks.table(),
     )

@@ -25,6 +25,7 @@ from fluidbench.planning.fluid import maps, streamline
 from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination
 from fluidbench.planning.fluid.obstacles import (
     MODEL_KINDS,
+    WALL_RHO,
     ModelNotApplicable,
     ObstacleModels,
     build_models,
@@ -52,6 +53,9 @@ class FluidOptions:
     """Options of the fluid planner (angles in radians, lengths of the arm in metres).
 
     model: "exact" (radial maps onto the true wall sets) or "paper" (ellipsoid + elliptic column, eqs. 8-10).
+    wall_rho: the exact wall sets' radius rho(u): "table" (tabulated at setup, one Newton step per evaluation and a
+    proved error bound absorbed by inflation: fluid.tables) or "newton" (the root solved by Newton at every
+    evaluation).
     integrator: "midpoint" (the RK2 scheme of integrate.integrate: h = clamp(step_gain * d_min, step_rad,
     max_step_rad)) or "bs23" (integrate.integrate_bs23: Bogacki-Shampine 3(2) steps in [step_rad, max_step_rad]
     with local error <= error_tol_rad and chord sag <= half the clearance; step_gain unused).
@@ -81,6 +85,7 @@ class FluidOptions:
     """
 
     model: str = "exact"
+    wall_rho: str = "table"
     integrator: str = "midpoint"
     error_tol_rad: float = 1e-3
     step_rad: float = 0.02
@@ -120,6 +125,8 @@ class FluidOptions:
             raise ValueError(f"model: must be one of {list(MODEL_KINDS)}, not {self.model!r}")
         if self.recovery not in RECOVERIES:
             raise ValueError(f"recovery: must be one of {list(RECOVERIES)}, not {self.recovery!r}")
+        if self.wall_rho not in WALL_RHO:
+            raise ValueError(f"wall_rho: must be one of {list(WALL_RHO)}, not {self.wall_rho!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator: must be one of {list(INTEGRATORS)}, not {self.integrator!r}")
         for name in ("step_rad", "max_step_rad", "step_gain", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
@@ -223,7 +230,8 @@ class FluidPlanner:
         self._kernel_inputs()
         clear_model_cache()
         try:
-            self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
+            self.models = build_models(problem, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits,
+                                       wall_rho=opts.wall_rho)
             self.not_applicable = ""
         except ModelNotApplicable as error:
             self.models, self.not_applicable = None, str(error)
@@ -281,7 +289,8 @@ class FluidPlanner:
         opts = self.options
         moved = dataclasses.replace(self.problem, obstacles=tuple(obstacles))
         try:
-            self.models = build_models(moved, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits)
+            self.models = build_models(moved, opts.model, opts.margin_m, opts.shell_rad, opts.joint_limits,
+                                       wall_rho=opts.wall_rho)
             self.not_applicable = ""
         except ModelNotApplicable as error:
             self.models, self.not_applicable = None, str(error)

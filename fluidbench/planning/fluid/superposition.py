@@ -24,8 +24,11 @@ from fluidbench.planning.fluid.maps import (
     RAY_LINK,
     SLAB,
     STAR_TABLE,
+    WALL_TABLE,
     apply_jacobian,
     identity_state,
+    model_distance,
+    model_shell,
     model_state,
 )
 
@@ -90,7 +93,7 @@ def field(
     flows = 0
     for i in range(m):
         bound = -np.inf
-        if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE or kinds[i] == RAY_LINK:
+        if kinds[i] == RADIAL_WALL or kinds[i] == STAR_TABLE or kinds[i] == RAY_LINK or kinds[i] == WALL_TABLE:
             r2 = 0.0
             for k in range(dims[i]):
                 r2 += (qq[k] - rows[i, k]) ** 2
@@ -100,14 +103,14 @@ def field(
             if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:
                 dists[i] = identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
             else:
-                dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+                dists[i] = model_distance(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
             states += 1
             reference = min(reference, dists[i])
         elif nearest < 0 or bound < bounds[nearest]:
             nearest = i
     if nearest >= 0:
-        dists[nearest] = model_state(kinds[nearest], rows[nearest], dims[nearest], qq, svals[nearest],
-                                     auxs[nearest], table)
+        dists[nearest] = model_distance(kinds[nearest], rows[nearest], dims[nearest], qq, svals[nearest],
+                                        auxs[nearest], table)
         states += 1
         reference = min(reference, dists[nearest])
     for i in range(m):
@@ -118,7 +121,7 @@ def field(
             dists[i] = bounds[i]
         else:
             skipped[i] = False
-            dists[i] = model_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            dists[i] = model_distance(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
             states += 1
     for i in range(m):  # d_i^4 of eq. 5, clamped
         bounds[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
@@ -143,6 +146,8 @@ def field(
         dim = dims[i]
         row = rows[i]
         s = svals[i]
+        if dists[i] != -np.inf:  # the shell's inversion, only for the models whose flow is evaluated
+            model_shell(kinds[i], row, dim, qq, s, auxs[i])
         image = source_images[i]
         if moving_offset > 0.0:
             gap = 0.0

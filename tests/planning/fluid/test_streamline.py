@@ -15,7 +15,7 @@ from fluidbench.world.problem import load_problem
 from tests import ROOT
 
 REFERENCE = json.loads((ROOT / "tests" / "planning" / "fluid" / "data" / "reference_paths.json").read_text())
-EXACT_RHO = {}  # the options under which the math is unchanged since the reference (none so far)
+EXACT_RHO = {"wall_rho": "newton"}  # the options under which the math is unchanged since the reference
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fluidbench.planning.fluid import maps
-from fluidbench.planning.fluid.obstacles import SetWrapsAround, _wall_models, build_models
+from fluidbench.planning.fluid.obstacles import SetWrapsAround, _Blocks, _wall_models, build_models
 from fluidbench.planning.fluid.synthesis import SynthesisOptions, envelope, occupancy, unit_directions
 from fluidbench.world.geometry import box_clearance
 from fluidbench.world.problem import load_problem, parse_problem
@@ -83,5 +83,6 @@ def test_a_wall_whose_set_wraps_around_is_synthesised():
     models = build_models(problem, "exact", box_model="grid")
     assert all("(grid)" in name for name in models.names)
     assert all("(ray)" in name for name in build_models(problem, "exact").names)
-    with pytest.raises(SetWrapsAround):
-        _wall_models(problem, problem.obstacles[0], 0, "exact", 0.005, 1.0)
+    for wall_rho in ("newton", "table"):
+        with pytest.raises(SetWrapsAround):
+            _wall_models(problem, problem.obstacles[0], 0, "exact", 0.005, 1.0, wall_rho, _Blocks())
