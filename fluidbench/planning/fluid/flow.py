@@ -23,7 +23,7 @@ FOUR_PI = 4.0 * np.pi
 TWO_PI = 2.0 * np.pi
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def add_point_source(x: np.ndarray, p: np.ndarray, m: float, dim: int, out: np.ndarray) -> None:
     """Add the velocity of a point source of strength m at p (2-D or 3-D free-space Green's function) to out."""
     r2 = 0.0
@@ -39,7 +39,7 @@ def add_point_source(x: np.ndarray, p: np.ndarray, m: float, dim: int, out: np.n
         out[k] += scale * (x[k] - p[k])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def add_line_source(x: np.ndarray, a: np.ndarray, b: np.ndarray, lam: float, out: np.ndarray) -> None:
     """Add the velocity of a uniform 3-D line source of density lam on the segment a -> b to out (closed form)."""
     r1 = 0.0
@@ -62,7 +62,7 @@ def add_line_source(x: np.ndarray, a: np.ndarray, b: np.ndarray, lam: float, out
         out[k] += scale * ((x[k] - a[k]) / r1 + (x[k] - b[k]) / r2)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def add_source_with_image(
     x: np.ndarray, p: np.ndarray, m: float, c: np.ndarray, radius: float, dim: int, with_image: bool, out: np.ndarray,
     star: np.ndarray,
@@ -88,7 +88,7 @@ def add_source_with_image(
         add_point_source(x, c, -m, 2, out)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def obstacle_flow(
     x: np.ndarray,
     c: np.ndarray,
@@ -111,7 +111,7 @@ def obstacle_flow(
     add_source_with_image(x, sink, -q_sink, c, radius, dim, sink_image, out, work)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def plane_flow(
     x: np.ndarray,
     axis: int,

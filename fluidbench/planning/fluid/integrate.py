@@ -16,6 +16,7 @@ import enum
 import numba as nb
 import numpy as np
 
+from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.maps import AUX
 from fluidbench.planning.fluid.superposition import field
 
@@ -53,7 +54,7 @@ PROJECT_RAD = 1e-3  # rad outside the surface a projected step lands
 MAX_PROJECT_RAD = 0.1  # rad: a longer projection is refused (ENTERED_MODEL), it would jump through the model
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def _speed(f: np.ndarray, n: int) -> tuple[float, int]:
     """|f| and -1, or the termination code when the speed is not finite or vanishes."""
     speed = 0.0
@@ -100,8 +101,6 @@ def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarra
 def integrate(
     start: np.ndarray,
     goal: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
     kinds: np.ndarray,
     rows: np.ndarray,
     dims: np.ndarray,
@@ -110,21 +109,13 @@ def integrate(
     source_images: np.ndarray,
     sinks: np.ndarray,
     sink_images: np.ndarray,
-    q_source: float,
-    q_sink: float,
-    moving_offset: float,
-    band: float,
-    step: float,
-    max_step: float,
-    gain: float,
-    tol: float,
+    settings: np.ndarray,
     max_steps: int,
-    window: int,
-    max_projections: int,
     path: np.ndarray,
 ) -> tuple[int, int, int, int, int]:
     """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations,
     model inversions, model flow terms): the last two summed over the field evaluations (superposition.field).
+    settings: the fluid.settings slots (its STEP, MAX_STEP, GAIN, TOL, WINDOW, MAX_PROJECTIONS, bounds, flow).
 
     A step that ends inside a model (d_i < 0: the blend of several models is not tangent to their union) is
     projected back along grad d_i to PROJECT_RAD outside, at most max_projections times per step; past that (or
@@ -132,6 +123,10 @@ def integrate(
     """
     n = start.shape[0]
     m = kinds.shape[0]
+    lower, upper = settings[S.LOWER : S.LOWER + n], settings[S.UPPER : S.UPPER + n]
+    q_source, q_sink, moving_offset, band = settings[S.Q_SOURCE], settings[S.Q_SINK], settings[S.MOVING], settings[S.BAND]
+    step, max_step, gain, tol = settings[S.STEP], settings[S.MAX_STEP], settings[S.GAIN], settings[S.TOL]
+    window, max_projections = int(settings[S.WINDOW]), int(settings[S.MAX_PROJECTIONS])
     dists = np.zeros(m)
     alphas = np.zeros(m)
     svals = np.zeros((m, 3))
@@ -215,7 +210,7 @@ SHRINK = 0.2
 GROW = 1.5
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def _unit_field(x: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray,
                 sources: np.ndarray, source_images: np.ndarray, sinks: np.ndarray, sink_images: np.ndarray,
                 q_source: float, q_sink: float, moving_offset: float, band: float, out: np.ndarray,
@@ -239,8 +234,6 @@ def _unit_field(x: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.nda
 def integrate_bs23(
     start: np.ndarray,
     goal: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
     kinds: np.ndarray,
     rows: np.ndarray,
     dims: np.ndarray,
@@ -249,25 +242,16 @@ def integrate_bs23(
     source_images: np.ndarray,
     sinks: np.ndarray,
     sink_images: np.ndarray,
-    q_source: float,
-    q_sink: float,
-    moving_offset: float,
-    band: float,
-    step: float,
-    max_step: float,
-    error_tol: float,
-    tol: float,
+    settings: np.ndarray,
     max_steps: int,
-    max_length: float,
-    window: int,
-    max_projections: int,
     path: np.ndarray,
 ) -> tuple[int, int, int, int, int]:
     """integrate() with adaptive Bogacki-Shampine 3(2) steps on the unit-speed field; same outputs and codes.
 
-    A step of length h from q is accepted when (a) its local error estimate is <= error_tol rad, (b) its end q1 is
-    outside every model and (c) the chord q -> q1 stays within the clearance: its sag from the arc,
-    ~ h |k4 - k1| / 8 (k1, k4 the unit tangents at its ends), is <= half the smaller model distance at its ends;
+    A step of length h from q is accepted when (a) its local error estimate is <= settings[ERROR_TOL] rad, (b) its
+    end q1 is outside every model and (c) the chord q -> q1 stays within the clearance: its sag from the arc,
+    ~ h |k4 - k1| / 8 (k1, k4 the unit tangents at its ends), is <= settings[SAG] (0.5: half) times the smaller
+    model distance at its ends;
     otherwise h shrinks and the step is retried. A step of h <= `step` (the floor) is always accepted, and one that
     ends inside a model is then projected back out as in integrate() (at most max_projections times in a row).
     h <= max_step, and the last step is shortened onto the goal. At most max_steps attempts (accepted, rejected or
@@ -275,6 +259,11 @@ def integrate_bs23(
     """
     n = start.shape[0]
     m = kinds.shape[0]
+    lower, upper = settings[S.LOWER : S.LOWER + n], settings[S.UPPER : S.UPPER + n]
+    q_source, q_sink, moving_offset, band = settings[S.Q_SOURCE], settings[S.Q_SINK], settings[S.MOVING], settings[S.BAND]
+    step, max_step, error_tol, tol = settings[S.STEP], settings[S.MAX_STEP], settings[S.ERROR_TOL], settings[S.TOL]
+    max_length, sag_fraction = settings[S.MAX_LENGTH], settings[S.SAG]
+    window, max_projections = int(settings[S.WINDOW]), int(settings[S.MAX_PROJECTIONS])
     dists = np.zeros(m)
     alphas = np.zeros(m)
     svals = np.zeros((m, 3))
@@ -349,7 +338,7 @@ def integrate_bs23(
             turn += (k4[k] - k1[k]) ** 2
         err = hh * np.sqrt(err)
         sag = hh * np.sqrt(turn) / 8.0
-        good = code < 0 and err <= error_tol and d1 >= 0.0 and sag <= 0.5 * min(d0, d1)
+        good = code < 0 and err <= error_tol and d1 >= 0.0 and sag <= sag_fraction * min(d0, d1)
         factor = SAFETY * (error_tol / max(err, 1e-300)) ** (1.0 / 3.0) if code < 0 else SHRINK
         if not (good or floor):
             h = max(step, hh * max(SHRINK, min(factor, 0.5)))  # a rejected step always shrinks

@@ -162,7 +162,7 @@ def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, 
     return best
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def model_rho(
     kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, guess: float = 0.0
 ) -> float:
@@ -221,7 +221,7 @@ def model_rho(
     return rho
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def _blend(r: float, big_r: float, r_out: float) -> tuple[float, float]:
     """beta(r) and beta'(r) of the smoothstep blend on the shell [R, R_out] (1 inside, 0 outside)."""
     if r <= big_r:
@@ -260,6 +260,21 @@ def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.nd
     return row[4] * (q[axis] - row[5])
 
 
+@nb.njit(cache=True, inline='always')
+def identity_distance(kind: int, row: np.ndarray, q: np.ndarray, aux: np.ndarray) -> float:
+    """identity_state's d and normal (aux[9 + axis]) alone, for an aux that identity_state filled once for this model
+    (every other entry it writes is a constant of the model): the superposition kernel's per-evaluation plane."""
+    if kind == FREE:
+        return np.inf
+    axis = int(row[3])
+    if kind == SLAB:
+        below = row[5] - q[axis]
+        above = q[axis] - row[6]
+        aux[9 + axis] = -1.0 if below >= above else 1.0
+        return max(below, above)
+    return row[4] * (q[axis] - row[5])
+
+
 @nb.njit(cache=True)
 def model_state(
     kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray, table: np.ndarray
@@ -277,7 +292,7 @@ def model_state(
     return d
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def model_distance(
     kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray, table: np.ndarray
 ) -> float:
@@ -315,11 +330,13 @@ def model_distance(
     return d
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def model_shell(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> None:
     """The second half of :func:`model_state`, after :func:`model_distance` at the same q with the same aux (a finite
-    d): s = f^-1(q) into s[:dim] and aux[6:9] (h', h / r, beta / r) of the shell map; nothing for the identity kinds."""
+    d): s = f^-1(q) into s[:dim] and aux[6:9] (h', h / r, beta / r) of the shell map; the identity kinds: s = q."""
     if kind == FREE or kind == PLANE or kind == SLAB:
+        for i in range(dim):
+            s[i] = q[i]
         return
     rq = 0.0
     for i in range(dim):
@@ -366,7 +383,7 @@ def model_shell(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
     aux[8] = beta / r if r > 0.0 else 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
     """out[:dim] = J(s) v, J = dq/ds at the point model_state last inverted (its aux)."""
     if kind == FREE or kind == PLANE or kind == SLAB:

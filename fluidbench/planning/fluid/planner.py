@@ -22,6 +22,7 @@ import numpy as np
 
 from fluidbench.planning.contract import PlanResult, Status
 from fluidbench.planning.fluid import maps, streamline
+from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination
 from fluidbench.planning.fluid.obstacles import (
     MODEL_KINDS,
@@ -58,7 +59,8 @@ class FluidOptions:
     evaluation).
     integrator: "midpoint" (the RK2 scheme of integrate.integrate: h = clamp(step_gain * d_min, step_rad,
     max_step_rad)) or "bs23" (integrate.integrate_bs23: Bogacki-Shampine 3(2) steps in [step_rad, max_step_rad]
-    with local error <= error_tol_rad and chord sag <= half the clearance; step_gain unused).
+    with local error <= error_tol_rad and chord sag <= sag_fraction times the smaller clearance at the step's ends;
+    step_gain unused).
     source_strength, sink_strength: Q_s, Q_d (eq. 2). source_offset_rad: Delta_d of eq. 1.
     moving_source: place the source Delta_d behind the current point instead of behind the start.
     symmetry_break_rad: deterministic offset of the integration start in theta_1 (docs/design.md: the paper's own query
@@ -88,6 +90,7 @@ class FluidOptions:
     wall_rho: str = "table"
     integrator: str = "midpoint"
     error_tol_rad: float = 1e-3
+    sag_fraction: float = 0.5
     step_rad: float = 0.02
     max_step_rad: float = 0.1
     step_gain: float = 0.5
@@ -130,7 +133,7 @@ class FluidOptions:
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator: must be one of {list(INTEGRATORS)}, not {self.integrator!r}")
         for name in ("step_rad", "max_step_rad", "step_gain", "goal_tolerance_rad", "source_strength", "sink_strength", "source_offset_rad",
-                     "shell_rad", "max_path_rad", "error_tol_rad", "subgoal_rad"):
+                     "shell_rad", "max_path_rad", "error_tol_rad", "subgoal_rad", "sag_fraction"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, not {value!r}")
@@ -148,27 +151,28 @@ class FluidOptions:
 
 
 def _settings(opts: FluidOptions, problem: Problem, resolution_rad: float) -> np.ndarray:
-    """The streamline kernel's settings array (fluidbench.planning.fluid.streamline, its slots)."""
-    out = np.zeros(streamline.SETTINGS)
-    out[streamline.OFFSET] = opts.source_offset_rad
-    out[streamline.Q_SOURCE] = opts.source_strength
-    out[streamline.Q_SINK] = opts.sink_strength
-    out[streamline.MOVING] = opts.source_offset_rad if opts.moving_source else 0.0
-    out[streamline.BAND] = opts.guard_band_rad
-    out[streamline.STEP] = opts.step_rad
-    out[streamline.MAX_STEP] = max(opts.max_step_rad, opts.step_rad)
-    out[streamline.GAIN] = opts.step_gain
-    out[streamline.ERROR_TOL] = opts.error_tol_rad
-    out[streamline.TOL] = opts.goal_tolerance_rad
-    out[streamline.MAX_LENGTH] = opts.max_path_rad
-    out[streamline.WINDOW] = opts.stall_window
-    out[streamline.MAX_PROJECTIONS] = opts.max_projections
-    out[streamline.BS23] = 1.0 if opts.integrator == "bs23" else 0.0
-    out[streamline.ESCAPE] = opts.escape_rad
-    out[streamline.RESOLUTION] = resolution_rad
+    """The streamline kernels' settings array (fluidbench.planning.fluid.settings, its slots)."""
+    out = np.zeros(S.SIZE)
+    out[S.OFFSET] = opts.source_offset_rad
+    out[S.Q_SOURCE] = opts.source_strength
+    out[S.Q_SINK] = opts.sink_strength
+    out[S.MOVING] = opts.source_offset_rad if opts.moving_source else 0.0
+    out[S.BAND] = opts.guard_band_rad
+    out[S.STEP] = opts.step_rad
+    out[S.MAX_STEP] = max(opts.max_step_rad, opts.step_rad)
+    out[S.GAIN] = opts.step_gain
+    out[S.ERROR_TOL] = opts.error_tol_rad
+    out[S.SAG] = opts.sag_fraction
+    out[S.TOL] = opts.goal_tolerance_rad
+    out[S.MAX_LENGTH] = opts.max_path_rad
+    out[S.WINDOW] = opts.stall_window
+    out[S.MAX_PROJECTIONS] = opts.max_projections
+    out[S.BS23] = 1.0 if opts.integrator == "bs23" else 0.0
+    out[S.ESCAPE] = opts.escape_rad
+    out[S.RESOLUTION] = resolution_rad
     dof = problem.arm.dof
-    out[streamline.LOWER : streamline.LOWER + dof] = problem.bounds.lower
-    out[streamline.UPPER : streamline.UPPER + dof] = problem.bounds.upper
+    out[S.LOWER : S.LOWER + dof] = problem.bounds.lower
+    out[S.UPPER : S.UPPER + dof] = problem.bounds.upper
     return out
 
 

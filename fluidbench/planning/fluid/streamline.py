@@ -13,8 +13,8 @@ Every model is inverted once per end point: the escape's pass over the models at
 that point's inside test and its placement inversion (cold, as ``maps.ModelMap.inverse``), so the arithmetic is the
 same as inverting three times.
 
-Array layouts (numba-friendly, one array per role; :func:`settings_array` builds the first):
-- ``settings`` (float64, SETTINGS): the options by the slot constants below, bounds at LOWER and UPPER.
+Array layouts (numba-friendly, one array per role):
+- ``settings`` (float64, fluid.settings.SIZE): the options, by the slots of fluid.settings.
 - ``ends`` (float64, (ENDS, n)): rows Q0 (the integration start; escaped in place when preparing), TARGET (the flow's
   sink; escaped in place when preparing: the goal's approach point) and PREV (the last certified point, read only
   when ``has_prev``).
@@ -27,17 +27,12 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.integrate import integrate, integrate_bs23
 from fluidbench.planning.fluid.maps import AUX
 from fluidbench.planning.fluid.superposition import invert_all, invert_one, place
 from fluidbench.world.exact_checker import path_checks
 
-# settings slots
-(OFFSET, Q_SOURCE, Q_SINK, MOVING, BAND, STEP, MAX_STEP, GAIN, ERROR_TOL, TOL, MAX_LENGTH, WINDOW, MAX_PROJECTIONS,
- BS23, ESCAPE, RESOLUTION) = range(16)
-LOWER = 16  # three slots: the joint bounds, rad (zero past the arm's joints)
-UPPER = 19
-SETTINGS = 22
 # ends rows
 Q0, TARGET, PREV = range(3)
 ENDS = 3
@@ -87,10 +82,10 @@ def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarr
           path: np.ndarray, stats: np.ndarray) -> None:
     """One piece of a solve (module doc): ends[Q0] -> ends[TARGET], waypoints into path[1:], counters into stats.
 
-    prepare: escape ends[Q0] and ends[TARGET] first (settings[ESCAPE] > 0) and stop before integrating if a model
+    prepare: escape ends[Q0] and ends[TARGET] first (settings[S.ESCAPE] > 0) and stop before integrating if a model
     still contains either (stats[CODE] = NOT_INTEGRATED); ends[PREV] is then the query's start, and has_prev and
     cut_from are whether the (escaped) ends[Q0] differs from it. world: the packed exact world
-    (exact_checker.pack_world) to certify with at settings[RESOLUTION] rad, or an empty array (no certification
+    (exact_checker.pack_world) to certify with at settings[S.RESOLUTION] rad, or an empty array (no certification
     here). has_prev: ends[PREV] is the last certified point, prepended to the piece for the certification; cut_from:
     the piece a rejected step leaves is the certified polyline's rows cut_from .. the rejected step's start
     (FluidPlanner: 1 after an earlier piece, so the polyline's first row is not kept twice, else 0).
@@ -108,9 +103,9 @@ def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarr
     sg = np.zeros((m, 3))
     q0 = ends[Q0]
     target = ends[TARGET]
-    if prepare and settings[ESCAPE] > 0.0:
-        stats[INSIDE_Q0] = escape(kinds, rows, dims, table, q0, settings[ESCAPE], dists, grads, s0, aux)
-        stats[INSIDE_TARGET] = escape(kinds, rows, dims, table, target, settings[ESCAPE], dists, grads, sg, aux)
+    if prepare and settings[S.ESCAPE] > 0.0:
+        stats[INSIDE_Q0] = escape(kinds, rows, dims, table, q0, settings[S.ESCAPE], dists, grads, s0, aux)
+        stats[INSIDE_TARGET] = escape(kinds, rows, dims, table, target, settings[S.ESCAPE], dists, grads, sg, aux)
     else:
         invert_all(kinds, rows, dims, table, q0, dists, grads, s0, aux)
         if prepare:
@@ -128,22 +123,14 @@ def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarr
     sinks = np.zeros((m, 3))
     source_images = np.zeros(m, dtype=np.bool_)
     sink_images = np.zeros(m, dtype=np.bool_)
-    place(kinds, rows, dims, s0, sg, settings[OFFSET], sources, sinks, source_images, sink_images)
-    lower = settings[LOWER : LOWER + n].copy()
-    upper = settings[UPPER : UPPER + n].copy()
-    piece = path[1:]
-    if settings[BS23] > 0.0:
-        count, code, evals, states, flows = integrate_bs23(
-            q0.copy(), target.copy(), lower, upper, kinds, rows, dims, table, sources, source_images, sinks,
-            sink_images, settings[Q_SOURCE], settings[Q_SINK], settings[MOVING], settings[BAND], settings[STEP],
-            settings[MAX_STEP], settings[ERROR_TOL], settings[TOL], max_steps, settings[MAX_LENGTH],
-            int(settings[WINDOW]), int(settings[MAX_PROJECTIONS]), piece)
+    place(kinds, rows, dims, s0, sg, settings[S.OFFSET], sources, sinks, source_images, sink_images)
+    if settings[S.BS23] > 0.0:
+        count, code, evals, states, flows = integrate_bs23(q0.copy(), target.copy(), kinds, rows, dims, table, sources,
+                                                           source_images, sinks, sink_images, settings, max_steps,
+                                                           path[1:])
     else:
-        count, code, evals, states, flows = integrate(
-            q0.copy(), target.copy(), lower, upper, kinds, rows, dims, table, sources, source_images, sinks,
-            sink_images, settings[Q_SOURCE], settings[Q_SINK], settings[MOVING], settings[BAND], settings[STEP],
-            settings[MAX_STEP], settings[GAIN], settings[TOL], max_steps, int(settings[WINDOW]),
-            int(settings[MAX_PROJECTIONS]), piece)
+        count, code, evals, states, flows = integrate(q0.copy(), target.copy(), kinds, rows, dims, table, sources,
+                                                      source_images, sinks, sink_images, settings, max_steps, path[1:])
     stats[RAW] = count
     stats[KEEP_FROM] = 1
     stats[COUNT] = count
@@ -157,7 +144,7 @@ def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarr
     if has_prev:
         for k in range(n):
             path[0, k] = ends[PREV, k]
-    bad, checks = path_checks(path[first : 1 + count], settings[RESOLUTION], world)
+    bad, checks = path_checks(path[first : 1 + count], settings[S.RESOLUTION], world)
     stats[CHECKS] = checks
     if bad >= 0:  # keep the polyline's rows cut_from .. bad (the rejected step's start)
         stats[KEEP_FROM] = first + cut_from

@@ -26,6 +26,7 @@ from fluidbench.planning.fluid.maps import (
     STAR_TABLE,
     WALL_TABLE,
     apply_jacobian,
+    identity_distance,
     identity_state,
     model_distance,
     model_shell,
@@ -100,8 +101,10 @@ def field(
             bound = np.sqrt(r2) - rows[i, 7]
         bounds[i] = bound
         if bound == -np.inf:
-            if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:
-                dists[i] = identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
+            if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:  # aux's constants: on the first call
+                if auxs[i, 6] == 0.0:
+                    identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
+                dists[i] = identity_distance(kinds[i], rows[i], qq, auxs[i])
             else:
                 dists[i] = model_distance(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
             states += 1
@@ -146,7 +149,7 @@ def field(
         dim = dims[i]
         row = rows[i]
         s = svals[i]
-        if dists[i] != -np.inf:  # the shell's inversion, only for the models whose flow is evaluated
+        if dists[i] != -np.inf:  # s (the shell's inversion), only for the models whose flow is evaluated
             model_shell(kinds[i], row, dim, qq, s, auxs[i])
         image = source_images[i]
         if moving_offset > 0.0:

@@ -57,7 +57,7 @@ def block_rows(dim: int, cells: int) -> int:
     return 1 + (values + 3) // 4
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def _others(i: int, dim: int) -> tuple[int, int]:
     """The axes other than i, in order (the second -1 in 2-D)."""
     if dim == 2:
@@ -69,7 +69,7 @@ def _others(i: int, dim: int) -> tuple[int, int]:
     return 0, 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def _get(table: np.ndarray, first: int, v: int) -> float:
     p = 4 * (first + 1) + v
     return table[p >> 2, p & 3]
@@ -204,7 +204,7 @@ def build(links: np.ndarray, k: float, dim: int, cells: int, table: np.ndarray, 
     return big_r + 2.0 * k_max, k_max
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
 def table_rho(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, first: int) -> float:
     """rho of the tabulated set along the unit direction u (the table lookup, one Newton step, + K; module doc) and,
     in grad[:dim], the implicit-function gradient of maps.RADIAL_WALL (not yet projected) with the sines at the
