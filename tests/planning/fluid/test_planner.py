@@ -60,8 +60,9 @@ def test_stall_recovery_solves_without_symmetry_break(walls):
 
 
 def _box_trap():
-    """boxes-1-000 random-003: the flow from the start runs into a pocket where ray-cast pieces meet."""
-    problem = load_problem(ROOT / "problems" / "boxes" / "boxes-1-000.toml")
+    """The box trap (boxes-1-000 random-003 before the family was regenerated): the flow from the start runs into a
+    pocket where ray-cast pieces meet."""
+    problem = load_problem(ROOT / "tests" / "planning" / "fluid" / "box_trap.toml")
     return problem, problem.query("random-003")
 
 
