@@ -16,7 +16,9 @@ bootstrap interval (rounds are resampled, so a slow round slows both sides), plu
 (time + setup_s / k for k = 10 and 1 queries per scene). A ratio > 1 means the fluid planner is faster. The
 strongest baseline is the OMPL preset with the lowest median time among those whose valid rate is at least the
 fluid planner's. The machine's load average (before and after) and CPU are kept in meta.json: these ratios hold for
-that machine class.
+that machine class. Beside them, the floor of every OMPL preset with the exact checker
+(:mod:`fluidbench.studies.ompl_floor`): how much of its time is the C++ -> Python crossing of its checks and how
+much a fixed cost per query.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import statistics
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +43,7 @@ from fluidbench.bench.harness import seed_ompl, solve_timed
 from fluidbench.bench.jobs import Job
 from fluidbench.bench.provenance import load_average, now, provenance
 from fluidbench.planning.registry import PROJECT_ROOT, Preset, resolve_presets
+from fluidbench.studies.ompl_floor import HOP_RAD, crossing_costs, ompl_floor
 from fluidbench.world.problem import Problem, load_problems
 
 SPEED_PROBLEM = PROJECT_ROOT / "problems" / "paper_walls.toml"
@@ -48,6 +51,7 @@ DEFAULT_PRESETS = ("fluid", "rrtconnect", "rrtconnect_exact", "rrtconnect_exact@
 SETUP_REPEATS = 5
 SETUP_QUERIES = (10, 1)
 STRICT_FACTOR = 10.0
+FLOOR_SEEDS = 10
 
 __all__ = ["BenchResult", "DEFAULT_PRESETS", "interleaved_runs", "ratio_interval", "render",
            "speed_bench", "write_bench"]
@@ -55,12 +59,15 @@ __all__ = ["BenchResult", "DEFAULT_PRESETS", "interleaved_runs", "ratio_interval
 
 @dataclass(frozen=True)
 class BenchResult:
-    """runs: one row per (round, preset); presets: medians per preset; ratios: one row per (baseline, setup k)."""
+    """runs: one row per (round, preset); presets: medians per preset; ratios: one row per (baseline, setup k);
+    floor: one row per OMPL preset with the exact checker, its solve split into Python crossings, fixed cost and
+    the rest (:mod:`fluidbench.studies.ompl_floor`)."""
 
     runs: pd.DataFrame
     presets: pd.DataFrame
     ratios: pd.DataFrame
     meta: dict[str, Any]
+    floor: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def _set_up(preset: Preset, problem: Problem) -> tuple[Any, float]:
@@ -174,7 +181,13 @@ def speed_bench(problem_file: str | Path = SPEED_PROBLEM, query: str = "paper",
                            "ratio": point, "ratio_lo": lo, "ratio_hi": hi, "strongest": base == strongest,
                            "verdict": _words(point, lo, hi)})
     meta["strongest_baseline"] = strongest
-    return BenchResult(table, summary, pd.DataFrame(ratios), meta)
+    exact = [p for p in chosen if p.is_ompl and p.checker == "exact"]
+    floor = pd.DataFrame()
+    if exact:
+        costs = crossing_costs(problem, problem.query(query))
+        meta.update(costs)
+        floor = pd.DataFrame([ompl_floor(problem, problem.query(query), p, costs, FLOOR_SEEDS, budget_s) for p in exact])
+    return BenchResult(table, summary, pd.DataFrame(ratios), meta, floor)
 
 
 def _words(point: float, lo: float, hi: float) -> str:
@@ -200,11 +213,19 @@ def render(result: BenchResult) -> str:
                               zip(ratios.pop("ratio"), ratios.pop("ratio_lo"), ratios.pop("ratio_hi"))]
     machine = (f"{meta.get('cpu')} ({meta.get('cpu_count')} CPUs), load average before "
                f"{meta.get('load_average_before')}, after {meta.get('load_average_after')}")
-    return (f"query {meta['query']}, {meta['runs']} interleaved rounds, seed {meta['seed']}; {machine}\n\n"
+    text = (f"query {meta['query']}, {meta['runs']} interleaved rounds, seed {meta['seed']}; {machine}\n\n"
             + presets.to_markdown(index=False, floatfmt=".4g")
             + f"\n\nratio = baseline median / {meta['fluid']} median (> 1: {meta['fluid']} faster), paired bootstrap "
               f"95 %; strongest baseline: {meta['strongest_baseline']}\n\n"
             + ratios.to_markdown(index=False))
+    if len(result.floor):
+        text += (f"\n\nthe OMPL presets' floor (exact checker; fluidbench/studies/ompl_floor.py): a check crosses "
+                 f"from C++ into Python ({meta['state_crossing_ns']:.0f} ns a state callback, "
+                 f"{meta['motion_crossing_ns']:.0f} ns a motion call, against {meta['compiled_state_ns']:.0f} ns a "
+                 f"state in compiled code; the bindings take no compiled checker); hop = a {HOP_RAD} rad query "
+                 f"(the fixed cost); floor = solve - crossings; times in us, medians of {FLOOR_SEEDS} seeds\n\n"
+                 + result.floor.to_markdown(index=False, floatfmt=".4g"))
+    return text
 
 
 def write_bench(out: Path | None, result: BenchResult) -> None:
@@ -215,4 +236,5 @@ def write_bench(out: Path | None, result: BenchResult) -> None:
     result.runs.to_csv(out / "runs.csv", index=False)
     result.presets.to_csv(out / "speed.csv", index=False)
     result.ratios.to_csv(out / "ratios.csv", index=False)
+    result.floor.to_csv(out / "floor.csv", index=False)
     (out / "meta.json").write_text(json.dumps(result.meta, indent=2, default=str) + "\n", encoding="utf-8")

@@ -52,7 +52,12 @@ def test_speed_bench_interleaves_and_names_the_strongest_baseline(tmp_path):
     assert "strongest baseline:" in text and "load average" in text
     write_bench(tmp_path, result)
     assert json.loads((tmp_path / "meta.json").read_text())["runs"] == 4
-    assert {p.name for p in tmp_path.iterdir()} == {"runs.csv", "speed.csv", "ratios.csv", "meta.json"}
+    assert {p.name for p in tmp_path.iterdir()} == {"runs.csv", "speed.csv", "ratios.csv", "meta.json", "floor.csv"}
+    floor = result.floor.set_index("preset")  # the exact-checker baseline's time split (studies/ompl_floor.py)
+    assert list(floor.index) == ["rrtconnect_exact@ompl"] and floor.loc["rrtconnect_exact@ompl", "state_callbacks"] > 0
+    assert floor.loc["rrtconnect_exact@ompl", "floor_us"] == pytest.approx(
+        floor.loc["rrtconnect_exact@ompl", "solve_us"] - floor.loc["rrtconnect_exact@ompl", "crossings_us"])
+    assert "the OMPL presets' floor" in text
 
 
 def test_bench_cli(tmp_path, capsys):
