@@ -15,7 +15,8 @@ from fluidbench.world.problem import load_problem
 from tests import ROOT
 
 REFERENCE = json.loads((ROOT / "tests" / "planning" / "fluid" / "data" / "reference_paths.json").read_text())
-EXACT_RHO = {"wall_rho": "newton"}  # the options under which the math is unchanged since the reference
+REFERENCE_OPTIONS = {"wall_rho": "newton", "error_tol_rad": 1e-3, "sag_fraction": 0.5}
+"""The preset's options when the reference was made, under which the math is unchanged since."""
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +28,7 @@ def planners():
         if key not in out:
             problem = load_problem(ROOT / case["problem"])
             planner = load_preset(ROOT / "planners" / f"{case['preset']}.toml").build()
-            planner.options = dataclasses.replace(planner.options, **EXACT_RHO)
+            planner.options = dataclasses.replace(planner.options, **REFERENCE_OPTIONS)
             planner.setup(problem)
             out[key] = (planner, problem)
     return out
