@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 
@@ -116,6 +117,10 @@ def save_figure(fig: Figure, stem: Path, formats: Sequence[str] = FORMATS) -> li
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
     with matplotlib.rc_context(RC):
+        engine = fig.get_layout_engine()
+        if isinstance(engine, ConstrainedLayoutEngine):  # laid out once, for every format
+            engine.execute(fig)
+            fig.set_layout_engine("none")
         for fmt in formats:
             path = stem.parent / f"{stem.name}.{fmt}"
             metadata = {"CreationDate": None} if fmt == "pdf" else None

@@ -60,7 +60,7 @@ RC: dict[str, object] = {
     "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "xtick.labelsize": 7, "ytick.labelsize": 7,
     "legend.fontsize": 7, "legend.title_fontsize": 7, "figure.titlesize": 9, "legend.frameon": False,
     "lines.linewidth": 1.2, "lines.markersize": 4, "savefig.dpi": 200,
-    "pdf.fonttype": 42, "ps.fonttype": 42, "figure.constrained_layout.h_pad": 0.05,
+    "figure.constrained_layout.h_pad": 0.05,
     "figure.constrained_layout.w_pad": 0.03,
 }
 """rcParams of every figure (fonts in points, for a figure printed at its size)."""
