@@ -18,6 +18,11 @@ The rules, all in code below, the same in both directions (their texts: RULES an
   times A's *and* the medians differ by more than the metric's absolute floor (smoothness: SMOOTHNESS_FLOOR = 1,
   less than one 2.9 degree kink: two straight lines are the same); otherwise "indistinguishable". Swapping A and B
   swaps "lower" and "higher". A comparison needs at least MIN_RUNS (5) values on each side.
+- **The strongest fluid configuration** (:func:`strongest_fluid`): a fluid preset's resolution variants NAME@RES
+  in the run (``fluid@0.03``, ``fluid@ompl``: certification at that resolution) are its configurations; each
+  comparison claim and the real-time claim judge the best of them on the claim's metric among those not less valid
+  than the most valid one (the baseline's rule, below), the collision-free claim every one (the worst verdict); the
+  row keeps the preset's name and its evidence and headline name the configuration beside the baseline.
 - **The strongest baseline** (:func:`strongest_baseline`): every comparison claim judges the fluid preset against
   ONE sampling configuration per kind — first-solution planners (RRTConnect, PRM) or anytime planners (RRT*, PRM*,
   BIT*, AO-RRTC), over every checker (fcl, exact) and motion resolution in the run — namely the best one on the
@@ -205,6 +210,11 @@ GENERAL_RULES: tuple[tuple[str, str], ...] = (
     ("evidence", EVIDENCE_RULE),
     ("times", VALID_TIME_RULE),
     ("time to valid", CENSORED_RULE),
+    ("configurations", "a fluid preset's resolution variants NAME@RES in the run are its configurations, as a "
+                       "baseline's checkers and resolutions are: each comparison claim and the real-time claim judge "
+                       "its strongest one by the baseline's rule (best on the claim's metric among those whose valid "
+                       "rate is not below the most valid one's, separated Wilson 95 % intervals), the collision-free "
+                       "claim every one; the evidence names the configuration and the baseline"),
     ("differences", f"a difference needs separated 95 % intervals and a >= {round((MIN_RATIO - 1) * 100)} % ratio of "
                     f"medians, and at least {MIN_RUNS} valid values on each side of a query (fewer: that query is "
                     "not counted)"),
@@ -351,7 +361,8 @@ class Baseline:
 
 
 def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
-                       value: Callable[[pd.DataFrame], Any], floor: float = TIME_FLOOR_S) -> Baseline:
+                       value: Callable[[pd.DataFrame], Any], floor: float = TIME_FLOOR_S,
+                       role: str = "baseline") -> Baseline:
     """The candidate with the lowest score — the geometric mean, over the fluid preset's queries, of its per-query
     medians of ``value`` (lower is better; each median raised to at least ``floor``, so that values below what the
     metric can tell apart, such as the smoothness 1e-12 of a straight line, cannot dominate the mean) — among the
@@ -359,7 +370,8 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
     (:func:`_less_valid`: separated Wilson intervals, not a point estimate that one run more or less moves).
 
     When no candidate is eligible, the most valid candidate with any value is taken (scored over the queries where
-    it has values) and the note says so; a candidate that solved nothing validly is never chosen.
+    it has values) and the note says so; a candidate that solved nothing validly is never chosen. ``role`` names
+    what is chosen in the note (the same rule picks a fluid preset's configuration: :func:`strongest_fluid`).
     """
     groups = ctx.groups(preset)
     mine_ok, mine_n = _valid_rate(ctx.on(preset, groups))
@@ -379,7 +391,8 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
         scored.append((bool(have.all()) and not _less_valid((ok, n), (mine_ok, mine_n)), rate, score, name, ok, n,
                        int(have.sum())))
     if not scored:
-        return Baseline(None, "no sampling configuration has a value on any query")
+        return Baseline(None, f"no {'sampling' if role == 'baseline' else 'fluid'} configuration has a value on any "
+                              "query")
     eligible = [s for s in scored if s[0]]
     pick = (min(eligible, key=lambda s: (s[2], s[3])) if eligible
             else min(scored, key=lambda s: (-s[1], -s[6], s[2], s[3])))
@@ -389,9 +402,61 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
     how = (f"the best of {len(eligible)} configurations not less valid than {preset} ({mine_ok}/{mine_n})"
            if eligible else f"no configuration is as valid as {preset} ({mine_ok}/{mine_n}) with a value on all "
                             f"{len(groups)} queries: the most valid one ({have} queries with a value)")
-    note = (f"baseline {name} ({ctx.describe(name)}; valid {ok}/{n}; score {_fmt(score)}): "
+    note = (f"{role} {name} ({ctx.describe(name)}; valid {ok}/{n}; score {_fmt(score)}): "
             f"{how}" + (f"; others: {others}" if others else ""))
     return Baseline(name, note)
+
+
+def fluid_families(kinds: dict[str, str]) -> dict[str, list[str]]:
+    """Fluid preset -> its configurations in the run: the preset and its resolution variants NAME@RES (preset
+    column values; the preset itself first), for every fluid preset of ``kinds`` (classify_presets)."""
+    from fluidbench.planning.registry import split_variant
+
+    out: dict[str, list[str]] = {}
+    for preset in sorted(p for p, k in kinds.items() if k == "fluid"):
+        out.setdefault(split_variant(preset)[0], []).append(preset)
+    for base, configs in out.items():
+        configs.sort(key=lambda p: (p != base, p))
+    return out
+
+
+def strongest_fluid(ctx: _Ctx, configs: Sequence[str], value: Callable[[pd.DataFrame], Any],
+                    floor: float = TIME_FLOOR_S) -> Baseline:
+    """The configuration of a fluid preset a claim judges (its resolution variants are configurations, as a
+    baseline's are): by the rule of :func:`strongest_baseline`, the best on the claim's metric among those not less
+    valid than the most valid configuration (ties: the preset itself first)."""
+    rates = [_valid_rate(ctx.on(c, ctx.groups(c))) for c in configs]
+    reference = max(zip(configs, rates), key=lambda cr: cr[1][0] / max(cr[1][1], 1))[0]
+    return strongest_baseline(ctx, reference, configs, value, floor, role="fluid configuration")
+
+
+def _as_configured(ctx: _Ctx, preset: str, configs: Sequence[str], value: Callable[[pd.DataFrame], Any],
+                   floor: float, judge: Callable[[str], dict[str, Any]]) -> dict[str, Any]:
+    """judge(configuration) for the strongest configuration of a fluid preset (:func:`strongest_fluid`) on a claim's
+    metric, as the preset's row: the evidence and the headline name the configuration beside the baseline."""
+    if len(configs) == 1:
+        return judge(configs[0])
+    pick = strongest_fluid(ctx, configs, value, floor)
+    if pick.preset is None:
+        return _row(judge(configs[0])["key"], preset, NOT_MEASURED, pick.note, configs)
+    row = judge(pick.preset)
+    row.update(preset=preset, evidence=f"{pick.note} | {row['evidence']}",
+               headline=f"{pick.preset}: {row['headline']}" if row["headline"] else pick.preset)
+    return row
+
+
+def _worst_of(rows: Sequence[dict[str, Any]], preset: str) -> dict[str, Any]:
+    """One row for every configuration of a fluid preset on an absolute claim (collision-free): the worst verdict
+    (does not hold < holds with caveats < holds; not measured only if every one is), each configuration's
+    evidence."""
+    if len(rows) == 1:
+        return rows[0]
+    rank = {FAILS: 0, CAVEATS: 1, HOLDS: 2}
+    measured = [r for r in rows if r["verdict"] in rank] or list(rows)
+    worst = min(measured, key=lambda r: rank.get(r["verdict"], 3))
+    evidence = " || ".join(f"{r['preset']}: {r['evidence']}" for r in rows)
+    return {**worst, "preset": preset, "evidence": evidence,
+            "headline": f"worst of {len(rows)} configurations, {worst['preset']}: {worst['headline']}"}
 
 
 # --------------------------------------------------------------------------------------------- rows
@@ -916,9 +981,11 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
     source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
     scaling: the scaling run (its folder, its run table, or the :func:`fluidbench.analysis.scaling_fit.scaling_table`), or None
     (the last claim is then "not measured"). dynamic: a dynamic folder (``fluidbench dynamic``), its episodes table
-    or None (the "dynamic environments" claim is then "not measured"). fluid_presets: the presets judged (default: every preset whose
-    planner is fluidbench.planning.fluid:*). Queries labelled unsolvable are left out. Bootstrap intervals are seeded
-    (n_boot, seed), so the same input gives the same table.
+    or None (the "dynamic environments" claim is then "not measured"). fluid_presets: the presets judged, each as
+    it is (default: every fluid preset of the run, planner fluidbench.planning.fluid:*, with its resolution variants
+    NAME@RES as configurations: each comparison claim and the real-time claim judge the strongest configuration on
+    the claim's metric, :func:`strongest_fluid`, the collision-free claim every configuration). Queries labelled
+    unsolvable are left out. Bootstrap intervals are seeded (n_boot, seed), so the same input gives the same table.
     """
     runs = _load(source)
     if "solvable" in runs:
@@ -926,7 +993,8 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
     for col in ("problem", "query", "preset"):
         runs = runs.assign(**{col: runs[col].astype(str)})
     kinds = classify_presets(runs) if len(runs) else {}
-    chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
+    families = ({p: [p] for p in fluid_presets} if fluid_presets is not None else fluid_families(kinds))
+    chosen = list(families)
     ctx = _Ctx(runs, kinds, n_boot, seed, min_runs, min_evidence)
     table = _scaling_frame(scaling, n_boot, seed)
     if dynamic is not None:
@@ -939,18 +1007,24 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
     if not chosen:
         for key in CLAIMS:
             rows.append(_row(key, "-", NOT_MEASURED, "no fluid preset in the run"))
+    smooth = lambda f: _valid(f)["smoothness"]  # noqa: E731 - the claims' metrics, to pick a fluid configuration
     for preset in chosen:
-        if preset not in kinds:
+        configs = [c for c in families[preset] if c in kinds]
+        if not configs:
             for key in CLAIMS:
                 if key not in ("scaling", "dynamic"):
                     rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
             rows += [_dynamic(episodes, preset, n_boot, seed, min_evidence), _scaling(table, preset, min_evidence)]
             continue
-        rows += [_collision_free(ctx, preset), _smooth(ctx, preset, "first"), _smooth(ctx, preset, "anytime")]
-        rows += [_efficient(ctx, preset, kind, queries) for kind in ("first", "anytime")
-                 for queries in (None, *SETUP_QUERIES)]
-        rows += [_real_time(ctx, preset, real_time_s), _dynamic(episodes, preset, n_boot, seed, min_evidence),
-                 _scaling(table, preset, min_evidence)]
+        rows.append(_worst_of([_collision_free(ctx, c) for c in configs], preset))
+        rows += [_as_configured(ctx, preset, configs, smooth, SMOOTHNESS_FLOOR, lambda c, k=kind: _smooth(ctx, c, k))
+                 for kind in ("first", "anytime")]
+        rows += [_as_configured(ctx, preset, configs, lambda f, q=queries: _with_setup(f, "time_s", q), TIME_FLOOR_S,
+                                lambda c, k=kind, q=queries: _efficient(ctx, c, k, q))
+                 for kind in ("first", "anytime") for queries in (None, *SETUP_QUERIES)]
+        rows += [_as_configured(ctx, preset, configs, lambda f: _with_setup(f, "time_s", None), TIME_FLOOR_S,
+                                lambda c: _real_time(ctx, c, real_time_s)),
+                 _dynamic(episodes, preset, n_boot, seed, min_evidence), _scaling(table, preset, min_evidence)]
     order = {k: i for i, k in enumerate(CLAIMS)}
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["_o"] = frame["key"].map(order)
