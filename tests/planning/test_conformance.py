@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 
 from fluidbench.planning.contract import PlanResult, Status
-from fluidbench.planning.registry import available_presets, load_preset
+from fluidbench.planning.registry import available_presets, resolve_presets
 from fluidbench.world.problem import Query, load_problem
 from tests import ROOT
 
-PRESETS = sorted(available_presets(ROOT / "planners"))
+VARIANTS = ["fluid@0.03", "fluid@ompl"]
+"""Resolution variants held to the same contract (docs/planners.md): the fluid planner certifying at RES."""
+PRESETS = sorted(available_presets(ROOT / "planners")) + VARIANTS
 BUDGET_S = 0.3
 BASELINES = {"straight"}
 """Presets that do not plan (docs/planners.md): they solve straight-line-feasible queries only."""
@@ -23,7 +25,7 @@ def walls():
 
 @pytest.fixture(scope="module", params=PRESETS)
 def planner(request, walls):
-    planner = load_preset(ROOT / "planners" / f"{request.param}.toml").build()
+    planner = resolve_presets([request.param], ROOT / "planners")[0].build()
     planner.setup(walls)
     return planner
 
