@@ -2,10 +2,9 @@
 (docs/problems.md, "Witnesses and tiers") and of its straight segment.
 
 :func:`first_collision` gives the verdict of :meth:`fluidbench.world.scene.Scene.first_invalid` (FCL on the states
-every ``resolution`` rad, max-norm, along each segment) at a fraction of its cost: a state that is free with every
-obstacle grown by SCREEN_BAND_M (the compiled planar geometry, :mod:`fluidbench.world.exact_checker`) is clear by
-more than that band and skips FCL; every other state goes to FCL, whose verdict is final. Loading a family file
-checks every witness this way (~1 ms a witness instead of ~25 ms). Angles rad, lengths m.
+every ``resolution`` rad, max-norm, along each segment) at a fraction of its cost: a state whose planar clearance is
+certainly above SCREEN_BAND_M (:func:`clearance_bound`, a vectorised lower bound) skips FCL; every other state goes to
+FCL, whose verdict is final. Loading a family file checks every witness this way. Angles rad, lengths m.
 """
 
 from __future__ import annotations
@@ -15,13 +14,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from fluidbench.world.scene import Scene
+from fluidbench.world.arm import PlanarArm
+from fluidbench.world.scene import Box, Scene, Wall
 
 STRICT_FACTOR = 10
 """The strict resolution is the problem's resolution_rad / STRICT_FACTOR (the harness's default re-check)."""
 SCREEN_BAND_M = 1e-4
-"""States clear of every obstacle by more than this (m, 100x the band in which the planar geometry and FCL are
-tested to agree) are not handed to FCL."""
+"""States certainly clear of every obstacle by more than this (m, 100x the band in which the planar geometry and FCL
+are tested to agree) are not handed to FCL."""
+SCREEN_BLOCK = 16
+"""States cleared together by their middle one (:func:`_near_states`)."""
 ENDPOINT_TOL_RAD = 1e-9
 """A witness starts at the start and ends at the goal within this, rad (max-norm; modulo 2 pi on wrapped joints)."""
 
@@ -49,21 +51,64 @@ def segment_states(path: np.ndarray, resolution: float) -> tuple[np.ndarray, np.
     return np.vstack([p[:1], states]), np.concatenate([[0], segment])
 
 
+def clearance_bound(arm: PlanarArm, obstacles: Sequence[Wall | Box], states: np.ndarray) -> np.ndarray:
+    """A lower bound on the arm's clearance (m) at each of ``states`` (n, dof; rad), shape (n,), for positive
+    clearances (<= 0 where the arm touches an obstacle): per link, the distance of its centre segment to each
+    obstacle minus half the link width (the link rectangle lies within that distance of its segment). Walls: the
+    nearer endpoint's signed distance. Boxes, in the box's frame: 0 where the separating-axis test (box axes, segment
+    normal) finds the segment and box overlapping, else the distance between the two convex shapes, attained at a
+    vertex of one of them (an endpoint to the box, a corner to the segment). +inf without obstacles."""
+    joints = arm.joint_positions(states)  # (n, dof + 1, 2)
+    out = np.full(len(states), np.inf)
+    for ob in obstacles:
+        if isinstance(ob, Wall):
+            signed = joints @ ob.unit_normal + ob.offset  # (n, dof + 1)
+            d = np.minimum(signed[:, :-1], signed[:, 1:])
+        else:
+            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+            rel = joints - np.asarray(ob.center)
+            x, y = rel[..., 0] * c + rel[..., 1] * s, rel[..., 1] * c - rel[..., 0] * s  # box frame
+            x0, x1, y0, y1 = x[:, :-1], x[:, 1:], y[:, :-1], y[:, 1:]
+            hx, hy = 0.5 * ob.size[0], 0.5 * ob.size[1]
+            ends = np.maximum(np.abs(x) - hx, 0.0) ** 2 + np.maximum(np.abs(y) - hy, 0.0) ** 2
+            d2 = np.minimum(ends[:, :-1], ends[:, 1:])
+            ux, uy = x1 - x0, y1 - y0
+            uu = np.maximum(ux * ux + uy * uy, 1e-300)
+            for cx in (-hx, hx):
+                for cy in (-hy, hy):
+                    t = np.clip(((cx - x0) * ux + (cy - y0) * uy) / uu, 0.0, 1.0)
+                    d2 = np.minimum(d2, (x0 + t * ux - cx) ** 2 + (y0 + t * uy - cy) ** 2)
+            apart = ((np.minimum(x0, x1) > hx) | (np.maximum(x0, x1) < -hx) | (np.minimum(y0, y1) > hy)
+                     | (np.maximum(y0, y1) < -hy) | (np.abs(ux * y0 - uy * x0) > hx * np.abs(uy) + hy * np.abs(ux)))
+            d = np.where(apart, np.sqrt(d2), 0.0)
+        out = np.minimum(out, d.min(axis=-1) - 0.5 * arm.width)
+    return out
+
+
+def _near_states(scene: Scene, states: np.ndarray, resolution: float) -> np.ndarray:
+    """Indices of the states (consecutive ones at most ``resolution`` rad apart, max-norm) that the screen does not
+    clear. Blocks of SCREEN_BLOCK states are cleared by their middle state first: clearance is Lipschitz in the
+    joint angles, no point of the arm moving more than (reach + width / 2) x the max-norm change, so a block whose
+    middle state's bound exceeds SCREEN_BAND_M by that much over half a block is clear; the states of the other
+    blocks are screened one by one."""
+    block = np.arange(len(states)) // SCREEN_BLOCK
+    middles = np.minimum(np.arange(block[-1] + 1) * SCREEN_BLOCK + SCREEN_BLOCK // 2, len(states) - 1)
+    margin = (scene.arm.reach + scene.arm.width / 2) * (SCREEN_BLOCK // 2 + 1) * resolution
+    open_blocks = clearance_bound(scene.arm, scene.obstacles, states[middles]) <= SCREEN_BAND_M + margin
+    candidates = np.flatnonzero(open_blocks[block])
+    return candidates[clearance_bound(scene.arm, scene.obstacles, states[candidates]) <= SCREEN_BAND_M]
+
+
 def first_collision(scene: Scene, path: np.ndarray, resolution: float) -> int | None:
     """The first segment of ``path`` (n, dof; rad) with a state in collision at ``resolution`` (rad), 0 also for a
-    start in collision, else None: Scene.first_invalid's verdict, FCL judging every state near contact.
-    Obstacles the compiled geometry does not know are judged by FCL on every state. Counts no checks."""
-    from fluidbench.world.exact_checker import pack_world, states_free  # numba: loaded only where a path is judged
-
+    start in collision, else None: Scene.first_invalid's verdict, FCL judging every state the screen
+    (:func:`clearance_bound` > SCREEN_BAND_M) does not clear. Obstacles other than walls and boxes are judged by
+    FCL on every state. Counts no checks."""
     states, segment = segment_states(path, resolution)
-    try:
-        grown = pack_world(scene.arm, scene.obstacles, grow_m=SCREEN_BAND_M)
-    except ValueError:  # an obstacle kind without compiled geometry: FCL judges every state
-        near = np.arange(len(states))
+    if all(isinstance(ob, (Wall, Box)) for ob in scene.obstacles):
+        near = _near_states(scene, states, resolution)
     else:
-        free = np.empty(len(states), dtype=np.bool_)
-        states_free(states, grown, free)
-        near = np.flatnonzero(~free)
+        near = np.arange(len(states))
     checks = scene.checks
     try:
         bad = next((int(segment[i]) for i in near if not scene.is_valid(states[i])), None)

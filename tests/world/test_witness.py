@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from fluidbench.world.arm import PlanarArm
+from fluidbench.world.geometry import clearance
 from fluidbench.world.scene import Box, Scene, Wall
-from fluidbench.world.witness import ENDPOINT_TOL_RAD, first_collision, segment_states, witness_error
+from fluidbench.world.witness import ENDPOINT_TOL_RAD, clearance_bound, first_collision, segment_states, witness_error
 
 ARM = PlanarArm((1.0, 1.0, 1.0), 0.04)
 SCENE = Scene(ARM, (Wall((1.25, 0.0), (-1.0, 0.0)), Box((-1.2, 1.6), (0.4, 0.6), 0.2)))
@@ -26,6 +27,18 @@ def test_the_screened_check_gives_fcls_verdict_on_random_paths():
         assert first_collision(SCENE, path, 0.005) == expected
         verdicts.append(expected)
     assert None in verdicts and any(v is not None and v > 0 for v in verdicts)  # free paths and later segments
+
+
+def test_the_clearance_bound_never_exceeds_the_exact_clearance():
+    """On states of an unequal arm around a wall and rotated boxes (a long thin one too): the bound is <= the exact
+    planar clearance wherever that is positive, and <= 0 wherever the arm touches an obstacle."""
+    arm = PlanarArm((1.1, 0.7, 0.9), 0.05)
+    obstacles = (Wall((0.0, -1.3), (0.2, 1.0)), Box((1.4, 1.1), (0.5, 0.2), 0.7), Box((-1.0, 1.6), (3.5, 0.1), -0.2))
+    states = np.random.default_rng(5).uniform(-math.pi, math.pi, size=(20000, 3))
+    exact, bound = clearance(arm, obstacles, states), clearance_bound(arm, obstacles, states)
+    free = exact > 0
+    assert np.all(bound[free] <= exact[free] + 1e-12) and np.all(bound[~free] <= 0.0)
+    assert free.mean() > 0.3 and np.median(exact[free] - bound[free]) < 0.01  # both kinds of state, a tight bound
 
 
 def test_the_screen_counts_no_checks():
