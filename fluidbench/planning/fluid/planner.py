@@ -374,9 +374,12 @@ class FluidPlanner:
         return models.names[inside[0]] if len(inside) else ""
 
     def _valid(self, q: np.ndarray) -> bool:
-        """Whether q (rad) is collision-free by the preset's checker (one check)."""
+        """Whether q (rad, an array of the arm's dof) is collision-free by the preset's checker (one check)."""
         assert self.problem is not None
-        return self._exact.is_valid(q) if self._exact is not None else self.problem.scene.is_valid(q)
+        if self._exact is None:
+            return self.problem.scene.is_valid(q)
+        self.problem.scene.checks += 1  # ExactChecker.is_valid without its input conversion (q is ours): 1 us less
+        return self._exact.free(tuple(q.tolist()), self._exact.world)
 
     def _motion_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether the segment a -> b (rad; both ends included) is collision-free by the preset's checker at the
@@ -384,7 +387,11 @@ class FluidPlanner:
         assert self.problem is not None and self.resolution_rad is not None
         if self._exact is None:
             return self.problem.scene.motion_valid(a, b, self.resolution_rad)
-        return self._exact.is_valid(a) and self._exact.motion_valid(a, b, self.resolution_rad)
+        if not self._valid(a):
+            return False
+        k = self._exact.segment(tuple(a.tolist()), tuple(b.tolist()), self.resolution_rad, 1, self._exact.world)
+        self.problem.scene.checks += abs(k)  # as ExactChecker.motion_valid counts
+        return k > 0
 
     def _first_invalid_step(self, polyline: np.ndarray) -> int:
         """Index i of the first segment polyline[i] -> polyline[i + 1] (polyline[0] valid) the preset's checker
@@ -448,7 +455,7 @@ class FluidPlanner:
                 return PlanResult(Status.INFEASIBLE,
                                   message=f"model not applicable: {label} inside {self.models.names[stats[slot]]}")
         rng = None  # made at the first recovery (numpy's default_rng costs ~50 us, a fifth of a solve)
-        pieces = [start[None, :]] if np.any(q0 != start) else []
+        pieces = [start[None, :]] if (q0 != start).any() else []
         steps = evals = states = flows = recoveries = rejected = 0
         target = approach  # or, after a "subgoal" recovery, the subgoal until the flow to it stops
         while True:
@@ -476,20 +483,24 @@ class FluidPlanner:
                 q0 = self._kick(stuck, approach, rng)
             recoveries += 1
             piece, why, stats = self._piece(q0, target, max_steps - steps, pieces, prepare=False)
-        path = np.concatenate(pieces)
         info = {"steps": float(steps), "field_evals": float(evals), "models": float(len(self.models)),
                 "model_states": float(states), "model_flows": float(flows), "recoveries": float(recoveries),
                 "rejected_steps": float(rejected)}
+        end = next((p[-1] for p in reversed(pieces) if len(p)), start)
         if time.perf_counter() - began > budget_s:
-            return PlanResult(Status.TIMEOUT, path, info=info, message="budget exhausted while integrating")
+            return PlanResult(Status.TIMEOUT, np.concatenate(pieces), info=info,
+                              message="budget exhausted while integrating")
         if why != Termination.REACHED:
-            return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message=MESSAGES[why])
-        if not self._motion_valid(path[-1], approach):
-            return PlanResult(Status.APPROXIMATE_SOLUTION, path, info=info, message="final hop to the goal collides")
+            return PlanResult(Status.APPROXIMATE_SOLUTION, np.concatenate(pieces), info=info, message=MESSAGES[why])
+        if not self._motion_valid(end, approach):
+            return PlanResult(Status.APPROXIMATE_SOLUTION, np.concatenate(pieces), info=info,
+                              message="final hop to the goal collides")
         for q in (approach, goal):  # the hop approach -> goal was checked before integrating
-            if np.any(q != path[-1]):
-                path = np.vstack([path, q])
-        return PlanResult(Status.EXACT_SOLUTION, path, first_solution_s=time.perf_counter() - began, info=info)
+            if (q != end).any():
+                pieces.append(q[None, :])
+                end = q
+        return PlanResult(Status.EXACT_SOLUTION, np.concatenate(pieces), first_solution_s=time.perf_counter() - began,
+                          info=info)
 
     def _subgoal(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """A point drawn uniformly from the ball of subgoal_rad (rad) around q within the joint bounds, outside every
