@@ -167,3 +167,30 @@ def test_the_rule_texts_in_the_docs_are_the_codes():
     assert block.split("<!-- claims-rules:end -->", 1)[0].strip() == rules_markdown()
     rules = dict(re.findall(r"<!-- rule:([a-z ]+) -->(.*?)<!-- /rule -->", _text("results.md")))
     assert rules == {"times": stats.VALID_TIME_RULE, "time to valid": stats.CENSORED_RULE}
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a markdown heading: lower case, punctuation but '-' and '_' dropped, spaces to '-'."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.DOTALL)
+    return {_slug(h) for h in re.findall(r"^#{1,6} (.+)$", text, flags=re.MULTILINE)}
+
+
+def test_the_slug_rule_on_known_headings():
+    assert _slug("`fluidbench claims`") == "fluidbench-claims"
+    assert _slug("Moving obstacles: `[obstacles.motion]`") == "moving-obstacles-obstaclesmotion"
+    assert _slug("Episode summaries (`fluidbench report` on a dynamic folder)") == \
+        "episode-summaries-fluidbench-report-on-a-dynamic-folder"
+
+
+@pytest.mark.parametrize("doc", ["README.md", *sorted(f"docs/{p.name}" for p in DOCS.glob("*.md"))])
+def test_every_anchor_link_names_a_heading(doc):
+    path = ROOT / doc
+    for target, anchor in re.findall(r"\]\(([^)#\s]*)#([^)\s]+)\)", path.read_text(encoding="utf-8")):
+        page = (path.parent / target).resolve() if target else path
+        if page.suffix == ".md":
+            assert anchor in _anchors(page), f"{doc}: link to {target or doc}#{anchor}: no such heading"
