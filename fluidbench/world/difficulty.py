@@ -30,11 +30,12 @@ class Tier(enum.StrEnum):
 TIERS: tuple[str, ...] = tuple(t.value for t in Tier)
 """The tier names, easiest first."""
 
-EASY_MAX_DETOUR = 1.035
+EASY_MAX_DETOUR = 1.03
 """A non-trivial query whose witness is at most this many times the straight distance is `easy`."""
-MEDIUM_MAX_DETOUR = 1.10
+MEDIUM_MAX_DETOUR = 1.11
 """... at most this many times: `medium`; longer: `hard`. Both thresholds are the terciles of the detour ratios of
-the non-trivial queries of the committed walls, boxes, narrow and mixed families pooled (docs/problems.md)."""
+the non-trivial queries of the committed walls, boxes, narrow and mixed families pooled (1.0285 and 1.1110 over 780
+queries), rounded (docs/problems.md)."""
 
 
 def tier_of(straight_valid: bool, detour: float) -> Tier:
