@@ -91,7 +91,6 @@ from fluidbench.analysis.stats import (
     Stat,
     evidence_verdict,
     flag,
-    is_inconclusive,
     valid_mask,
     wilson_interval,
 )
