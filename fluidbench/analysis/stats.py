@@ -39,7 +39,6 @@ __all__ = [
     "evidence_verdict",
     "flag",
     "inconclusive",
-    "is_inconclusive",
     "number_text",
     "solved_mask",
     "valid_mask",
@@ -191,11 +190,6 @@ def number_text(v: float) -> str:
 def inconclusive(n: int) -> str:
     """The verdict text of a row judged on n < MIN_EVIDENCE runs or episodes."""
     return f"{INCONCLUSIVE} (n = {int(n)})"
-
-
-def is_inconclusive(verdict: str) -> bool:
-    """Whether a verdict text is an :func:`inconclusive` one."""
-    return str(verdict).startswith(INCONCLUSIVE)
 
 
 def evidence_verdict(counts: Iterable[int], verdict: str, minimum: int = MIN_EVIDENCE) -> str:

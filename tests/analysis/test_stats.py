@@ -69,7 +69,7 @@ def test_evidence_verdict_in_both_directions(counts, expected):
 
 
 def test_inconclusive_texts_and_the_rule_text_name_the_minimum():
-    assert S.is_inconclusive(S.inconclusive(3)) and not S.is_inconclusive("holds with caveats")
+    assert S.inconclusive(3) == "inconclusive (n = 3)" and S.INCONCLUSIVE == "inconclusive"
     assert str(S.MIN_EVIDENCE) in S.EVIDENCE_RULE and "inconclusive (n = K)" in S.EVIDENCE_RULE
     assert S.evidence_verdict([S.MIN_EVIDENCE - 1], "does not hold", minimum=S.MIN_EVIDENCE - 1) == "does not hold"
 
