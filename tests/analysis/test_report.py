@@ -475,7 +475,7 @@ def test_report_by_tier_groups_each_family_by_difficulty(runs):
     assert list(zip(t["tier"], t["preset"])) == [("hard", "fast"), ("hard", "slow")]  # q2 has no tier, q_blocked unsolvable
     assert t.iloc[0]["runs"] == 10
     with pytest.raises(ValueError, match="no tier column"):
-        R.report_table(runs, by="tier")
+        R.report_table(runs.drop(columns="tier", errors="ignore"), by="tier")
     assert R.SUMMARY_FILES["tier"] == "summary_by_tier.md"
 
 
