@@ -94,29 +94,24 @@ def _max_rho(links: tuple[float, ...], k: float, dim: int) -> float | None:
     return float(maps.wall_rho_max(_DIRECTIONS[dim], padded, k, dim, RHO_MAX_STARTS, RHO_MAX_ITERS))
 
 
-TABLE_CELLS = {2: (16, 32), 3: (16, 24)}  # cells per face axis tried in turn (fluid.tables) until the proved
-TABLE_K_RAD = 2.5e-4  # inflation K is at most this, else the finest table if its K is at most TABLE_K_MAX_RAD,
-TABLE_K_MAX_RAD = 1e-3  # else no table (a set close to wrapping around an axis: its Newton solve instead)
+TABLE_CELLS = {2: (16, 32), 3: (12, 24)}  # cells per face axis tried in turn (fluid.tables) until the proved
+TABLE_K_MAX_RAD = 1e-3  # inflation K is at most this, else no table (a set close to wrapping: its Newton solve)
 
 
 @functools.lru_cache(maxsize=256)
 def _wall_table(links: tuple[float, ...], k: float, dim: int) -> tuple[np.ndarray, float] | None:
     """The tabulated radius of a wall joint set (fluid.tables: its (T, 4) block, read-only, and R, rad), or None
-    (TABLE_CELLS, TABLE_K_RAD); cached like :func:`_max_rho` (every image of a set, and every wall at the same
+    (TABLE_CELLS, TABLE_K_MAX_RAD); cached like :func:`_max_rho` (every image of a set, and every wall at the same
     distance, shares it)."""
     padded = np.zeros(3)
     padded[:dim] = links
-    found = None
     for cells in TABLE_CELLS[dim]:
         block = np.zeros((tables.block_rows(dim, cells), 4))
         big_r, inflation = tables.build(padded, float(k), dim, cells, block, 0)
-        if big_r < 0.0 or inflation > TABLE_K_MAX_RAD:
-            continue
-        block.setflags(write=False)
-        found = (block, float(big_r))
-        if inflation <= TABLE_K_RAD:
-            break
-    return found
+        if big_r >= 0.0 and inflation <= TABLE_K_MAX_RAD:
+            block.setflags(write=False)
+            return block, float(big_r)
+    return None
 
 
 def clear_model_cache() -> None:
