@@ -13,12 +13,14 @@ same compiled code on the same inputs: ``ends`` (every model inverted cold at th
 inside and placement inversions of the first piece), ``certify`` (the exact checker's certification of the solved
 path at the preset's resolution, the states the kernel checks) and ``field`` = kernel - ends - certify (the
 integration: field evaluations and the integrator). ``us_per_eval`` = field / field evaluations; ``ns_per_model`` =
-field / model inversions.
+field / model inversions. ``--tables`` reports the tabulated wall radii of the given scenes instead
+(:func:`table_report`).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
@@ -30,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from fluidbench.planning.fluid import maps, streamline
+from fluidbench.planning.fluid.obstacles import TABLE_CELLS, build_models
 from fluidbench.planning.fluid.superposition import invert_all
 from fluidbench.planning.registry import PROJECT_ROOT as ROOT
 from fluidbench.planning.registry import resolve_presets
@@ -157,6 +160,67 @@ def _row(label: str, r: dict[str, float]) -> str:
     return ROW.format(label=label[:28], **r, **ms)
 
 
+def table_report(problem: Problem, repeats: int) -> dict[str, Any]:
+    """The tabulated wall radii of one scene (fluid.tables): per exact wall joint set its dim, table cells and proved
+    inflation K (rad; cells 0: no table, the Newton solve), and the warm set-up time of the fluid preset with the
+    tables and with the Newton solve (min of `repeats`, s)."""
+    models = build_models(problem, "exact", wall_rho="table")
+    sets = []
+    for i in np.flatnonzero((models.kinds == maps.WALL_TABLE) | (models.kinds == maps.RADIAL_WALL)):
+        row = models.rows[i]
+        key = (int(models.dims[i]), float(row[6]), int(row[9]) if models.kinds[i] == maps.WALL_TABLE else -1)
+        if key in {s[:3] for s in sets}:
+            continue  # another image of a set already listed
+        first = key[2]
+        cells = int(models.table[first, 0]) if first >= 0 else 0
+        inflation = 0.0
+        if first >= 0:
+            values = models.table[first + 1 :].ravel()[: 2 * key[0] * (cells + 1) ** (key[0] - 1)]
+            inflation = float(values[1::2].max())
+        sets.append((*key, cells, inflation))
+    (chosen,) = resolve_presets(["fluid"])
+    setup = {}
+    for wall_rho in ("table", "newton"):
+        planner = chosen.build()
+        planner.options = dataclasses.replace(planner.options, wall_rho=wall_rho)
+        times = []
+        for _ in range(repeats + 1):
+            began = time.perf_counter()
+            planner.setup(problem)
+            times.append(time.perf_counter() - began)
+        setup[wall_rho] = min(times[1:])
+    ray = bool(np.any(models.kinds == maps.RAY_LINK))
+    return {"sets": [(dim, cells, inflation) for dim, _, _, cells, inflation in sets], "setup_table_s": setup["table"],
+            "setup_newton_s": setup["newton"], "ray_cast": ray}
+
+
+def _tables_main(files: Sequence[str], repeats: int) -> None:
+    """Print table_report per scene and a summary (the --tables mode)."""
+    print(f"tabulated wall radii; set-up: min of {repeats} warm set-ups, ms")
+    print("scene                     sets  (dim, cells, K rad) ...                     table_ms newton_ms")
+    reports = []
+    for file in files:
+        problem = load_problem(file)
+        r = table_report(problem, repeats)
+        reports.append(r)
+        shown = " ".join(f"({d},{c},{k:.1e})" for d, c, k in r["sets"])
+        print(f"{problem.name[:25]:25s} {len(r['sets']):4d}  {shown[:44]:44s} {r['setup_table_s'] * 1e3:8.3f} "
+              f"{r['setup_newton_s'] * 1e3:9.3f}" + ("  (ray-cast models too)" if r["ray_cast"] else ""))
+    three = [s for r in reports for s in r["sets"] if s[0] == 3]
+    radial = [r for r in reports if not r["ray_cast"]]
+    if three:
+        ks = np.array([k for _, c, k in three if c > 0])
+        print(f"3-D sets: {len(three)}; first cell count {TABLE_CELLS[3][0]}: "
+              f"{sum(1 for _, c, _ in three if c == TABLE_CELLS[3][0])}, finer: "
+              f"{sum(1 for _, c, _ in three if c > TABLE_CELLS[3][0])}, Newton solve: "
+              f"{sum(1 for _, c, _ in three if c == 0)}; K median {np.median(ks):.1e} rad, max {ks.max():.1e}")
+    if radial:
+        table = np.array([r["setup_table_s"] for r in radial]) * 1e3
+        newton = np.array([r["setup_newton_s"] for r in radial]) * 1e3
+        print(f"scenes without ray-cast models: {len(radial)}; set-up median {np.median(table):.3f} ms with tables "
+              f"({int((table > 1.0).sum())} above 1 ms), {np.median(newton):.3f} ms with the Newton solve")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m fluidbench.studies.fluid_profile", description=__doc__.splitlines()[0])
     parser.add_argument("problems", nargs="*", help="problem files (default problems/paper_walls.toml)")
@@ -164,8 +228,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--query", help="only this query (default: every query of each problem)")
     parser.add_argument("--repeats", type=int, default=30, help="warm solves measured (default 30)")
     parser.add_argument("--setup-repeats", type=int, default=5, help="warm setups measured (default 5)")
+    parser.add_argument("--tables", action="store_true",
+                        help="instead: per scene, the tabulated wall radii (cells, proved inflation) and the set-up "
+                             "time with tables and with the Newton solve")
     args = parser.parse_args(argv)
     files = args.problems or [str(ROOT / "problems" / "paper_walls.toml")]
+    if args.tables:
+        _tables_main(files, args.setup_repeats)
+        return 0
     print(f"preset {args.preset}; medians of {args.repeats} warm solves, {args.setup_repeats} warm setups; times in ms")
     print(HEADER)
     rows = []

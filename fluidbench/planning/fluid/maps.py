@@ -237,9 +237,8 @@ def _blend(r: float, big_r: float, r_out: float) -> tuple[float, float]:
 
 @nb.njit(cache=True)
 def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> float:
-    """model_state of the identity maps (FREE, PLANE): s = q, J = I, d = inf or sign (q_a - b). A small function of
-    its own: the superposition kernel calls it directly for the joint-limit planes (~20x cheaper than through the
-    general model_state, measured in docs/profile.md)."""
+    """model_state of the identity maps (FREE, PLANE, SLAB): s = q, J = I, d = inf, sign (q_a - b) or the slab's
+    signed distance. The superposition kernel calls it once per model and work array, then identity_distance."""
     for i in range(dim):
         s[i] = q[i]
     aux[6] = 1.0

@@ -43,8 +43,8 @@ from fluidbench.world.scene import Box, Obstacle
 
 # fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece, besides
 # its exact ends END_INSET inside (an end at a joint limit is checked at the limit itself; the ends proper are not:
-# they made ~10x more pieces on narrow scenes; points at 0.03 and 0.97, next to the inset ends, added no coverage:
-# docs/profile.md, "The box setup, again")
+# they made ~10x more pieces on narrow scenes; points at 0.03 and 0.97, next to the inset ends, added no coverage in
+# `python -m fluidbench.studies.fluid_tightness`)
 CHECKS = (0.5, 0.1, 0.9)
 END_INSET = 0.01  # rad: the exact ends of an interval are checked this far inside it
 SLAB_SIDE = (1e-3, 0.01, 0.03, 0.06, 0.1)  # rad beside a link-1 slab's edge: extra theta_1 lattice points
