@@ -43,6 +43,7 @@ from fluidbench.bench.harness import seed_ompl, set_up
 from fluidbench.bench.jobs import Row, SuiteConfig
 from fluidbench.bench.store import RunStore
 from fluidbench.bench.suite import folder_meta, session
+from fluidbench.planning.contract import Reactive
 from fluidbench.planning.registry import Preset
 from fluidbench.world.errors import InputError
 from fluidbench.world.motion import base_covered
@@ -187,11 +188,12 @@ def run_episode(job: EpisodeJob, config: DynamicConfig,
         if job.preset.is_ompl:
             policy: Any = OmplPolicy(planner, problem, job.query, job.policy, job.seed, config.replan_budget_s,
                                      delayed=config.latency == Latency.MEASURED)
-        elif hasattr(planner, "direction") and hasattr(planner, "set_obstacles"):
+        elif isinstance(planner, Reactive):
             policy = FluidPolicy(planner, problem, job.query, delayed=config.latency == Latency.MEASURED)
         else:
             return _error_row(job, config, f"model not applicable: preset {job.preset.name!r} has no reactive "
-                                           "interface (set_obstacles, direction)", setup_s=setup_s)
+                                           "interface (set_obstacles, direction, distances: "
+                                           "fluidbench.planning.contract.Reactive)", setup_s=setup_s)
         options = EpisodeOptions(latency=config.latency, speed_scale=job.speed_scale)
         gc.collect()
         gc.freeze()  # the heap so far is never scanned again: no multi-ms collections inside the control loop

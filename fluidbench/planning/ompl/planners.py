@@ -329,15 +329,18 @@ class OmplPlanner:
         )
 
     # ---------------------------------------------------------------------------------- moving scenes
-    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> float:
         """Re-pose the obstacles this planner checks against (a moving scene's snapshot, docs/dynamic.md): the
         problem's Scene (:meth:`fluidbench.world.scene.Scene.set_obstacles`) and, with the exact checker, its packed
-        world, updated in place (the validity callbacks read it by reference)."""
+        world, updated in place (the validity callbacks read it by reference). Returns the time taken, s
+        (:class:`fluidbench.planning.contract.Reposable`)."""
         if self._problem is None:
             raise RuntimeError("OmplPlanner.set_obstacles called before setup(problem)")
+        began = time.perf_counter()
         self._problem.scene.set_obstacles(obstacles)
         if self._exact is not None:
             self._exact.world[:] = pack_world(self._problem.arm, obstacles)
+        return time.perf_counter() - began
 
     def path_valid(self, path: np.ndarray) -> bool:
         """Whether a path (n, dof), rad, passes this planner's own checks: its first state, then every segment with
