@@ -72,10 +72,13 @@ def _line_panel(x: np.ndarray, c: np.ndarray, a: np.ndarray, n: int, lo: float, 
         r2 = 0.0
         for k in range(n):
             r2 += (x[k] - c[k] - s * a[k]) ** 2
-        w = half * _GL_W[j] * s ** (n - 3)
-        inv = w / r2 ** (0.5 * (n - 2))
+        inv_r = 1.0 / np.sqrt(r2)
+        inv = half * _GL_W[j]
+        for _ in range(n - 3):  # s^(n-3) / r^(n-3), by products (pow is the rule's cost)
+            inv *= s * inv_r
+        inv *= inv_r
         pot += inv
-        inv /= r2
+        inv *= inv_r * inv_r
         for k in range(n):
             out[k] += inv * (x[k] - c[k] - s * a[k])
     return pot
@@ -146,7 +149,7 @@ def add_source_with_image_nd(
         star[k] -= c[k]  # the segment's direction a = p* - c
     pot = line_integrals(x, c, star, n, line)
     area = _SPHERE_AREA[n]
-    for k in range(n):  # -(n - 2) kappa int s^(n-3) v_G(x - y(s)) ds, v_G of unit strength = (x - y) / (omega |x - y|^n)
+    for k in range(n):  # -(n - 2) kappa int s^(n-3) v_G(x - y(s)) ds, unit v_G = (x - y) / (omega |x - y|^n)
         out[k] -= (n - 2) * kappa * line[k] / area
     return phi + kappa * pot / area  # -(n - 2) kappa int s^(n-3) G ds, G = -1 / ((n - 2) omega r^(n-2))
 
