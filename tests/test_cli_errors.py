@@ -33,7 +33,8 @@ BAD_PRESET_CASES = {
     "impl_import_raises": "impl: cannot import 'tests.broken_module:Planner': this module is broken on purpose",
     "impl_without_from_params": "impl: 'fluidbench.world.scene:Scene' has no from_params(name, params)",
     "unknown_top_field": "colour: unknown field (allowed: description, planner, impl, anytime, checker, "
-                         "resolution_rad, params)",
+                         "resolution_rad, role, params)",
+    "unknown_role": "role: must be one of subject, baseline, reference, not 'judge'",
     "unknown_checker": "checker: must be one of fcl, exact, not 'fast'",
     "impl_with_resolution": "resolution_rad: unknown param 'resolution_rad'",
     "negative_resolution": "resolution_rad: must be a positive number of rad or \"ompl\", not -0.01",

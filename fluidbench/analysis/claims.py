@@ -250,16 +250,76 @@ def _load(source: str | Path | pd.DataFrame) -> pd.DataFrame:
     return read_table(source, "runs.parquet", "no run table (run a suite first)")
 
 
-def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
-    """preset -> 'fluid' (planner fluidbench.planning.fluid:*), 'first' (an og.* planner that stops at its first solution),
-    'anytime' (an og.* planner that runs to the budget) or 'other'.
+def _preset_files(preset: str, presets_meta: dict[str, Any] | None) -> list[Path]:
+    """The preset files that may describe a preset column value: the one the result folder's meta.json names for
+    it, then planners/BASE.toml of its base name (a resolution variant NAME@RES is NAME's)."""
+    from fluidbench.planning.registry import available_presets, split_variant
+
+    files = []
+    entry = (presets_meta or {}).get(preset) or {}
+    if isinstance(entry, dict) and entry.get("file"):
+        files.append(Path(entry["file"]))
+    try:
+        known = available_presets()
+    except OSError:
+        known = {}
+    base = split_variant(preset)[0]
+    if base in known:
+        files.append(known[base])
+    return files
+
+
+def preset_roles(runs: pd.DataFrame, presets_meta: dict[str, Any] | None = None) -> dict[str, str]:
+    """preset -> role (subject, baseline or reference: docs/planners.md) for every preset of a run or episodes
+    table: the ``role`` of its preset file (the one the folder's meta.json ``presets`` names, else planners/NAME.toml)
+    when that file's algorithm is the run's ``planner``; otherwise by the algorithm (og.* baseline, a Python class
+    subject). Old module paths (fluidbench.fluid:FluidPlanner) count as today's."""
+    from fluidbench.planning.registry import PresetError, current_impl, default_role, preset_role
+
+    out: dict[str, str] = {}
+    for preset, group in runs.groupby(runs["preset"].astype(str), sort=True):
+        known = "planner" in group and group["planner"].notna().any()
+        planner = current_impl(str(group["planner"].dropna().iloc[0])) if known else ""
+        role = default_role(planner) if planner else "reference"
+        for path in _preset_files(str(preset), presets_meta):
+            try:
+                algorithm, file_role = preset_role(path)
+            except PresetError:  # a moved or broken preset file must not hide the run's own evidence
+                continue
+            if algorithm == planner or not planner:
+                role = file_role
+                break
+        out[str(preset)] = role
+    return out
+
+
+def _folder_presets(source: Any) -> dict[str, Any] | None:
+    """The ``presets`` entry of a result folder's meta.json (preset -> its file), or None."""
+    import json
+
+    if isinstance(source, pd.DataFrame):
+        return None
+    path = Path(source)
+    meta = (path if path.is_dir() else path.parent) / "meta.json"
+    try:
+        presets = json.loads(meta.read_text(encoding="utf-8")).get("presets")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return presets if isinstance(presets, dict) else None
+
+
+def classify_presets(runs: pd.DataFrame, roles: dict[str, str] | None = None) -> dict[str, str]:
+    """preset -> 'subject' (role subject: judged), 'first' (a baseline that stops at its first solution),
+    'anytime' (a baseline that runs to the budget) or 'other' (role reference). ``roles``: preset -> role
+    (default :func:`preset_roles`).
 
     Anytime-ness comes from the preset file (planners/NAME.toml, ``anytime``; a resolution variant NAME@RES is its
     preset's) when one with the same algorithm exists; otherwise from the runs: solved runs whose median time_s is
     >= 90 % of budget_s ran to the budget.
     """
-    from fluidbench.planning.registry import available_presets, current_impl, load_preset, split_variant
+    from fluidbench.planning.registry import available_presets, load_preset, split_variant
 
+    roles = preset_roles(runs) if roles is None else roles
     try:
         files = available_presets()
     except OSError:
@@ -267,11 +327,9 @@ def classify_presets(runs: pd.DataFrame) -> dict[str, str]:
     out: dict[str, str] = {}
     for preset, group in runs.groupby("preset", sort=True):
         planner = str(group["planner"].dropna().iloc[0]) if group["planner"].notna().any() else ""
-        if current_impl(planner).startswith("fluidbench.planning.fluid"):
-            out[str(preset)] = "fluid"
-            continue
-        if not planner.startswith("og."):
-            out[str(preset)] = "other"
+        role = roles.get(str(preset), "reference")
+        if role != "baseline":
+            out[str(preset)] = "subject" if role == "subject" else "other"
             continue
         anytime = None
         base = split_variant(str(preset))[0]
@@ -407,12 +465,12 @@ def strongest_baseline(ctx: _Ctx, preset: str, candidates: Sequence[str],
 
 
 def fluid_families(kinds: dict[str, str]) -> dict[str, list[str]]:
-    """Fluid preset -> its configurations in the run: the preset and its resolution variants NAME@RES (preset
-    column values; the preset itself first), for every fluid preset of ``kinds`` (classify_presets)."""
+    """Subject preset -> its configurations in the run: the preset and its resolution variants NAME@RES (preset
+    column values; the preset itself first), for every subject of ``kinds`` (classify_presets)."""
     from fluidbench.planning.registry import split_variant
 
     out: dict[str, list[str]] = {}
-    for preset in sorted(p for p, k in kinds.items() if k == "fluid"):
+    for preset in sorted(p for p, k in kinds.items() if k == "subject"):
         out.setdefault(split_variant(preset)[0], []).append(preset)
     for base, configs in out.items():
         configs.sort(key=lambda p: (p != base, p))
@@ -761,7 +819,8 @@ def _contains(lo: float, hi: float, x: float) -> bool:
     return lo <= x <= hi
 
 
-def _scaling(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EVIDENCE) -> dict[str, Any]:
+def _scaling(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EVIDENCE,
+             roles: dict[str, str] | None = None) -> dict[str, Any]:
     if table is None:
         return _row("scaling", preset, NOT_MEASURED, "no scaling run given (fluidbench.studies.scaling.run_scaling)")
     mine = table[table["preset"] == preset]
@@ -791,7 +850,7 @@ def _scaling(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EV
     parts.append(f"{preset} solved {solved} scaling runs")
     compared = []
     for other, g in table[table["preset"] != preset].groupby("preset", sort=True):
-        if str(other).startswith("fluid") or not np.isfinite(g["time_s_slope"].iloc[0]):
+        if (roles or {}).get(str(other), "baseline") != "baseline" or not np.isfinite(g["time_s_slope"].iloc[0]):
             continue
         compared.append(str(other))
         parts.append(f"{other} per query: slope {g['time_s_slope'].iloc[0]:.2f} [{g['time_s_slope_lo'].iloc[0]:.2f}, "
@@ -841,16 +900,11 @@ def _outcomes_text(row: Any) -> str:
     return ", ".join(f"{int(row[o])} {o}{'' if int(row[o]) == 1 else 's'}" for o in ("collision", "timeout", "error"))
 
 
-def episode_kinds(episodes: pd.DataFrame) -> dict[str, str]:
-    """preset -> 'fluid' (planner fluidbench.planning.fluid:*, old module paths included), 'ompl' (og.*) or 'other'."""
-    from fluidbench.planning.registry import current_impl
-
-    out: dict[str, str] = {}
-    for preset, group in episodes.groupby(episodes["preset"].astype(str), sort=True):
-        planner = str(group["planner"].dropna().iloc[0]) if group["planner"].notna().any() else ""
-        out[str(preset)] = ("fluid" if current_impl(planner).startswith("fluidbench.planning.fluid")
-                            else "ompl" if planner.startswith("og.") else "other")
-    return out
+def episode_kinds(episodes: pd.DataFrame, roles: dict[str, str] | None = None) -> dict[str, str]:
+    """preset -> 'subject' (judged), 'baseline' (a candidate for the strongest configuration) or 'other' (role
+    reference) of an episodes table; ``roles``: preset -> role (default :func:`preset_roles`)."""
+    roles = preset_roles(episodes) if roles is None else roles
+    return {p: {"subject": "subject", "baseline": "baseline"}.get(r, "other") for p, r in roles.items()}
 
 
 def dynamic_verdict(fluid: tuple[int, int], baseline: tuple[int, int] | None, real_time: tuple[int, int],
@@ -874,7 +928,7 @@ def dynamic_verdict(fluid: tuple[int, int], baseline: tuple[int, int] | None, re
 
 
 def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, seed: int = 0,
-             min_evidence: int = MIN_EVIDENCE) -> dict[str, Any]:
+             min_evidence: int = MIN_EVIDENCE, kinds: dict[str, str] | None = None) -> dict[str, Any]:
     """The "dynamic environments" row of one fluid preset from an episodes table (None: not measured)."""
     from fluidbench.analysis.episode_report import configuration_label, real_time_mask, summarise
 
@@ -884,11 +938,11 @@ def _dynamic(episodes: pd.DataFrame | None, preset: str, n_boot: int = 2000, see
     mine = episodes[episodes["preset"].astype(str) == preset]
     if mine.empty:
         return _row("dynamic", preset, NOT_MEASURED, f"{preset} has no episodes in the dynamic folder")
-    kinds = episode_kinds(episodes)
+    kinds = episode_kinds(episodes) if kinds is None else kinds
     configs = summarise(episodes, ("preset", "policy"), n_boot=n_boot, seed=seed)
     configs["label"] = [configuration_label(p, q) for p, q in zip(configs["preset"], configs["policy"])]
     fluid = summarise(mine, ("preset",), n_boot=n_boot, seed=seed).iloc[0]
-    ompl = configs[configs["preset"].map(kinds).eq("ompl").to_numpy(dtype=bool)]
+    ompl = configs[configs["preset"].map(kinds).eq("baseline").to_numpy(dtype=bool)]
     ompl = ompl.sort_values(["success_rate", "collision", "label"], ascending=[False, True, True], kind="stable")
     real_time = (int(real_time_mask(mine).sum()), len(mine))  # (episodes with compute p99 <= dt, episodes)
     policies = ",".join(sorted(mine["policy"].astype(str).unique()))
@@ -963,9 +1017,9 @@ def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: S
     from fluidbench.analysis.episode_report import load_episodes
 
     episodes = load_episodes(dynamic)
-    kinds = episode_kinds(episodes) if len(episodes) else {}
-    chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "fluid")
-    rows = [_dynamic(episodes, preset, n_boot, seed, min_evidence) for preset in chosen] or [
+    kinds = episode_kinds(episodes, preset_roles(episodes, _folder_presets(dynamic))) if len(episodes) else {}
+    chosen = list(fluid_presets) if fluid_presets is not None else sorted(p for p, k in kinds.items() if k == "subject")
+    rows = [_dynamic(episodes, preset, n_boot, seed, min_evidence, kinds) for preset in chosen] or [
         _row("dynamic", "-", NOT_MEASURED, "no fluid preset in the episodes")]
     return pd.DataFrame(rows, columns=list(COLUMNS))
 
@@ -974,34 +1028,41 @@ def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: S
 def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.DataFrame | None = None, *,
                  dynamic: str | Path | pd.DataFrame | None = None, fluid_presets: Sequence[str] | None = None,
                  n_boot: int = 2000, seed: int = 0, real_time_s: float = REAL_TIME_S,
-                 min_runs: int = MIN_RUNS, min_evidence: int = MIN_EVIDENCE) -> pd.DataFrame:
-    """The claims table of a run: one row per (claim, fluid preset), columns COLUMNS.
+                 min_runs: int = MIN_RUNS, min_evidence: int = MIN_EVIDENCE,
+                 roles: dict[str, str] | None = None) -> pd.DataFrame:
+    """The claims table of a run: one row per (claim, subject preset), columns COLUMNS.
 
     source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
     scaling: the scaling run (its folder, its run table, or the :func:`fluidbench.analysis.scaling_fit.scaling_table`), or None
     (the last claim is then "not measured"). dynamic: a dynamic folder (``fluidbench dynamic``), its episodes table
     or None (the "dynamic environments" claim is then "not measured"). fluid_presets: the presets judged, each as
-    it is (default: every fluid preset of the run, planner fluidbench.planning.fluid:*, with its resolution variants
-    NAME@RES as configurations: each comparison claim and the real-time claim judge the strongest configuration on
-    the claim's metric, :func:`strongest_fluid`, the collision-free claim every configuration). Queries labelled
-    unsolvable are left out. Bootstrap intervals are seeded (n_boot, seed), so the same input gives the same table.
+    it is (default: every subject of the run, role = "subject" (:func:`preset_roles`: the fluid presets and any
+    other Python planner that does not say otherwise), with its resolution variants NAME@RES as configurations:
+    each comparison claim and the real-time claim judge the strongest configuration on the claim's metric,
+    :func:`strongest_fluid`, the collision-free claim every configuration). Every subject is judged against the
+    strongest baseline (role = "baseline") of each kind. roles: preset -> role, over what the preset files say.
+    Queries labelled unsolvable are left out. Bootstrap intervals are seeded (n_boot, seed), so the same input gives
+    the same table.
     """
     runs = _load(source)
     if "solvable" in runs:
         runs = runs[runs["solvable"].astype("boolean").fillna(True).to_numpy(dtype=bool)]
     for col in ("problem", "query", "preset"):
         runs = runs.assign(**{col: runs[col].astype(str)})
-    kinds = classify_presets(runs) if len(runs) else {}
+    given = dict(roles or {})
+    kinds = classify_presets(runs, {**preset_roles(runs, _folder_presets(source)), **given}) if len(runs) else {}
     families = ({p: [p] for p in fluid_presets} if fluid_presets is not None else fluid_families(kinds))
     chosen = list(families)
     ctx = _Ctx(runs, kinds, n_boot, seed, min_runs, min_evidence)
     table = _scaling_frame(scaling, n_boot, seed)
+    scaling_roles = None if table is None else {**preset_roles(table, _folder_presets(scaling)), **given}
+    episodes, episode_roles = None, None
     if dynamic is not None:
         from fluidbench.analysis.episode_report import load_episodes
 
         episodes = load_episodes(dynamic)
-    else:
-        episodes = None
+        episode_roles = episode_kinds(episodes, {**preset_roles(episodes, _folder_presets(dynamic)), **given}) \
+            if len(episodes) else {}
     rows = []
     if not chosen:
         for key in CLAIMS:
@@ -1013,7 +1074,8 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
             for key in CLAIMS:
                 if key not in ("scaling", "dynamic"):
                     rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
-            rows += [_dynamic(episodes, preset, n_boot, seed, min_evidence), _scaling(table, preset, min_evidence)]
+            rows += [_dynamic(episodes, preset, n_boot, seed, min_evidence, episode_roles),
+                 _scaling(table, preset, min_evidence, scaling_roles)]
             continue
         rows.append(_worst_of([_collision_free(ctx, c) for c in configs], preset))
         rows += [_as_configured(ctx, preset, configs, smooth, SMOOTHNESS_FLOOR, lambda c, k=kind: _smooth(ctx, c, k))
@@ -1023,7 +1085,8 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
                  for kind in ("first", "anytime") for queries in (None, *SETUP_QUERIES)]
         rows += [_as_configured(ctx, preset, configs, lambda f: _with_setup(f, "time_s", None), TIME_FLOOR_S,
                                 lambda c: _real_time(ctx, c, real_time_s)),
-                 _dynamic(episodes, preset, n_boot, seed, min_evidence), _scaling(table, preset, min_evidence)]
+                 _dynamic(episodes, preset, n_boot, seed, min_evidence, episode_roles),
+                 _scaling(table, preset, min_evidence, scaling_roles)]
     order = {k: i for i, k in enumerate(CLAIMS)}
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["_o"] = frame["key"].map(order)

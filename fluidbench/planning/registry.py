@@ -10,6 +10,8 @@ A preset names either an OMPL geometric planner or a Python class:
     resolution_rad = 0.03             # motion-check resolution, rad, or "ompl" (OMPL's default: 1 % of the space's
                                       # extent); default: the problem's resolution_rad. An impl preset gets it as its
                                       # param `resolution_rad` (the fluid planner certifies its streamline at it)
+    role = "subject"                  # what the claims do with it (ROLES): "subject" (judged), "baseline" (judged
+                                      # against) or "reference" (neither); default: OMPL baseline, impl subject
     [params]                          # planner parameters; an unknown one is an error naming it
 Every preset is built (and so validated) before anything runs.
 
@@ -68,7 +70,11 @@ def current_impl(impl: str) -> str:
     return f"{module}{colon}{name}"
 
 
-PRESET_FIELDS = ("description", "planner", "impl", "anytime", "checker", "resolution_rad", "params")
+PRESET_FIELDS = ("description", "planner", "impl", "anytime", "checker", "resolution_rad", "role", "params")
+ROLES = ("subject", "baseline", "reference")
+"""A preset's role in the claims (docs/planners.md): a *subject* is judged (one claims row per claim), a *baseline*
+is a candidate for the strongest baseline every subject is judged against, a *reference* is neither (shown in the
+tables only: the ``straight`` sanity preset, which does not plan)."""
 OMPL_CHECKERS = ("fcl", "exact")
 CHECKERS = ("fcl", "exact", "none")
 OMPL_DEFAULT_RESOLUTION = "ompl"
@@ -88,6 +94,35 @@ class PresetError(InputError):
     """A bad planner preset."""
 
 
+def default_role(algorithm: str) -> str:
+    """The role of a preset that does not say: "baseline" for an og.* planner, "subject" for a Python class."""
+    return "subject" if ":" in str(algorithm) else "baseline"
+
+
+def _role_value(path: Path, value: Any) -> str:
+    """A preset's ``role``, checked (PresetError naming the file and the field)."""
+    if value not in ROLES:
+        raise PresetError(path, "role", f"must be one of {', '.join(ROLES)}, not {value!r}")
+    return value
+
+
+def preset_role(path: str | Path) -> tuple[str, str]:
+    """(algorithm, role) of a preset file, read without building its planner (the claims read a result folder's
+    presets so): the algorithm as the ``planner`` column spells it, the role given or by :func:`default_role`.
+    PresetError for a file that cannot be read or a bad role."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise PresetError(path, "file", f"cannot read the preset: {error}") from None
+    if "impl" in data:
+        algorithm = current_impl(str(data["impl"]))
+    else:
+        algorithm = str(data.get("planner", ""))
+        algorithm = algorithm if algorithm.startswith("og.") else f"og.{algorithm}"
+    return algorithm, _role_value(path, data.get("role", default_role(algorithm)))
+
+
 @dataclass(frozen=True)
 class Preset:
     """One planner preset: `name` (file stem, the `preset` column), `algorithm` (the `planner` column)."""
@@ -100,6 +135,12 @@ class Preset:
     params: dict[str, Any] = field(default_factory=dict)
     checker: str = "fcl"
     resolution_rad: float | str | None = None
+    role: str = ""
+    """subject, baseline or reference (ROLES); empty: :func:`default_role` of the algorithm."""
+
+    def __post_init__(self) -> None:
+        if not self.role:
+            object.__setattr__(self, "role", default_role(self.algorithm))
 
     @property
     def is_ompl(self) -> bool:
@@ -132,10 +173,10 @@ class Preset:
     @classmethod
     def from_class(cls, planner: type, name: str | None = None) -> Preset:
         """The preset of a planner class given directly (``run_suite(problems, [MyPlanner])``): named by its
-        ``name`` class attribute (else the class name), ``impl`` = its module:Class, no params; its ``checker`` and
-        ``anytime`` class attributes if it has them (defaults "none", False). The class must be importable by that
-        path where the runs execute: defined at module level (a script's or notebook's own classes count: worker
-        processes are forked from it)."""
+        ``name`` class attribute (else the class name), ``impl`` = its module:Class, no params; its ``checker``,
+        ``anytime`` and ``role`` class attributes if it has them (defaults "none", False, "subject"). The class must
+        be importable by that path where the runs execute: defined at module level (a script's or notebook's own
+        classes count: worker processes are forked from it)."""
         impl = f"{planner.__module__}:{planner.__qualname__}"
         where = Path(getattr(sys.modules.get(planner.__module__), "__file__", None) or planner.__module__)
         if "<locals>" in planner.__qualname__:
@@ -146,8 +187,9 @@ class Preset:
         checker = getattr(planner, "checker", "none")
         if checker not in CHECKERS:
             raise PresetError(where, "checker", f"must be one of {', '.join(CHECKERS)}, not {checker!r}")
+        role = _role_value(where, getattr(planner, "role", "subject"))
         return cls(label, where, (planner.__doc__ or "").strip().split("\n")[0], impl,
-                   bool(getattr(planner, "anytime", False)), {}, checker)
+                   bool(getattr(planner, "anytime", False)), {}, checker, role=role)
 
     def build(self) -> Planner:
         """A fresh planner instance for this preset (raises PresetError naming the field).
@@ -258,7 +300,8 @@ def load_preset(path: str | Path) -> Preset:
     resolution = data.get("resolution_rad")
     if resolution is not None:
         resolution = _resolution_value(path, "resolution_rad", resolution)
-    preset = Preset(path.stem, path, description, algorithm, anytime, params, checker, resolution)
+    role = _role_value(path, data.get("role", default_role(algorithm)))
+    preset = Preset(path.stem, path, description, algorithm, anytime, params, checker, resolution, role)
     preset.build()
     return preset
 

@@ -389,7 +389,7 @@ def test_compare_verdicts_and_the_cli(tmp_path, capsys):
 def test_a_result_folder_from_the_flat_layout_is_still_read_as_fluid():
     runs = _runs({"fluid": {}, "rrtconnect": {}}, n=2)
     runs.loc[runs["preset"] == "fluid", "planner"] = "fluidbench.fluid:FluidPlanner"  # the column before 2026-12-15
-    assert C.classify_presets(runs) == {"fluid": "fluid", "rrtconnect": "first"}
+    assert C.classify_presets(runs) == {"fluid": "subject", "rrtconnect": "first"}
 
 
 @pytest.mark.parametrize("n, expected", [(10, C.HOLDS), (9, "inconclusive (n = 9)"), (2, "inconclusive (n = 2)")])
