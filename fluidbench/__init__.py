@@ -11,7 +11,9 @@ pandas are imported by the functions that need them.
 - :func:`load_results`: the run table of a result folder.
 - :class:`Planner`, :class:`Status`, :class:`PlanResult`: the contract a planner implements and what a solve
   returns (a status prints as its name); a planner class can be given to :func:`make_planner` and :func:`run_suite`
-  directly (docs/planners.md, "Adding a planner").
+  directly (docs/planners.md, "Adding a planner"). :class:`Reposable`, :class:`Reactive`: optional abilities,
+  tested with ``isinstance``.
+- :func:`check_planner`: the conformance checks (``fluidbench check-planner``) on a preset, a preset file or a class.
 """
 
 from __future__ import annotations
@@ -25,25 +27,35 @@ __version__ = "0.1.0"
 if TYPE_CHECKING:
     import pandas as pd
 
-    from fluidbench.planning.contract import Planner, PlanResult, Status
+    from fluidbench.bench.conformance import Conformance
+    from fluidbench.planning.contract import Planner, PlanResult, Reactive, Reposable, Status
     from fluidbench.planning.registry import Preset
     from fluidbench.world.problem import Problem, Query
 
-__all__ = ["__version__", "load_problem", "load_problems", "make_planner", "run_suite", "load_results", "Planner",
-           "Status", "PlanResult", "Problem", "Query"]
+__all__ = ["__version__", "load_problem", "load_problems", "make_planner", "run_suite", "load_results",
+           "check_planner", "Planner", "Status", "PlanResult", "Reposable", "Reactive", "Problem", "Query"]
 
 _LAZY = {"Planner": "fluidbench.planning.contract", "Status": "fluidbench.planning.contract",
-         "PlanResult": "fluidbench.planning.contract",
+         "PlanResult": "fluidbench.planning.contract", "Reposable": "fluidbench.planning.contract",
+         "Reactive": "fluidbench.planning.contract",
          "Problem": "fluidbench.world.problem", "Query": "fluidbench.world.problem"}
 
 
 def __getattr__(name: str) -> Any:
-    """Planner, Status, PlanResult, Problem and Query, imported on first use."""
+    """Planner, Status, PlanResult, Reposable, Reactive, Problem and Query, imported on first use."""
     if name in _LAZY:
         import importlib
 
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'fluidbench' has no attribute {name!r}")
+
+
+def check_planner(planner: str | Path | type | Preset, *, budget_s: float = 0.3) -> Conformance:
+    """The conformance checks (fluidbench.bench.conformance, docs/planners.md "Checking a planner") on a preset name,
+    NAME@RES, a preset file or a planner class: ``.passed``, ``.lines()`` (one per failed check), ``.results``."""
+    from fluidbench.bench.conformance import check_planner as check
+
+    return check(planner, budget_s=budget_s)
 
 
 def load_problem(path: str | Path) -> Problem:

@@ -114,6 +114,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_check_planner(args: argparse.Namespace) -> int:
+    """fluidbench check-planner: the conformance checks (fluidbench.bench.conformance) on one planner; one line per
+    failed check, exit 1 if any failed."""
+    from fluidbench.bench.conformance import check_planner
+
+    result = check_planner(args.preset_or_toml, budget_s=args.budget)
+    print("\n".join(result.lines()))
+    return 0 if result.passed else 1
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """fluidbench plan: one query with one preset, printed (and optionally plotted)."""
     problem: Problem = load_problems([args.problem])[0]
@@ -615,6 +625,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--plot", metavar="FILE", help="write a PNG of arm frames along the path")
     plan.add_argument("--json", action="store_true", help="print the result row (and path) as JSON")
     plan.set_defaults(func=cmd_plan)
+
+    check = sub.add_parser("check-planner", help="the conformance checks on one planner (docs/planners.md): one line "
+                                                 "per failed check; exit 0 pass, 1 fail, 2 bad input")
+    check.add_argument("preset_or_toml", metavar="PRESET_OR_TOML", help="a preset name, NAME@RES or a preset file")
+    check.add_argument("--budget", type=float, default=0.3, help="seconds per solve (default 0.3)")
+    check.set_defaults(func=cmd_check_planner)
 
     problems = sub.add_parser("problems", help="problem families")
     problems_sub = problems.add_subparsers(dest="problems_command", required=True)

@@ -144,7 +144,7 @@ def test_every_subcommand_and_flag_is_in_the_cli_doc():
     from fluidbench.cli import build_parser
 
     text = _text("cli.md")
-    sections = {m.group(1): m.end() for m in re.finditer(r"^## `fluidbench ([a-z ]+)`$", text, flags=re.MULTILINE)}
+    sections = {m.group(1): m.end() for m in re.finditer(r"^## `fluidbench ([a-z -]+)`$", text, flags=re.MULTILINE)}
     commands = _subcommands(build_parser())
     assert set(commands) <= set(sections), set(commands) - set(sections)
     ends = sorted(sections.values()) + [len(text)]
