@@ -75,6 +75,7 @@ from typing import Any
 
 import pandas as pd
 
+from fluidbench.bench.metrics import METRIC_REGISTRY
 from fluidbench.bench.provenance import versions
 from fluidbench.planning.contract import Status
 
@@ -116,30 +117,17 @@ def _col(name: str) -> Callable[[Mapping[str, Any]], Any]:
     return lambda row: row.get(name)
 
 
-#: (property name, SQL type, value from a row) in OMPL's order (sorted by name).
+#: (property name, SQL type, value from a row) in OMPL's order (sorted by name): the outcome and key columns here,
+#: every metric with an ``ompl_property`` from the metric registry (fluidbench.bench.metrics.METRIC_REGISTRY).
 RUN_PROPERTIES: tuple[tuple[str, str, Callable[[Mapping[str, Any]], Any]], ...] = tuple(sorted((
-    ("time", "REAL", _col("time_s")),
-    ("cpu time", "REAL", _col("cpu_s")),
-    ("setup time", "REAL", _col("setup_s")),
     ("status", "ENUM", lambda row: _status_value(row.get("status"))),
     ("solved", "BOOLEAN", _col("solved")),
     ("approximate solution", "BOOLEAN", _approximate),
     ("valid", "BOOLEAN", _col("valid")),
-    ("solution length", "REAL", _col("path_length")),
     ("solution segments", "INTEGER", _segments),
-    ("solution smoothness", "REAL", _col("smoothness_raw")),
-    ("solution smoothness resampled", "REAL", _col("smoothness")),
-    ("solution clearance", "REAL", _col("clearance_min")),
-    ("end effector path length", "REAL", _col("ee_path_length")),
-    ("first solution time", "REAL", _col("first_solution_s")),
-    ("checks", "INTEGER", _col("checks")),
-    ("recheck time", "REAL", _col("recheck_s")),
-    ("simplification time", "REAL", _col("simplify_s")),
-    ("simplified solution length", "REAL", _col("path_length_simplified")),
-    ("simplified solution smoothness", "REAL", _col("smoothness_simplified")),
-    ("simplified valid", "BOOLEAN", _col("valid_simplified")),
     ("seed", "INTEGER", _col("seed")),
     ("run", "INTEGER", _col("run")),
+    *((m.ompl_property[0], m.ompl_property[1], _col(m.name)) for m in METRIC_REGISTRY if m.ompl_property),
 ), key=lambda p: p[0]))
 
 _RESERVED = {name for name, _, _ in RUN_PROPERTIES} | {"id", "experimentid", "plannerid"}

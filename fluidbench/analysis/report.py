@@ -16,52 +16,38 @@ import pandas as pd
 
 from fluidbench.analysis.stats import as_float as _as_float
 from fluidbench.analysis.stats import CENSORED_RULE, VALID_TIME_RULE, bootstrap_median_ci, censored_times, solved_mask, valid_mask, wilson_interval
-from fluidbench.bench.metrics import SMOOTHNESS_FLOOR
+from fluidbench.bench.metrics import METRIC_REGISTRY
 
 __all__ = ["GROUPINGS", "METRICS", "best_marks", "render_compact", "bootstrap_median_ci", "latex_escape", "render", "report_table",
            "wilson_interval", "write_report", "write_summary"]
 
+# The report's tables, derived from the metric registry (fluidbench.bench.metrics.METRIC_REGISTRY): a metric is
+# added there, never here.
+_SUMMARISED = tuple(m for m in METRIC_REGISTRY if m.summary is not None)
 #: Metrics summarised by median, IQR and a bootstrap interval of the median, in table order.
-METRICS: tuple[str, ...] = (
-    "time_s", "time_censored_s", "first_solution_s", "setup_s", "path_length", "path_length_simplified",
-    "ee_path_length", "smoothness", "clearance_min", "checks", "field_evals", "models",
-)
+METRICS: tuple[str, ...] = tuple(m.name for m in _SUMMARISED)
 #: Times: over valid runs only (fluidbench.analysis.stats.VALID_TIME_RULE): a failed run has no time.
-VALID_RUN_METRICS: frozenset[str] = frozenset({"time_s", "first_solution_s", "setup_s"})
+VALID_RUN_METRICS: frozenset[str] = frozenset(m.name for m in _SUMMARISED if m.summary == "valid")
 #: Work counters over every eligible run (a failed run still made its checks and field evaluations).
-ALL_RUN_METRICS: frozenset[str] = frozenset({"time_censored_s", "checks", "field_evals", "models"})
+ALL_RUN_METRICS: frozenset[str] = frozenset(m.name for m in _SUMMARISED if m.summary == "all")
 #: Derived metrics: name -> the run column it is computed from, failures censored at budget_s (stats.CENSORED_RULE).
-CENSORED: dict[str, str] = {"time_censored_s": "time_s"}
+CENSORED: dict[str, str] = {m.name: m.censored_from for m in _SUMMARISED if m.censored_from is not None}
 #: The metric columns of a LaTeX table by default (with the keys and rates it fits a column once scaled).
 LATEX_METRICS: tuple[str, ...] = ("time_s", "time_censored_s", "path_length", "smoothness")
 #: Columns where larger is better; every other marked column is better when smaller.
-HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate", "clearance_min_median"})
+HIGHER_IS_BETTER: frozenset[str] = frozenset({"success_rate", "valid_rate"}) | frozenset(
+    f"{m.name}_median" for m in _SUMMARISED if m.higher_is_better)
 #: The columns ``best_marks`` compares (field_evals and models describe the fluid planner's work: not compared).
 MARKED_COLUMNS: tuple[str, ...] = ("success_rate", "valid_rate") + tuple(
-    f"{m}_median" for m in METRICS if m not in ("field_evals", "models"))
+    f"{m.name}_median" for m in _SUMMARISED if m.marked)
 #: Marked columns compared only between presets with the same checker (a check costs what its checker costs).
-PER_CHECKER: frozenset[str] = frozenset({"checks_median"})
+PER_CHECKER: frozenset[str] = frozenset(f"{m.name}_median" for m in _SUMMARISED if m.per_checker)
 #: Absolute tolerances of marked columns: values this close to the best are tied with it.
-ABS_TOL: dict[str, float] = {"smoothness_median": SMOOTHNESS_FLOOR}
+ABS_TOL: dict[str, float] = {f"{m.name}_median": m.tolerance for m in _SUMMARISED if m.tolerance}
 
 #: Human headers (unit included) for the rendered tables; time is shown in ms.
-HEADERS: dict[str, str] = {
-    "success_rate": "success",
-    "valid_rate": "valid",
-    "time_s": "time (ms)",
-    "time_censored_s": "time to valid (ms, fail = budget)",
-    "first_solution_s": "first solution (ms)",
-    "setup_s": "setup (ms)",
-    "path_length": "path length (rad)",
-    "path_length_simplified": "simplified length (rad)",
-    "ee_path_length": "EE path length (m)",
-    "smoothness": "smoothness",
-    "clearance_min": "min clearance (m)",
-    "checks": "checks",
-    "field_evals": "field evals",
-    "models": "models",
-}
-_SCALE = {"time_s": 1e3, "time_censored_s": 1e3, "first_solution_s": 1e3, "setup_s": 1e3}
+HEADERS: dict[str, str] = {"success_rate": "success", "valid_rate": "valid", **{m.name: m.header for m in _SUMMARISED}}
+_SCALE = {m.name: m.scale for m in _SUMMARISED if m.scale != 1.0}
 #: ``by`` of report_table -> the key columns of a row before ``preset`` (a query is keyed by its problem too).
 GROUPINGS: dict[str, tuple[str, ...]] = {
     "family": ("family",), "problem": ("family", "problem"), "query": ("family", "problem", "query"),

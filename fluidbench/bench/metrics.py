@@ -1,6 +1,12 @@
 """Path metrics, one implementation for every planner (docs/results.md): C-space and end-effector length, smoothness,
 clearance, and the fixed-arc-length resampling they are measured on.
 
+Every measured run column is one :class:`Metric` record in :data:`METRIC_REGISTRY` (name, unit, header, how it is
+computed, which way is better, its tolerance and display scale, its OMPL benchmark property): the run schema
+(fluidbench.bench.results.COLUMNS), the report's tables (fluidbench.analysis.report) and the OMPL log / Planner Arena
+export (fluidbench.analysis.export) are derived from it, and :func:`path_metrics` computes every metric that has a
+``compute``. Adding a metric is one entry here plus its row in docs/results.md (docs/results.md, "Adding a metric").
+
 Paths are (n, dof) arrays of absolute link angles, rad. Continuous joints: pass ``wrap`` (per-joint flags, as
 ``problem.bounds.wrap``; :func:`path_metrics` does) and each step of a wrapped joint is taken as the shortest
 angular difference, in [-pi, pi) (the motion OMPL's SO2 space interpolates). Without ``wrap`` joints are plain reals;
@@ -10,7 +16,8 @@ paths from :mod:`fluidbench.planning.ompl.space` are already unwrapped, so both 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,8 +29,8 @@ if TYPE_CHECKING:
     from fluidbench.world.problem import Problem
     from fluidbench.world.scene import Scene
 
-__all__ = ["DEFAULT_STEP_RAD", "steps", "resample", "path_length", "ee_path_length", "smoothness", "clearance_min",
-           "path_metrics"]
+__all__ = ["DEFAULT_STEP_RAD", "METRIC_REGISTRY", "Metric", "PathSample", "clearance_min", "ee_path_length",
+           "metric", "path_length", "path_metrics", "resample", "smoothness", "steps"]
 
 DEFAULT_STEP_RAD = 0.05
 SMOOTHNESS_FLOOR = 1.0
@@ -155,21 +162,127 @@ def states_clearance_min(scene: Scene, states: np.ndarray) -> float:
     return float(min(scene.distance(q) for q in near))
 
 
-def path_metrics(problem: Problem, path: np.ndarray, step: float = DEFAULT_STEP_RAD) -> dict[str, float | int]:
-    """The docs/results.md path metrics of one path of a problem (wrapped joints as ``problem.bounds.wrap``).
+@dataclass(frozen=True)
+class PathSample:
+    """One returned path as the path metrics see it: ``path`` the waypoints (n, dof), rad; ``fine`` the path
+    resampled every ``step`` rad (:func:`resample`); ``wrap`` the wrapped joints (None: none)."""
+
+    problem: Problem
+    path: np.ndarray
+    fine: np.ndarray
+    wrap: Sequence[bool] | None
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One measured column of the run table, and everything every table, report and export needs to know of it.
+
+    name: the run column (a ``derived`` one is computed by the report from ``censored_from``, not stored).
+    unit: "s", "rad", "m", "1/rad^2" or "" (a count, a flag). header: the report's column header, unit as shown.
+    description: what it is (docs/results.md says the same). compute: PathSample -> value for a path metric the
+    harness computes on every solved, finite path (:func:`path_metrics`); None: recorded by the harness (timings,
+    counters, the simplification stage). higher_is_better: the report marks the largest median best (else the
+    smallest). tolerance: medians this close (absolute) to the best tie with it. scale: shown value = value * scale
+    (1e3: s shown as ms). ompl_property: (name, SQL type) in the OMPL benchmark log and the Planner Arena database,
+    or None. dtype: "float", "int" or "bool" (the run table's dtype). summary: the runs the report summarises it over:
+    "valid" (times: stats.VALID_TIME_RULE), "solved" (path metrics), "all" (work spent, censored times) or None (not
+    summarised). marked: best-marked in the report. per_checker: compared only between presets with the same
+    checker. censored_from: a derived time: that column over every run, a failed one counted as its budget.
+    """
+
+    name: str
+    unit: str
+    header: str
+    description: str
+    compute: Callable[[PathSample], float | int] | None = None
+    higher_is_better: bool = False
+    tolerance: float = 0.0
+    scale: float = 1.0
+    ompl_property: tuple[str, str] | None = None
+    dtype: str = "float"
+    summary: str | None = None
+    marked: bool = True
+    per_checker: bool = False
+    censored_from: str | None = None
+
+    @property
+    def derived(self) -> bool:
+        """True for a metric the report derives (not a run column)."""
+        return self.censored_from is not None
+
+
+METRIC_REGISTRY: tuple[Metric, ...] = (
+    # the report's metric columns, in table order
+    Metric("time_s", "s", "time (ms)", "wall time of solve (perf_counter), s", scale=1e3,
+           ompl_property=("time", "REAL"), summary="valid"),
+    Metric("time_censored_s", "s", "time to valid (ms, fail = budget)",
+           "time_s over every run, a failed or invalid run counted as its budget_s, s", scale=1e3, summary="all",
+           censored_from="time_s"),
+    Metric("first_solution_s", "s", "first solution (ms)", "planner-reported time of its first solution, s",
+           scale=1e3, ompl_property=("first solution time", "REAL"), summary="valid"),
+    Metric("setup_s", "s", "setup (ms)", "per-problem setup of the planner, s", scale=1e3,
+           ompl_property=("setup time", "REAL"), summary="valid"),
+    Metric("path_length", "rad", "path length (rad)", "C-space length of the returned path, rad",
+           lambda p: path_length(p.path, p.wrap), ompl_property=("solution length", "REAL"), summary="solved"),
+    Metric("path_length_simplified", "rad", "simplified length (rad)",
+           "C-space length after the shared OMPL PathSimplifier stage, rad",
+           ompl_property=("simplified solution length", "REAL"), summary="solved"),
+    Metric("ee_path_length", "m", "EE path length (m)",
+           "end-effector path length on the path resampled every 0.05 rad, m",
+           lambda p: float(np.sum(np.linalg.norm(np.diff(p.problem.arm.end_effector(p.fine), axis=0), axis=1))),
+           ompl_property=("end effector path length", "REAL"), summary="solved"),
+    Metric("smoothness", "1/rad^2", "smoothness",
+           "OMPL's PathGeometric::smoothness formula on the resampled path (lower is smoother)",
+           lambda p: smoothness(p.fine), tolerance=SMOOTHNESS_FLOOR,
+           ompl_property=("solution smoothness resampled", "REAL"), summary="solved"),
+    Metric("clearance_min", "m", "min clearance (m)",
+           "minimum FCL distance between arm and obstacles along the resampled path, m",
+           lambda p: states_clearance_min(p.problem.scene, p.fine), higher_is_better=True,
+           ompl_property=("solution clearance", "REAL"), summary="solved"),
+    Metric("checks", "", "checks",
+           "validity-checker calls made by the planner during solve (compare only within one checker kind)",
+           ompl_property=("checks", "INTEGER"), dtype="int", summary="all", per_checker=True),
+    Metric("field_evals", "", "field evals",
+           "fluid planner: velocity-field evaluations during solve (NaN for OMPL planners)", summary="all",
+           marked=False),
+    Metric("models", "", "models", "fluid planner: obstacle models in the field (NaN for OMPL planners)",
+           summary="all", marked=False),
+    # recorded, exported, not summarised
+    Metric("cpu_s", "s", "CPU time (ms)", "process time of solve, s", scale=1e3, ompl_property=("cpu time", "REAL")),
+    Metric("recheck_s", "s", "re-check (ms)", "the harness's strict FCL re-check of the path, s", scale=1e3,
+           ompl_property=("recheck time", "REAL")),
+    Metric("simplify_s", "s", "simplification (ms)", "the shared OMPL PathSimplifier stage, s", scale=1e3,
+           ompl_property=("simplification time", "REAL")),
+    Metric("smoothness_raw", "1/rad^2", "smoothness (waypoints)",
+           "the same formula on the returned waypoints, as OMPL reports it", lambda p: smoothness(p.path, p.wrap),
+           ompl_property=("solution smoothness", "REAL")),
+    Metric("smoothness_simplified", "1/rad^2", "simplified smoothness",
+           "smoothness of the simplified path's waypoints", ompl_property=("simplified solution smoothness", "REAL")),
+    Metric("valid_simplified", "", "simplified valid", "the simplified path passes the strict re-check",
+           ompl_property=("simplified valid", "BOOLEAN"), dtype="bool"),
+    Metric("waypoints", "", "waypoints", "number of waypoints of the returned path", lambda p: int(len(p.path)),
+           dtype="int"),
+)
+"""Every measured run column (:class:`Metric`); the report's metric columns first, in table order."""
+
+
+def metric(name: str) -> Metric:
+    """The registry entry of a metric (KeyError naming the known ones)."""
+    for m in METRIC_REGISTRY:
+        if m.name == name:
+            return m
+    raise KeyError(f"unknown metric {name!r} (known: {', '.join(m.name for m in METRIC_REGISTRY)})")
+
+
+def path_metrics(problem: Problem, path: np.ndarray, step: float = DEFAULT_STEP_RAD,
+                 registry: Sequence[Metric] = METRIC_REGISTRY) -> dict[str, float | int]:
+    """The path metrics of one path of a problem: every registry metric with a ``compute``, on one
+    :class:`PathSample` (wrapped joints as ``problem.bounds.wrap``, resampled once every ``step`` rad).
 
     path_length (rad, on the waypoints), ee_path_length (m, resampled), smoothness (resampled),
     smoothness_raw (waypoints, as OMPL reports it), clearance_min (m, resampled), waypoints (count).
     """
     p = _as_path(path)
     wrap = problem.bounds.wrap if any(problem.bounds.wrap) else None
-    fine = resample(p, step, wrap)
-    tip = problem.arm.end_effector(fine)
-    return {
-        "path_length": path_length(p, wrap),
-        "ee_path_length": float(np.sum(np.linalg.norm(np.diff(tip, axis=0), axis=1))),
-        "smoothness": smoothness(fine),
-        "smoothness_raw": smoothness(p, wrap),
-        "clearance_min": states_clearance_min(problem.scene, fine),
-        "waypoints": int(len(p)),
-    }
+    sample = PathSample(problem, p, resample(p, step, wrap), wrap)
+    return {m.name: m.compute(sample) for m in registry if m.compute is not None}

@@ -1,7 +1,8 @@
 """Tidy result tables: the §8 run schema (one row per run) and the files a run writes (summaries: report.py).
 
 Units are in the column names (_s seconds, _rad radians) or in COLUMN_DOCS; a value that does not exist is NaN (NA for
-the boolean columns), never 0.
+the boolean columns), never 0. The measured columns (their dtypes and docs) come from the metric registry
+(fluidbench.bench.metrics.METRIC_REGISTRY): a metric added there is a column here, after the columns below.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-COLUMNS: tuple[str, ...] = (
+from fluidbench.bench.metrics import METRIC_REGISTRY
+
+_SCHEMA: tuple[str, ...] = (
     "suite", "family", "problem", "query", "solvable", "tier", "preset", "planner", "params", "seed", "run", "status",
     "solved", "valid", "message", "time_s", "cpu_s", "setup_s", "recheck_s", "simplify_s", "first_solution_s",
     "path_length", "path_length_simplified", "ee_path_length", "smoothness", "smoothness_raw",
@@ -24,20 +27,15 @@ COLUMNS: tuple[str, ...] = (
     "budget_s", "strict_resolution_rad", "recheck_message", "info", "progress", "problem_file", "process_s",
     "setup_shared", "process_runs_before",
 )
+_RUN_METRICS = tuple(m for m in METRIC_REGISTRY if not m.derived)
+COLUMNS: tuple[str, ...] = _SCHEMA + tuple(m.name for m in _RUN_METRICS if m.name not in _SCHEMA)
+"""The run table's columns, in order: the run schema, then any registry metric beyond it."""
 PATH_KEYS = ("suite", "problem", "query", "preset", "run")
 
 COLUMN_DOCS: dict[str, str] = {
     "tier": "the query's difficulty tier from its problem file: trivial, easy, medium or hard (NA: none given)",
-    "path_length": "C-space length of the returned path, rad",
-    "path_length_simplified": "C-space length after the shared OMPL PathSimplifier stage, rad",
-    "ee_path_length": "end-effector path length on the path resampled every 0.05 rad, m",
-    "smoothness": "OMPL's PathGeometric::smoothness formula on the resampled path (lower is smoother)",
-    "smoothness_raw": "the same formula on the returned waypoints, as OMPL reports it",
-    "clearance_min": "minimum FCL distance between arm and obstacles along the resampled path, m",
-    "checks": "validity-checker calls made by the planner during solve (compare only within one checker kind)",
+    **{m.name: m.description for m in _RUN_METRICS},
     "checker": "the validity checker the planner used while planning: fcl, exact (compiled planar geometry) or none",
-    "field_evals": "fluid planner: velocity-field evaluations during solve (NaN for OMPL planners)",
-    "models": "fluid planner: obstacle models in the field (NaN for OMPL planners)",
     "resolution_rad": "motion-check resolution the planner used, rad (the strict re-check: strict_resolution_rad)",
     "valid": "the path passed the harness's strict FCL re-check (resolution_rad / 10 between waypoints)",
     "info": "planner counters as JSON (iterations, graph states, integration steps)",
@@ -51,8 +49,8 @@ COLUMN_DOCS: dict[str, str] = {
                     "that setup's time, not paid by this run alone",
 }
 
-BOOL_COLUMNS = ("solvable", "solved", "valid", "valid_simplified", "setup_shared")
-INT_COLUMNS = ("seed", "run", "checks", "waypoints", "process_runs_before")
+BOOL_COLUMNS = ("solvable", "solved", "valid", "setup_shared") + tuple(m.name for m in _RUN_METRICS if m.dtype == "bool")
+INT_COLUMNS = ("seed", "run", "process_runs_before") + tuple(m.name for m in _RUN_METRICS if m.dtype == "int")
 TEXT_COLUMNS = ("suite", "family", "problem", "query", "tier", "preset", "planner", "params", "status", "message",
                 "checker", "recheck_message", "info", "progress", "problem_file")
 
