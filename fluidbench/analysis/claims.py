@@ -1,75 +1,20 @@
-"""The paper's claims, checked against a run (issue 5, verdict rules of issue 8): ``fluidbench claims DIR``.
+"""The paper's claims, checked against a run: ``fluidbench claims DIR`` (docs/cli.md, "fluidbench claims").
 
-:func:`claims_table` turns a run table (docs/results.md columns) — and, for the last claim, a scaling run
-(:mod:`fluidbench.studies.scaling`) — into one row per (claim, fluid preset) with the measured evidence (medians with
-seeded bootstrap 95 % intervals, rates with Wilson 95 % intervals, the baseline it was judged against), the rule
-applied and a verdict: ``holds``, ``holds with caveats``, ``does not hold`` or ``not measured`` (a needed input is
-missing: no scaling run, no anytime planner in the run, too few runs). :func:`render_claims` prints it.
+:func:`claims_table` turns a run table (docs/results.md columns) — and, for the last claims, a scaling run
+(:mod:`fluidbench.studies.scaling`) and a dynamic folder — into one row per (claim, subject preset) with the measured
+evidence (medians with seeded bootstrap 95 % intervals, rates with Wilson 95 % intervals, the baseline it was judged
+against), the rule applied and a verdict: ``holds``, ``holds with caveats``, ``does not hold``, ``not measured`` (a
+needed input is missing) or ``inconclusive (n = K)`` (too few runs). :func:`render_claims` prints it.
 
-The rules, all in code below, the same in both directions (their texts: RULES and GENERAL_RULES, printed by
-:func:`rules_markdown`, ``fluidbench claims --rules``, ``--help`` and docs/cli.md from that one source):
+Who is judged: every preset whose role is ``subject`` (:func:`preset_roles`; docs/planners.md, "Roles"), against the
+strongest ``baseline`` of each kind (:func:`strongest_baseline`); a subject's resolution variants NAME@RES are its
+configurations (:func:`strongest_fluid`).
 
-- **Minimum evidence** (:data:`fluidbench.analysis.stats.MIN_EVIDENCE`): a row whose compared configurations have
-  fewer than 10 runs on a query it is judged on (episodes, for the pooled dynamic claim; runs per N, for scaling)
-  reads ``inconclusive (n = K)``; the evidence still says what the numbers alone would give.
-
-- **A difference needs separated intervals and an effect** (:func:`compare`): A is lower than B on a query only when
-  the 95 % bootstrap interval of A's median lies entirely below B's *and* B's median is at least MIN_RATIO (1.1)
-  times A's *and* the medians differ by more than the metric's absolute floor (smoothness: SMOOTHNESS_FLOOR = 1,
-  less than one 2.9 degree kink: two straight lines are the same); otherwise "indistinguishable". Swapping A and B
-  swaps "lower" and "higher". A comparison needs at least MIN_RUNS (5) values on each side.
-- **The strongest fluid configuration** (:func:`strongest_fluid`): a fluid preset's resolution variants NAME@RES
-  in the run (``fluid@0.03``, ``fluid@ompl``: certification at that resolution) are its configurations; each
-  comparison claim and the real-time claim judge the best of them on the claim's metric among those not less valid
-  than the most valid one (the baseline's rule, below), the collision-free claim every one (the worst verdict); the
-  row keeps the preset's name and its evidence and headline name the configuration beside the baseline.
-- **The strongest baseline** (:func:`strongest_baseline`): every comparison claim judges the fluid preset against
-  ONE sampling configuration per kind — first-solution planners (RRTConnect, PRM) or anytime planners (RRT*, PRM*,
-  BIT*, AO-RRTC), over every checker (fcl, exact) and motion resolution in the run — namely the best one on the
-  claim's metric (geometric mean over queries of its per-query medians, each at least the metric's floor) among
-  those with a value on every query and a strict-re-check valid rate on those queries not below the fluid
-  preset's: less valid means separated Wilson 95 % intervals (as in the dynamic claim), so that one invalid run
-  more or less (29/30 against 30/30) does not change the baseline between identical runs. A configuration that
-  solved nothing is never chosen; if none is eligible, the most valid one is used and the evidence says so. The
-  evidence names the baseline, its checker and resolution, and the other candidates.
-- Per (problem, query) the comparison is "better", "worse", "same" or, when the fluid preset has no valid value,
-  "worse" ("no fluid value"). A claim **holds** when the fluid preset is better on every query; **does not hold**
-  when it is better on none, or worse on at least as many as it is better on; **holds with caveats** otherwise.
-- **Setup counted**: each efficiency claim is stated three times: on time_s (planning only), on
-  time_s + setup_s / 10 (setup shared by 10 queries per scene) and on time_s + setup_s (setup per query, as in a
-  scene that changes between queries). setup_s is the per-problem setup the harness timed for that run (fluid:
-  obstacle models, synthesis, kernel warm-up; OMPL: the space, checker and objective).
-- **Collision-free** (an absolute property): does not hold if one solved fluid path fails the strict FCL re-check;
-  holds with caveats if every solved path passes but some runs were not solved; holds if every run solved and
-  every path passed.
-- **Computationally efficient**: time_s over runs whose path is valid (against anytime planners: their
-  first_solution_s); on planning time alone, holding on time_s but not on time_s + recheck_s makes it "holds with
-  caveats" (the strict re-check is the fluid path's price of certainty: the fluid planner validates nothing while
-  it plans, sampling planners check every edge).
-- **Natural, smooth motion**: the ``smoothness`` column (OMPL's formula on the path resampled every 0.05 rad; lower
-  is smoother), runs whose path passed the strict re-check; the baseline is the smoothest eligible configuration
-  of its kind.
-- **Real time**: REAL_TIME_S = 10 ms, one cycle of a 100 Hz loop (the paper gives no number). Holds when on every
-  query the 95 % upper bound of the median of time_s + recheck_s (a verified plan) is below it, also with setup_s
-  added (the scene re-modelled per query); does not hold when no query's upper bound of time_s alone is below it,
-  or the queries above it (lower bound of the median of time_s, or no valid path) are at least as many; holds with
-  caveats otherwise. Medians only: the slowest single run moves between identical runs and is evidence,
-  not a rule.
-- **Dynamic environments**: from a dynamic folder (``fluidbench dynamic``, ``claims DIR --dynamic DYNDIR``, or
-  ``claims DYNDIR`` alone: that table has only this claim). The fluid preset's success rate (reached / episodes, all
-  its episodes in the folder pooled, with its Wilson 95 % interval) against the strongest OMPL configuration
-  (preset, policy) of the folder, the one with the highest success rate (ties: fewer collisions, then name); worse
-  only when the intervals are separated. Real time = the share of the fluid preset's episodes whose compute p99 is
-  at most the control period dt (an episode without a call is not real time), with its Wilson 95 % interval. Holds
-  when not separated-worse and the share's lower bound is >= DYNAMIC_REAL_TIME_HOLDS (95 %: 73 or more episodes,
-  every one in real time, or more with a few misses); does not hold when separated-worse or the share's upper bound
-  is below DYNAMIC_REAL_TIME_FAILS (50 %); holds with caveats otherwise; not measured without episodes of the
-  preset or without an OMPL configuration to compare with. (By point estimate, the share flipped the verdict
-  between two identical runs: 34/36 and 36/36 episodes, box scenes whose p99 sits near dt.)
-- **Cost proportional to the number of obstacles**: from the scaling run, the log-log slopes (bootstrap 95 %
-  intervals) of the fluid preset's median time per query and per velocity evaluation against N, over all N and over
-  the tail N >= 8. Does not hold when any of these intervals lies above 1 (super-linear); holds when the per-query
-  interval over the tail (or, without a tail fit, over all N) contains 1; holds with caveats otherwise.
+The claims are data: :data:`CLAIM_REGISTRY` holds one :class:`Claim` per claim (key, words, the paper's words, rule
+text); the comparison claims are generated from (metric, rival kind, setup share) by :func:`comparison_claim`, their
+rule texts rendered from the same fields. The rules' texts — those and :data:`GENERAL_RULES` — are printed from that
+one source by :func:`rules_markdown` (``fluidbench claims --rules``, ``--help``, docs/cli.md and the claims output);
+why each rule is what it is: docs/design.md, "Verdicts".
 """
 
 from __future__ import annotations
@@ -101,6 +46,9 @@ from fluidbench.bench.results import read_table
 __all__ = [
     "CAVEATS",
     "CLAIMS",
+    "CLAIM_REGISTRY",
+    "COMPARISONS",
+    "Claim",
     "DYNAMIC_REAL_TIME_FAILS",
     "DYNAMIC_REAL_TIME_HOLDS",
     "FAILS",
@@ -113,9 +61,11 @@ __all__ = [
     "classify_presets",
     "compare",
     "compare_verdicts",
+    "comparison_claim",
     "dynamic_claims_table",
     "dynamic_verdict",
     "episode_kinds",
+    "preset_roles",
     "render_claims",
     "rules_markdown",
     "write_claims",
@@ -145,64 +95,129 @@ LINEAR_SLOPE = 1.0
 MAX_DETAILS = 6
 """Per-query evidence is listed for at most this many (problem, query) groups; beyond, counts only."""
 
-_EFFICIENT = "\"preserves the high computational efficiency of fluid motion planning\" (Sec. 5)"
-_NATURAL = "\"a natural and continuous trajectory in C-space\" (Sec. 5)"
-CLAIMS: dict[str, tuple[str, str]] = {
-    # key: (claim as tested, the paper's words)
-    "collision_free": ("collision-free paths",
-                       "\"generating collision free trajectories for rigid link manipulators\" (Sec. 5)"),
-    "smooth_first": ("natural, smooth motion: vs first-solution planners", _NATURAL),
-    "smooth_anytime": ("natural, smooth motion: vs anytime planners", _NATURAL),
-    "efficient_first": ("computationally efficient: vs first-solution planners (planning time)", _EFFICIENT),
-    "efficient_first_setup10": ("computationally efficient: vs first-solution planners, setup shared by 10 queries",
-                                _EFFICIENT),
-    "efficient_first_setup1": ("computationally efficient: vs first-solution planners, setup per query", _EFFICIENT),
-    "efficient_anytime": ("computationally efficient: vs anytime planners (their time to first solution)",
-                          _EFFICIENT),
-    "efficient_anytime_setup10": ("computationally efficient: vs anytime planners, setup shared by 10 queries",
-                                  _EFFICIENT),
-    "efficient_anytime_setup1": ("computationally efficient: vs anytime planners, setup per query", _EFFICIENT),
-    "real_time": ("suitable for real time",
-                  "\"designed to be computationally efficient for real-time implementation\" (Abstract)"),
-    "dynamic": ("dynamic environments",
-                "\"designed to be computationally efficient for real-time implementation and dynamic environments\" "
-                "(Abstract)"),
-    "scaling": ("cost proportional to the number of obstacles",
-                "\"the computational cost of the algorithm is proportional to the number of obstacles\" (Sec. 5)"),
-}
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper as tested: ``key`` (the ``key`` column), ``claim`` (as tested), ``paper`` (the paper's
+    words), ``rule`` (the rule applied, in words). A *comparison claim* also has ``metric`` (COMPARISONS: what is
+    compared), ``rival`` (the baseline kind: "first" or "anytime") and ``setup_share`` (setup_s shared by that many
+    queries per scene; None: planning time only); its texts are rendered from those fields (:func:`comparison_claim`)."""
+
+    key: str
+    claim: str
+    paper: str
+    rule: str
+    metric: str | None = None
+    rival: str | None = None
+    setup_share: int | None = None
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """How a comparison claim of one metric reads and is judged: the key's stem ("smooth" -> smooth_first, ...), the
+    claim's words and the paper's, the per-query outcome words, the floor below which medians tie (and the lowest
+    value a baseline's score takes), and the evidence's display scale and unit."""
+
+    stem: str
+    claim: str
+    paper: str
+    words: dict[str, str]
+    floor: float
+    scale: float
+    unit: str
+
 
 _AGAINST = ("against the strongest baseline of its kind (best on the metric among the configurations, over "
             "checkers and resolutions, whose valid rate is not below the fluid preset's with separated Wilson 95 % "
             "intervals); per query a difference needs "
             "separated 95 % bootstrap intervals of the medians and a >= 10 % ratio of medians; holds if better on "
             "every query, does not hold if better on none or worse at least as often")
-RULES: dict[str, str] = {
-    "collision_free": "does not hold if any solved path fails the strict FCL re-check; caveats if some runs are "
-                      "unsolved; holds if all runs solved and all paths pass",
-    "smooth_first": "smoothness (OMPL's formula on the path resampled every 0.05 rad, lower = smoother; valid "
-                    f"runs; differences <= {SMOOTHNESS_FLOOR:g} do not count) " + _AGAINST,
-    "smooth_anytime": "as above, against planners that run to the budget",
-    "efficient_first": "median time_s of valid runs " + _AGAINST + "; caveat if it holds on time_s but not on "
-                       "time_s + recheck_s",
-    "efficient_first_setup10": "time_s + setup_s / 10 of valid runs, on both sides, " + _AGAINST,
-    "efficient_first_setup1": "time_s + setup_s of valid runs, on both sides, " + _AGAINST,
-    "efficient_anytime": "fluid time_s vs the anytime planner's first_solution_s (valid runs) " + _AGAINST,
-    "efficient_anytime_setup10": "as above, + setup_s / 10 on both sides",
-    "efficient_anytime_setup1": "as above, + setup_s on both sides",
-    "real_time": "per query, on the 95 % bootstrap interval of the median vs 10 ms (100 Hz): holds if every query's "
-                 "upper bound of time_s + recheck_s, and of time_s + recheck_s + setup_s, is below; does not hold if "
-                 "no query's upper bound of time_s is below, or queries above (lower bound of time_s, or no valid "
-                 "path) are at least as many; caveats otherwise; medians only, never a single run",
-    "dynamic": "closed-loop episodes (fluidbench dynamic): the fluid preset's success rate (reached / episodes, "
-               "Wilson 95 %) against the strongest OMPL (preset, policy) configuration of the same folder (the highest "
-               "success rate; ties: fewer collisions, then name); a difference needs separated intervals; real time = "
-               "share of the fluid episodes whose compute p99 <= the control period dt (Wilson 95 %); holds if not "
-               "separated-worse and the share's lower bound is >= 95 %; does not hold if separated-worse or its upper "
-               "bound is < 50 %; caveats otherwise; not measured without episodes or without an OMPL configuration",
-    "scaling": "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and "
-               "over N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over "
-               "N >= 8 (else over all N) containing 1 = linear (holds); otherwise caveats",
+_COMMON = {"no_mine": "no fluid value", "no_theirs": "no value", "few": "too few runs"}
+COMPARISONS: dict[str, Comparison] = {
+    "smoothness": Comparison("smooth", "natural, smooth motion", "\"a natural and continuous trajectory in C-space\" "
+                             "(Sec. 5)", {"better": "smoother", "worse": "rougher", "same": "indistinguishable",
+                                          **_COMMON}, SMOOTHNESS_FLOOR, 1.0, ""),
+    "time_s": Comparison("efficient", "computationally efficient", "\"preserves the high computational efficiency "
+                         "of fluid motion planning\" (Sec. 5)", {"better": "faster", "worse": "slower",
+                                                                 "same": "indistinguishable", **_COMMON},
+                         TIME_FLOOR_S, 1e3, " ms"),
 }
+"""metric -> how its comparison claims read and are judged (smoothness: the ``smoothness`` column of valid runs;
+time_s: time_s of valid runs, the anytime rival's first_solution_s)."""
+RIVALS = ("first", "anytime")
+"""The baseline kinds a comparison claim is judged against: first-solution planners, anytime planners."""
+
+
+def _comparison_rule(metric: str, rival: str, share: int | None) -> str:
+    """The rule text of a comparison claim, from its fields ("as above" after the claim it follows)."""
+    if metric == "smoothness":
+        return (f"smoothness (OMPL's formula on the path resampled every 0.05 rad, lower = smoother; valid runs; "
+                f"differences <= {SMOOTHNESS_FLOOR:g} do not count) " + _AGAINST if rival == "first"
+                else "as above, against planners that run to the budget")
+    setup = "" if share is None else (" + setup_s" if share == 1 else f" + setup_s / {share}")
+    if rival == "first":
+        return ("median time_s of valid runs " + _AGAINST + "; caveat if it holds on time_s but not on "
+                "time_s + recheck_s" if share is None else f"time_s{setup} of valid runs, on both sides, " + _AGAINST)
+    return ("fluid time_s vs the anytime planner's first_solution_s (valid runs) " + _AGAINST if share is None
+            else f"as above,{setup} on both sides")
+
+
+def comparison_claim(metric: str, rival: str, share: int | None = None) -> Claim:
+    """The comparison claim of ``metric`` (COMPARISONS) against the strongest ``rival`` (RIVALS) baseline, setup_s
+    shared by ``share`` queries per scene (None: planning time only), its key and texts rendered from the fields."""
+    c = COMPARISONS[metric]
+    versus = f"vs {_kind_label(rival)} planners"
+    if share is None:
+        detail = "" if metric != "time_s" else (" (planning time)" if rival == "first"
+                                                else " (their time to first solution)")
+    else:
+        detail = ", setup per query" if share == 1 else f", setup shared by {share} queries"
+    key = f"{c.stem}_{rival}" + ("" if share is None else f"_setup{share}")
+    return Claim(key, f"{c.claim}: {versus}{detail}", c.paper, _comparison_rule(metric, rival, share), metric,
+                 rival, share)
+
+
+def _kind_label(kind: str) -> str:
+    return "first-solution" if kind == "first" else "anytime"
+
+
+CLAIM_REGISTRY: tuple[Claim, ...] = (
+    Claim("collision_free",
+          "collision-free paths",
+          "\"generating collision free trajectories for rigid link manipulators\" (Sec. 5)",
+          "does not hold if any solved path fails the strict FCL re-check; caveats if some runs are unsolved; holds"
+          " if all runs solved and all paths pass"),
+    *(comparison_claim("smoothness", rival) for rival in RIVALS),
+    *(comparison_claim("time_s", rival, share) for rival in RIVALS for share in (None, *SETUP_QUERIES)),
+    Claim("real_time",
+          "suitable for real time",
+          "\"designed to be computationally efficient for real-time implementation\" (Abstract)",
+          "per query, on the 95 % bootstrap interval of the median vs 10 ms (100 Hz): holds if every query's upper "
+          "bound of time_s + recheck_s, and of time_s + recheck_s + setup_s, is below; does not hold if no query's "
+          "upper bound of time_s is below, or queries above (lower bound of time_s, or no valid path) are at least "
+          "as many; caveats otherwise; medians only, never a single run"),
+    Claim("dynamic",
+          "dynamic environments",
+          "\"designed to be computationally efficient for real-time implementation and dynamic environments\" "
+          "(Abstract)",
+          "closed-loop episodes (fluidbench dynamic): the fluid preset's success rate (reached / episodes, Wilson "
+          "95 %) against the strongest OMPL (preset, policy) configuration of the same folder (the highest success "
+          "rate; ties: fewer collisions, then name); a difference needs separated intervals; real time = share of "
+          "the fluid episodes whose compute p99 <= the control period dt (Wilson 95 %); holds if not "
+          "separated-worse and the share's lower bound is >= 95 %; does not hold if separated-worse or its upper "
+          "bound is < 50 %; caveats otherwise; not measured without episodes or without an OMPL configuration"),
+    Claim("scaling",
+          "cost proportional to the number of obstacles",
+          "\"the computational cost of the algorithm is proportional to the number of obstacles\" (Sec. 5)",
+          "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and over "
+          "N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over N >= 8 (else "
+          "over all N) containing 1 = linear (holds); otherwise caveats"),
+)
+"""Every claim, in table order: the absolute claims and the comparison claims generated from (metric, rival kind,
+setup share)."""
+CLAIMS: dict[str, tuple[str, str]] = {c.key: (c.claim, c.paper) for c in CLAIM_REGISTRY}
+"""key -> (claim as tested, the paper's words), from CLAIM_REGISTRY."""
+RULES: dict[str, str] = {c.key: c.rule for c in CLAIM_REGISTRY}
+"""key -> the rule text, from CLAIM_REGISTRY."""
 
 COLUMNS = ("claim", "preset", "verdict", "evidence", "compared", "problems", "rule", "paper", "key", "headline")
 GENERAL_RULES: tuple[tuple[str, str], ...] = (
@@ -225,7 +240,7 @@ def rules_markdown() -> str:
     """Every rule as a markdown list: the general rules, then one item per claim (its RULES text). The one source of
     the rule texts in the claims output, ``fluidbench claims --help`` and docs/cli.md (tests/test_docs.py)."""
     lines = [f"- **{name}**: {text}." for name, text in GENERAL_RULES]
-    lines += [f"- **{CLAIMS[key][0]}**: {RULES[key]}." for key in CLAIMS]
+    lines += [f"- **{c.claim}**: {c.rule}." for c in CLAIM_REGISTRY]
     return "\n".join(lines)
 
 
@@ -619,9 +634,6 @@ def _verdict(cmps: Sequence[_Cmp]) -> str:
     return CAVEATS
 
 
-_COMMON = {"no_mine": "no fluid value", "no_theirs": "no value", "few": "too few runs"}
-_WORDS = {"smooth": {"better": "smoother", "worse": "rougher", "same": "indistinguishable", **_COMMON},
-          "time": {"better": "faster", "worse": "slower", "same": "indistinguishable", **_COMMON}}
 
 
 def _summary(cmps: Sequence[_Cmp], preset: str, words: dict[str, str], scale: float, unit: str,
@@ -686,28 +698,26 @@ def _ratio_words(c: _Cmp, words: dict[str, str]) -> str:
     return f"{ratio:.2f}x {words[c.outcome]}"
 
 
-def _kind_label(kind: str) -> str:
-    return "first-solution" if kind == "first" else "anytime"
-
-
-def _smooth(ctx: _Ctx, preset: str, kind: str) -> dict[str, Any]:
-    key = "smooth_first" if kind == "first" else "smooth_anytime"
+def _smooth(ctx: _Ctx, preset: str, claim: Claim) -> dict[str, Any]:
+    """A smoothness comparison claim: the ``smoothness`` of valid runs against the smoothest eligible baseline of
+    the claim's rival kind."""
+    key, kind, how = claim.key, claim.rival, COMPARISONS["smoothness"]
     others = sorted(p for p, k in ctx.kinds.items() if k == kind)
     if not others:
         return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
     pick = lambda f: _valid(f)["smoothness"]  # metrics of paths that passed the strict re-check
-    baseline = strongest_baseline(ctx, preset, others, pick, floor=SMOOTHNESS_FLOOR)
+    baseline = strongest_baseline(ctx, preset, others, pick, floor=how.floor)
     if baseline.preset is None:
         return _row(key, preset, NOT_MEASURED, baseline.note, others)
-    cmps = _comparisons(ctx, preset, [baseline.preset], pick, pick, floor=SMOOTHNESS_FLOOR)
+    cmps = _comparisons(ctx, preset, [baseline.preset], pick, pick, floor=how.floor)
     verdict = _verdict(cmps)
-    parts = [baseline.note] + _summary(cmps, preset, _WORDS["smooth"], 1.0, "")
+    parts = [baseline.note] + _summary(cmps, preset, how.words, how.scale, how.unit)
     if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} solved runs on both sides")
     return _row(key, preset, verdict, "; ".join(parts), [baseline.preset],
                 sorted({f"{c.problem}/{c.query}" for c in cmps}),
                 counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence,
-                headline=_headline(cmps, _WORDS["smooth"]))
+                headline=_headline(cmps, how.words))
 
 
 def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Series:
@@ -719,15 +729,17 @@ def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Ser
     return v[column] + setup / queries
 
 
-def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[str, Any]:
-    key = ("efficient_first" if kind == "first" else "efficient_anytime") + (f"_setup{queries}" if queries else "")
+def _efficient(ctx: _Ctx, preset: str, claim: Claim) -> dict[str, Any]:
+    """A time comparison claim: time_s (+ setup_s / share) of valid runs against the fastest eligible baseline of the
+    claim's rival kind (an anytime one by its first_solution_s); on planning time alone, also with recheck_s."""
+    key, kind, queries, how = claim.key, claim.rival, claim.setup_share, COMPARISONS["time_s"]
     others = sorted(p for p, k in ctx.kinds.items() if k == kind)
     if not others:
         return _row(key, preset, NOT_MEASURED, f"no {_kind_label(kind)} sampling planner in the run")
     theirs_col = "time_s" if kind == "first" else "first_solution_s"
     mine = lambda f: _with_setup(f, "time_s", queries)
     theirs = lambda f: _with_setup(f, theirs_col, queries)
-    baseline = strongest_baseline(ctx, preset, others, theirs)
+    baseline = strongest_baseline(ctx, preset, others, theirs, how.floor)
     if baseline.preset is None:
         return _row(key, preset, NOT_MEASURED, baseline.note, others)
     plain = _comparisons(ctx, preset, [baseline.preset], mine, theirs)
@@ -735,7 +747,7 @@ def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[s
     what = {None: "time_s", 10: "time_s + setup_s / 10", 1: "time_s + setup_s"}.get(queries, f"setup / {queries}")
     if kind == "anytime":
         what = f"{preset} {what} vs their {what.replace('time_s', 'first_solution_s')}"
-    parts = [baseline.note, f"on {what}: " + "; ".join(_summary(plain, preset, _WORDS["time"], 1e3, " ms"))]
+    parts = [baseline.note, f"on {what}: " + "; ".join(_summary(plain, preset, how.words, how.scale, how.unit))]
     if queries is None:
         mine_v = lambda f: _valid(f)["time_s"] + _valid(f)["recheck_s"]
         theirs_v = lambda f: _valid(f)[theirs_col] + _valid(f)["recheck_s"]
@@ -744,13 +756,13 @@ def _efficient(ctx: _Ctx, preset: str, kind: str, queries: int | None) -> dict[s
         if verdict == HOLDS and v_verified != HOLDS:
             verdict = CAVEATS
         parts.append(f"on + recheck_s: {v_verified}: "
-                     + "; ".join(_summary(verified, preset, _WORDS["time"], 1e3, " ms", details=False)))
+                     + "; ".join(_summary(verified, preset, how.words, how.scale, how.unit, details=False)))
     if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} valid runs on both sides")
     return _row(key, preset, verdict, " | ".join(parts), [baseline.preset],
                 sorted({f"{c.problem}/{c.query}" for c in plain}),
                 counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence,
-                headline=_headline(plain, _WORDS["time"]))
+                headline=_headline(plain, how.words))
 
 
 def _real_time(ctx: _Ctx, preset: str, threshold_s: float) -> dict[str, Any]:
@@ -1078,11 +1090,14 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
                  _scaling(table, preset, min_evidence, scaling_roles)]
             continue
         rows.append(_worst_of([_collision_free(ctx, c) for c in configs], preset))
-        rows += [_as_configured(ctx, preset, configs, smooth, SMOOTHNESS_FLOOR, lambda c, k=kind: _smooth(ctx, c, k))
-                 for kind in ("first", "anytime")]
-        rows += [_as_configured(ctx, preset, configs, lambda f, q=queries: _with_setup(f, "time_s", q), TIME_FLOOR_S,
-                                lambda c, k=kind, q=queries: _efficient(ctx, c, k, q))
-                 for kind in ("first", "anytime") for queries in (None, *SETUP_QUERIES)]
+        for claim in CLAIM_REGISTRY:  # the comparison claims, each on its strongest configuration
+            if claim.metric == "smoothness":
+                rows.append(_as_configured(ctx, preset, configs, smooth, COMPARISONS["smoothness"].floor,
+                                           lambda c, cl=claim: _smooth(ctx, c, cl)))
+            elif claim.metric == "time_s":
+                rows.append(_as_configured(ctx, preset, configs,
+                                           lambda f, q=claim.setup_share: _with_setup(f, "time_s", q),
+                                           COMPARISONS["time_s"].floor, lambda c, cl=claim: _efficient(ctx, c, cl)))
         rows += [_as_configured(ctx, preset, configs, lambda f: _with_setup(f, "time_s", None), TIME_FLOOR_S,
                                 lambda c: _real_time(ctx, c, real_time_s)),
                  _dynamic(episodes, preset, n_boot, seed, min_evidence, episode_roles),

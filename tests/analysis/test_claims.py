@@ -442,3 +442,22 @@ def test_the_summary_format_has_one_row_per_claim_with_verdict_and_headline():
     assert f"**holds**: {ratio:.2g}x faster on 1/1 query" in efficient and efficient.endswith("| rrtconnect |")
     assert "**holds**: 10/10 solved paths valid, 10/10 runs solved" in text
     assert table["headline"].notna().all()
+
+
+def test_the_comparison_claims_are_generated_from_metric_rival_and_setup_share():
+    generated = [c for c in C.CLAIM_REGISTRY if c.metric is not None]
+    assert [(c.metric, c.rival, c.setup_share) for c in generated] == [
+        ("smoothness", "first", None), ("smoothness", "anytime", None),
+        *(("time_s", rival, share) for rival in ("first", "anytime") for share in (None, 10, 1))]
+    assert [c.key for c in generated] == ["smooth_first", "smooth_anytime", "efficient_first",
+                                          "efficient_first_setup10", "efficient_first_setup1", "efficient_anytime",
+                                          "efficient_anytime_setup10", "efficient_anytime_setup1"]
+    claim = C.comparison_claim("time_s", "anytime", 10)
+    assert claim.claim == "computationally efficient: vs anytime planners, setup shared by 10 queries"
+    assert claim.rule == "as above, + setup_s / 10 on both sides"
+    assert C.comparison_claim("time_s", "first", 1).rule.startswith("time_s + setup_s of valid runs, on both sides, ")
+    assert C.CLAIMS == {c.key: (c.claim, c.paper) for c in C.CLAIM_REGISTRY}
+    assert C.RULES == {c.key: c.rule for c in C.CLAIM_REGISTRY}
+    table = C.claims_table(_runs({"fluid": {}, "rrtconnect": {}, "rrtstar": {"first_solution_s": (0.05, 0.1)}}))
+    assert list(table["key"]) == [c.key for c in C.CLAIM_REGISTRY]
+    assert list(table["rule"]) == [c.rule for c in C.CLAIM_REGISTRY]
