@@ -24,9 +24,7 @@ def test_the_readme_is_one_page():
     assert len(_text().splitlines()) <= 200
 
 
-# docs/profile.md is still written as a work log: it is to be rewritten as the profile of the compiled solve
-@pytest.mark.parametrize("path", ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md")
-                                                        if p.name != "profile.md")])
+@pytest.mark.parametrize("path", ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))])
 def test_no_work_log_words(path):
     hits = [m.group(0) for m in DIARY.finditer((ROOT / path).read_text(encoding="utf-8"))]
     assert not hits, f"{path}: work-log words {hits[:5]}"

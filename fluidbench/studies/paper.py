@@ -313,17 +313,13 @@ def cube_workspace_bounds(radius: float = 1.0, cell_m: float = 0.04, grid: int =
 def plot_cube_demo(demo: CubeDemo, out: str | Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Fig. 7 reproduced: (a) S-space sphere and streamline, (b) the rounded cube q = cbrt(s) of the sphere with the
     mapped path and the eq. 11 C-space integration, (c) ||dq/ds|| along the path (log), the plane crossings marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from fluidbench.analysis.plots import save_figure
+    from fluidbench.analysis.style import MAX_ASPECT, new_figure, suptitle
 
     polar, azim = np.meshgrid(np.linspace(0, np.pi, 25), np.linspace(0, 2 * np.pi, 49), indexing="ij")
     sphere = demo.radius * np.stack([np.sin(polar) * np.cos(azim), np.sin(polar) * np.sin(azim), np.cos(polar)], -1)
     cube = np.cbrt(sphere)
-    fig = plt.figure(figsize=(16, 5.2))
+    fig = new_figure(5.2 * MAX_ASPECT, 5.2)  # on its own Agg canvas: the caller's backend is left alone
     for k, (pts, surface, title, label) in enumerate((
             (demo.s_path, sphere, "(a) S-space: flow about the sphere |s| < R", "s"),
             (demo.q_path, cube, "(b) C-space: q = cbrt(s), the rounded cube sum q_i^6 < R^2", "q"))):
@@ -359,9 +355,8 @@ def plot_cube_demo(demo: CubeDemo, out: str | Path, formats: Sequence[str] = FOR
     ax.set_title(f"(c) the map's Jacobian blows up on every plane q_i = 0 (samples every {demo.stats['c_step_rad']} "
                  "rad)", fontsize=9)
     ax.grid(alpha=0.3, which="both")
-    fig.suptitle("Fig. 7 reproduced (C-space only, outside the FCL benchmark): eq. 7 maps the S-space sphere onto a "
-                 "rounded cube", fontsize=10)
-    fig.tight_layout()
+    suptitle(fig, "Fig. 7 reproduced (C-space only, outside the FCL benchmark): eq. 7 maps the S-space sphere onto "
+                  "a rounded cube")
     return save_figure(fig, out, formats)
 
 

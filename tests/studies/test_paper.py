@@ -26,6 +26,21 @@ def test_cube_root_demo_goes_around_the_rounded_cube():
     assert steps[:-1].max() <= st["c_step_rad"] * 1.1 and steps[-1] <= 0.02  # bounded although dq/ds is not
 
 
+def test_the_cube_figure_leaves_the_backend_alone_and_is_at_most_3_to_1(tmp_path):
+    import matplotlib
+    from PIL import Image
+
+    before = matplotlib.get_backend()
+    matplotlib.use("svg")  # a backend no figure of fluidbench selects
+    try:
+        (png,) = P.plot_cube_demo(P.cube_root_demo(), tmp_path / "fig07", ("png",))
+        assert matplotlib.get_backend() == "svg"
+    finally:
+        matplotlib.use(before)
+    width, height = Image.open(png).size
+    assert 2.0 < width / height <= 3.0
+
+
 def test_workspace_bounds_coarse():
     r = P.cube_workspace_bounds(cell_m=0.1, grid=91, c_grid=25, link_samples=21)
     assert 0.0 < r["inner_cobstacle_share_of_cube"] < 1.0
