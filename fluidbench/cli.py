@@ -202,6 +202,8 @@ def cmd_report(args: argparse.Namespace) -> int:
                                                           f"{args.dir} holds episodes")
         print(write_episode_report(Path(args.dir), args.format, by=args.by or "all"))
         return 0
+    if args.format == "tiers":
+        return _print_tier_table(args)
     metrics = None
     if args.metrics is not None:
         metrics = tuple(_names(args.metrics, "--metrics"))
@@ -209,6 +211,26 @@ def cmd_report(args: argparse.Namespace) -> int:
         if unknown:
             raise InputError("command line", "--metrics", f"unknown metric {unknown[0]!r} (known: {', '.join(METRICS)})")
     print(write_report(_result_dir(args.dir), args.format, by=args.by or "problem", metrics=metrics))
+    return 0
+
+
+def _print_tier_table(args: argparse.Namespace) -> int:
+    """report --format tiers: valid share and median time per preset and difficulty tier (--by family: per family)."""
+    import pandas as pd
+
+    from fluidbench.analysis.tier_table import render_tier_table, tier_table
+
+    if args.by not in (None, "family", "tier"):
+        raise InputError("command line", "--by", f"--format tiers groups by tier, per family with --by family; "
+                                                 f"not --by {args.by}")
+    if args.metrics is not None:
+        raise InputError("command line", "--metrics", "--format tiers shows valid share and median time only")
+    path = _result_dir(args.dir) / "runs.parquet"
+    runs = pd.read_parquet(path)
+    if "tier" not in runs.columns or not runs["tier"].notna().any():
+        raise InputError(str(path), "tier", "no run has a difficulty tier (label the problems: fluidbench problems "
+                                            "label)")
+    print(render_tier_table(tier_table(runs, by_family=args.by == "family")))
     return 0
 
 
@@ -660,7 +682,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
     report.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
-    report.add_argument("--format", choices=("md", "latex", "csv"), default="md", help="output format (default md)")
+    report.add_argument("--format", choices=("md", "latex", "csv", "tiers"), default="md",
+                        help="output format (default md); tiers: valid share and median time per preset and "
+                             "difficulty tier, pooled over families (per family with --by family)")
     report.add_argument("--by", choices=tuple(GROUPINGS), default=None,
                         help="one row per family, problem (default for runs), query or (family, difficulty tier), and "
                              "preset; a dynamic folder pools its problems by default")

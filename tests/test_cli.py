@@ -93,6 +93,23 @@ def test_report_metrics_narrow_the_table(result_dir, capsys):
     assert "--metrics: unknown metric 'speed' (known: time_s," in capsys.readouterr().err
 
 
+def test_report_tiers_of_the_committed_family_sweep(capsys):
+    families = ROOT / "results" / "families"
+    assert main(["report", str(families), "--format", "tiers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("| preset | easy (n = ") and "| hard (n = " in lines[0]
+    assert any(line.startswith("| `straight` | 0 % · - |") for line in lines)
+    assert main(["report", str(families), "--format", "tiers", "--by", "family"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == "| family | preset | easy | medium | hard |"
+    assert main(["report", str(families), "--format", "tiers", "--by", "query"]) == 2
+    assert "--by: --format tiers groups by tier" in capsys.readouterr().err
+
+
+def test_report_tiers_needs_tiers(result_dir, capsys):
+    assert main(["report", str(result_dir), "--format", "tiers"]) == 2
+    assert "tier: no run has a difficulty tier" in capsys.readouterr().err
+
+
 def _printed(capsys) -> set[str]:
     return {Path(line).name for line in capsys.readouterr().out.split()}
 
