@@ -131,7 +131,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if len(names) != 1:
         raise InputError("command line", "--planner", f"plan runs one preset, got {len(names)}: {args.planner!r}")
     preset = resolve_presets(names)[0]
-    query = problem.query(args.query) if args.query else problem.queries[0]
+    try:
+        query = problem.query(args.query) if args.query else problem.queries[0]
+    except KeyError as error:
+        raise InputError("command line", "--query", error.args[0]) from None
     config = SuiteConfig(runs=1, budget_s=args.budget, seed=args.seed, suite="plan")
     planner = preset.build()
     began = time.perf_counter()
@@ -194,12 +197,16 @@ def group_by_family(problems: Sequence[Problem]) -> dict[str, list[Problem]]:
 def cmd_report(args: argparse.Namespace) -> int:
     """fluidbench report DIR: result tables with intervals (md also into DIR/summary*.md); on a folder written by
     `fluidbench dynamic`, the episode summary (fluidbench.analysis.episode_report)."""
+    from fluidbench.analysis.episode_report import GROUPINGS as EPISODE_GROUPINGS
     from fluidbench.analysis.episode_report import result_kind, write_episode_report
 
     if result_kind(args.dir) == "episodes":
         if args.metrics is not None:
             raise InputError("command line", "--metrics", "applies to a folder written by `fluidbench run`; "
                                                           f"{args.dir} holds episodes")
+        if (args.by or "all") not in EPISODE_GROUPINGS:
+            raise InputError("command line", "--by", f"a folder of episodes is grouped by one of "
+                                                     f"{', '.join(EPISODE_GROUPINGS)}, not {args.by!r}")
         print(write_episode_report(Path(args.dir), args.format, by=args.by or "all"))
         return 0
     if args.format == "tiers":
@@ -432,8 +439,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
         if unknown:
             raise InputError("command line", "--kinds", f"unknown kind {unknown[0]!r} (known: {', '.join(KINDS)}, all)")
         queries = _names(args.queries, "--queries") if args.queries is not None else None
-        written = plot_all(_result_dir(args.dir), formats, by=by, kinds=None if "all" in kinds else kinds,
-                           queries=queries)
+        try:
+            written = plot_all(_result_dir(args.dir), formats, by=by, kinds=None if "all" in kinds else kinds,
+                               queries=queries)
+        except KeyError as error:  # plots.select_queries: a --queries name no run has
+            if not str(error.args[0]).startswith("--queries: "):
+                raise
+            raise InputError("command line", "--queries", error.args[0].removeprefix("--queries: ")) from None
     for path in written:
         print(path)
     return 0
@@ -825,12 +837,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _check_numbers(args)
         return args.func(args)
-    except InputError as error:
+    except InputError as error:  # the project's bad-input error only: any other exception is a bug and shows
         print(f"fluidbench: {error}", file=sys.stderr)
-        return 2
-    except (KeyError, ValueError) as error:
-        message = error.args[0] if error.args else str(error)
-        print(f"fluidbench: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

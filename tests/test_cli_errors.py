@@ -165,3 +165,29 @@ def test_paper_writes_results_paper_unless_told():
 def test_every_command_words_a_bad_budget_the_same(command, capsys):
     assert main([*command, "--budget", "-1"]) == 2
     assert capsys.readouterr().err == "fluidbench: command line: --budget: must be a finite number of seconds > 0, got -1.0\n"
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["plan", str(PAPER), "--planner", "rrtconnect", "--query", "nope"],
+     "command line: --query: problem 'paper_walls' has no query 'nope' (queries: paper, alt_goal)"),
+    (["report", str(ROOT / "results" / "dynamic"), "--by", "tier"],
+     "command line: --by: a folder of episodes is grouped by one of "),
+])
+def test_bad_values_found_by_the_library_are_one_line_errors(args, expected, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"fluidbench: {expected}") and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def test_only_the_projects_input_errors_are_bad_input(monkeypatch):
+    """A KeyError or ValueError that is not an InputError is a bug: main lets it through (a traceback, exit 1 from the
+    console script) instead of reporting it as bad input."""
+    import fluidbench.cli as cli
+
+    for error in (KeyError("not an input error"), ValueError("not an input error")):
+        def broken(args, error=error):
+            raise error
+
+        monkeypatch.setattr(cli, "cmd_list", broken)
+        with pytest.raises(type(error), match="not an input error"):
+            main(["list"])

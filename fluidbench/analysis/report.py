@@ -17,6 +17,7 @@ import pandas as pd
 from fluidbench.analysis.stats import as_float as _as_float
 from fluidbench.analysis.stats import CENSORED_RULE, VALID_TIME_RULE, bootstrap_median_ci, censored_times, solved_mask, valid_mask, wilson_interval
 from fluidbench.bench.metrics import METRIC_REGISTRY
+from fluidbench.world.errors import InputError
 
 __all__ = ["GROUPINGS", "METRICS", "best_marks", "render_compact", "bootstrap_median_ci", "latex_escape", "render", "report_table",
            "wilson_interval", "write_report", "write_summary"]
@@ -105,7 +106,8 @@ def report_table(runs: pd.DataFrame, by: str = "problem", n_boot: int = 2000, se
     keys = _key_columns(by)
     missing = [k for k in keys if k not in runs]
     if missing:
-        raise ValueError(f"the run table has no {', '.join(missing)} column (report --by {by} needs it)")
+        raise InputError("command line", "--by", f"the run table has no {', '.join(missing)} column "
+                                                 f"(report --by {by} needs it)")
     eligible = runs[_bool(runs["solvable"], True)] if "solvable" in runs else runs
     if by == "tier":
         eligible = eligible[eligible["tier"].notna().to_numpy(dtype=bool)]
