@@ -194,3 +194,28 @@ def test_every_anchor_link_names_a_heading(doc):
         page = (path.parent / target).resolve() if target else path
         if page.suffix == ".md":
             assert anchor in _anchors(page), f"{doc}: link to {target or doc}#{anchor}: no such heading"
+
+
+GENERATED = re.compile(r"<!-- ([\w-]+):begin \(generated: fluidbench (report [^;]*?); [^>]*-->\n(.*?)\n<!-- \1:end -->",
+                       flags=re.DOTALL)
+"""A table in README.md or docs/ printed by a side-effect-free `fluidbench report` command named in its marker."""
+
+
+def _generated_blocks() -> list[tuple[str, str, str]]:
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    return [(page.name, m.group(2), m.group(3)) for page in pages for m in GENERATED.finditer(page.read_text("utf-8"))]
+
+
+def test_the_tier_tables_are_generated():
+    assert {(page, command) for page, command, _ in _generated_blocks()} >= {
+        ("README.md", "report results/families --format tiers"),
+        ("findings.md", "report results/families --format tiers --by family")}
+
+
+@pytest.mark.parametrize("page, command, block", _generated_blocks(), ids=lambda v: str(v)[:60])
+def test_a_generated_block_is_what_its_command_prints(page, command, block, capsys, monkeypatch):
+    from fluidbench.cli import main
+
+    monkeypatch.chdir(ROOT)
+    assert main(command.split()) == 0
+    assert capsys.readouterr().out.rstrip("\n") == block, f"{page}: regenerate with `fluidbench {command}`"
