@@ -167,7 +167,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     for name, path in available_presets().items():
         preset = load_preset(path)
         kind = "anytime" if preset.anytime else "first solution"
-        print(f"  {name:16s} {preset.algorithm:32s} {kind:15s} checker={preset.checker}")
+        print(f"  {name:16s} {preset.algorithm:32s} {kind:15s} checker={preset.checker:6s} role={preset.role}")
     root = Path("problems") if Path("problems").is_dir() else PROJECT_ROOT / "problems"
     problems = load_problems([root])
     if args.problems:
