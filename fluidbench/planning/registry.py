@@ -173,10 +173,11 @@ class Preset:
     @classmethod
     def from_class(cls, planner: type, name: str | None = None) -> Preset:
         """The preset of a planner class given directly (``run_suite(problems, [MyPlanner])``): named by its
-        ``name`` class attribute (else the class name), ``impl`` = its module:Class, no params; its ``checker``,
-        ``anytime`` and ``role`` class attributes if it has them (defaults "none", False, "subject"). The class must
-        be importable by that path where the runs execute: defined at module level (a script's or notebook's own
-        classes count: worker processes are forked from it)."""
+        ``name`` class attribute (else the class name), ``impl`` = its module:Class, no params; its ``checker`` and
+        ``anytime`` class attributes if it has them (defaults "none", False); role "subject" (the claims read roles
+        from preset files: a class given directly has none). The class must be importable by that path where the
+        runs execute: defined at module level (a script's or notebook's own classes count: worker processes are
+        forked from it)."""
         impl = f"{planner.__module__}:{planner.__qualname__}"
         where = Path(getattr(sys.modules.get(planner.__module__), "__file__", None) or planner.__module__)
         if "<locals>" in planner.__qualname__:
@@ -187,9 +188,8 @@ class Preset:
         checker = getattr(planner, "checker", "none")
         if checker not in CHECKERS:
             raise PresetError(where, "checker", f"must be one of {', '.join(CHECKERS)}, not {checker!r}")
-        role = _role_value(where, getattr(planner, "role", "subject"))
         return cls(label, where, (planner.__doc__ or "").strip().split("\n")[0], impl,
-                   bool(getattr(planner, "anytime", False)), {}, checker, role=role)
+                   bool(getattr(planner, "anytime", False)), {}, checker, role="subject")
 
     def build(self) -> Planner:
         """A fresh planner instance for this preset (raises PresetError naming the field).
