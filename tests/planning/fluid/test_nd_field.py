@@ -1,0 +1,89 @@
+"""The walls-only n-link fluid prototype (fluid.nd_field): paths re-checked with FCL, its refusals, the guard."""
+
+import numpy as np
+import pytest
+
+from fluidbench.planning.fluid import nd_field
+from fluidbench.planning.fluid.nd_maps import RadialWallMap, aux_size
+from fluidbench.world.arm import PlanarArm
+from fluidbench.world.exact_checker import pack_world, path_checks, state_free
+from fluidbench.world.scene import Scene, Wall
+
+PAPER_WALLS = [Wall((1.25, 0.0), (-1.0, 0.0)), Wall((-1.25, 0.0), (1.0, 0.0))]
+
+
+def _box(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.full(n, -np.pi), np.full(n, np.pi)
+
+
+def test_the_paper_query_is_solved_and_fcl_valid():
+    """Straight down to straight up between the paper's walls, with the documented 1e-3 rad symmetry break."""
+    arm = PlanarArm((1.0, 1.0, 1.0), 0.04)
+    start = np.array([-np.pi / 2 + 1e-3, -np.pi / 2, -np.pi / 2])
+    result = nd_field.plan(arm, PAPER_WALLS, *_box(3), start, np.full(3, np.pi / 2))
+    assert result.code == nd_field.REACHED and result.solved
+    assert Scene(arm, PAPER_WALLS).path_valid(result.path)
+    np.testing.assert_allclose(result.path[-1], np.full(3, np.pi / 2))
+
+
+@pytest.mark.parametrize("n", [4, 6])
+def test_random_blocked_queries_are_solved_and_fcl_valid(n):
+    arm, walls = nd_field.two_walls(n)
+    lower, upper = _box(n)
+    world, scene = pack_world(arm, walls), Scene(arm, walls)
+    rng = np.random.default_rng([20121207, n])
+    done = 0
+    while done < 4:
+        a, b = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        if not (state_free(a, world) and state_free(b, world)) or path_checks(np.stack([a, b]), 0.01, world)[0] < 0:
+            continue
+        try:
+            result = nd_field.plan(arm, walls, lower, upper, a, b)
+        except ValueError as error:
+            assert "lies inside" in str(error)
+            continue
+        done += 1
+        assert result.solved, result.message
+        assert scene.path_valid(result.path)
+
+
+def test_sets_without_a_radial_model_are_refused():
+    lower, upper = _box(5)
+    with pytest.raises(ValueError, match="model not applicable: wall\\[0\\] joint 5: the set wraps"):
+        nd_field.plan(PlanarArm((0.6,) * 5, 0.04), PAPER_WALLS, lower, upper, np.zeros(5), np.ones(5))
+    with pytest.raises(ValueError, match="link 1 reaches the wall"):
+        nd_field.plan(PlanarArm((1.5, 0.5, 0.5), 0.04), PAPER_WALLS, *_box(3), np.zeros(3), np.ones(3))
+    inside = np.array([0.0, 0.0, np.pi / 2 + 0.3])  # joint 2 at x = 2 > 1.225: inside wall[0]'s joint-2 set
+    with pytest.raises(ValueError, match="the start lies inside wall\\[0\\] joint 2"):
+        nd_field.plan(PlanarArm((1.0, 1.0, 1.0), 0.04), PAPER_WALLS, *_box(3), inside, np.full(3, np.pi / 2))
+
+
+def test_the_guard_removes_the_inward_normal_component():
+    """At points within the guard band of the 4-link tip model (and of no other), q_dot . grad d >= 0."""
+    arm, walls = nd_field.two_walls(4)
+    lower, upper = _box(4)
+    models = nd_field.build_models(arm.links, arm.width, walls, lower, upper)
+    tip = next(i for i, name in enumerate(models.names) if name.startswith("wall[0] joint 4 at [0.0, 0.0, 0.0, 0.0]"))
+    row = models.rows[tip]
+    surface = RadialWallMap(row[4:8], row[8], row[:4])
+    m = len(models.names)
+    rng = np.random.default_rng(20121208)
+    goal = np.array([2.0, 2.0, 2.0, 2.0])
+    sources, sinks = np.zeros((m, 4)), np.zeros((m, 4))
+    sinks[:] = goal
+    sources[:] = -goal
+    images = np.zeros((m, 2), dtype=np.bool_)
+    work = (np.zeros(m), np.zeros(m), np.zeros((m, 4)), np.zeros((m, aux_size(4))), np.zeros((4, 4)))
+    tested = 0
+    while tested < 20:
+        u = rng.normal(size=4)
+        u /= np.linalg.norm(u)
+        q = row[:4] + (surface.rho(u) + 0.01) * u
+        out = np.zeros(4)
+        nd_field.field(q, goal, models.kinds, models.rows, models.dims, sources, sinks, images, out, *work)
+        dists = work[0]
+        if np.sum(dists < nd_field.GUARD_RAD) != 1 or not 0.0 <= dists[tip] < nd_field.GUARD_RAD:
+            continue
+        tested += 1
+        normal = work[3][tip, 8:12]
+        assert out @ normal >= -1e-12 * np.linalg.norm(out) * np.linalg.norm(normal)
