@@ -3,9 +3,9 @@ what the `fluid` preset needs for more joints (not a preset: no boxes, no recove
 
 Models (docs/design.md, "The flow in n dimensions"): for every wall, every joint j >= 2 that can reach the inflated
 line k' = k - width/2 - margin gets the exact radial map of its set in (theta_1..theta_j) (nd_maps), one per 2 pi
-image whose ball meets the joint bounds; every joint-limit face is a plane (mirrored flow). Refused (ValueError,
-"model not applicable"): link 1 reaching a wall (a slab, not a ball) and a set that wraps around an axis
-(L_j - 2 l_m >= k' for some m <= j).
+image whose ball and cell meet the joint bounds (a set that wraps around an axis, L_j - 2 l_m >= k' for some
+m <= j, is modelled cell by cell: nd_maps eq. W2); every joint-limit face is a plane (mirrored flow). Refused
+(ValueError, "model not applicable"): link 1 reaching a wall (a slab, not a ball).
 
 Field (the paper's eq. 5 in C-space, as fluid.superposition): q_dot = sum_i alpha_i J_i(s_i) v_i(s_i) with
 alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4) scaled to a largest weight of 1, v_i the n_i-D flow of nd_flow about
@@ -77,15 +77,13 @@ def build_models(links: tuple[float, ...], width: float, walls: list[Wall], lowe
             label = f"wall[{w}] joint {wset.joint}"
             if wset.joint == 1:
                 raise ValueError(f"model not applicable: {label}: link 1 reaches the wall (a slab, not a ball)")
-            if wset.radius is None:
-                raise ValueError(f"model not applicable: {label}: the set wraps around an axis")
             j = wset.joint
             proto = RadialWallMap(np.asarray(wset.links), wset.k, np.full(j, wset.beta), shell_rad)
             for shift in itertools.product((-1, 0, 1), repeat=j):
                 centre = wset.beta + 2.0 * np.pi * np.asarray(shift, dtype=float)
                 gap = np.maximum(0.0, np.maximum(lower[:j] - centre, centre - upper[:j]))
-                if np.sqrt(gap @ gap) >= proto.big_r:
-                    continue
+                if np.sqrt(gap @ gap) >= proto.big_r or np.any(gap >= np.pi):  # the ball, or the cell (eq. W2),
+                    continue  # misses the bounds
                 row = np.zeros(row_size(n))
                 row[:j], row[n:n + j] = centre, wset.links
                 row[2 * n:2 * n + 3] = wset.k, proto.big_r, proto.r_out
@@ -309,16 +307,17 @@ def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray
     return NdResult(path, code, MESSAGES[code], valid, m, setup, time.perf_counter() - t1)
 
 
-def two_walls(n: int, reach_m: float = 3.0, width_m: float = 0.04) -> tuple[PlanarArm, list[Wall]]:
-    """The study's scene: n equal links of total reach_m between walls at x = +-k, k' = k - width/2 - margin placed
-    where every joint set has a radial model: k' = reach max(n - 1.5, 1.25) / n (joints n - 1 and n reach the wall
-    for n >= 3; eq. W1's no-wrap condition L - 2 l < k' holds)."""
+def two_walls(n: int, offset_m: float | None = None, reach_m: float = 3.0,
+              width_m: float = 0.04) -> tuple[PlanarArm, list[Wall]]:
+    """The study's scenes: n equal links of total reach_m between walls at x = +-offset_m. offset_m None: where
+    every joint set has an eq. W1 model (no set wraps), k' = reach max(n - 1.5, 1.25) / n; the paper's walls are
+    offset_m = 1.25 (its links are 1 m: reach 3 m)."""
     arm = PlanarArm(tuple([reach_m / n] * n), width_m)
-    k = reach_m * max(n - 1.5, 1.25) / n + width_m / 2 + 0.005
+    k = reach_m * max(n - 1.5, 1.25) / n + width_m / 2 + 0.005 if offset_m is None else offset_m
     return arm, [Wall((k, 0.0), (-1.0, 0.0)), Wall((-k, 0.0), (1.0, 0.0))]
 
 
-def study(dims: range = range(2, 8), queries: int = 40, seed: int = 0) -> list[dict]:
+def study(dims: range = range(2, 8), offset_m: float | None = None, queries: int = 40, seed: int = 0) -> list[dict]:
     """Per n: `queries` random valid start/goal pairs in [-pi, pi]^n whose straight line the exact checker rejects
     (pairs with the start or goal inside a model's inflation band are counted and skipped), planned on
     :func:`two_walls`; each path re-checked with FCL (Scene.path_valid). Returns one summary row per n."""
@@ -326,7 +325,7 @@ def study(dims: range = range(2, 8), queries: int = 40, seed: int = 0) -> list[d
 
     out = []
     for n in dims:
-        arm, walls = two_walls(n)
+        arm, walls = two_walls(n, offset_m)
         lower, upper = np.full(n, -np.pi), np.full(n, np.pi)
         rng = np.random.default_rng([seed, n])
         world, scene = pack_world(arm, walls), Scene(arm, walls)
@@ -358,9 +357,12 @@ def study(dims: range = range(2, 8), queries: int = 40, seed: int = 0) -> list[d
 
 
 if __name__ == "__main__":
-    print("| n | models | solved (FCL-valid) | start/goal in a model's band | median solve ms | us a step | "
-          "length / straight |")
-    print("|--:|--:|--:|--:|--:|--:|--:|")
-    for r in study():
-        print(f"| {r['n']} | {r['models']} | {r['solved']}/{r['queries']} | {r['inside_band']} | "
-              f"{r['median_solve_ms']:.1f} | {r['us_per_step']:.0f} | {r['median_length_ratio']:.2f} |")
+    for title, dims, offset in (("walls where no set wraps (eq. W1)", range(2, 8), None),
+                                ("the paper's walls at x = +-1.25 m (wrapping sets: eq. W2)", range(3, 8), 1.25)):
+        print(f"\n{title}\n")
+        print("| n | models | solved (FCL-valid) | start/goal in a model's band | median solve ms | us a step | "
+              "length / straight |")
+        print("|--:|--:|--:|--:|--:|--:|--:|")
+        for r in study(dims, offset):
+            print(f"| {r['n']} | {r['models']} | {r['solved']}/{r['queries']} | {r['inside_band']} | "
+                  f"{r['median_solve_ms']:.1f} | {r['us_per_step']:.0f} | {r['median_length_ratio']:.2f} |")

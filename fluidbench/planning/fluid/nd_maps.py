@@ -14,7 +14,14 @@ an axis u = e_m and (eq. W1)
   max_u rho(u) = max_m acos((k' - L + l_m) / l_m),   L = sum_i l_i,
 
 exact, with no sampling. A root exists on every ray iff L - 2 l_m < k' for every m, else the set wraps around an
-axis (fluid.maps.wall_wraps), and the set is non-empty iff k' < L. The map is the shell map of fluid.maps with
+axis (fluid.maps.wall_wraps), and the set is non-empty iff k' < L. Wrapping sets are star-shaped too, cell by cell:
+within the cell |q_i - c_i| <= pi every term l_i cos(t u_i) decreases along the ray c + t u (t |u_i| <= pi), so the
+set's part in the cell is star-shaped about c with (eq. W2)
+
+  rho(u) = the root in (0, t_cell), or t_cell = pi / max_i |u_i| (the cell's face) where there is none,
+
+and the set is the union of its 2 pi images of that part. rho <= pi sqrt(n) bounds R where W1 does not apply.
+The map is the shell map of fluid.maps with
 n-vectors: r = |s - c|, u = (s - c) / r, beta(r) the smoothstep blend on [R, R_out] (1 inside, 0 outside),
 q = c + h u with h = r + (rho(u) - R) beta(r), R >= max rho so h' >= 1, and
 J v = h' (u.v) u + (h / r)(v - (u.v) u) + (beta / r)(g.v) u, det J = h' (h / r)^(n-1), g = grad_u rho tangential.
@@ -44,14 +51,55 @@ def aux_size(n: int) -> int:
 
 
 @nb.njit(cache=True)
+def _ray_root(u: np.ndarray, links: np.ndarray, k: float, n: int, lo: float, hi: float) -> float:
+    """The root of sum_i l_i cos(t u_i) = k in (lo, hi), where the sum is >= k at lo and < k at hi (decreasing on
+    the cell): safeguarded Newton from the midpoint."""
+    t = 0.5 * (lo + hi)
+    for _ in range(200):
+        g = -k
+        dg = 0.0
+        for i in range(n):
+            g += links[i] * np.cos(t * u[i])
+            dg -= links[i] * u[i] * np.sin(t * u[i])
+        if abs(g) < RHO_TOL:
+            return t
+        if g > 0.0:
+            lo = t
+        else:
+            hi = t
+        new = t - g / dg if dg < 0.0 else 0.5 * (lo + hi)
+        if new <= lo or new >= hi:
+            new = 0.5 * (lo + hi)
+        if abs(new - t) < RHO_TOL:
+            return new
+        t = new
+    return t
+
+
+@nb.njit(cache=True)
 def wall_rho_grad(u: np.ndarray, links: np.ndarray, k: float, n: int, guess: float, grad: np.ndarray) -> float:
-    """rho(u) of the set sum_i l_i cos(q_i - c_i) >= k (rad; -1.0 if the ray never leaves it) and, in grad[:n], the
-    tangential part of grad_u rho (module docstring)."""
-    rho = wall_rho(u, links, k, n, guess if 0.0 < guess < np.pi else 0.5 * np.pi)
+    """rho(u) of the set sum_i l_i cos(q_i - c_i) >= k within its cell |q_i - c_i| <= pi (rad; eq. W2) and, in
+    grad[:n], the tangential part of grad_u rho (module docstring). On a ray along which the set reaches the cell's
+    face (a wrapping set) rho is the face's distance t_cell = pi / max_i |u_i| and grad that of t_cell."""
     for i in range(n):
         grad[i] = 0.0
-    if rho < 0.0:
-        return rho
+    rho = wall_rho(u, links, k, n, guess if 0.0 < guess < np.pi else 0.5 * np.pi)
+    if rho < 0.0:  # the set reaches t = pi along u: up to the cell's face, or a root in (pi, t_cell)
+        top = 0
+        for i in range(n):
+            if abs(u[i]) > abs(u[top]):
+                top = i
+        t_cell = np.pi / abs(u[top])
+        g_cell = -k
+        for i in range(n):
+            g_cell += links[i] * np.cos(t_cell * u[i])
+        if g_cell >= 0.0:
+            grad[top] = -t_cell / u[top]  # d (pi / |u_m|) / d u_m
+            radial = grad[top] * u[top]
+            for i in range(n):
+                grad[i] -= radial * u[i]
+            return t_cell
+        rho = _ray_root(u, links, k, n, np.pi, t_cell)
     den = 0.0
     for j in range(n):
         den += links[j] * u[j] * np.sin(rho * u[j])
@@ -96,7 +144,7 @@ def shell_radius(rq: float, rho: float, big_r: float, r_out: float) -> float:
 def wall_state(q: np.ndarray, c: np.ndarray, links: np.ndarray, k: float, big_r: float, r_out: float, n: int,
                s: np.ndarray, aux: np.ndarray) -> float:
     """Invert the map at q: s = f^-1(q) into s[:n], aux as in the module docstring; return d = |q - c| - rho(u)
-    (rad; -inf at the centre or where the ray never leaves the set)."""
+    (rad; -inf at the centre)."""
     rq = 0.0
     for i in range(n):
         rq += (q[i] - c[i]) ** 2
@@ -109,8 +157,6 @@ def wall_state(q: np.ndarray, c: np.ndarray, links: np.ndarray, k: float, big_r:
         u[i] = (q[i] - c[i]) / rq
     last = AUX_SLOTS * n
     rho = wall_rho_grad(u, links, k, n, aux[last + 3], g)
-    if rho < 0.0:
-        return -np.inf
     aux[last + 3] = rho
     for i in range(n):
         aux[2 * n + i] = u[i] - g[i] / rq
@@ -164,6 +210,12 @@ def wall_rho_bound(links: np.ndarray, k: float) -> float | None:
     return float(np.max(np.arccos((k - links.sum() + links) / links)))
 
 
+def cell_rho_bound(links: np.ndarray, k: float) -> float:
+    """An upper bound of eq. W2's rho (rad): eq. W1's exact maximum, or pi sqrt(n) for a wrapping set."""
+    bound = wall_rho_bound(links, k)
+    return np.pi * np.sqrt(len(links)) if bound is None else bound
+
+
 @dataclass(frozen=True)
 class WallSet:
     """Joint j's set of one wall: sum_{i<=j} l_i cos(theta_i - beta) >= k' (m), in the first j angles.
@@ -207,11 +259,9 @@ class RadialWallMap:
         self.center = np.ascontiguousarray(center, dtype=float)
         if self.center.shape != (self.n,):
             raise ValueError(f"nd_maps: center has shape {self.center.shape}, expected ({self.n},)")
-        bound = wall_rho_bound(self.links, self.k)
-        if bound is None:
-            raise ValueError(f"nd_maps: the set sum l_i cos(q_i) >= {self.k} of links {self.links.tolist()} wraps "
-                             "around an axis or is empty: no radial map")
-        self.big_r = bound + RADIUS_PAD_RAD
+        if self.k >= self.links.sum():
+            raise ValueError(f"nd_maps: the set sum l_i cos(q_i) >= {self.k} of links {self.links.tolist()} is empty")
+        self.big_r = cell_rho_bound(self.links, self.k) + RADIUS_PAD_RAD
         self.r_out = self.big_r + float(shell_rad)
 
     def _state(self, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

@@ -26,9 +26,10 @@ def test_the_paper_query_is_solved_and_fcl_valid():
     np.testing.assert_allclose(result.path[-1], np.full(3, np.pi / 2))
 
 
-@pytest.mark.parametrize("n", [4, 6])
-def test_random_blocked_queries_are_solved_and_fcl_valid(n):
-    arm, walls = nd_field.two_walls(n)
+@pytest.mark.parametrize(("n", "offset"), [(4, None), (6, None), (5, 1.25)])
+def test_random_blocked_queries_are_solved_and_fcl_valid(n, offset):
+    """offset None: no set wraps; 1.25 m: the paper's walls, where the 5-link tip and joint-4 sets wrap (eq. W2)."""
+    arm, walls = nd_field.two_walls(n, offset)
     lower, upper = _box(n)
     world, scene = pack_world(arm, walls), Scene(arm, walls)
     rng = np.random.default_rng([20121207, n])
@@ -47,10 +48,7 @@ def test_random_blocked_queries_are_solved_and_fcl_valid(n):
         assert scene.path_valid(result.path)
 
 
-def test_sets_without_a_radial_model_are_refused():
-    lower, upper = _box(5)
-    with pytest.raises(ValueError, match="model not applicable: wall\\[0\\] joint 5: the set wraps"):
-        nd_field.plan(PlanarArm((0.6,) * 5, 0.04), PAPER_WALLS, lower, upper, np.zeros(5), np.ones(5))
+def test_link_one_and_a_start_inside_a_model_are_refused():
     with pytest.raises(ValueError, match="link 1 reaches the wall"):
         nd_field.plan(PlanarArm((1.5, 0.5, 0.5), 0.04), PAPER_WALLS, *_box(3), np.zeros(3), np.ones(3))
     inside = np.array([0.0, 0.0, np.pi / 2 + 0.3])  # joint 2 at x = 2 > 1.225: inside wall[0]'s joint-2 set

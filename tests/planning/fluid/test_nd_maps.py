@@ -56,6 +56,27 @@ def test_rho_solves_the_wall_equation_and_its_gradient_is_the_derivative(n):
             assert fd == pytest.approx(grad @ t, rel=1e-6, abs=1e-8)
 
 
+@pytest.mark.parametrize("n", DIMS[1:])
+def test_rho_gradient_of_a_wrapping_set_is_the_derivative(n):
+    """Eq. W2's rho (the root, or the cell's face) against central differences on the sphere, wrapping sets."""
+    rng = _rng(9, n)
+    links = np.full(n, 0.5)
+    k = 0.5 * (n - 2) * 0.5 + 0.1  # below L - 2 l = 0.5 (n - 2): wraps
+    m = RadialWallMap(links, k, np.zeros(n))
+    capped = 0
+    for _ in range(200):
+        u = _unit(rng, n)
+        grad = np.zeros(n)
+        rho = wall_rho_grad(u, links, k, n, 0.0, grad)
+        capped += abs(rho - np.pi / np.abs(u).max()) < 1e-12
+        t = _unit(rng, n)
+        t -= (t @ u) * u
+        h = 1e-7
+        fd = (m.rho((u + h * t) / np.linalg.norm(u + h * t)) - m.rho((u - h * t) / np.linalg.norm(u - h * t))) / (2 * h)
+        assert fd == pytest.approx(grad @ t, rel=1e-5, abs=1e-6)
+    assert 0 < capped < 200  # both branches were tested
+
+
 @pytest.mark.parametrize("n", DIMS)
 def test_radius_bound_is_the_largest_rho(n):
     """Eq. W1 bounds rho on 3000 random directions and their best one refined by projected ascent, and is reached
@@ -129,8 +150,9 @@ def test_equals_the_3d_radial_wall_map_of_maps():
 
 
 def _boundary_cases(n: int, width: float, margin: float, seed: int):
-    """(arm, wall, set, q on the model's surface along a random ray, the ray) for joint j's sets of n-link arms,
-    the angles after j pointing away from the wall; only states where the joints before j are clear."""
+    """(arm, wall, q on the model's surface along a random ray, the ray) for joint j's sets of n-link arms (wrapping
+    sets included), the angles after j pointing away from the wall; only states where the joints before j are
+    clear."""
     rng = _rng(seed, n)
     while True:
         links = tuple(rng.uniform(0.3, 1.0, size=n))
@@ -138,15 +160,17 @@ def _boundary_cases(n: int, width: float, margin: float, seed: int):
         arm = PlanarArm(links, width=width)
         joint = int(rng.integers(2, n + 1))
         chain = np.asarray(links[:joint])
-        k = rng.uniform(chain.sum() - 2.0 * chain.min() + 0.05, chain.sum() - 0.05) + width / 2 + margin
+        k = rng.uniform(0.3 * chain.sum(), chain.sum() - 0.05) + width / 2 + margin  # wrapping sets too
         wall = Wall(point=(k * np.cos(beta), k * np.sin(beta)), normal=(-np.cos(beta), -np.sin(beta)))
         found = [s for s in wall_sets(links, width, wall, margin) if s.joint == joint]
-        if not found or found[0].radius is None:
+        if not found:
             continue
         wset = found[0]
         m = RadialWallMap(np.asarray(wset.links), wset.k, np.full(joint, wset.beta))
         u = _unit(rng, joint)
         q = np.full(n, beta + np.pi)
+        if abs(m.rho(u) - np.pi / np.abs(u).max()) < 1e-9:
+            continue  # the ray meets the cell's face (eq. W2), not the set's boundary
         q[:joint] = m.center + m.rho(u) * u
         if joint > 1 and joint_clearance(links[: joint - 1], beta, wset.k, q[: joint - 1]).min() < 0.05:
             continue
@@ -175,15 +199,40 @@ def test_inflated_model_keeps_the_arm_clear(n):
         assert Scene(arm, [wall]).is_valid(q + 1e-9 * ray)
 
 
-def test_wrapping_sets_have_no_radius_and_no_map():
-    """L - 2 l_m >= k': along the axis e_m the joint never leaves the set (rho(e_m) has no root)."""
+def test_wrapping_sets_have_no_w1_radius():
+    """L - 2 l_m >= k': along the axis e_m the joint never leaves the set (rho(e_m) has no root): eq. W1 does not
+    apply, eq. W2 gives the cell's face pi."""
     links = np.array([0.5, 0.5, 0.5, 0.5])
     k = 1.0  # L - 2 l = 1.0 >= k
     assert maps.wall_wraps(links, k) and wall_rho_bound(links, k) is None
     assert all(links @ np.cos(t * e) >= k for e in np.eye(4) for t in np.linspace(0.0, np.pi, 50))
-    with pytest.raises(ValueError, match="wraps around an axis"):
-        RadialWallMap(links, k, np.zeros(4))
+    m = RadialWallMap(links, k, np.zeros(4))
+    assert [m.rho(e) for e in np.eye(4)] == pytest.approx([np.pi] * 4, abs=1e-15)
+    assert m.big_r == pytest.approx(2.0 * np.pi + 1e-3)
     assert wall_rho_bound(links, 1.01) is not None
+
+
+@pytest.mark.parametrize("n", DIMS)
+@pytest.mark.parametrize("wraps", [False, True])
+def test_the_set_in_its_cell_is_the_star_of_rho(n, wraps):
+    """Eq. W2: a uniform state of the cell |q - c|_inf <= pi is in the set (sum l_i cos(q_i - c_i) >= k) exactly when
+    |q - c| <= rho(u); wrapping sets (k below L - 2 min l) included."""
+    rng = _rng(8, n)
+    for _ in range(3):
+        links, k = _set(rng, n)
+        if wraps:
+            k = rng.uniform(max(links.sum() - 2.0 * links.max(), 0.0) + 0.05, links.sum() - 2.0 * links.min())
+            assert maps.wall_wraps(links, k)
+        m = RadialWallMap(links, k, np.zeros(n))
+        near = (rng.uniform(0.0, 1.2 * m.big_r, size=(1000, 1))
+                * np.array([_unit(rng, n) for _ in range(1000)]))  # about the centre, kept in the cell below
+        q = np.concatenate([rng.uniform(-np.pi, np.pi, size=(1000, n)), np.clip(near, -np.pi, np.pi)])
+        radius = np.linalg.norm(q, axis=1)
+        star = np.array([r <= m.rho(x / r) for x, r in zip(q, radius)])
+        inside = q @ np.zeros(n) + np.cos(q) @ links >= k
+        margin = np.abs(np.cos(q) @ links - k) > 1e-9  # away from the boundary itself
+        assert np.array_equal(star[margin], inside[margin])
+        assert inside.any() and (~inside).any()
 
 
 def test_wall_sets_list_the_joints_that_reach():
