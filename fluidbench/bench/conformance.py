@@ -23,7 +23,7 @@ import numpy as np
 
 from fluidbench.bench.grading import recheck
 from fluidbench.planning.contract import Planner, PlanResult, Status
-from fluidbench.planning.registry import PROJECT_ROOT, Preset, resolve_presets
+from fluidbench.planning.registry import PROJECT_ROOT, Preset, PresetError, resolve_presets
 from fluidbench.world.problem import Problem, Query, load_problem
 
 PROBLEM = PROJECT_ROOT / "problems" / "paper_walls.toml"
@@ -179,7 +179,12 @@ def _preset(planner: str | Path | type | Preset) -> Preset:
         return planner
     if isinstance(planner, type):
         return Preset.from_class(planner)
-    return resolve_presets([str(planner)])[0]
+    try:
+        return resolve_presets([str(planner)])[0]
+    except PresetError as error:
+        if error.field != "--planners":
+            raise
+        raise PresetError(error.file, "PRESET_OR_TOML", error.reason) from None
 
 
 def check_planner(planner: str | Path | type | Preset, *, budget_s: float = BUDGET_S) -> Conformance:

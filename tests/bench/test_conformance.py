@@ -64,5 +64,7 @@ def test_the_command_exits_0_on_pass_1_on_fail_2_on_bad_input(tmp_path, capsys):
     assert main(["check-planner", str(ROOT / "tests" / "bad_presets" / "unknown_role.toml")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "role: must be one of subject, baseline, reference" in err
+    assert main(["check-planner", "rrtconect"]) == 2
+    assert ": PRESET_OR_TOML: unknown preset 'rrtconect'; did you mean 'rrtconnect'?" in capsys.readouterr().err
     assert main(["check-planner", "rrtconnect", "--budget", "0"]) == 2
     assert "--budget: must be a finite number of seconds > 0" in capsys.readouterr().err
