@@ -68,3 +68,11 @@ def test_the_command_exits_0_on_pass_1_on_fail_2_on_bad_input(tmp_path, capsys):
     assert ": PRESET_OR_TOML: unknown preset 'rrtconect'; did you mean 'rrtconnect'?" in capsys.readouterr().err
     assert main(["check-planner", "rrtconnect", "--budget", "0"]) == 2
     assert "--budget: must be a finite number of seconds > 0" in capsys.readouterr().err
+
+
+def test_a_planner_class_is_checked_as_given(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    from detour_planner import DetourPlanner
+
+    result = check_planner(DetourPlanner)
+    assert result.passed and result.preset == "detour"
