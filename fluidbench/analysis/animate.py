@@ -26,7 +26,6 @@ from fluidbench.analysis.plots import draw_obstacles, frame_axes
 from fluidbench.analysis.style import RC, new_figure, styled
 from fluidbench.world.errors import InputError
 from fluidbench.world.problem import Problem, load_problems
-from fluidbench.world.scene import Box, Obstacle
 
 MAX_FPS = 50.0
 """GIF frame rate cap, frames/s (a 100 Hz episode plays at half speed unless ``every`` >= 2)."""
@@ -105,21 +104,13 @@ def load_episode(result_dir: str | Path, episode: str | None = None) -> Episode:
                    states=np.vstack([np.asarray(q, dtype=float) for q in record["q"]]))
 
 
-def _anchor(obstacle: Obstacle) -> np.ndarray:
-    """The point of an obstacle its trace follows, m: a box's centre, a wall's point nearest the base."""
-    if isinstance(obstacle, Box):
-        return np.asarray(obstacle.center, dtype=float)
-    n = np.asarray(obstacle.unit_normal, dtype=float)
-    p = np.asarray(obstacle.point, dtype=float)
-    return p - float(n @ p) * n
-
-
 def obstacle_traces(episode: Episode) -> list[np.ndarray]:
-    """Per moving obstacle, its anchor (:func:`_anchor`) at every recorded tick: (ticks, 2) arrays, m."""
+    """Per moving obstacle, its kind's ``trace_point`` (a box's or disk's centre, a polygon's centroid, a wall's
+    point nearest the base) at every recorded tick: (ticks, 2) arrays, m."""
     scale = float(episode.row["speed_scale"])
     moving = [i for i, m in enumerate(episode.problem.moving) if m.motion is not None]
     poses = [episode.problem.obstacles_at(t, scale) for t in episode.times]
-    return [np.array([_anchor(pose[i]) for pose in poses]) for i in moving]
+    return [np.array([pose[i].trace_point for pose in poses]) for i in moving]
 
 
 @styled

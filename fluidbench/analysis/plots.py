@@ -39,7 +39,6 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
-from matplotlib.patches import Polygon
 
 from fluidbench.analysis.stats import solved_mask, valid_mask, wilson_interval
 from fluidbench.analysis.style import (
@@ -57,7 +56,7 @@ from fluidbench.analysis.style import (
 from fluidbench.bench.metrics import resample
 from fluidbench.world.geometry import collides
 from fluidbench.world.problem import Problem, Query, load_problem
-from fluidbench.world.scene import Box, Obstacle, Wall
+from fluidbench.world.obstacles import Obstacle
 
 __all__ = [
     "GROUPINGS",
@@ -167,21 +166,10 @@ def _presets(frame: pd.DataFrame) -> list[str]:
 
 # ------------------------------------------------------------------------------------------------- arm frames
 def draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], extent: float) -> None:
-    """Walls (grey half-planes, dashed line) and boxes (grey rectangles) within ``extent`` m of the base."""
+    """Each obstacle's patch (its kind's ``draw``: walls grey half-planes with their line dashed, boxes, disks and
+    polygons grey shapes) within ``extent`` m of the base."""
     for obstacle in obstacles:
-        if isinstance(obstacle, Wall):
-            n = obstacle.unit_normal
-            p = np.asarray(obstacle.point, float)
-            t = np.array([-n[1], n[0]])
-            far = 4.0 * extent
-            corners = [p + far * t, p - far * t, p - far * t - far * n, p + far * t - far * n]
-            ax.add_patch(Polygon(corners, closed=True, color="0.75", zorder=0))
-            ax.plot(*np.stack([p + far * t, p - far * t]).T, "k--", lw=0.8)
-        elif isinstance(obstacle, Box):
-            c, (w, h), a = np.asarray(obstacle.center), obstacle.size, obstacle.yaw
-            rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-            local = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2.0
-            ax.add_patch(Polygon(c + local @ rot.T, closed=True, color="0.6", zorder=0))
+        obstacle.draw(ax, extent)
 
 
 def _draw_arm_frames(ax: Axes, problem: Problem, path: np.ndarray, frames: int) -> None:

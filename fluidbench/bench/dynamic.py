@@ -36,7 +36,8 @@ import numpy as np
 from fluidbench.world.geometry import clearance
 from fluidbench.world.motion import Dynamics
 from fluidbench.world.problem import Problem, Query
-from fluidbench.world.scene import Box, Obstacle, Scene, Wall
+from fluidbench.world.obstacles import Obstacle
+from fluidbench.world.scene import Scene
 
 SAMPLE_M = 1e-3
 """Sweep sampling: no point of the arm or of an obstacle moves more than this between two samples, m."""
@@ -138,31 +139,20 @@ def inflated(previous: tuple[float, tuple[Obstacle, ...]] | None, t: float, obst
              window_s: float, reach: float) -> tuple[tuple[Obstacle, ...], tuple[float, ...]]:
     """The obstacles of a snapshot at t (s), each grown by how far it may come towards the arm within the next
     ``window_s`` s, as estimated from the previous snapshot (t_prev, obstacles) alone (no velocities are read):
-    a wall by its closing speed (the rate at which its offset shrinks, 0 for a receding or sliding wall) plus its
-    turn rate x (|p| + reach), moved into the free side by that speed x window; a box by its centre speed plus its
-    turn rate x half diagonal, each side grown by twice that. Returns (grown obstacles, growth per obstacle, m).
-    Without a previous snapshot every speed is taken as 0."""
+    the speed is the kind's ``approach_speed`` (a wall: its closing speed, the rate at which its offset shrinks, 0
+    for a receding or sliding wall, plus its turn rate x (|p| + reach); a box: its centre speed plus its turn rate x
+    half diagonal; a disk: its centre speed; a polygon: its centroid speed plus its turn rate x its farthest
+    vertex), and the growth that speed x window, by the kind's ``grown`` (a wall moved into the free side, a box's
+    sides and a disk's radius grown; a polygon, which has no grown copy, as seen). Returns (grown obstacles, growth
+    per obstacle, m). Without a previous snapshot every speed is taken as 0."""
     grown, amounts = [], []
     for i, ob in enumerate(obstacles):
         before = previous[1][i] if previous is not None and previous[0] < t else None
         span = t - previous[0] if before is not None else 1.0
-        if isinstance(ob, Wall):
-            speed = 0.0
-            if before is not None:
-                n0, n1 = before.unit_normal, ob.unit_normal
-                turn = abs(math.atan2(n0[0] * n1[1] - n0[1] * n1[0], float(n0 @ n1))) / span
-                speed = max(0.0, (before.offset - ob.offset) / span) + turn * (math.hypot(*ob.point) + reach)
-            grow = speed * window_s
-            grown.append(ob if grow == 0.0 else _shifted(ob, grow))
-        else:
-            speed = 0.0
-            if before is not None:
-                turn = abs(math.remainder(ob.yaw - before.yaw, 2.0 * math.pi)) / span
-                speed = (math.hypot(ob.center[0] - before.center[0], ob.center[1] - before.center[1]) / span
-                         + turn * 0.5 * math.hypot(*ob.size))
-            grow = speed * window_s
-            grown.append(ob if grow == 0.0 else Box(center=ob.center, size=(ob.size[0] + 2 * grow,
-                                                                             ob.size[1] + 2 * grow), yaw=ob.yaw))
+        speed = ob.approach_speed(before, span, reach) if before is not None else 0.0
+        grow = speed * window_s
+        bigger = ob.grown(grow) if grow != 0.0 else None
+        grown.append(ob if bigger is None else bigger)
         amounts.append(grow)
     return tuple(grown), tuple(amounts)
 
@@ -228,8 +218,8 @@ class FluidPolicy:
             grown, amounts = inflated(self.previous, t, snapshot.obstacles, window, self.reach)
             # walls only: a grown box's grid synthesis is slower (0.1-0.4 s -> 0.4-2.7 s per call measured), so the
             # delay and with it the growth grow further; boxes are modelled as seen
-            grown = tuple(g if isinstance(o, Wall) else o for g, o in zip(grown, snapshot.obstacles))
-            amounts = tuple(a if isinstance(o, Wall) else 0.0 for a, o in zip(amounts, snapshot.obstacles))
+            grown = tuple(g if o.GROWS_BY_MOVING else o for g, o in zip(grown, snapshot.obstacles))
+            amounts = tuple(a if o.GROWS_BY_MOVING else 0.0 for a, o in zip(amounts, snapshot.obstacles))
             self.growth_m.append(max(amounts, default=0.0))
             took = self.planner.set_obstacles(grown)
             if self.planner.models is None and any(amounts):  # grown past what a model can represent: as seen
@@ -304,12 +294,6 @@ OMPL_MARGIN_M = 0.005
 """Clearance an OMPL policy keeps from moving walls, m: the fluid preset's model margin (FluidOptions.margin_m)."""
 
 
-def _shifted(wall: Wall, by: float) -> Wall:
-    """The wall moved by ``by`` m into its free side (towards the base)."""
-    n = wall.unit_normal
-    return Wall(point=(wall.point[0] + by * n[0], wall.point[1] + by * n[1]), normal=wall.normal)
-
-
 class OmplPolicy:
     """An OMPL preset under a replanning policy on the snapshot (its own checker, re-posed every call).
 
@@ -357,7 +341,7 @@ class OmplPolicy:
             _, amounts = inflated(self.previous, t, obstacles, (delay + 1) * dt, self.reach)
             for f in (1.0, 0.5, 0.25, 0.125, 0.0):  # the largest growth that leaves q free
                 # walls only: Scene.set_obstacles keeps a box's FCL geometry (its size)
-                self.planner.set_obstacles(tuple(_shifted(o, f * (a + self.margin_m)) if isinstance(o, Wall) else o
+                self.planner.set_obstacles(tuple(o.grown(f * (a + self.margin_m)) if o.GROWS_BY_MOVING else o
                                                  for o, a in zip(obstacles, amounts)))
                 if f == 0.0 or self.planner.path_valid(q[None, :]):
                     break

@@ -23,7 +23,6 @@ import numpy as np
 from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.obstacles import ModelNotApplicable, ObstacleModels, build_models
 from fluidbench.world.problem import Problem, load_problems
-from fluidbench.world.scene import Box
 
 
 @nb.njit(cache=True)
@@ -65,7 +64,7 @@ def scene_tightness(problem: Problem, samples: int = 10_000, seed: int = 0, marg
     valid = np.array([problem.scene.is_valid(x) for x in q])
     keep = models.kinds != maps.PLANE
     inside = inside_any(models.kinds, models.rows, models.dims, models.table, padded, keep)
-    boxes = sum(isinstance(o, Box) for o in problem.obstacles)
+    boxes = sum(o.TYPE == "box" for o in problem.obstacles)
     setup = statistics.median(times)
     return {"models": float(keep.sum()), "setup_ms": 1e3 * setup, "boxes": float(boxes),
             "invalid": float((~valid).sum()), "missed": float((~valid & ~inside).sum()),

@@ -7,7 +7,9 @@ the Python face that counts every state it checks in ``problem.scene.checks`` (t
   verdict of :func:`fluidbench.world.geometry.collides` (closed sets: touching collides). Walls: the min-corner
   clearance of :func:`fluidbench.world.geometry.wall_clearance` <= 0 collides. Boxes: a bounding-circle pre-test (as in
   ``Scene._free``), then the separating-axis test of :func:`fluidbench.world.geometry.box_overlap` (all 4 overlaps >= 0
-  collides). A non-finite angle is invalid. No allocation; it stops at the first hit.
+  collides). Disks: the disc's centre within its radius of the link rectangle. Polygons: per convex piece a
+  bounding-circle pre-test, then the separating-axis test in supporting-line form (:func:`_hits_piece`). A
+  non-finite angle is invalid. No allocation; it stops at the first hit.
 - :func:`states_free`: :func:`state_free` over the rows of an array (the harness's re-check screen, on a world
   grown by the screen's band: :func:`pack_world` ``grow_m``).
 - :func:`segment_checks`: OMPL's 2-argument ``DiscreteMotionValidator::checkMotion`` (OMPL 2.0.1
@@ -19,10 +21,13 @@ the Python face that counts every state it checks in ``problem.scene.checks`` (t
 - :func:`path_checks`: :func:`segment_checks` over the consecutive waypoints of a path in one compiled call (the
   fluid planner's check of its own streamline).
 
-World layout (float64, m): ``[dof, n_walls, n_boxes, width, l_0 .. l_{dof-1}]``, then per wall ``(n_x, n_y, k)``
-(unit normal into the free side, k = -n . point: obstacle where n . x + k <= 0), then per box
-``(c_x, c_y, e1_x, e1_y, h_1, h_2, r)`` (centre, first axis (cos yaw, sin yaw), half extents, half diagonal).
-One array keeps numba's dispatch to one array argument.
+World layout (float64, m): ``[dof, n_walls, n_boxes, width, n_disks, n_pieces, l_0 .. l_{dof-1}]``, then the
+sections of :data:`SECTIONS`, each obstacle contributing the rows of its kind's ``kernel_rows``: per wall
+``(n_x, n_y, k)`` (unit normal into the free side, k = -n . point: obstacle where n . x + k <= 0), per box
+``(c_x, c_y, e1_x, e1_y, h_1, h_2, r)`` (centre, first axis (cos yaw, sin yaw), half extents, half diagonal), per
+disk ``(c_x, c_y, radius)``, per convex piece of a polygon ``(m, b_x, b_y, b_r, g, m vertices, m (n_x, n_y, h))``
+(:meth:`~fluidbench.world.obstacles.polygon.Polygon.kernel_rows`). One array keeps numba's dispatch to one array
+argument.
 
 Measured (2-core CPU, paper_walls: 3 links, 2 walls, numba 0.61, OMPL 2.0.1; ``python -m fluidbench.studies.exact_speed``):
 one state 54 ns inside the compiled segment loop, 280 ns through the Python entry point; OMPL's validity callback
@@ -44,18 +49,20 @@ import numba
 import numpy as np
 
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.geometry import _box_axes
-from fluidbench.world.scene import Box, Obstacle, Wall
+from fluidbench.world.obstacles import KINDS, Obstacle
 
 if TYPE_CHECKING:
     from fluidbench.world.problem import Problem
 
 __all__ = ["pack_world", "state_free", "states_free", "segment_checks", "path_checks", "ExactChecker"]
 
-HEADER = 4
-"""Leading fields of a packed world: dof, n_walls, n_boxes, width (m)."""
+HEADER = 6
+"""Leading fields of a packed world: dof, n_walls, n_boxes, width (m), n_disks, n_pieces."""
 WALL_FIELDS = 3
 BOX_FIELDS = 7
+DISK_FIELDS = 3
+SECTIONS = ("walls", "boxes", "disks", "pieces")
+"""The kernel's sections, in the packed order (each kind's KERNEL names one)."""
 BROAD_MARGIN_M = 1e-6
 """A link/box pair goes to the separating-axis test unless their bounding circles are this far apart, m."""
 
@@ -64,23 +71,23 @@ def pack_world(arm: PlanarArm, obstacles: Sequence[Obstacle], grow_m: float = 0.
     """The packed float64 description of an arm and its obstacles (layout in the module doc), m.
 
     grow_m >= 0: every obstacle grown by this much (a wall's line moved grow_m towards the free side, a box's half
-    extents enlarged by grow_m), so that the grown obstacle covers every point within grow_m of the obstacle: a
-    state free in the grown world has clearance > grow_m (corners of a grown box reach a little further: it is a
-    superset, never a subset, of the grow_m neighbourhood)."""
+    extents enlarged by grow_m, a disk's radius, a convex piece's separating-axis intervals widened by grow_m), so
+    that the grown obstacle covers every point within grow_m of the obstacle: a state free in the grown world has
+    clearance > grow_m (corners of a grown box or piece reach a little further: it is a superset, never a subset,
+    of the grow_m neighbourhood). Each obstacle gives its rows (its kind's ``kernel_rows``), grouped by section."""
     if not grow_m >= 0.0:
         raise ValueError(f"grow_m must be >= 0 (m), got {grow_m!r}")
-    walls = [ob for ob in obstacles if isinstance(ob, Wall)]
-    boxes = [ob for ob in obstacles if isinstance(ob, Box)]
-    if len(walls) + len(boxes) != len(obstacles):
-        raise ValueError(f"obstacles must be Walls or Boxes, got {obstacles!r}")
-    out = [float(arm.dof), float(len(walls)), float(len(boxes)), arm.width, *arm.links]
-    for wall in walls:
-        n = wall.unit_normal
-        out += [float(n[0]), float(n[1]), wall.offset - grow_m]  # obstacle where n . x + k <= grow_m
-    for box in boxes:
-        centre, axes, half = _box_axes(box)
-        half = half + grow_m
-        out += [*centre.tolist(), *axes[0].tolist(), *half.tolist(), float(math.hypot(*half))]
+    kinds = tuple(KINDS.values())
+    sections: dict[str, list[list[float]]] = {name: [] for name in SECTIONS}
+    for ob in obstacles:
+        if not isinstance(ob, kinds):
+            raise ValueError(f"obstacles must be of the kinds {', '.join(KINDS)}, got {ob!r}")
+        sections[ob.KERNEL] += ob.kernel_rows(grow_m)
+    out = [float(arm.dof), float(len(sections["walls"])), float(len(sections["boxes"])), arm.width,
+           float(len(sections["disks"])), float(len(sections["pieces"])), *arm.links]
+    for name in SECTIONS:
+        for row in sections[name]:
+            out += row
     return np.asarray(out, dtype=np.float64)
 
 
@@ -91,8 +98,11 @@ def state_free(q, world):  # pragma: no cover - compiled
     n_walls = int(world[1])
     n_boxes = int(world[2])
     hw = 0.5 * world[3]
+    n_pieces = int(world[5])
     walls = HEADER + dof
     boxes = walls + WALL_FIELDS * n_walls
+    disks = boxes + BOX_FIELDS * n_boxes
+    pieces = disks + DISK_FIELDS * int(world[4])
     x = 0.0
     y = 0.0
     for i in range(dof):
@@ -114,7 +124,7 @@ def state_free(q, world):  # pragma: no cover - compiled
                 return False
         if n_boxes:
             r = math.sqrt(hl * hl + hw * hw)  # the link's bounding circle about its centre
-            for b in range(boxes, boxes + BOX_FIELDS * n_boxes, BOX_FIELDS):
+            for b in range(boxes, disks, BOX_FIELDS):
                 dx = cx - world[b]
                 dy = cy - world[b + 1]
                 lim = r + world[b + 6] + BROAD_MARGIN_M
@@ -137,7 +147,63 @@ def state_free(q, world):  # pragma: no cover - compiled
                 if hl * m + hw * p + h2 - abs(dy * ex - dx * ey) < 0.0:  # axis e2
                     continue
                 return False
+        for d in range(disks, pieces, DISK_FIELDS):
+            # the disc's centre in the link frame: outside distance (0 inside) <= radius collides
+            dx = world[d] - cx
+            dy = world[d + 1] - cy
+            lx = max(abs(dx * c + dy * s) - hl, 0.0)
+            ly = max(abs(dy * c - dx * s) - hw, 0.0)
+            if lx * lx + ly * ly <= world[d + 2] * world[d + 2]:
+                return False
+        if n_pieces and _hits_piece(world, pieces, n_pieces, cx, cy, c, s, hl, hw):
+            return False
     return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _hits_piece(world, at, count, cx, cy, c, s, hl, hw):  # pragma: no cover - compiled
+    """Whether the link rectangle (centre cx, cy m; direction (c, s); half extents hl, hw m) touches any of the
+    ``count`` convex pieces packed from world[at] (rows of Polygon.kernel_rows): a bounding-circle pre-test, then the
+    separating-axis test in supporting-line form (disjoint iff the piece lies beyond one of the link's 4 edge lines,
+    or the link beyond one of the piece's edge lines: the edges of their Minkowski difference), each interval widened
+    by the piece's growth."""
+    r = math.sqrt(hl * hl + hw * hw)
+    p = at
+    for _ in range(count):
+        m = int(world[p])
+        g = world[p + 4]
+        verts = p + 5
+        edges = verts + 2 * m
+        nxt = edges + 3 * m
+        dx = world[p + 1] - cx
+        dy = world[p + 2] - cy
+        lim = r + world[p + 3] + BROAD_MARGIN_M
+        p = nxt
+        if dx * dx + dy * dy > lim * lim:  # bounding circles apart
+            continue
+        umin = vmin = math.inf
+        umax = vmax = -math.inf
+        for k in range(m):  # the piece's extent along the link's axes u = (c, s), v = (-s, c)
+            px = world[verts + 2 * k] - cx
+            py = world[verts + 2 * k + 1] - cy
+            pu = px * c + py * s
+            pv = py * c - px * s
+            umin = min(umin, pu)
+            umax = max(umax, pu)
+            vmin = min(vmin, pv)
+            vmax = max(vmax, pv)
+        if umin > hl + g or umax < -hl - g or vmin > hw + g or vmax < -hw - g:
+            continue
+        apart = False
+        for k in range(m):  # the link beyond the piece's edge k: n . c - r_link(n) > h
+            nx = world[edges + 3 * k]
+            ny = world[edges + 3 * k + 1]
+            if nx * cx + ny * cy - hl * abs(nx * c + ny * s) - hw * abs(ny * c - nx * s) > world[edges + 3 * k + 2]:
+                apart = True
+                break
+        if not apart:
+            return True
+    return False
 
 
 @numba.njit(cache=True, nogil=True)

@@ -1,4 +1,4 @@
-"""Exact, vectorised planar geometry of the arm's links against walls and boxes (numpy, no FCL).
+"""Exact, vectorised planar geometry of the arm's links against walls, boxes, disks and convex polygons (numpy, no FCL).
 
 This module owns the *independent truth* the FCL scene is tested against, and the fast batched checks used where
 calling FCL state by state would be too slow (C-space grids, box synthesis).
@@ -12,6 +12,8 @@ Model (the planar footprint of the FCL world in :mod:`fluidbench.world.scene`):
   ``k = -n_hat . point`` (n_hat points into the free side).
 - A :class:`~fluidbench.world.scene.Box` is the closed rectangle with centre c, half extents ``size/2`` and axes
   ``e1 = (cos yaw, sin yaw)``, ``e2 = (-sin yaw, cos yaw)``.
+- A disk is the closed disc of a centre and a radius; a convex piece is the closed convex polygon of its vertices,
+  counter-clockwise (a polygon obstacle is the union of the convex pieces of its decomposition).
 
 Signed clearance (m) = Euclidean distance between the link rectangle and the obstacle when they are apart, minus the
 penetration depth (the shortest translation that separates them) when they overlap; 0 when they touch. Touching
@@ -23,11 +25,11 @@ All functions take configurations ``Q`` of shape ``(..., dof)`` (rad) and broadc
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.scene import Box, Obstacle, Wall
 
 __all__ = [
     "link_frames",
@@ -35,9 +37,15 @@ __all__ = [
     "wall_clearance",
     "box_overlap",
     "box_clearance",
+    "disk_clearance",
+    "convex_overlaps",
+    "convex_clearance",
+    "point_convex_distance",
+    "segment_convex_distance",
     "clearance",
     "collides",
 ]
+Wall = Box = Obstacle = Any  # duck-typed here: the kinds (fluidbench.world.obstacles) import this module
 
 
 def _check_q(arm: PlanarArm, Q: np.ndarray) -> np.ndarray:
@@ -160,33 +168,130 @@ def box_clearance(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
     return np.where(depth >= 0.0, -depth, np.minimum(d_link, d_box))
 
 
-def _is_wall(obstacle: Obstacle) -> bool:
-    if isinstance(obstacle, Wall):
-        return True
-    if isinstance(obstacle, Box):
-        return False
-    raise ValueError(f"not an obstacle (Wall or Box): {obstacle!r}")
+def _point_rect_signed(p: np.ndarray, centre: np.ndarray, ex: np.ndarray, ey: np.ndarray, half: np.ndarray):
+    """Signed distance from points p to a rectangle (centre, unit axes ex, ey, half extents): the distance outside,
+    minus the distance to the boundary inside; broadcasts."""
+    d = p - centre
+    lx = np.abs(np.sum(d * ex, axis=-1)) - half[..., 0]
+    ly = np.abs(np.sum(d * ey, axis=-1)) - half[..., 1]
+    outside = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+    return np.where((lx > 0.0) | (ly > 0.0), outside, np.maximum(lx, ly))
+
+
+def disk_clearance(arm: PlanarArm, center: Sequence[float], radius: float, Q: np.ndarray) -> np.ndarray:
+    """Signed clearance of each link from a disk, m: shape ``(..., dof)``.
+
+    The signed distance of the disk's centre from the link rectangle minus the radius: exact on both sides (apart:
+    the distance; overlapping: minus the penetration depth, the shortest translation moving the centre to r beyond
+    the rectangle's boundary, for the centre outside or inside the rectangle).
+    """
+    c, u, half = link_frames(arm, Q)
+    return _point_rect_signed(np.asarray(center, dtype=float), c, u, _perp(u), half) - radius
+
+
+def _edges(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals (m, 2) of a counter-clockwise convex polygon's edges P[i] -> P[i+1], and the support
+    h_i = n_i . P[i] of each (the polygon lies where n_i . x <= h_i for every i)."""
+    e = np.roll(P, -1, axis=0) - P
+    n = np.stack([e[:, 1], -e[:, 0]], axis=-1) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    return n, np.sum(n * P, axis=-1)
+
+
+def convex_overlaps(arm: PlanarArm, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """The one-sided overlaps of each link rectangle and the convex polygon P (m, 2; counter-clockwise), m: shape
+    ``(..., dof, m + 4)``. They are the supports h(N) of the Minkowski difference P - R on its edge normals N (the
+    polygon's outward normals n_i: h_i - min_R n_i . x; the link's +-u, +-v: max_P - min_R along them), so the two
+    are disjoint iff one is negative (0 outside P - R), and when none is, the smallest is the penetration depth."""
+    P = np.asarray(P, dtype=float)
+    c, u, half = link_frames(arm, Q)
+    v = _perp(u)
+    n, h = _edges(P)
+    r_link = half[:, 0, None] * np.abs(u @ n.T) + half[:, 1, None] * np.abs(v @ n.T)  # (..., dof, m)
+    edge = h - (c @ n.T - r_link)
+    d = P - c[..., None, :]  # (..., dof, m, 2): vertices relative to the link centre
+    pu = np.einsum("...mk,...k->...m", d, u)
+    pv = np.einsum("...mk,...k->...m", d, v)
+    sides = np.stack([pu.max(-1) + half[:, 0], half[:, 0] - pu.min(-1), pv.max(-1) + half[:, 1],
+                      half[:, 1] - pv.min(-1)], axis=-1)
+    return np.concatenate([edge, sides], axis=-1)
+
+
+def point_convex_distance(p: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Distance from points p (..., 2) to the convex polygon P (m, 2; counter-clockwise), 0 inside; m."""
+    P = np.asarray(P, dtype=float)
+    a = P
+    e = np.roll(P, -1, axis=0) - P
+    rel = p[..., None, :] - a  # (..., m, 2)
+    t = np.clip(np.sum(rel * e, axis=-1) / np.sum(e * e, axis=-1), 0.0, 1.0)
+    gap = np.hypot(*np.moveaxis(rel - t[..., None] * e, -1, 0)).min(axis=-1)
+    inside = np.all(e[:, 0] * rel[..., 1] - e[:, 1] * rel[..., 0] >= 0.0, axis=-1)
+    return np.where(inside, 0.0, gap)
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p to segments a -> b (all broadcasting (..., 2)), m."""
+    e = b - a
+    t = np.clip(np.sum((p - a) * e, axis=-1) / np.maximum(np.sum(e * e, axis=-1), 1e-300), 0.0, 1.0)
+    return np.hypot(*np.moveaxis(p - a - t[..., None] * e, -1, 0))
+
+
+def convex_clearance(arm: PlanarArm, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Signed clearance of each link from the convex polygon P (m, 2; counter-clockwise), m: shape ``(..., dof)``.
+
+    Overlapping: minus the penetration depth (:func:`convex_overlaps`). Apart: the distance between two disjoint
+    convex polygons is attained at a vertex of one of them: the least of the link corners' distances to P and of
+    P's vertices' distances to the link rectangle."""
+    P = np.asarray(P, dtype=float)
+    depth = convex_overlaps(arm, P, Q).min(axis=-1)
+    c, u, half = link_frames(arm, Q)
+    v = _perp(u)
+    d_link = point_convex_distance(link_corners(arm, Q), P).min(axis=-1)
+    d_poly = _point_rect_distance(P, c[..., None, :], u[..., None, :], v[..., None, :], half[:, None, :]).min(axis=-1)
+    return np.where(depth >= 0.0, -depth, np.minimum(d_link, d_poly))
+
+
+def segment_convex_distance(a: np.ndarray, b: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Distance between segments a -> b (..., 2) and the convex polygon P (m, 2; counter-clockwise), 0 where they
+    meet, m. Meeting: no separating axis among P's edge normals and the segment's normal (separating-axis theorem,
+    the segment being a degenerate polygon). Apart: attained at a vertex of one of them."""
+    P = np.asarray(P, dtype=float)
+    n, h = _edges(P)
+    apart = np.any(np.minimum(a @ n.T, b @ n.T) > h, axis=-1)
+    e = b - a
+    normal = np.stack([-e[..., 1], e[..., 0]], axis=-1)
+    proj = np.einsum("...k,mk->...m", normal, P) - np.sum(normal * a, axis=-1)[..., None]
+    apart |= (proj.min(-1) > 0.0) | (proj.max(-1) < 0.0)
+    ends = np.minimum(point_convex_distance(a, P), point_convex_distance(b, P))
+    corners = _point_segment_distance(P, a[..., None, :], b[..., None, :]).min(axis=-1)
+    return np.where(apart, np.minimum(ends, corners), 0.0)
+
+
+def _obstacle(ob: Obstacle) -> Obstacle:
+    """ob if it is an obstacle kind (it has the protocol's planar geometry), else ValueError."""
+    if not (callable(getattr(ob, "clearance", None)) and callable(getattr(ob, "overlaps", None))):
+        raise ValueError(f"not an obstacle (a kind of fluidbench.world.obstacles): {ob!r}")
+    return ob
 
 
 def clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> np.ndarray:
-    """Signed clearance of the arm, m: min over links and obstacles, shape ``(...,)``; +inf without obstacles."""
+    """Signed clearance of the arm, m: min over links and obstacles (each kind's ``clearance``), shape ``(...,)``;
+    +inf without obstacles."""
     Q = _check_q(arm, Q)
     out = np.full(Q.shape[:-1], np.inf)
-    for ob in obstacles:
-        per_link = wall_clearance(arm, ob, Q) if _is_wall(ob) else box_clearance(arm, ob, Q)
-        out = np.minimum(out, per_link.min(axis=-1))
+    for ob in map(_obstacle, obstacles):
+        out = np.minimum(out, ob.clearance(arm, Q).min(axis=-1))
     return out
 
 
 def collides(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> np.ndarray:
     """Whether any link touches or overlaps any obstacle: bool, shape ``(...,)`` for Q of shape ``(..., dof)``.
 
-    Walls: the min-corner test of :func:`wall_clearance` (<= 0). Boxes: the separating-axis test. Memory is
-    O(size(Q) * 16) floats: chunk very large grids.
+    Walls: the min-corner test of :func:`wall_clearance` (<= 0). Boxes: the separating-axis test. Disks: the
+    centre within the radius of the rectangle. Polygons: the separating-axis test on each convex piece. Memory is
+    O(size(Q) * 16) floats (more for polygons with many vertices): chunk very large grids.
     """
     Q = _check_q(arm, Q)
     out = np.zeros(Q.shape[:-1], dtype=bool)
-    for ob in obstacles:
-        hit = wall_clearance(arm, ob, Q) <= 0.0 if _is_wall(ob) else box_overlap(arm, ob, Q)
-        out |= hit.any(axis=-1)
+    for ob in map(_obstacle, obstacles):
+        out |= ob.overlaps(arm, Q).any(axis=-1)
     return out

@@ -6,7 +6,9 @@ A motion is a displacement (dx, dy, dyaw) of the obstacle's declared pose as a f
 tau = speed_scale * t. Scaling time this way is exactly what the speed scale of docs/dynamic.md means: it multiplies
 linear velocities and yaw rates (p0 + v (s t)), the oscillation frequency (sin(2 pi (s t) / T + phase)) and
 compresses waypoint times (the point reached at time t_i is reached at t_i / s); velocities are s p'(s t).
-A box's centre moves and it turns about its centre; a wall's point moves and its normal turns about that point.
+Each kind says what moves (its ``anchor`` and ``moved``, fluidbench.world.obstacles): a box's or a disk's centre
+moves and a box turns about its centre; a wall's point moves and its normal turns about that point; a polygon's
+centroid moves and its vertices turn about it.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from fluidbench.world.scene import Box, Obstacle, Wall
+from fluidbench.world.obstacles import Obstacle
 
 __all__ = ["Linear", "Oscillate", "Waypoints", "Motion", "Moving", "Dynamics", "MOTION_TYPES", "base_clearance",
            "base_covered", "BASE_CHECK_STEP_M"]
@@ -102,7 +104,7 @@ class Oscillate:
 class Waypoints:
     """Piecewise-linear through points (m) at times (s, strictly increasing, first 0); held after the last time.
 
-    points[0] is the declared centre (box) or point (wall), so the offsets are points - points[0].
+    points[0] is the obstacle's declared anchor (its kind's ``anchor``), so the offsets are points - points[0].
     """
 
     times: tuple[float, ...]
@@ -148,11 +150,6 @@ class Waypoints:
 Motion = Union[Linear, Oscillate, Waypoints]
 
 
-def _rotate(x: float, y: float, angle: float) -> tuple[float, float]:
-    c, s = math.cos(angle), math.sin(angle)
-    return c * x - s * y, s * x + c * y
-
-
 @dataclass(frozen=True)
 class Moving:
     """An obstacle as declared (its pose at motion time 0 before any oscillation phase) and its motion (or None)."""
@@ -161,17 +158,14 @@ class Moving:
     motion: Motion | None = None
 
     def at(self, t: float, scale: float = 1.0) -> Obstacle:
-        """The obstacle's pose at time t (s) with speed scale `scale`: a Wall or Box."""
+        """The obstacle's pose at time t (s) with speed scale `scale` (its kind's ``moved``)."""
         if self.motion is None:
             return self.obstacle
         dx, dy, dyaw = (float(v) for v in self.motion.offset(scale * t))
-        ob = self.obstacle
-        if isinstance(ob, Box):
-            return Box(center=(ob.center[0] + dx, ob.center[1] + dy), size=ob.size, yaw=ob.yaw + dyaw)
-        return Wall(point=(ob.point[0] + dx, ob.point[1] + dy), normal=_rotate(*ob.normal, dyaw))
+        return self.obstacle.moved(dx, dy, dyaw)
 
     def velocity(self, t: float, scale: float = 1.0) -> tuple[float, float, float]:
-        """(vx, vy, yaw rate) of the centre (box) or point (wall) at time t: m/s, m/s, rad/s."""
+        """(vx, vy, yaw rate) of the obstacle's anchor at time t: m/s, m/s, rad/s."""
         if self.motion is None:
             return 0.0, 0.0, 0.0
         vx, vy, w = self.motion.rate(scale * t)
@@ -186,62 +180,40 @@ class Moving:
     def max_point_speed(self, t: float, dt: float, reach: float, scale: float = 1.0) -> float:
         """Bound on the speed of every obstacle point the arm can touch during [t, t + dt], m/s.
 
-        A rigid motion moves a point x at |v + omega x (x - p)| <= |v| + |omega| |x - p|, p the centre/point. Box:
-        |x - p| <= the half diagonal. Wall: only points within the arm's `reach` (m) of the base matter, and
-        |x - p| <= |p| + reach, with |p| over the interval <= |p(t)| + |v|max dt.
+        A rigid motion moves a point x at |v + omega x (x - p)| <= |v| + |omega| |x - p|, p the anchor; the kind
+        bounds |x - p| (``turn_radius``: a box's half diagonal; for a wall only points within the arm's `reach` (m)
+        of the base matter, |x - p| <= |p| + reach, with |p| over the interval <= |p(t)| + |v|max dt).
         """
         v, w = self.speed_bounds(scale)
         if v == 0.0 and w == 0.0:
             return 0.0
-        ob = self.at(t, scale)
-        if isinstance(ob, Box):
-            return v + w * 0.5 * math.hypot(*ob.size)
-        return v + w * (math.hypot(*ob.point) + v * dt + reach)
+        return v + w * self.at(t, scale).turn_radius(reach, v * dt)
 
 
 def base_clearance(obstacle: Obstacle) -> float:
     """Signed distance of the base (origin) from the obstacle, m: > 0 outside, <= 0 covered."""
-    if isinstance(obstacle, Wall):
-        return obstacle.offset
-    c, s = math.cos(obstacle.yaw), math.sin(obstacle.yaw)
-    lx = abs(-(c * obstacle.center[0] + s * obstacle.center[1])) - 0.5 * obstacle.size[0]
-    ly = abs(-(-s * obstacle.center[0] + c * obstacle.center[1])) - 0.5 * obstacle.size[1]
-    if lx > 0.0 or ly > 0.0:
-        return math.hypot(max(lx, 0.0), max(ly, 0.0))
-    return max(lx, ly)
+    zero = np.zeros(1)
+    return float(obstacle.base_clearances(zero, zero, zero)[0])
 
 
 def base_covered(moving: Moving, horizon: float, scale: float = 1.0) -> float | None:
     """The first sampled time (s) in [0, horizon] at which the obstacle may cover the base, or None.
 
-    The base's clearance changes at most at L = |v|max + |omega|max * (|p0| + max displacement) m/s (a box's centre
-    or a wall's point p is within |p0| + max displacement of the base, and the origin's coordinates in the obstacle
-    frame move at |v| + |omega| |p|). Time is sampled every BASE_CHECK_STEP_M / L s; a sample with clearance <=
+    The base's clearance changes at most at L = |v|max + |omega|max * (|p0| + max displacement) m/s (the anchor p
+    is within |p0| + max displacement of the base, and the origin's coordinates in the obstacle frame move at
+    |v| + |omega| |p|). Time is sampled every BASE_CHECK_STEP_M / L s; a sample with clearance <=
     BASE_CHECK_STEP_M / 2 is reported, so a coverage between two samples cannot be missed (an obstacle that only
     comes within 0.25 mm of the base is reported too).
     """
     if moving.motion is None:
         return 0.0 if base_clearance(moving.obstacle) <= 0.0 else None
     ob = moving.obstacle
-    p0 = ob.center if isinstance(ob, Box) else ob.point
     v, w = moving.speed_bounds(scale)
-    lipschitz = v + w * (math.hypot(*p0) + moving.motion.max_displacement(scale * horizon))
+    lipschitz = v + w * (math.hypot(*ob.anchor) + moving.motion.max_displacement(scale * horizon))
     steps = 1 if lipschitz == 0.0 else max(1, math.ceil(horizon * lipschitz / BASE_CHECK_STEP_M))
     times = np.linspace(0.0, horizon, steps + 1)
     dx, dy, dyaw = moving.motion.offset(scale * times)
-    if isinstance(ob, Wall):
-        n = ob.unit_normal
-        c, s = np.cos(dyaw), np.sin(dyaw)
-        nx, ny = c * n[0] - s * n[1], s * n[0] + c * n[1]
-        clearance = -(nx * (ob.point[0] + dx) + ny * (ob.point[1] + dy))
-    else:
-        yaw = ob.yaw + dyaw
-        c, s = np.cos(yaw), np.sin(yaw)
-        cx, cy = ob.center[0] + dx, ob.center[1] + dy
-        lx = np.abs(c * cx + s * cy) - 0.5 * ob.size[0]
-        ly = np.abs(-s * cx + c * cy) - 0.5 * ob.size[1]
-        outside = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
-        clearance = np.where((lx > 0.0) | (ly > 0.0), outside, np.maximum(lx, ly))
+    clearance = ob.base_clearances(dx, dy, dyaw)
     bad = np.flatnonzero(clearance <= 0.5 * BASE_CHECK_STEP_M)
     return float(times[bad[0]]) if len(bad) else None
 

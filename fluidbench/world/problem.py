@@ -21,7 +21,8 @@ from fluidbench.world.arm import PlanarArm
 from fluidbench.world.difficulty import Tier, query_tier
 from fluidbench.world.errors import InputError
 from fluidbench.world.motion import MOTION_TYPES, Dynamics, Linear, Motion, Moving, Oscillate, Waypoints, base_covered
-from fluidbench.world.scene import Box, Obstacle, Scene, Wall
+from fluidbench.world.obstacles import KINDS, Obstacle, describe, kind_names
+from fluidbench.world.scene import Scene
 from fluidbench.world.witness import STRICT_FACTOR, witness_error
 
 DEFAULT_RESOLUTION_RAD = 0.01
@@ -39,8 +40,6 @@ _TOP_FIELDS = ("name", "family", "description", "resolution_rad", "arm", "bounds
                "random_queries", "dynamics")
 _ARM_FIELDS = ("links", "width")
 _BOUNDS_FIELDS = ("lower", "upper", "wrap")
-_WALL_FIELDS = ("type", "point", "normal", "motion")
-_BOX_FIELDS = ("type", "center", "size", "yaw", "motion")
 _MOTION_FIELDS = {  # motion type -> (allowed fields, required fields); docs/dynamic.md "Moving obstacles"
     "linear": (("type", "velocity", "yaw_rate"), ("velocity",)),
     "oscillate": (("type", "axis", "amplitude", "period", "phase"), ("axis", "amplitude", "period")),
@@ -301,8 +300,14 @@ def _parse_bounds(ck: _Checker, data: dict, dof: int) -> Bounds:
     return Bounds(lower=lower, upper=upper, wrap=wrap)
 
 
+WAYPOINT_ANCHOR_TOL_M = 1e-6
+"""A waypoints motion's first point equals the obstacle's anchor within this, m (a polygon's centroid is rarely
+typed to the last digit)."""
+
+
 def _parse_motion(ck: _Checker, raw: Any, field: str, anchor: tuple[float, float]) -> Motion:
-    """One `motion` table; `anchor` is the obstacle's declared centre (box) or point (wall), m."""
+    """One `motion` table; `anchor` is the obstacle's declared anchor (its kind's ``anchor``: a box's or disk's
+    centre, a wall's point, a polygon's centroid), m."""
     if not isinstance(raw, dict):
         ck.fail(field, f"expected a table, got {_kind(raw)}")
     if "type" not in raw:
@@ -337,7 +342,7 @@ def _parse_motion(ck: _Checker, raw: Any, field: str, anchor: tuple[float, float
     if len(points) != len(t):
         ck.fail(f"{field}.points", f"expected {len(t)} points (one per time), got {len(points)}")
     pts = tuple(ck.vector(p, f"{field}.points[{i}]", 2, "x, y in m") for i, p in enumerate(points))
-    if pts[0] != tuple(anchor):
+    if math.dist(pts[0], anchor) > WAYPOINT_ANCHOR_TOL_M:
         ck.fail(f"{field}.points[0]", f"must equal the obstacle's declared position {list(anchor)}, got {list(pts[0])}")
     return Waypoints(times=t, points=pts)
 
@@ -347,8 +352,7 @@ def _parse_moving(ck: _Checker, raw: dict, field: str) -> Moving:
     obstacle = _parse_obstacle(ck, raw, field)
     if "motion" not in raw:
         return Moving(obstacle)
-    anchor = obstacle.center if isinstance(obstacle, Box) else obstacle.point
-    return Moving(obstacle, _parse_motion(ck, raw["motion"], f"{field}.motion", anchor))
+    return Moving(obstacle, _parse_motion(ck, raw["motion"], f"{field}.motion", obstacle.anchor))
 
 
 def _parse_dynamics(ck: _Checker, data: dict) -> Dynamics:
@@ -359,35 +363,13 @@ def _parse_dynamics(ck: _Checker, data: dict) -> Dynamics:
 
 
 def _parse_obstacle(ck: _Checker, raw: dict, field: str) -> Obstacle:
+    """One obstacle table, parsed by its kind (fluidbench.world.obstacles.KINDS)."""
     if "type" not in raw:
-        ck.fail(f"{field}.type", "missing required field (\"wall\" or \"box\")")
+        ck.fail(f"{field}.type", f"missing required field ({kind_names()})")
     kind = ck.string(raw["type"], f"{field}.type")
-    if kind == "wall":
-        ck.table(raw, field, _WALL_FIELDS, required=("point", "normal"))
-        point = ck.vector(raw["point"], f"{field}.point", 2, "x, y in m")
-        normal = ck.vector(raw["normal"], f"{field}.normal", 2, "x, y")
-        if math.hypot(*normal) < 1e-12:
-            ck.fail(f"{field}.normal", "zero normal (it must point into the free side)")
-        wall = Wall(point=point, normal=normal)
-        k = wall.offset + 0.0  # k = -n_hat . point, m: the base's signed distance from the line (+0.0: no -0)
-        if k <= 0:
-            ck.fail(field, f"the base (origin) is on the obstacle side of the wall or on its line "
-                           f"(offset k = -n.point = {k:g} m, must be > 0)")
-        return wall
-    if kind == "box":
-        ck.table(raw, field, _BOX_FIELDS, required=("center", "size"))
-        center = ck.vector(raw["center"], f"{field}.center", 2, "x, y in m")
-        size = ck.vector(raw["size"], f"{field}.size", 2, "full side lengths in m", positive=True)
-        yaw = ck.number(raw.get("yaw", 0.0), f"{field}.yaw")
-        # origin in the box frame: R(-yaw) (0 - center)
-        c, s = math.cos(yaw), math.sin(yaw)
-        lx = -(c * center[0] + s * center[1])
-        ly = -(-s * center[0] + c * center[1])
-        if abs(lx) <= size[0] / 2 and abs(ly) <= size[1] / 2:
-            ck.fail(field, "the base (origin) is inside or on the box")
-        return Box(center=center, size=size, yaw=yaw)
-    ck.fail(f"{field}.type", f"unknown obstacle type {kind!r} (expected \"wall\" or \"box\")")
-    raise AssertionError  # unreachable
+    if kind not in KINDS:
+        ck.fail(f"{field}.type", f"unknown obstacle type {kind!r} (expected {kind_names()})")
+    return KINDS[kind].parse(ck, raw, field)
 
 
 def _check_state(ck: _Checker, q: tuple[float, ...], field: str, bounds: Bounds, scene: Scene) -> None:
@@ -395,7 +377,9 @@ def _check_state(ck: _Checker, q: tuple[float, ...], field: str, bounds: Bounds,
         if not bounds.lower[i] <= x <= bounds.upper[i]:
             ck.fail(f"{field}[{i}]", f"{x} rad is outside the bounds [{bounds.lower[i]}, {bounds.upper[i]}]")
     if not scene.is_valid(np.asarray(q, dtype=float)):
-        ck.fail(field, "in collision (the arm touches an obstacle)")
+        hit = scene.first_hit(q)
+        what = f"{describe(scene.obstacles, hit)}" if hit is not None else "an obstacle"
+        ck.fail(field, f"in collision (the arm touches {what})")
 
 
 def _parse_witness(ck: _Checker, raw: Any, field: str, start: tuple[float, ...], goal: tuple[float, ...],

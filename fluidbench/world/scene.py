@@ -1,4 +1,4 @@
-"""Obstacles (Wall, Box) and the Scene: the FCL collision world every planner checks validity against.
+"""The Scene: the FCL collision world every planner checks validity against (obstacle kinds: fluidbench.world.obstacles).
 
 The Scene owns validity (``is_valid``), motion validity at a fixed joint-space resolution (``motion_valid``,
 ``path_valid``, ``first_invalid``), FCL clearance (``distance``) and the check counter the harness reports.
@@ -18,129 +18,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Union
 
 import fcl
 import numpy as np
 
 from fluidbench.world.arm import PlanarArm
+from fluidbench.world.obstacles import KINDS, Box, Disk, Obstacle, Polygon, Wall
+from fluidbench.world.obstacles.base import Plane, box_mesh, finite, quat_z
 
-__all__ = ["Wall", "Box", "Obstacle", "Scene"]
-
-
-def _finite(owner: str, field: str, value: object) -> float:
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{field}: expected a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{owner}.{field}: must be finite, got {value!r}")
-    return x
-
-
-def _pair(owner: str, field: str, value: object) -> tuple[float, float]:
-    try:
-        items = list(value)  # type: ignore[call-overload]
-    except TypeError:
-        raise ValueError(f"{owner}.{field}: expected 2 numbers, got {value!r}") from None
-    if len(items) != 2:
-        raise ValueError(f"{owner}.{field}: expected 2 numbers, got {len(items)}")
-    return (_finite(owner, field, items[0]), _finite(owner, field, items[1]))
-
-
-@dataclass(frozen=True)
-class Wall:
-    """The closed half-plane behind a line: obstacle where ``n_hat . x + k <= 0``.
-
-    point: a point on the line, m. normal: points into the free side (any non-zero length).
-    """
-
-    point: tuple[float, float]
-    normal: tuple[float, float]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "point", _pair("Wall", "point", self.point))
-        object.__setattr__(self, "normal", _pair("Wall", "normal", self.normal))
-        if math.hypot(*self.normal) == 0.0:
-            raise ValueError("Wall.normal: must be non-zero")
-
-    @property
-    def unit_normal(self) -> np.ndarray:
-        """n_hat = normal / |normal| (points into the free side)."""
-        return np.asarray(self.normal) / math.hypot(*self.normal)
-
-    @property
-    def offset(self) -> float:
-        """k = -n_hat . point, m: the base's signed distance from the line (> 0 when the base is on the free side)."""
-        n = self.unit_normal
-        return float(-(n[0] * self.point[0] + n[1] * self.point[1]))
-
-    @property
-    def beta(self) -> float:
-        """Direction from the base towards the wall, beta = atan2(-n_y, -n_x), rad."""
-        return math.atan2(-self.normal[1], -self.normal[0])
-
-
-@dataclass(frozen=True)
-class Box:
-    """A closed rectangle: centre (m), full side lengths ``size`` (m) along its own axes, rotated by ``yaw`` (rad)."""
-
-    center: tuple[float, float]
-    size: tuple[float, float]
-    yaw: float = 0.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "center", _pair("Box", "center", self.center))
-        object.__setattr__(self, "size", _pair("Box", "size", self.size))
-        object.__setattr__(self, "yaw", _finite("Box", "yaw", self.yaw))
-        if not (self.size[0] > 0.0 and self.size[1] > 0.0):
-            raise ValueError(f"Box.size: side lengths must be positive, got {self.size}")
-
-
-Obstacle = Union[Wall, Box]
+__all__ = ["Wall", "Box", "Disk", "Polygon", "Obstacle", "Scene"]
 
 # Broad-phase margin, m: a link/obstacle pair is handed to FCL unless their bounding circles are this far apart.
 _MARGIN = 1e-6
-
-
-def _quat_z(angle: float) -> tuple[float, float, float, float]:
-    """Quaternion (w, x, y, z) of a rotation by ``angle`` (rad) about +z."""
-    return (math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle))
-
-
-# Triangles of the 4 side faces (normals in the xy-plane) of a box whose 8 vertices are ordered by (x, y, z) signs:
-# index = 4 * (x > 0) + 2 * (y > 0) + (z > 0).
-_SIDE_TRIANGLES = np.array(
-    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6]]
-)
-_CAP_TRIANGLES = np.array([[0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-
-
-def _box_mesh(sx: float, sy: float, sz: float, caps: bool = True) -> fcl.BVHModel:
-    """A triangle mesh of an axis-aligned box centred at the origin (side lengths, m); side faces only if not caps."""
-    v = np.array([[x, y, z] for x in (-sx / 2, sx / 2) for y in (-sy / 2, sy / 2) for z in (-sz / 2, sz / 2)])
-    tris = np.vstack([_SIDE_TRIANGLES, _CAP_TRIANGLES]) if caps else _SIDE_TRIANGLES
-    mesh = fcl.BVHModel()
-    mesh.beginModel(len(tris), len(v))
-    mesh.addSubModel(v, tris)
-    mesh.endModel()
-    return mesh
-
-
-def _quad_mesh(length: float, height: float) -> fcl.BVHModel:
-    """A rectangle in the local yz-plane (x = 0), centred at the origin: the boundary face of a wall."""
-    y, z = 0.5 * length, 0.5 * height
-    v = np.array([[0.0, -y, -z], [0.0, y, -z], [0.0, y, z], [0.0, -y, z]])
-    mesh = fcl.BVHModel()
-    mesh.beginModel(2, 4)
-    mesh.addSubModel(v, np.array([[0, 1, 2], [0, 2, 3]]))
-    mesh.endModel()
-    return mesh
+_box_mesh = box_mesh  # the links' meshes (and the tests' old spelling)
 
 
 def _resolution(value: float) -> float:
-    r = _finite("Scene", "resolution_rad", value)
+    r = finite("Scene", "resolution_rad", value)
     if r <= 0.0:
         raise ValueError(f"Scene.resolution_rad: must be positive, got {value!r}")
     return r
@@ -169,9 +63,11 @@ class Scene:
         if not isinstance(arm, PlanarArm):
             raise ValueError(f"Scene.arm: expected a PlanarArm, got {arm!r}")
         obstacles = tuple(obstacles)
+        kinds = tuple(KINDS.values())
         for i, ob in enumerate(obstacles):
-            if not isinstance(ob, (Wall, Box)):
-                raise ValueError(f"Scene.obstacles[{i}]: expected a Wall or a Box, got {ob!r}")
+            if not isinstance(ob, kinds):
+                raise ValueError(f"Scene.obstacles[{i}]: expected an obstacle (a Wall or a Box, a Disk, a Polygon), "
+                                 f"got {ob!r}")
         self.arm = arm
         self.obstacles: tuple[Obstacle, ...] = obstacles
         self.resolution_rad = _resolution(resolution_rad)
@@ -184,19 +80,19 @@ class Scene:
         self._links = [fcl.CollisionObject(fcl.Box(l, w, w), fcl.Transform()) for l in arm.links]
         self._link_meshes = [fcl.CollisionObject(_box_mesh(l, w, w), fcl.Transform()) for l in arm.links]
         self._tr = [np.zeros(3) for _ in arm.links]  # per-link translation buffers (no allocation per check)
-        radius = [0.5 * math.hypot(l, w) for l in arm.links]
+        self._radius = [0.5 * math.hypot(l, w) for l in arm.links]
 
-        # Obstacles' FCL objects and, per link, the broad-phase data with them:
-        # walls (nx, ny, k, r + margin, box, face), boxes (bx, by, (r + r_box + margin)^2, box, face).
-        self._radius = radius
-        self._fcl_obstacles: list[fcl.CollisionObject] = []
-        self._fcl_faces: list[fcl.CollisionObject] = []
-        self._wall_depth: list[float] = []  # a wall box's depth (m): it covers the arm for any offset in (0, depth - reach]
+        # Per obstacle, its FCL parts (kind.fcl_parts, in the obstacle's frame) as (solid, boundary mesh) objects:
+        # every link point is within reach = arm.reach + width of the base, and the parts are sized for it
+        reach = arm.reach + arm.width
+        self._parts: list[list] = []
+        self._objects: list[list[tuple[fcl.CollisionObject, fcl.CollisionObject]]] = []
         for ob in obstacles:
-            obj, face = self._fcl_obstacle(ob)
-            self._fcl_obstacles.append(obj)
-            self._fcl_faces.append(face)
-            self._wall_depth.append(self._wall_box_depth(ob) if isinstance(ob, Wall) else math.nan)
+            parts = ob.fcl_parts(reach)
+            self._parts.append(parts)
+            self._objects.append([(fcl.CollisionObject(p.collision, fcl.Transform()),
+                                   fcl.CollisionObject(p.boundary, fcl.Transform())) for p in parts])
+            self._place(ob, parts, self._objects[-1])
         self._broad_phase()
         self._creq = fcl.CollisionRequest()
         self._cres = fcl.CollisionResult()
@@ -204,32 +100,41 @@ class Scene:
         self._dreq_signed = fcl.DistanceRequest(enable_signed_distance=True)
 
     # ----------------------------------------------------------------------------------------------- FCL world
+    @staticmethod
+    def _place(ob: Obstacle, parts: list, objects: list) -> None:
+        """Pose each FCL part of ``ob`` at the obstacle's frame composed with the part's local pose:
+        translation = frame origin + R(frame) local offset, rotation = frame yaw + local yaw."""
+        x, y, yaw, ux, uy = ob.fcl_frame()
+        for part, objs in zip(parts, objects):
+            for obj, (lx, ly, lyaw) in zip(objs, (part.local, part.boundary_local)):
+                obj.setTransform(fcl.Transform(np.array(quat_z(yaw + lyaw)),
+                                               np.array([x + (ux * lx - uy * ly), y + (uy * lx + ux * ly), 0.0])))
+
     def _broad_phase(self) -> None:
-        """Per link, the broad-phase data of every obstacle at its current pose:
-        walls (nx, ny, k, r + margin, box, face), boxes (bx, by, (r + r_box + margin)^2, box, face)."""
-        walls: list[list[tuple]] = [[] for _ in self._radius]
-        boxes: list[list[tuple]] = [[] for _ in self._radius]
-        for ob, obj, face in zip(self.obstacles, self._fcl_obstacles, self._fcl_faces):
-            if isinstance(ob, Wall):
-                n = ob.unit_normal
-                nx, ny, k = float(n[0]), float(n[1]), ob.offset
-                for i, r in enumerate(self._radius):
-                    walls[i].append((nx, ny, k, r + _MARGIN, obj, face))
-            else:
-                rb = 0.5 * math.hypot(*ob.size)
-                for i, r in enumerate(self._radius):
-                    boxes[i].append((ob.center[0], ob.center[1], (r + rb + _MARGIN) ** 2, obj, face))
-        self._pairs = [(r, walls[i], boxes[i]) for i, r in enumerate(self._radius)]
+        """Per link, the broad-phase data of every obstacle part at its current pose: half-plane parts (nx, ny, k,
+        r + margin, solid, boundary), bounded parts (bx, by, (r + r_part + margin)^2, solid, boundary)."""
+        planes: list[list[tuple]] = [[] for _ in self._radius]
+        circles: list[list[tuple]] = [[] for _ in self._radius]
+        for ob, objects in zip(self.obstacles, self._objects):
+            for bound, (obj, face) in zip(ob.broad_phase(), objects):
+                if isinstance(bound, Plane):
+                    for i, r in enumerate(self._radius):
+                        planes[i].append((bound.nx, bound.ny, bound.k, r + _MARGIN, obj, face))
+                else:
+                    for i, r in enumerate(self._radius):
+                        circles[i].append((bound.cx, bound.cy, (r + bound.radius + _MARGIN) ** 2, obj, face))
+        self._pairs = [(r, planes[i], circles[i]) for i, r in enumerate(self._radius)]
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         """Re-pose the obstacles (moving obstacles, docs/dynamic.md) without rebuilding the FCL world.
 
-        ``obstacles`` must match the scene's kinds in order, boxes with the same sizes (only poses change); a wall
-        must keep the base on its free side (offset k > 0). Updates the FCL transforms of each obstacle's box and
-        boundary mesh and the broad-phase data. Cost: ~3 us per obstacle (2-core CPU, python-fcl 0.7.0.11).
-        A wall's FCL box is ``depth`` deep and ``2 depth`` wide (built for the first pose): for any offset k > 0 it
-        still covers every arm point behind the line (those lie within ``reach`` of the base, so at most ``reach``
-        deep and within ``reach`` of the base's foot point along the line; ``depth`` >= 2 reach + 1).
+        ``obstacles`` must match the scene's kinds in order, each with the shape it was built with (a box its size,
+        a disk its radius, a polygon its vertices in its own frame: only poses change); a wall must keep the base on
+        its free side (offset k > 0). Updates the FCL transforms of each obstacle's parts and the broad-phase data.
+        Cost: ~3 us per obstacle (2-core CPU, python-fcl 0.7.0.11). A wall's FCL box is ``depth`` deep and
+        ``2 depth`` wide (built for the first pose): for any offset k > 0 it still covers every arm point behind the
+        line (those lie within ``reach`` of the base, so at most ``reach`` deep and within ``reach`` of the base's
+        foot point along the line; ``depth`` >= 2 reach + 1).
         """
         obstacles = tuple(obstacles)
         if len(obstacles) != len(self.obstacles):
@@ -238,60 +143,28 @@ class Scene:
             if type(old) is not type(new):
                 raise ValueError(f"Scene.set_obstacles: obstacles[{i}] is a {type(old).__name__}, not a "
                                  f"{type(new).__name__}")
-            obj, face = self._fcl_obstacles[i], self._fcl_faces[i]
-            if isinstance(new, Wall):
-                n, k = new.unit_normal, new.offset
-                if not k > 0.0:
-                    raise ValueError(f"Scene.set_obstacles: obstacles[{i}]: the base is not on the wall's free side")
-                depth = self._wall_depth[i]
-                foot = -k * n
-                quat = np.array(_quat_z(math.atan2(-n[1], -n[0])))
-                obj.setTransform(fcl.Transform(quat, np.array([foot[0] - 0.5 * depth * n[0],
-                                                               foot[1] - 0.5 * depth * n[1], 0.0])))
-                face.setTransform(fcl.Transform(quat, np.array([foot[0], foot[1], 0.0])))
-            else:
-                if new.size != old.size:
-                    raise ValueError(f"Scene.set_obstacles: obstacles[{i}]: a box keeps its size {old.size}")
-                tf = fcl.Transform(np.array(_quat_z(new.yaw)), np.array([new.center[0], new.center[1], 0.0]))
-                obj.setTransform(tf)
-                face.setTransform(tf)
+            error = new.repose_error(old)
+            if error is not None:
+                raise ValueError(f"Scene.set_obstacles: obstacles[{i}]: {error}")
+            self._place(new, self._parts[i], self._objects[i])
         self.obstacles = obstacles
         self._broad_phase()
 
-    def _fcl_obstacle(self, ob: Obstacle) -> tuple[fcl.CollisionObject, fcl.CollisionObject]:
-        """The FCL objects of an obstacle: (box for collision and penetration depth, mesh for distance).
-
-        Sizes cover everything the arm can reach with a wide margin. The mesh is the obstacle's boundary facing
-        the arm (a wall's line as a vertical rectangle; a box's 4 side faces), used only for separated pairs.
-        """
-        reach = self.arm.reach + self.arm.width  # every link point is within this distance of the base, m
-        if isinstance(ob, Wall):
-            n = ob.unit_normal
-            k = ob.offset
-            depth = self._wall_box_depth(ob)
-            foot = -k * n  # the base's foot point on the line
-            angle = math.atan2(-n[1], -n[0])  # local x along -n_hat (into the obstacle)
-            quat = np.array(_quat_z(angle))
-            box = fcl.CollisionObject(
-                fcl.Box(depth, 2.0 * depth, 2.0 * depth),
-                fcl.Transform(quat, np.array([foot[0] - 0.5 * depth * n[0], foot[1] - 0.5 * depth * n[1], 0.0])),
-            )
-            face = fcl.CollisionObject(
-                _quad_mesh(2.0 * depth, 2.0 * depth), fcl.Transform(quat, np.array([foot[0], foot[1], 0.0]))
-            )
-            return box, face
-        sx, sy = ob.size
-        sz = 2.0 * (reach + max(sx, sy)) + 1.0  # deeper than any planar penetration: signed distance stays planar
-        tf = fcl.Transform(np.array(_quat_z(ob.yaw)), np.array([ob.center[0], ob.center[1], 0.0]))
-        return (
-            fcl.CollisionObject(fcl.Box(sx, sy, sz), tf),
-            fcl.CollisionObject(_box_mesh(sx, sy, sz, caps=False), tf),
-        )
-
-    def _wall_box_depth(self, wall: Wall) -> float:
-        """Depth of a wall's FCL box, m: arm points have s(x) = n.x + k in [k - reach, k + reach], so a box
-        2 (reach + |k|) + 1 deep and twice as long along the line covers every arm point on the obstacle side."""
-        return 2.0 * (self.arm.reach + self.arm.width + abs(wall.offset)) + 1.0
+    def first_hit(self, q: Sequence[float]) -> int | None:
+        """The index of the first obstacle that configuration q (rad) touches, or None when q is free (FCL, no
+        broad phase; not counted as a check; a non-finite q raises ValueError)."""
+        a = self._as_state(q)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"a configuration must be finite, got {a.tolist()}")
+        hits = set()
+        x = y = 0.0
+        for i in range(self._dof):
+            ux, uy = self._half[i] * math.cos(a[i]), self._half[i] * math.sin(a[i])
+            link = self._pose(i, x + ux, y + uy, float(a[i]))
+            x, y = x + 2.0 * ux, y + 2.0 * uy
+            hits |= {index for index, objects in enumerate(self._objects)
+                     if any(fcl.collide(link, obj, self._creq, fcl.CollisionResult()) for obj, _ in objects)}
+        return min(hits) if hits else None
 
     def _pose(self, i: int, cx: float, cy: float, angle: float) -> fcl.CollisionObject:
         """Place link i's FCL box at centre (cx, cy), m, rotated by ``angle`` (rad); returns it."""
@@ -397,7 +270,7 @@ class Scene:
             if not posed[i]:
                 self._pose(i, cx, cy, q[i])
                 mesh = self._link_meshes[i]
-                mesh.setQuatRotation(_quat_z(q[i]))
+                mesh.setQuatRotation(quat_z(q[i]))
                 mesh.setTranslation(self._tr[i])
                 posed[i] = True
             link = self._links[i]

@@ -15,7 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.scene import Box, Scene, Wall
+from fluidbench.world.obstacles import Obstacle
+from fluidbench.world.scene import Scene
 
 STRICT_FACTOR = 10
 """The strict resolution is the problem's resolution_rad / STRICT_FACTOR (the harness's default re-check)."""
@@ -51,36 +52,18 @@ def segment_states(path: np.ndarray, resolution: float) -> tuple[np.ndarray, np.
     return np.vstack([p[:1], states]), np.concatenate([[0], segment])
 
 
-def clearance_bound(arm: PlanarArm, obstacles: Sequence[Wall | Box], states: np.ndarray) -> np.ndarray:
+def clearance_bound(arm: PlanarArm, obstacles: Sequence[Obstacle], states: np.ndarray) -> np.ndarray:
     """A lower bound on the arm's clearance (m) at each of ``states`` (n, dof; rad), shape (n,), for positive
     clearances (<= 0 where the arm touches an obstacle): per link, the distance of its centre segment to each
-    obstacle minus half the link width (the link rectangle lies within that distance of its segment). Walls: the
-    nearer endpoint's signed distance. Boxes, in the box's frame: 0 where the separating-axis test (box axes, segment
-    normal) finds the segment and box overlapping, else the distance between the two convex shapes, attained at a
-    vertex of one of them (an endpoint to the box, a corner to the segment). +inf without obstacles."""
+    obstacle (its kind's ``segment_distance``) minus half the link width (the link rectangle lies within that
+    distance of its segment). Walls: the nearer endpoint's signed distance. Boxes and convex pieces: 0 where the
+    separating-axis test finds the segment and the shape overlapping, else the distance between the two convex
+    shapes, attained at a vertex of one of them. Disks: the centre's distance minus the radius. +inf without
+    obstacles."""
     joints = arm.joint_positions(states)  # (n, dof + 1, 2)
     out = np.full(len(states), np.inf)
     for ob in obstacles:
-        if isinstance(ob, Wall):
-            signed = joints @ ob.unit_normal + ob.offset  # (n, dof + 1)
-            d = np.minimum(signed[:, :-1], signed[:, 1:])
-        else:
-            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
-            rel = joints - np.asarray(ob.center)
-            x, y = rel[..., 0] * c + rel[..., 1] * s, rel[..., 1] * c - rel[..., 0] * s  # box frame
-            x0, x1, y0, y1 = x[:, :-1], x[:, 1:], y[:, :-1], y[:, 1:]
-            hx, hy = 0.5 * ob.size[0], 0.5 * ob.size[1]
-            ends = np.maximum(np.abs(x) - hx, 0.0) ** 2 + np.maximum(np.abs(y) - hy, 0.0) ** 2
-            d2 = np.minimum(ends[:, :-1], ends[:, 1:])
-            ux, uy = x1 - x0, y1 - y0
-            uu = np.maximum(ux * ux + uy * uy, 1e-300)
-            for cx in (-hx, hx):
-                for cy in (-hy, hy):
-                    t = np.clip(((cx - x0) * ux + (cy - y0) * uy) / uu, 0.0, 1.0)
-                    d2 = np.minimum(d2, (x0 + t * ux - cx) ** 2 + (y0 + t * uy - cy) ** 2)
-            apart = ((np.minimum(x0, x1) > hx) | (np.maximum(x0, x1) < -hx) | (np.minimum(y0, y1) > hy)
-                     | (np.maximum(y0, y1) < -hy) | (np.abs(ux * y0 - uy * x0) > hx * np.abs(uy) + hy * np.abs(ux)))
-            d = np.where(apart, np.sqrt(d2), 0.0)
+        d = ob.segment_distance(joints[:, :-1], joints[:, 1:])
         out = np.minimum(out, d.min(axis=-1) - 0.5 * arm.width)
     return out
 
@@ -102,13 +85,9 @@ def _near_states(scene: Scene, states: np.ndarray, resolution: float) -> np.ndar
 def first_collision(scene: Scene, path: np.ndarray, resolution: float) -> int | None:
     """The first segment of ``path`` (n, dof; rad) with a state in collision at ``resolution`` (rad), 0 also for a
     start in collision, else None: Scene.first_invalid's verdict, FCL judging every state the screen
-    (:func:`clearance_bound` > SCREEN_BAND_M) does not clear. Obstacles other than walls and boxes are judged by
-    FCL on every state. Counts no checks."""
+    (:func:`clearance_bound` > SCREEN_BAND_M) does not clear. Counts no checks."""
     states, segment = segment_states(path, resolution)
-    if all(isinstance(ob, (Wall, Box)) for ob in scene.obstacles):
-        near = _near_states(scene, states, resolution)
-    else:
-        near = np.arange(len(states))
+    near = _near_states(scene, states, resolution)
     checks = scene.checks
     try:
         bad = next((int(segment[i]) for i in near if not scene.is_valid(states[i])), None)

@@ -293,3 +293,27 @@ def test_plot_cspace_files_and_dof_skip(tmp_path):
     two.write_text('name = "two"\n[arm]\nlinks = [1.0, 1.0]\n[[queries]]\nname = "q"\nstart = [0.0, 0.0]\n'
                    'goal = [1.0, 1.0]\n', encoding="utf-8")
     assert plots.plot_cspace(load_problem(two), {}, tmp_path / "two") == []
+
+
+def test_every_obstacle_kind_draws_its_patch(tmp_path):
+    """Walls (a half-plane and its dashed line), boxes, disks and polygons: each kind's patch covers the obstacle's
+    points and not points outside it (matplotlib's own containment test on the drawn patches)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from fluidbench.world.obstacles import Box, Disk, Polygon, Wall
+
+    obstacles = [Wall((2.0, 0.0), (-1.0, 0.0)), Box((-1.5, 1.5), (0.4, 0.2), 0.3), Disk((1.0, 1.5), 0.3),
+                 Polygon(((-1.0, -1.0), (-0.2, -1.0), (-0.2, -1.8), (-0.5, -1.3), (-1.0, -1.8)))]
+    inside = [(2.5, 0.3), (-1.5, 1.5), (1.1, 1.6), (-0.8, -1.1)]
+    outside = [(1.9, 0.3), (-1.5, 1.75), (1.0, 1.85), (-0.5, -1.5)]  # the last: in the polygon's notch
+    fig, ax = plt.subplots()
+    plots.draw_obstacles(ax, obstacles, 3.3)
+    fig.canvas.draw()
+    assert len(ax.patches) == 4 and len(ax.lines) == 1
+    for patch, p, q in zip(ax.patches, inside, outside):
+        to_display = ax.transData.transform
+        assert patch.contains_point(to_display(p)) and not patch.contains_point(to_display(q)), patch
+    plt.close(fig)

@@ -308,6 +308,19 @@ BAD_CASES = {
     "motion_start_hit_at_t0": "queries[0].start: in collision",
     "dynamics_zero_period": "dynamics.period: must be > 0, got 0.0",
     "dynamics_unknown_field": "dynamics.rate: unknown field (allowed: period, max_joint_speed, horizon, goal_tolerance)",
+    # disks and polygons (docs/problems.md "Obstacles")
+    "polygon_self_intersecting": "obstacles[0].vertices: edges 0 (vertices 0-1) and 2 (vertices 2-3) meet: the polygon "
+                                 "is not simple (self-intersecting)",
+    "polygon_two_vertices": "obstacles[0].vertices: expected an array of 3 or more [x, y] points (m), got 2",
+    "polygon_collinear": "obstacles[0].vertices: collinear vertices only (the polygon has no area)",
+    "polygon_repeated_vertex": "obstacles[0].vertices[3]: repeated vertex: equals vertices[1] [2.0, 1.0]",
+    "polygon_covers_base": "obstacles[0]: the base (origin) is inside or on the polygon",
+    "polygon_vertex_arity": "obstacles[0].vertices[1]: expected 2 numbers (x, y in m), got 3",
+    "disk_zero_radius": "obstacles[0].radius: must be > 0, got 0.0",
+    "disk_negative_radius": "obstacles[0].radius: must be > 0, got -0.2",
+    "disk_covers_base": "obstacles[0]: the base (origin) is inside or on the disk",
+    "start_hits_disk": "queries[0].start: in collision (the arm touches obstacles[1] (disk))",
+    "start_hits_polygon": "queries[0].start: in collision (the arm touches obstacles[0] (polygon))",
 }
 
 
