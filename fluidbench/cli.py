@@ -525,9 +525,17 @@ def cmd_problems_generate(args: argparse.Namespace) -> int:
 
     if args.queries < 1:
         raise InputError("command line", "--queries", f"must be an integer >= 1, got {args.queries!r}")
-    out = Path(args.out) if args.out else Path("problems") / args.family
+    from fluidbench.studies.families import check_shapes
+
+    try:
+        shapes = check_shapes(args.family, tuple(args.shapes.split(",")))
+    except ValueError as error:
+        raise InputError("command line", "--shapes", str(error)) from None
+    tag = (f"-dof{args.dof}" if args.dof != 3 else "") + ("-" + "-".join(shapes[1:]) if shapes != ("wall", "box") else "")
+    out = Path(args.out) if args.out else Path("problems") / f"{args.family}{tag}"
     bar = progress_bar(args.count, unit="scene")
     paths = generate_family(args.family, args.count, args.seed, out, queries=args.queries, reference=_reference(args),
+                            dof=args.dof, shapes=shapes,
                             keep_trivial=args.keep_trivial, progress=lambda _: bar.update())
     bar.close()
     problems = load_problems(paths)
@@ -673,6 +681,11 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("family", choices=FAMILIES, help="problem family")
     generate.add_argument("--count", type=int, default=50, help="number of scenes (default 50)")
     generate.add_argument("--seed", type=int, default=1, help="scene i uses seed + i (default 1)")
+    generate.add_argument("--dof", type=int, default=3, choices=range(2, 8), metavar="N",
+                          help="links of the arm, 2-7, total reach as the 3-link arms' (default 3; docs/problems.md)")
+    generate.add_argument("--shapes", default="wall,box",
+                          help="obstacle kinds of the mixed family: wall and any of box, disk, polygon, comma-separated "
+                               "(default wall,box)")
     generate.add_argument("--out", help="output folder (default problems/FAMILY)")
     generate.add_argument("--queries", type=int, default=10,
                           help="non-trivial solvable random queries per scene (default 10)")

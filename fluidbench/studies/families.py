@@ -21,6 +21,15 @@ tuple always gives the same files, byte for byte. Lengths in metres, angles in r
   (sides 0.1-0.6 m, random yaw, centre 0.3 m + half the diagonal to 95 % of the reach from the base, so the base is
   never inside; link 1 may reach them), at least one obstacle; kind i mod 3 of file i: walls only, boxes only, both.
   Link 1 reaching an obstacle splits C-space (a slab of theta_1): queries across it are labelled unsolvable.
+  ``--shapes wall,box,disk,polygon`` (any of box, disk, polygon beside wall): each bounded obstacle is of a kind
+  drawn among those: a box as above, a disk of radius 0.05-0.3 m, or a polygon star-shaped about its centre (3-8
+  vertices 0.1-0.4 m from it at angle gaps of 0.2 rad to pi, convex or not, either orientation), each centred
+  0.3 m + its half size to 95 % of the reach from the base (family FAMILY-box-disk-polygon ...). The default shapes
+  (wall, box) draw exactly what the committed files hold.
+- ``--dof N`` (2-7) for every family: the arm's reach is the 3-link arm's (random families: the 3 lengths drawn as
+  above, their sum shared among N links in proportion to weights drawn in the same range; narrow and dynamic: 3 m
+  over N equal links), queries and witnesses in N joints; the family and its files are named FAMILY-dofN. N = 3 is
+  the committed families' draw, byte for byte.
 - dynamic: moving scenes for `fluidbench dynamic` (docs/dynamic.md), the paper's arm (links 1 m), scene i of kind
   i mod 5: a box crossing the way up (0.1-0.3 m/s, at height 1.3-2.2 m); a side wall sliding back and forth along
   its normal (amplitude 0.1-0.2 m, period 2-6 s) opposite the paper's static wall; two side walls closing in from
@@ -66,12 +75,32 @@ Accept = Callable[[np.ndarray], np.ndarray]
 """Which of the states Q (n, dof; rad) a query end may be: bool (n,)."""
 
 
-def _arm(rng: np.random.Generator) -> list[float]:
-    return [round(float(x), 3) for x in rng.uniform(0.6, 1.2, size=3)]
+DOFS = range(2, 8)
+"""Links a generated arm may have (``--dof``; default 3)."""
+DEFAULT_DOF = 3
+SHAPES = ("wall", "box", "disk", "polygon")
+"""Obstacle kinds the mixed family may draw (``--shapes``)."""
+DEFAULT_SHAPES = ("wall", "box")
+"""The committed families' kinds: with these the mixed family draws exactly as it always has."""
 
 
-def _walls(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
-    links = _arm(rng)
+def _links(rng: np.random.Generator, low: float, high: float, dof: int) -> list[float]:
+    """Link lengths (m, 3 decimals): 3 drawn uniformly in [low, high] as the committed families' arms; for another
+    dof, that arm's total reach shared among ``dof`` links in proportion to weights drawn in [low, high] (the
+    reach, and so the scene's scale, is the 3-link arm's; the 3-link draw is unchanged)."""
+    links = [round(float(x), 3) for x in rng.uniform(low, high, size=3)]
+    if dof == DEFAULT_DOF:
+        return links
+    weights = rng.uniform(low, high, size=dof)
+    return [round(float(w), 3) for w in weights / weights.sum() * sum(links)]
+
+
+def _arm(rng: np.random.Generator, dof: int = DEFAULT_DOF) -> list[float]:
+    return _links(rng, 0.6, 1.2, dof)
+
+
+def _walls(rng: np.random.Generator, dof: int = DEFAULT_DOF) -> tuple[list[float], list[dict[str, Any]]]:
+    links = _arm(rng, dof)
     obstacles = []
     for _ in range(int(rng.integers(1, 3))):
         angle = float(rng.uniform(-np.pi, np.pi))
@@ -83,8 +112,8 @@ def _walls(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]
     return links, obstacles
 
 
-def _boxes(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
-    links = _arm(rng)
+def _boxes(rng: np.random.Generator, dof: int = DEFAULT_DOF) -> tuple[list[float], list[dict[str, Any]]]:
+    links = _arm(rng, dof)
     obstacles = []
     for _ in range(int(rng.integers(1, 5))):
         size = rng.uniform(0.2, 0.6, size=2)
@@ -96,8 +125,8 @@ def _boxes(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]
     return links, obstacles
 
 
-def _narrow(rng: np.random.Generator) -> tuple[list[float], list[dict[str, Any]]]:
-    links = [1.0, 1.0, 1.0]
+def _narrow(rng: np.random.Generator, dof: int = DEFAULT_DOF) -> tuple[list[float], list[dict[str, Any]]]:
+    links = _paper_links(dof)
     gap = WIDTH + float(rng.uniform(0.06, 0.14))
     height = float(rng.uniform(1.2, 1.8))  # the passage lies across the way up, at this distance from the base
     centre = float(rng.uniform(-0.4, 0.4))
@@ -128,9 +157,17 @@ def _narrow_sides(problem: Problem) -> tuple[Accept, Accept]:
     return below, beyond
 
 
-def _mixed(rng: np.random.Generator, kind: int = 2) -> tuple[list[float], list[dict[str, Any]]]:
-    """kind 0: 1-2 walls; 1: 1-4 boxes; 2: 1-2 walls and 1-3 boxes (module doc)."""
-    links = [round(float(x), 3) for x in rng.uniform(0.5, 1.3, size=3)]
+def _paper_links(dof: int) -> list[float]:
+    """The paper's arm (3 links of 1 m) for dof links: 3 m of reach shared equally."""
+    return [1.0] * 3 if dof == DEFAULT_DOF else [round(3.0 / dof, 6)] * dof
+
+
+def _mixed(rng: np.random.Generator, kind: int = 2, dof: int = DEFAULT_DOF,
+           shapes: tuple[str, ...] = DEFAULT_SHAPES) -> tuple[list[float], list[dict[str, Any]]]:
+    """kind 0: 1-2 walls; 1: 1-4 bounded obstacles; 2: 1-2 walls and 1-3 bounded obstacles (module doc). The
+    bounded ones are boxes, or with disks or polygons among ``shapes`` each of a kind drawn among those bounded
+    kinds (the default shapes draw nothing more: the committed files' draws)."""
+    links = _links(rng, 0.5, 1.3, dof)
     reach = sum(links)
     walls = int(rng.integers(1, 3)) if kind in (0, 2) else 0
     boxes = int(rng.integers(1, 5 if kind == 1 else 4)) if kind in (1, 2) else 0
@@ -141,21 +178,57 @@ def _mixed(rng: np.random.Generator, kind: int = 2) -> tuple[list[float], list[d
         point = float(rng.uniform(0.2, 0.9 * reach)) * towards
         obstacles.append({"type": "wall", "point": [round(float(v), 4) for v in point],
                           "normal": [round(float(v), 6) for v in -towards]})
+    bounded = [kind for kind in shapes if kind != "wall"] if shapes != DEFAULT_SHAPES else ["box"]
     for _ in range(boxes):
-        size = rng.uniform(0.1, 0.6, size=2)
-        near = 0.3 + 0.5 * float(np.hypot(*size))
-        radius = float(rng.uniform(near, max(near + 0.1, 0.95 * reach)))
-        angle = float(rng.uniform(-np.pi, np.pi))
-        centre = [round(radius * np.cos(angle), 4), round(radius * np.sin(angle), 4)]
-        obstacles.append({"type": "box", "center": centre, "size": [round(float(v), 4) for v in size],
-                          "yaw": round(float(rng.uniform(-np.pi, np.pi)), 4)})
+        shape = bounded[0] if len(bounded) == 1 else str(rng.choice(bounded))
+        obstacles.append(_BOUNDED[shape](rng, reach))
     return links, obstacles
 
 
-SCENES: dict[str, Callable[[np.random.Generator], tuple[list[float], list[dict[str, Any]]]]] = {
+def _place(rng: np.random.Generator, half: float, reach: float) -> tuple[float, float]:
+    """A centre 0.3 m + half (m: the shape's half diagonal or radius) to 95 % of the reach from the base."""
+    near = 0.3 + half
+    radius = float(rng.uniform(near, max(near + 0.1, 0.95 * reach)))
+    angle = float(rng.uniform(-np.pi, np.pi))
+    return radius * np.cos(angle), radius * np.sin(angle)
+
+
+def _mixed_box(rng: np.random.Generator, reach: float) -> dict[str, Any]:
+    """A box of sides 0.1-0.6 m, random yaw."""
+    size = rng.uniform(0.1, 0.6, size=2)
+    cx, cy = _place(rng, 0.5 * float(np.hypot(*size)), reach)
+    return {"type": "box", "center": [round(cx, 4), round(cy, 4)], "size": [round(float(v), 4) for v in size],
+            "yaw": round(float(rng.uniform(-np.pi, np.pi)), 4)}
+
+
+def _mixed_disk(rng: np.random.Generator, reach: float) -> dict[str, Any]:
+    """A disk of radius 0.05-0.3 m."""
+    radius = round(float(rng.uniform(0.05, 0.3)), 4)
+    cx, cy = _place(rng, radius, reach)
+    return {"type": "disk", "center": [round(cx, 4), round(cy, 4)], "radius": radius}
+
+
+def _mixed_polygon(rng: np.random.Generator, reach: float) -> dict[str, Any]:
+    """A polygon star-shaped about its centre (convex or not) of 3-8 vertices at sorted angles (gaps of 0.2 rad to
+    pi, so it is simple) and 0.1-0.4 m from the centre; either orientation."""
+    count = int(rng.integers(3, 9))
+    while True:
+        angles = np.sort(rng.uniform(-np.pi, np.pi, count))
+        gaps = np.diff(np.append(angles, angles[0] + 2 * np.pi))
+        if gaps.min() >= 0.2 and gaps.max() < np.pi:
+            break
+    radii = rng.uniform(0.1, 0.4, count)
+    cx, cy = _place(rng, 0.4, reach)
+    ring = [[round(cx + r * np.cos(a), 4), round(cy + r * np.sin(a), 4)] for a, r in zip(angles, radii)]
+    return {"type": "polygon", "vertices": ring if rng.uniform() < 0.5 else ring[::-1]}
+
+
+_BOUNDED = {"box": _mixed_box, "disk": _mixed_disk, "polygon": _mixed_polygon}
+
+
+SCENES: dict[str, Callable[[np.random.Generator, int], tuple[list[float], list[dict[str, Any]]]]] = {
     "walls": _walls, "boxes": _boxes, "narrow": _narrow,
 }
-MIXED_KINDS = ("walls", "boxes", "walls-and-boxes")
 
 
 def _draw_state(problem: Problem, rng: np.random.Generator, accept: Accept | None = None) -> np.ndarray:
@@ -218,10 +291,11 @@ def _round(values: Any, digits: int = 4) -> list[float]:
     return [round(float(v), digits) for v in values]
 
 
-def _dynamic_scene(kind: str, rng: np.random.Generator) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """(obstacles with motions, the query) of one moving scene of `kind` (module doc)."""
-    up = [HALF_PI] * 3
-    query = {"name": "paper", "start": [-HALF_PI] * 3, "goal": up}
+def _dynamic_scene(kind: str, rng: np.random.Generator, dof: int = DEFAULT_DOF
+                   ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """(obstacles with motions, the query) of one moving scene of `kind` (module doc), for an arm of dof links."""
+    up = [HALF_PI] * dof
+    query = {"name": "paper", "start": [-HALF_PI] * dof, "goal": up}
     static_left = {"type": "wall", "point": [-1.25, 0.0], "normal": [1.0, 0.0]}
     if kind == "crossing-box":
         side = float(rng.choice([-1.0, 1.0]))
@@ -244,7 +318,7 @@ def _dynamic_scene(kind: str, rng: np.random.Generator) -> tuple[list[dict[str, 
         floor = {"type": "wall", "point": _round([0.0, -float(rng.uniform(1.5, 2.0))]), "normal": [0.0, 1.0],
                  "motion": {"type": "oscillate", "axis": [0.0, 1.0], "amplitude": round(float(rng.uniform(0.2, 0.4)), 4),
                             "period": round(float(rng.uniform(2.0, 6.0)), 3)}}
-        return [floor], {"name": "along-x-to-up", "start": [0.0, 0.0, 0.0], "goal": up}
+        return [floor], {"name": "along-x-to-up", "start": [0.0] * dof, "goal": up}
     radius, turn = float(rng.uniform(2.0, 2.5)), float(rng.uniform(10.0, 20.0))
     phase = float(rng.uniform(-np.pi, np.pi))
     angles = phase + np.linspace(0.0, 2.0 * np.pi, 9)
@@ -254,22 +328,36 @@ def _dynamic_scene(kind: str, rng: np.random.Generator) -> tuple[list[dict[str, 
     return [box], query
 
 
-def generate_dynamic(count: int, seed: int, out: Path, progress: Callable[[str], None] | None = None) -> list[Path]:
+def _check_dof(dof: int) -> None:
+    if dof not in DOFS:
+        raise ValueError(f"dof must be an integer in {DOFS.start}..{DOFS.stop - 1}, got {dof!r}")
+
+
+def _dof_tag(dof: int) -> str:
+    """"" for the committed 3-link arms, else "-dofN": in file, problem and family names."""
+    return "" if dof == DEFAULT_DOF else f"-dof{dof}"
+
+
+def generate_dynamic(count: int, seed: int, out: Path, progress: Callable[[str], None] | None = None,
+                     dof: int = DEFAULT_DOF) -> list[Path]:
     """Write `count` moving scenes (module doc) into out/: scene i of kind DYNAMIC_KINDS[i % 5], drawn from
-    default_rng(seed + i) (redrawn, at most 100 times, until the loader accepts it)."""
+    default_rng(seed + i) (redrawn, at most 100 times, until the loader accepts it); the paper's arm with its 3 m
+    of reach over ``dof`` equal links."""
+    _check_dof(dof)
     out.mkdir(parents=True, exist_ok=True)
     written = []
+    family = f"dynamic{_dof_tag(dof)}"
     for i in range(count):
         rng = np.random.default_rng(seed + i)
         kind = DYNAMIC_KINDS[i % len(DYNAMIC_KINDS)]
-        name = f"dynamic-{seed}-{i:03d}-{kind}"
+        name = f"{family}-{seed}-{i:03d}-{kind}"
         path = out / f"{name}.toml"
         for _ in range(100):
-            obstacles, query = _dynamic_scene(kind, rng)
+            obstacles, query = _dynamic_scene(kind, rng, dof)
             data: dict[str, Any] = {
-                "name": name, "family": "dynamic",
-                "description": f"fluidbench dynamic family, seed {seed}, scene {i}: {kind}",
-                "arm": {"links": [1.0, 1.0, 1.0], "width": WIDTH}, "obstacles": obstacles, "queries": [query],
+                "name": name, "family": family,
+                "description": f"fluidbench {family} family, seed {seed}, scene {i}: {kind}",
+                "arm": {"links": _paper_links(dof), "width": WIDTH}, "obstacles": obstacles, "queries": [query],
             }
             try:
                 parse_problem(data, source=path)
@@ -278,33 +366,54 @@ def generate_dynamic(count: int, seed: int, out: Path, progress: Callable[[str],
                 continue
         else:
             raise RuntimeError(f"{name}: no valid {kind} scene in 100 draws")
-        _write(path, data, f"dynamic --count {count} --seed {seed}", written, progress)
+        _write(path, data, f"dynamic --count {count} --seed {seed}" + (f" --dof {dof}" if dof != DEFAULT_DOF else ""),
+               written, progress)
     return written
+
+
+def check_shapes(family: str, shapes: tuple[str, ...]) -> tuple[str, ...]:
+    """The obstacle kinds of a generated family: "wall" and one or more of "box", "disk", "polygon", in the order of
+    SHAPES; other than the default for the mixed family only. ValueError naming the reason otherwise."""
+    shapes = tuple(shapes)
+    if shapes != tuple(k for k in SHAPES if k in shapes) or shapes[:1] != ("wall",) or len(shapes) < 2:
+        raise ValueError(f"shapes must be wall and one or more of box, disk, polygon, in the order {','.join(SHAPES)}; "
+                         f"got {','.join(shapes)}")
+    if shapes != DEFAULT_SHAPES and family != "mixed":
+        raise ValueError(f"shapes are chosen for the mixed family only, not {family!r}")
+    return shapes
 
 
 def generate_family(family: str, count: int, seed: int, out: Path, queries: int = 10,
                     reference: Reference = Reference(), keep_trivial: bool = False,
-                    progress: Callable[[str], None] | None = None) -> list[Path]:
+                    progress: Callable[[str], None] | None = None, dof: int = DEFAULT_DOF,
+                    shapes: tuple[str, ...] = DEFAULT_SHAPES) -> list[Path]:
     """Write `count` problem files of a family into out/, one scene each, with random queries drawn until `queries`
     of them are non-trivial and solvable (module doc), labelled by the reference planner. The dynamic family has
-    its own fixed queries (:func:`generate_dynamic`)."""
+    its own fixed queries (:func:`generate_dynamic`). ``dof``: links of the arm (2-7; another dof than 3 names the
+    family and its files FAMILY-dofN). ``shapes``: the obstacle kinds the mixed family draws (a wall and one
+    bounded kind at least; the default, walls and boxes, draws the committed files)."""
+    _check_dof(dof)
     if family == "dynamic":
-        return generate_dynamic(count, seed, out, progress)
+        return generate_dynamic(count, seed, out, progress, dof)
     if family not in SCENES and family != "mixed":
         raise ValueError(f"unknown family {family!r} (known: {', '.join(FAMILIES)})")
+    shapes = check_shapes(family, shapes)
     out.mkdir(parents=True, exist_ok=True)
     arguments = (f"{family} --count {count} --seed {seed} --queries {queries} --label-iterations {reference.iterations} "
-                 f"--label-seeds {reference.seeds}" + (" --keep-trivial" if keep_trivial else ""))
+                 f"--label-seeds {reference.seeds}" + (" --keep-trivial" if keep_trivial else "")
+                 + (f" --dof {dof}" if dof != DEFAULT_DOF else "")
+                 + (f" --shapes {','.join(shapes)}" if shapes != DEFAULT_SHAPES else ""))
+    tagged = f"{family}{_dof_tag(dof)}" + ("" if shapes == DEFAULT_SHAPES else "-" + "-".join(shapes[1:]))
     written: list[Path] = []
     for i in range(count):
         rng = np.random.default_rng(seed + i)
-        name = f"{family}-{seed}-{i:03d}"
+        name = f"{tagged}-{seed}-{i:03d}"
         path = out / f"{name}.toml"
         for _ in range(MAX_SCENE_DRAWS):
-            links, obstacles = _mixed(rng, i % 3) if family == "mixed" else SCENES[family](rng)
+            links, obstacles = (_mixed(rng, i % 3, dof, shapes) if family == "mixed" else SCENES[family](rng, dof))
             data: dict[str, Any] = {
-                "name": name, "family": family,
-                "description": f"fluidbench {family} family, seed {seed}, scene {i}; random queries that a straight "
+                "name": name, "family": tagged,
+                "description": f"fluidbench {tagged} family, seed {seed}, scene {i}; random queries that a straight "
                                f"segment does not solve, labelled by og.RRTConnect ({reference.iterations} iterations, "
                                f"witness: the shortest of {reference.seeds} seeds simplified)",
                 "arm": {"links": links, "width": WIDTH}, "obstacles": obstacles,

@@ -40,6 +40,9 @@ _TOP_FIELDS = ("name", "family", "description", "resolution_rad", "arm", "bounds
                "random_queries", "dynamics")
 _ARM_FIELDS = ("links", "width")
 _BOUNDS_FIELDS = ("lower", "upper", "wrap")
+_KIND_FIELDS = {name: ("type", *kind.FIELDS, "motion") for name, kind in KINDS.items()}
+"""Each obstacle type's fields (its kind's FIELDS, with type and motion)."""
+_WALL_FIELDS, _BOX_FIELDS = _KIND_FIELDS["wall"], _KIND_FIELDS["box"]  # the old spellings
 _MOTION_FIELDS = {  # motion type -> (allowed fields, required fields); docs/dynamic.md "Moving obstacles"
     "linear": (("type", "velocity", "yaw_rate"), ("velocity",)),
     "oscillate": (("type", "axis", "amplitude", "period", "phase"), ("axis", "amplitude", "period")),
