@@ -45,7 +45,7 @@ __all__ = [
     "clearance",
     "collides",
 ]
-Wall = Box = Obstacle = Any  # duck-typed here: the kinds (fluidbench.world.obstacles) import this module
+# Obstacles are duck-typed here (Any): the kinds (fluidbench.world.obstacles) import this module, not the reverse.
 
 
 def _check_q(arm: PlanarArm, Q: np.ndarray) -> np.ndarray:
@@ -92,7 +92,7 @@ def link_corners(arm: PlanarArm, Q: np.ndarray) -> np.ndarray:
     return c[..., None, :] + su * u[..., None, :] + sv * v[..., None, :]
 
 
-def wall_clearance(arm: PlanarArm, wall: Wall, Q: np.ndarray) -> np.ndarray:
+def wall_clearance(arm: PlanarArm, wall: Any, Q: np.ndarray) -> np.ndarray:
     """Signed clearance of each link from a wall, m: shape ``(..., dof)``.
 
     A linear function attains its minimum over a convex polygon at a corner, so the clearance is
@@ -107,14 +107,14 @@ def wall_clearance(arm: PlanarArm, wall: Wall, Q: np.ndarray) -> np.ndarray:
     return c @ n + wall.offset - half[:, 0] * np.abs(nu) - half[:, 1] * np.abs(nv)
 
 
-def _box_axes(box: Box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _box_axes(box: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centre, axes (rows e1, e2) and half extents of a Box."""
     cy, sy = np.cos(box.yaw), np.sin(box.yaw)
     axes = np.array([[cy, sy], [-sy, cy]])
     return np.asarray(box.center, dtype=float), axes, 0.5 * np.asarray(box.size, dtype=float)
 
 
-def _sat_overlaps(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
+def _sat_overlaps(arm: PlanarArm, box: Any, Q: np.ndarray) -> np.ndarray:
     """Per-axis overlap ``r_link + r_box - |d . a|`` on the 4 separating axes, m: shape ``(..., dof, 4)``.
 
     Separating-axis theorem for two rectangles: they are disjoint iff some edge normal (u, v of the link, e1, e2 of
@@ -133,7 +133,7 @@ def _sat_overlaps(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
     return r_link + r_box - np.abs(np.einsum("...k,...ak->...a", d, axes))
 
 
-def box_overlap(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
+def box_overlap(arm: PlanarArm, box: Any, Q: np.ndarray) -> np.ndarray:
     """Whether each link rectangle touches or overlaps a box (separating-axis test): bool ``(..., dof)``."""
     return np.all(_sat_overlaps(arm, box, Q) >= 0.0, axis=-1)
 
@@ -146,7 +146,7 @@ def _point_rect_distance(p: np.ndarray, centre: np.ndarray, ex: np.ndarray, ey: 
     return np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
 
 
-def box_clearance(arm: PlanarArm, box: Box, Q: np.ndarray) -> np.ndarray:
+def box_clearance(arm: PlanarArm, box: Any, Q: np.ndarray) -> np.ndarray:
     """Signed clearance of each link from a box, m: shape ``(..., dof)``.
 
     Apart: the distance between two disjoint convex polygons is attained at a vertex of one of them, so it is the
@@ -266,14 +266,14 @@ def segment_convex_distance(a: np.ndarray, b: np.ndarray, P: np.ndarray) -> np.n
     return np.where(apart, np.minimum(ends, corners), 0.0)
 
 
-def _obstacle(ob: Obstacle) -> Obstacle:
+def _obstacle(ob: Any) -> Any:
     """ob if it is an obstacle kind (it has the protocol's planar geometry), else ValueError."""
     if not (callable(getattr(ob, "clearance", None)) and callable(getattr(ob, "overlaps", None))):
         raise ValueError(f"not an obstacle (a kind of fluidbench.world.obstacles): {ob!r}")
     return ob
 
 
-def clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> np.ndarray:
+def clearance(arm: PlanarArm, obstacles: Sequence[Any], Q: np.ndarray) -> np.ndarray:
     """Signed clearance of the arm, m: min over links and obstacles (each kind's ``clearance``), shape ``(...,)``;
     +inf without obstacles."""
     Q = _check_q(arm, Q)
@@ -283,7 +283,7 @@ def clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> n
     return out
 
 
-def collides(arm: PlanarArm, obstacles: Sequence[Obstacle], Q: np.ndarray) -> np.ndarray:
+def collides(arm: PlanarArm, obstacles: Sequence[Any], Q: np.ndarray) -> np.ndarray:
     """Whether any link touches or overlaps any obstacle: bool, shape ``(...,)`` for Q of shape ``(..., dof)``.
 
     Walls: the min-corner test of :func:`wall_clearance` (<= 0). Boxes: the separating-axis test. Disks: the

@@ -351,3 +351,27 @@ def test_the_fluid_planner_refuses_disks_and_polygons_with_a_status(obstacle):
     result = planner.solve(problem.queries[0], 1.0, 1)
     assert result.status == Status.INFEASIBLE
     assert f"obstacles[1] is a {obstacle['type']}: the fluid planner models walls and boxes only" in result.message
+
+
+# ------------------------------------------------------------------------------------------- OMPL on the new shapes
+@pytest.mark.parametrize("dof", [3, 5])
+@pytest.mark.parametrize("preset", ["rrtconnect", "rrtconnect_exact"])
+def test_rrtconnect_solves_a_disk_and_polygon_scene_validly(preset, dof):
+    """A disk and a non-convex polygon across the straight path (down to up through the +x side): RRTConnect with
+    either checker returns a path that FCL accepts at the strict resolution, on a 3- and a 5-link arm."""
+    links = [3.0 / dof] * dof
+    problem = parse_problem({
+        "name": "shapes", "arm": {"links": links},
+        "obstacles": [{"type": "disk", "center": [2.2, -0.6], "radius": 0.35},
+                      {"type": "polygon", "vertices": [[1.6, 0.2], [2.6, 0.2], [2.6, 1.2], [2.2, 0.6], [1.6, 1.2]]}],
+        "queries": [{"name": "q", "start": [-math.pi / 2] * dof, "goal": [math.pi / 2] * dof}]})
+    query = problem.queries[0]
+    strict = problem.resolution_rad / 10
+    assert not problem.scene.path_valid(np.array([query.start, query.goal]), strict)  # the straight path is blocked
+    planner = load_preset(ROOT / "planners" / f"{preset}.toml").build()
+    planner.setup(problem)
+    result = planner.solve(query, 5.0, 1)
+    assert result.status == Status.EXACT_SOLUTION, result.message
+    np.testing.assert_allclose(result.path[0], query.start)
+    np.testing.assert_allclose(result.path[-1], query.goal)
+    assert problem.scene.path_valid(result.path, strict)
