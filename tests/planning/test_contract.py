@@ -18,11 +18,6 @@ from fluidbench.world.scene import Scene
 from tests import ROOT
 
 
-@pytest.fixture(scope="module")
-def walls():
-    return load_problem(ROOT / "problems" / "paper_walls.toml")
-
-
 def _built(name, problem):
     planner = resolve_presets([name], ROOT / "planners")[0].build()
     planner.setup(problem)

@@ -1,15 +1,6 @@
 """fluidbench.studies.fluid_profile: the parts of a fluid solve add up, and the checker's part is where the checks are."""
 
-import pytest
-
 from fluidbench.studies.fluid_profile import PARTS, profile_query
-from fluidbench.world.problem import load_problem
-from tests import ROOT
-
-
-@pytest.fixture(scope="module")
-def walls():
-    return load_problem(ROOT / "problems" / "paper_walls.toml")
 
 
 def test_parts_of_a_certified_solve(walls):

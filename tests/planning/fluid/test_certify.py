@@ -13,15 +13,10 @@ from fluidbench.planning.fluid import FluidOptions, FluidPlanner
 from fluidbench.planning.fluid.integrate import MESSAGES, Termination
 from fluidbench.planning.registry import load_preset
 from fluidbench.world.exact_checker import ExactChecker
-from fluidbench.world.problem import load_problem, parse_problem
+from fluidbench.world.problem import parse_problem
 from tests import ROOT
 
 PAPER = ROOT / "problems" / "paper_walls.toml"
-
-
-@pytest.fixture(scope="module")
-def walls():
-    return load_problem(PAPER)
 
 
 @pytest.fixture(scope="module")

@@ -14,15 +14,9 @@ from fluidbench.planning.fluid.obstacles import build_models
 from fluidbench.planning.fluid.superposition import model_distances, place_sources
 from fluidbench.planning.fluid.synthesis import unit_directions
 from fluidbench.planning.registry import load_preset
-from fluidbench.world.problem import load_problem
 from tests import ROOT
 
 STRICT = 0.001
-
-
-@pytest.fixture(scope="module")
-def walls():
-    return load_problem(ROOT / "problems" / "paper_walls.toml")
 
 
 def _preset(name: str) -> FluidPlanner:

@@ -18,11 +18,6 @@ from tests import ROOT
 STRICT = 0.001  # rad: 10x the planning resolution
 
 
-@pytest.fixture(scope="module")
-def walls():
-    return load_problem(ROOT / "problems" / "paper_walls.toml")
-
-
 def _plan(problem, options_or_preset, query="paper", budget=5.0):
     planner = (load_preset(ROOT / "planners" / f"{options_or_preset}.toml").build()
                if isinstance(options_or_preset, str) else FluidPlanner(options_or_preset))

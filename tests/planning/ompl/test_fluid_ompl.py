@@ -6,20 +6,12 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import tools as ot
 
 from fluidbench.planning.ompl.planners import FluidOmplPlanner
 from fluidbench.planning.ompl.space import array_to_state, from_path_geometric, make_space_information
-from fluidbench.world.problem import load_problem
-from tests import ROOT
-
-
-@pytest.fixture(scope="module")
-def walls():
-    return load_problem(ROOT / "problems" / "paper_walls.toml")
 
 
 def _setup(problem, query="paper"):

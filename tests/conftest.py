@@ -1,0 +1,66 @@
+"""Fixtures shared by the whole test tree, and the ``slow`` marker (docs/design.md, "Layout": testing).
+
+``python -m pytest -m "not slow"`` leaves out the tests marked here: whole suites through real worker servers,
+figures and animations, served pages, and the few single tests that take seconds each (``--durations`` of a full
+run); ``make test`` (plain ``python -m pytest``) still runs every test."""
+
+import pytest
+
+from fluidbench.world.problem import load_problem
+from tests import ROOT
+
+SLOW_FILES = (
+    "tests/analysis/test_animate.py",
+    "tests/analysis/test_arena.py",
+    "tests/analysis/test_episode_plots.py",
+    "tests/analysis/test_plots.py",
+    "tests/bench/test_dynamic.py",
+    "tests/bench/test_episodes.py",
+    "tests/bench/test_executor.py",
+    "tests/bench/test_store.py",
+    "tests/studies/test_families.py",
+    "tests/studies/test_overhead.py",
+    "tests/studies/test_paper.py",
+)
+"""Test files that are slow as a whole: real suites, episodes, figures or servers in most of their tests."""
+
+SLOW_TESTS = (
+    "tests/analysis/test_claims.py::test_compare_verdicts_and_the_cli",
+    "tests/analysis/test_claims_roles.py::test_a_user_planner_with_role_subject_gets_claims_rows_from_real_runs",
+    "tests/analysis/test_export.py::test_planner_arena_loads_the_database",
+    "tests/bench/test_harness.py::test_same_command_twice_gives_the_same_table",
+    "tests/planning/fluid/test_maps.py::test_round_trips_and_jacobian",
+    "tests/planning/fluid/test_nd_flow.py::test_no_normal_flux_on_the_sphere",
+    "tests/planning/fluid/test_raycast.py::test_every_fcl_collision_is_inside_a_model",
+    "tests/planning/fluid/test_raycast.py::test_ray_rho_is_the_first_exit_and_its_gradient_matches_finite_differences",
+    "tests/planning/fluid/test_synthesis.py::test_a_wall_whose_set_wraps_around_is_synthesised",
+    "tests/planning/fluid/test_tables.py::test_the_tabulated_radius_is_within_its_proved_bound",
+    "tests/planning/test_contract.py::test_the_dynamic_runner_refuses_a_planner_without_the_reactive_ability",
+    "tests/test_cli.py::test_list_groups_problems_by_family",
+    "tests/test_readme.py::test_the_claims_table_is_generated_from_the_committed_folders",
+    "tests/world/test_exact_checker.py::test_exact_state_check_matches_fcl_and_geometry",
+    "tests/world/test_problem.py::test_load_problems_directory_sorted_and_recursive",
+)
+"""Single slow tests (every parametrization of each) in otherwise fast files."""
+
+SLOW_FIXTURES = ("dynamic_dir",)
+"""Fixtures that make a real result folder (tests/analysis/conftest.py): every test using one is slow."""
+
+
+def is_slow(nodeid: str, fixtures: tuple[str, ...] | list[str] = ()) -> bool:
+    """Whether the test ``nodeid`` (rootdir-relative, parametrization included) is in the slow lists."""
+    test = nodeid.partition("[")[0]
+    return (test.partition("::")[0] in SLOW_FILES or test in SLOW_TESTS
+            or any(f in SLOW_FIXTURES for f in fixtures))
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if is_slow(item.nodeid, getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(scope="module")
+def walls():
+    """problems/paper_walls.toml, the paper's scene (one load per test module, as each module had its own)."""
+    return load_problem(ROOT / "problems" / "paper_walls.toml")
