@@ -11,9 +11,10 @@ Field (the paper's eq. 5 in C-space, as fluid.superposition): q_dot = sum_i alph
 alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4) scaled to a largest weight of 1, v_i the n_i-D flow of nd_flow about
 model i's ball (sink at f_i^-1(goal), source OFFSET_RAD behind f_i^-1(start)), the angles past n_i "linearly
 interpolated" (v_k = (goal_k - q_k) |v| / |goal - q| over the first n_i angles), and within GUARD_RAD of a model the
-inward normal component removed. Integration: unit-speed midpoint steps of clamp(GAIN d_min, STEP_RAD, MAX_STEP_RAD),
-stopping within TOL_RAD of the goal (then a straight hop), on a stall (best goal distance not improved by
-STALL_GAIN_RAD over STALL_STEPS steps), on entering a model, on leaving the bounds, or after MAX_LENGTH_RAD.
+inward normal component removed. Integration: unit-speed midpoint steps of clamp(GAIN d_min, STEP_RAD, MAX_STEP_RAD).
+It stops within TOL_RAD of the goal (then a straight hop); on a stall (the best goal distance not improved by
+STALL_GAIN_RAD over STALL_STEPS steps; within HOP_RAD of the goal a straight hop the exact checker accepts ends it);
+on entering a model; on leaving the bounds; or after MAX_LENGTH_RAD.
 Every path is checked by the exact checker at RESOLUTION_RAD before it counts (`plan` reports it).
 """
 
@@ -43,6 +44,7 @@ GAIN = 0.5
 STEP_RAD = 0.01
 MAX_STEP_RAD = 0.1
 TOL_RAD = 0.02
+HOP_RAD = 0.1
 STALL_STEPS = 400
 STALL_GAIN_RAD = 1e-3
 MAX_LENGTH_RAD = 200.0
@@ -303,6 +305,9 @@ def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray
                             path)
     path = path[:count].copy()
     world = pack_world(arm, walls)
+    if code == STALLED and np.linalg.norm(path[-1] - goal) < HOP_RAD and path_checks(
+            np.stack([path[-1], goal]), RESOLUTION_RAD, world)[0] < 0:
+        path, code = np.vstack([path, goal]), REACHED  # a stall next to the goal: the checked straight hop
     valid = bool(state_free(path[-1], world)) and path_checks(path, RESOLUTION_RAD, world)[0] < 0
     return NdResult(path, code, MESSAGES[code], valid, m, setup, time.perf_counter() - t1)
 
