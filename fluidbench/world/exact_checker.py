@@ -98,11 +98,12 @@ def state_free(q, world):  # pragma: no cover - compiled
     n_walls = int(world[1])
     n_boxes = int(world[2])
     hw = 0.5 * world[3]
+    n_disks = int(world[4])
     n_pieces = int(world[5])
     walls = HEADER + dof
     boxes = walls + WALL_FIELDS * n_walls
     disks = boxes + BOX_FIELDS * n_boxes
-    pieces = disks + DISK_FIELDS * int(world[4])
+    pieces = disks + DISK_FIELDS * n_disks
     x = 0.0
     y = 0.0
     for i in range(dof):
@@ -147,20 +148,41 @@ def state_free(q, world):  # pragma: no cover - compiled
                 if hl * m + hw * p + h2 - abs(dy * ex - dx * ey) < 0.0:  # axis e2
                     continue
                 return False
-        for d in range(disks, pieces, DISK_FIELDS):
-            # the disc's centre in the link frame: outside distance (0 inside) <= radius collides
-            dx = world[d] - cx
-            dy = world[d + 1] - cy
-            lx = max(abs(dx * c + dy * s) - hl, 0.0)
-            ly = max(abs(dy * c - dx * s) - hw, 0.0)
-            if lx * lx + ly * ly <= world[d + 2] * world[d + 2]:
-                return False
-        if n_pieces and _hits_piece(world, pieces, n_pieces, cx, cy, c, s, hl, hw):
+        if n_disks:
+            for d in range(disks, pieces, DISK_FIELDS):
+                # the disc's centre in the link frame: outside distance (0 inside) <= radius collides
+                dx = world[d] - cx
+                dy = world[d + 1] - cy
+                lx = max(abs(dx * c + dy * s) - hl, 0.0)
+                ly = max(abs(dy * c - dx * s) - hw, 0.0)
+                if lx * lx + ly * ly <= world[d + 2] * world[d + 2]:
+                    return False
+    if n_pieces:  # a second pass (kept out of the loop above: a call there slowed wall scenes by ~15 %)
+        return _pieces_free(q, world, pieces, n_pieces)
+    return True
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _pieces_free(q, world, pieces, n_pieces):  # pragma: no cover - compiled
+    """Whether no link rectangle at q (finite, rad) touches a convex piece of ``world`` (:func:`_hits_piece`)."""
+    dof = int(world[0])
+    hw = 0.5 * world[3]
+    x = 0.0
+    y = 0.0
+    for i in range(dof):
+        hl = 0.5 * world[HEADER + i]
+        c = math.cos(q[i])
+        s = math.sin(q[i])
+        cx = x + hl * c
+        cy = y + hl * s
+        x = cx + hl * c
+        y = cy + hl * s
+        if _hits_piece(world, pieces, n_pieces, cx, cy, c, s, hl, hw):
             return False
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _hits_piece(world, at, count, cx, cy, c, s, hl, hw):  # pragma: no cover - compiled
     """Whether the link rectangle (centre cx, cy m; direction (c, s); half extents hl, hw m) touches any of the
     ``count`` convex pieces packed from world[at] (rows of Polygon.kernel_rows): a bounding-circle pre-test, then the
