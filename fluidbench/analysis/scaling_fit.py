@@ -59,25 +59,26 @@ def scaling_runs(source: str | Path | pd.DataFrame) -> pd.DataFrame:
     return runs.reset_index(drop=True)
 
 
-def fit_loglog_slope(counts: Sequence[float], samples: Sequence[Sequence[float]], n_boot: int = 2000, seed: int = 0,
-                     level: float = 0.95) -> tuple[float, float, float]:
-    """Slope of log(median) against log(count) (numpy.polyfit, degree 1) and its percentile-bootstrap interval.
+def fit_log_slope(xs: Sequence[float], samples: Sequence[Sequence[float]], n_boot: int = 2000, seed: int = 0,
+                  level: float = 0.95, log_x: bool = True) -> tuple[float, float, float]:
+    """Slope of log(median) against log(x) (``log_x``, a power law's exponent) or against x itself (an exponential's
+    rate per unit of x), fitted by numpy.polyfit (degree 1), and its percentile-bootstrap interval.
 
-    samples[i] holds the measured values (> 0) at counts[i]; non-finite or non-positive values are dropped and
-    counts left without values are not fitted. The bootstrap resamples each count's values with replacement
-    (stratified), recomputes the medians and refits, n_boot times (numpy default_rng(seed): reproducible).
-    (nan, nan, nan) with fewer than two usable counts.
+    samples[i] holds the measured values (> 0) at xs[i]; non-finite or non-positive values are dropped and
+    xs left without values are not fitted (with ``log_x``, xs <= 0 too). The bootstrap resamples each x's values
+    with replacement (stratified), recomputes the medians and refits, n_boot times (numpy default_rng(seed):
+    reproducible). (nan, nan, nan) with fewer than two usable xs.
     """
-    xs, groups = [], []
-    for count, values in zip(counts, samples):
+    fitted, groups = [], []
+    for x_value, values in zip(xs, samples):
         v = np.asarray(values, dtype=float)
         v = v[np.isfinite(v) & (v > 0)]
-        if len(v) and count > 0:
-            xs.append(math.log(count))
+        if len(v) and (x_value > 0 or not log_x):
+            fitted.append(math.log(x_value) if log_x else float(x_value))
             groups.append(v)
-    if len(xs) < 2:
+    if len(fitted) < 2:
         return (math.nan, math.nan, math.nan)
-    x = np.asarray(xs)
+    x = np.asarray(fitted)
     slope = float(np.polyfit(x, np.log([np.median(g) for g in groups]), 1)[0])
     rng = np.random.default_rng(seed)
     medians = np.empty((n_boot, len(groups)))
@@ -88,6 +89,12 @@ def fit_loglog_slope(counts: Sequence[float], samples: Sequence[Sequence[float]]
     alpha = (1.0 - level) / 2.0
     lo, hi = np.percentile(boot, [100 * alpha, 100 * (1 - alpha)])
     return (slope, float(lo), float(hi))
+
+
+def fit_loglog_slope(counts: Sequence[float], samples: Sequence[Sequence[float]], n_boot: int = 2000, seed: int = 0,
+                     level: float = 0.95) -> tuple[float, float, float]:
+    """Slope of log(median) against log(count) and its bootstrap interval: :func:`fit_log_slope` with log_x."""
+    return fit_log_slope(counts, samples, n_boot, seed, level, log_x=True)
 
 
 METRICS = {"time_s": "time per query (s; valid runs)", "eval_s": "time per velocity evaluation (s)",
@@ -200,10 +207,11 @@ def render_scaling(table: pd.DataFrame) -> str:
 
 
 # ------------------------------------------------------------------------------------------------ figure
-def _count_ticks(ax: Any, table: pd.DataFrame) -> None:
+def _count_ticks(ax: Any, table: pd.DataFrame, column: str = "obstacles") -> None:
+    """The measured values of ``column`` as the x ticks (no minor ticks)."""
     from matplotlib.ticker import NullLocator
 
-    counts = sorted(int(c) for c in table["obstacles"].unique()) if not table.empty else []
+    counts = sorted(int(c) for c in table[column].unique()) if not table.empty else []
     if counts:
         ax.set_xticks(counts, [str(c) for c in counts])
         ax.xaxis.set_minor_locator(NullLocator())
