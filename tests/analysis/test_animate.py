@@ -119,3 +119,53 @@ def test_fps_and_dpi(folder, tmp_path, capsys):
         animate_episode(folder, None, tmp_path / "f.gif", fps=0)
     assert main(["animate", str(folder), "--out", str(tmp_path / "g.gif"), "--dpi", "-1"]) == 2
     assert "--dpi: must be a number > 0" in capsys.readouterr().err
+
+
+SHAPES_SCENE = """
+name = "shapes"
+family = "dynamic-test"
+[arm]
+links = [1.0, 1.0, 1.0]
+[[obstacles]]
+type = "disk"
+center = [1.6, 0.0]
+radius = 0.2
+[obstacles.motion]
+type = "linear"
+velocity = [0.0, 0.5]
+[[obstacles]]
+type = "polygon"
+vertices = [[-2.0, 1.0], [-1.4, 1.0], [-1.4, 1.6], [-1.7, 1.3], [-2.0, 1.6]]
+[obstacles.motion]
+type = "linear"
+velocity = [0.2, 0.0]
+yaw_rate = 1.0
+[dynamics]
+horizon = 0.3
+[[queries]]
+name = "q"
+start = [-1.5707963267948966, -1.5707963267948966, -1.5707963267948966]
+goal = [-1.4, -1.4, -1.4]
+"""
+
+
+def test_a_moving_disk_and_a_turning_polygon_are_animated_with_their_traces(tmp_path):
+    """An episode among a moving disk and a turning non-convex polygon (the replanning policy re-poses both in its
+    checker every tick): every frame drawn, the traces follow the disk's centre and the polygon's centroid."""
+    (tmp_path / "shapes.toml").write_text(SHAPES_SCENE)
+    out = tmp_path / "out"
+    assert main(["dynamic", "--problems", str(tmp_path / "shapes.toml"), "--planners", "rrtconnect_exact",
+                 "--policies", "on-invalid", "--latency", "none", "--out", str(out)]) == 0
+    episode = load_episode(out, "shapes/q/rrtconnect_exact/on-invalid/0")
+    assert episode.row["outcome"] != "error", episode.row.to_dict()
+    gif = animate_episode(out, None, tmp_path / "s.gif")
+    assert Image.open(gif).n_frames == len(episode.times)
+    fig, draw = episode_figure(episode, [0, len(episode.times) - 1])
+    draw(1)
+    disk, polygon = [line for line in fig.axes[0].get_lines() if line.get_gid() == "obstacle trace"]
+    np.testing.assert_allclose(disk.get_xdata(), 1.6)
+    np.testing.assert_allclose(disk.get_ydata(), 0.5 * episode.times, atol=1e-12)
+    centroid = np.asarray(episode.problem.obstacles[1].centroid)
+    np.testing.assert_allclose(polygon.get_xdata(), centroid[0] + 0.2 * episode.times, atol=1e-12)
+    np.testing.assert_allclose(polygon.get_ydata(), centroid[1], atol=1e-12)
+    assert len(fig.axes[0].patches) == 2
