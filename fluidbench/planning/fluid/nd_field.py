@@ -40,6 +40,7 @@ GUARD_RAD = 0.02
 D_FLOOR = 1e-9
 D_CEIL = 1e6
 CULL = 1e-4
+FAR = CULL ** -0.25  # a model this many times farther than the nearest has alpha <= CULL (eq. 5)
 GAIN = 0.5
 STEP_RAD = 0.01
 MAX_STEP_RAD = 0.1
@@ -124,30 +125,66 @@ def model_state(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray, s: 
 
 
 @nb.njit(cache=True)
+def lower_bound(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray) -> float:
+    """A lower bound of d_i(q) without the radius solve (rad): |q - c| - R for a wall model (rho <= R), the exact d
+    of a plane."""
+    if kind == PLANE:
+        return row[2 * n + 4] * (q[int(row[2 * n + 3])] - row[2 * n + 5])
+    r2 = 0.0
+    for k in range(dim):
+        r2 += (q[k] - row[k]) ** 2
+    return np.sqrt(r2) - row[2 * n + 1]
+
+
+@nb.njit(cache=True)
 def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray,
           sources: np.ndarray, sinks: np.ndarray, images: np.ndarray, out: np.ndarray, dists: np.ndarray,
-          weights: np.ndarray, svals: np.ndarray, auxs: np.ndarray, work: np.ndarray) -> float:
+          weights: np.ndarray, d4: np.ndarray, skipped: np.ndarray, svals: np.ndarray, auxs: np.ndarray,
+          work: np.ndarray) -> float:
     """C-space direction field at q into out[:n] (eq. 5, module docstring); returns min_i d_i (rad).
-    images (m, 2) bool: source and sink imaged; dists, weights (m,), svals (m, n), auxs (m, aux_size(n)) and
-    work (4, n): work arrays."""
+    images (m, 2) bool: source and sink imaged; dists, weights, d4 (m,), skipped (m,) bool, svals (m, n),
+    auxs (m, aux_size(n)) and work (4, n): work arrays. A model whose lower bound exceeds FAR times the nearest
+    exact distance (and the guard band) has alpha <= CULL: it keeps the bound as its d_i and gets no flow."""
     n = q.shape[0]
     m = kinds.shape[0]
     v = work[0]
     w = work[1]
     for k in range(n):
         out[k] = 0.0
-    d_min = np.inf
+    reference = np.inf
+    nearest = -1
     for i in range(m):
+        dists[i] = lower_bound(kinds[i], rows[i], dims[i], n, q)
+        if kinds[i] == PLANE:
+            model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i])
+            reference = min(reference, dists[i])
+        elif nearest < 0 or dists[i] < dists[nearest]:
+            nearest = i
+    if nearest >= 0:
+        dists[nearest] = model_state(kinds[nearest], rows[nearest], dims[nearest], n, q, svals[nearest],
+                                     auxs[nearest])
+        reference = min(reference, dists[nearest])
+    d_min = reference
+    for i in range(m):
+        skipped[i] = False
+        if kinds[i] == PLANE or i == nearest:
+            continue
+        if dists[i] > FAR * max(reference, 0.0) and dists[i] > GUARD_RAD:
+            skipped[i] = True
+            continue
         dists[i] = model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i])
         d_min = min(d_min, dists[i])
+    for i in range(m):  # d_i^4 of eq. 5, clamped
+        d4[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
     top = 0.0
     for i in range(m):
-        di4 = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
+        weights[i] = 0.0
+        if skipped[i]:
+            continue
         alpha = 1.0
         for j in range(m):
             if j != i:
-                dj4 = min(max(dists[j], D_FLOOR), D_CEIL) ** 4
-                alpha *= dj4 / (di4 + dj4)
+                alpha *= d4[j] / (d4[i] + d4[j])
         weights[i] = alpha
         top = max(top, alpha)
     for i in range(m):
@@ -207,6 +244,8 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
     m = kinds.shape[0]
     dists = np.zeros(m)
     weights = np.zeros(m)
+    d4 = np.zeros(m)
+    skipped = np.zeros(m, dtype=np.bool_)
     svals = np.zeros((m, n))
     auxs = np.zeros((m, AUX_SLOTS * n + AUX_SCALARS))
     work = np.zeros((4, n))
@@ -232,13 +271,15 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
                 return count, STALLED
         if length > MAX_LENGTH_RAD or count >= path.shape[0] - 1:
             return count, MAX_STEPS
-        d_min = field(q, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, svals, auxs, work)
+        d_min = field(q, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, d4, skipped, svals, auxs,
+                      work)
         h = min(max(GAIN * d_min, STEP_RAD), MAX_STEP_RAD, gap)
         speed = np.sqrt(np.sum(f ** 2))
         if not speed > 1e-14:
             return count, STAGNATION
         mid[:] = q + 0.5 * h * f / speed
-        field(mid, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, svals, auxs, work)
+        field(mid, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, d4, skipped, svals, auxs,
+                      work)
         speed = np.sqrt(np.sum(f ** 2))
         if not speed > 1e-14:
             return count, STAGNATION
@@ -246,8 +287,9 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
         length += h
         if np.any(q < lower) or np.any(q > upper):
             return count, LEFT_BOUNDS
-        for i in range(m):
-            if model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i]) < 0.0:
+        for i in range(m):  # rho <= R: only a model whose bound is not positive can hold q
+            if lower_bound(kinds[i], rows[i], dims[i], n, q) <= 0.0 and model_state(
+                    kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i]) < 0.0:
                 return count, ENTERED_MODEL
         path[count] = q
         count += 1

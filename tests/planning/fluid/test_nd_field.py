@@ -71,7 +71,8 @@ def test_the_guard_removes_the_inward_normal_component():
     sinks[:] = goal
     sources[:] = -goal
     images = np.zeros((m, 2), dtype=np.bool_)
-    work = (np.zeros(m), np.zeros(m), np.zeros((m, 4)), np.zeros((m, aux_size(4))), np.zeros((4, 4)))
+    work = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.bool_), np.zeros((m, 4)),
+            np.zeros((m, aux_size(4))), np.zeros((4, 4)))
     tested = 0
     while tested < 20:
         u = rng.normal(size=4)
@@ -83,5 +84,5 @@ def test_the_guard_removes_the_inward_normal_component():
         if np.sum(dists < nd_field.GUARD_RAD) != 1 or not 0.0 <= dists[tip] < nd_field.GUARD_RAD:
             continue
         tested += 1
-        normal = work[3][tip, 8:12]
+        normal = work[5][tip, 8:12]
         assert out @ normal >= -1e-12 * np.linalg.norm(out) * np.linalg.norm(normal)
