@@ -375,3 +375,29 @@ def test_rrtconnect_solves_a_disk_and_polygon_scene_validly(preset, dof):
     np.testing.assert_allclose(result.path[0], query.start)
     np.testing.assert_allclose(result.path[-1], query.goal)
     assert problem.scene.path_valid(result.path, strict)
+
+
+def test_the_strict_recheck_screen_agrees_with_fcl_on_disks_and_polygons():
+    """The harness's re-check (a grown exact world screens, FCL judges near contact) gives FCL's own verdict and
+    message on random polylines among disks and polygons, valid ones included."""
+    from fluidbench.bench.grading import recheck, recheck_fcl
+    from fluidbench.world.problem import Query
+
+    rng = np.random.default_rng(61)
+    verdicts = []
+    for _ in range(4):
+        obstacles = _random_shapes(rng)
+        problem = parse_problem({"name": "x", "arm": {"links": list(ARM.links), "width": ARM.width},
+                                 "obstacles": [ob.to_toml() for ob in obstacles],
+                                 "random_queries": {"count": 1, "seed": 1}})
+        for _ in range(15):
+            start = problem.queries[0].start
+            steps = rng.normal(0.0, 0.15, (int(rng.integers(1, 5)), 3))
+            path = np.vstack([start, start + np.cumsum(steps, axis=0)])
+            if not problem.scene.is_valid(path[-1]):
+                continue
+            query = Query("p", start, path[-1])
+            screened, fcl = recheck(problem, query, path, 10.0), recheck_fcl(problem, query, path, 10.0)
+            assert screened == fcl
+            verdicts.append(screened[0])
+    assert 0 < sum(verdicts) < len(verdicts)  # valid and invalid paths both met
