@@ -49,6 +49,25 @@ def test_no_normal_flux_on_the_sphere(n):
     assert worst <= 1e-9
 
 
+@pytest.mark.parametrize("n", DIMS)
+@pytest.mark.parametrize("gap", [1e-6, 1e-3, 10.0, 100.0])
+def test_no_normal_flux_from_sources_at_the_surface_to_far_away(n, gap):
+    """Source and sink gap * R above the sphere; half the points within 1e-3 R of the source's foot, where the line
+    image's end p* is nearest (the graded rule's hardest case)."""
+    rng = _rng(10, n)
+    center, radius = np.zeros(n), 1.0
+    worst = 0.0
+    for _ in range(20):
+        foot, other = _unit(rng, n), _unit(rng, n)
+        source, sink = (1.0 + gap) * foot, (1.0 + gap) * other
+        for j in range(20):
+            normal = foot + 1e-3 * rng.normal(size=n) if j % 2 else _unit(rng, n)
+            normal /= np.linalg.norm(normal)
+            v = flow_velocity_nd(center + radius * normal, center, radius, source, sink)
+            worst = max(worst, abs(v @ normal) / np.linalg.norm(v))
+    assert worst <= 1e-9
+
+
 @pytest.mark.parametrize("n", DIMS[1:])
 def test_only_the_line_density_of_eq_n2_closes_the_sphere(n):
     """Built here from point sources and the raw line integral: the Kelvin image alone, or with the line density
