@@ -77,7 +77,7 @@ class Polygon:
         ck.table(raw, field, ("type", *cls.FIELDS, "motion"), required=cls.FIELDS)
         raw_v = raw["vertices"]
         if not isinstance(raw_v, list) or len(raw_v) < 3:
-            got = f"{len(raw_v)}" if isinstance(raw_v, list) else "no array"
+            got = f"{len(raw_v)}" if isinstance(raw_v, list) else f"a {type(raw_v).__name__} ({raw_v!r})"
             ck.fail(f"{field}.vertices", f"expected an array of 3 or more [x, y] points (m), got {got}")
         points = np.array([ck.vector(p, f"{field}.vertices[{i}]", 2, "x, y in m") for i, p in enumerate(raw_v)])
         error = simple_polygon_error(points)
