@@ -31,6 +31,7 @@ from fluidbench.planning.fluid.nd_flow import obstacle_flow_nd, plane_flow_nd
 from fluidbench.planning.fluid.nd_maps import AUX_SCALARS, AUX_SLOTS, RadialWallMap, aux_size, wall_sets, wall_state
 from fluidbench.world.arm import PlanarArm
 from fluidbench.world.exact_checker import pack_world, path_checks, state_free
+from fluidbench.world.problem import Problem
 from fluidbench.world.scene import Wall
 
 WALL = 1
@@ -352,6 +353,18 @@ def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray
         path, code = np.vstack([path, goal]), REACHED  # a stall next to the goal: the checked straight hop
     valid = bool(state_free(path[-1], world)) and path_checks(path, RESOLUTION_RAD, world)[0] < 0
     return NdResult(path, code, MESSAGES[code], valid, m, setup, time.perf_counter() - t1)
+
+
+def plan_problem(problem: Problem, start: np.ndarray, goal: np.ndarray) -> NdResult:
+    """:func:`plan` on a loaded problem (any number of joints): walls only and bounded joints, else ValueError
+    "model not applicable: ..."."""
+    for i, obstacle in enumerate(problem.obstacles):
+        if not isinstance(obstacle, Wall):
+            raise ValueError(f"model not applicable: obstacles[{i}] is a {type(obstacle).__name__}: nd_field models "
+                             "walls only")
+    if any(problem.bounds.wrap):
+        raise ValueError("model not applicable: continuous (wrap) joints")
+    return plan(problem.arm, list(problem.obstacles), problem.bounds.lower, problem.bounds.upper, start, goal)
 
 
 def two_walls(n: int, offset_m: float | None = None, reach_m: float = 3.0,

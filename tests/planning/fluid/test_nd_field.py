@@ -7,7 +7,9 @@ from fluidbench.planning.fluid import nd_field
 from fluidbench.planning.fluid.nd_maps import RadialWallMap, aux_size
 from fluidbench.world.arm import PlanarArm
 from fluidbench.world.exact_checker import pack_world, path_checks, state_free
+from fluidbench.world.problem import load_problem
 from fluidbench.world.scene import Scene, Wall
+from tests import ROOT
 
 PAPER_WALLS = [Wall((1.25, 0.0), (-1.0, 0.0)), Wall((-1.25, 0.0), (1.0, 0.0))]
 
@@ -86,3 +88,14 @@ def test_the_guard_removes_the_inward_normal_component():
         tested += 1
         normal = work[5][tip, 8:12]
         assert out @ normal >= -1e-12 * np.linalg.norm(out) * np.linalg.norm(normal)
+
+
+def test_a_loaded_problem_plans_and_boxes_are_refused():
+    problem = load_problem(ROOT / "problems" / "paper_walls.toml")
+    query = problem.query("alt_goal")
+    result = nd_field.plan_problem(problem, query.start + np.array([1e-3, 0.0, 0.0]), query.goal)
+    assert result.solved and problem.scene.path_valid(result.path)
+    boxes = next(path for path in sorted((ROOT / "problems" / "boxes").glob("*.toml")))
+    boxed = load_problem(boxes)
+    with pytest.raises(ValueError, match="nd_field models walls only"):
+        nd_field.plan_problem(boxed, boxed.queries[0].start, boxed.queries[0].goal)
