@@ -386,6 +386,30 @@ def _print_compared(both) -> int:
     return 1 if differ else 0
 
 
+def cmd_dof(args: argparse.Namespace) -> int:
+    """fluidbench dof: valid share and median time of every planner against the number of links (2-7)."""
+    from fluidbench.studies.dof import run_dof
+    from fluidbench.studies.families import DOFS
+
+    try:
+        dofs = [int(n) for n in _names(args.dofs, "--dofs")]
+    except ValueError:
+        raise InputError("command line", "--dofs", f"expected comma-separated integers, got {args.dofs!r}") from None
+    if any(n not in DOFS for n in dofs):
+        raise InputError("command line", "--dofs", f"links must be in {DOFS.start}..{DOFS.stop - 1}, got {args.dofs}")
+    for flag, value in (("--queries", args.queries), ("--runs", args.runs)):
+        if value < 1:
+            raise InputError("command line", flag, f"must be >= 1, got {value}")
+    table = run_dof(Path(args.out), dofs=dofs, queries=args.queries, runs=args.runs,
+                    presets=_names(args.planners, "--planners"), budget_s=args.budget, seed=args.seed,
+                    scene_seed=args.scene_seed, resume=args.resume, force=args.force)
+    from fluidbench.analysis.dof_fit import render_dof
+
+    print(render_dof(table))
+    print(f"written to {args.out}/")
+    return 0
+
+
 def cmd_scaling(args: argparse.Namespace) -> int:
     """fluidbench scaling: fluid and RRTConnect time against the number of obstacles (1..64), with log-log slopes."""
     from fluidbench.studies.scaling import run_scaling
@@ -769,6 +793,17 @@ def build_parser() -> argparse.ArgumentParser:
     scaling.add_argument("--counts", default="1,2,4,8,16,32,64", help="obstacle counts (default 1,2,4,...,64)")
     _add_study_flags(scaling, "obstacle count")
     scaling.set_defaults(func=cmd_scaling)
+
+    dof = sub.add_parser("dof", help="valid share and time of every planner against the number of links (2-7)")
+    dof.add_argument("--out", default="results/dof", help="output folder (default results/dof)")
+    dof.add_argument("--dofs", default="2,3,4,5,6,7", help="numbers of links, 2-7 (default 2,3,4,5,6,7)")
+    dof.add_argument("--queries", type=int, default=5, help="labelled queries per scene (default 5)")
+    dof.add_argument("--planners", "--planner", default="fluid,rrtconnect_exact,rrtconnect_exact@ompl,prm_exact",
+                     metavar="a,b,...", help="presets (default fluid,rrtconnect_exact,rrtconnect_exact@ompl,prm_exact)")
+    dof.add_argument("--budget", type=float, default=1.0, help="seconds per solve (default 1)")
+    dof.add_argument("--scene-seed", type=int, default=1, help="seed of the walls scenes and queries (default 1)")
+    _add_study_flags(dof, "query")
+    dof.set_defaults(func=cmd_dof)
 
     animate = sub.add_parser("animate", help="a GIF of one episode of `fluidbench dynamic`")
     animate.add_argument("dir", help="a folder written by `fluidbench dynamic`")
