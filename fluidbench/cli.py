@@ -333,7 +333,7 @@ def cmd_claims(args: argparse.Namespace) -> int:
     if args.dir is None:
         raise InputError("command line", "DIR", "give a result folder (or --rules)")
     if result_kind(args.dir) == "episodes":  # a dynamic folder alone: the dynamic claim only
-        for flag, value in (("--scaling", args.scaling), ("--dynamic", args.dynamic)):
+        for flag, value in (("--scaling", args.scaling), ("--dynamic", args.dynamic), ("--dof", args.dof)):
             if value:
                 raise InputError("command line", flag, f"{args.dir} is a dynamic folder; give a folder written by "
                                                        f"`fluidbench run` as DIR and this one as --dynamic")
@@ -360,11 +360,19 @@ def cmd_claims(args: argparse.Namespace) -> int:
         except InputError as error:
             raise InputError(error.file, "--scaling", f"{error.reason.replace('fluidbench run', 'fluidbench scaling')}") \
                 from None
+    dof = None
+    if args.dof:
+        from fluidbench.bench.store import finished_result_dir
+
+        try:
+            dof = finished_result_dir(args.dof)
+        except InputError as error:
+            raise InputError(error.file, "--dof", error.reason.replace("fluidbench run", "fluidbench dof")) from None
     if args.compare:
-        both = compare_verdicts(claims_table(result_dir, scaling, dynamic=dynamic),
-                                claims_table(_result_dir(args.compare), scaling, dynamic=dynamic))
+        both = compare_verdicts(claims_table(result_dir, scaling, dynamic=dynamic, dof=dof),
+                                claims_table(_result_dir(args.compare), scaling, dynamic=dynamic, dof=dof))
         return _print_compared(both)
-    print(write_claims(result_dir, scaling=scaling, fmt=args.format, dynamic=dynamic))
+    print(write_claims(result_dir, scaling=scaling, fmt=args.format, dynamic=dynamic, dof=dof))
     return 0
 
 
@@ -780,6 +788,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                "dynamic claim alone)")
     claims.add_argument("--rules", action="store_true", help="print the verdict rules (markdown) and exit")
     claims.add_argument("--scaling", metavar="DIR", help="a folder written by `fluidbench scaling`")
+    claims.add_argument("--dof", metavar="DOFDIR", help="a folder written by `fluidbench dof` (for the "
+                                                        "extends-to-higher-DoF claim)")
     claims.add_argument("--dynamic", metavar="DYNDIR", help="a folder written by `fluidbench dynamic` (for the "
                                                             "dynamic-environments claim)")
     claims.add_argument("--format", choices=("md", "summary", "latex", "csv"), default="md",

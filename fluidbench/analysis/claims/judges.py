@@ -454,6 +454,87 @@ def _scaling(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EV
                 counts=mine["runs"].astype(int).tolist(), minimum=min_evidence, headline=headline)
 
 
+# --------------------------------------------------------------------------------------------- more joints
+def _dof_frame(dof: Any, n_boot: int, seed: int) -> pd.DataFrame | None:
+    """The :func:`fluidbench.analysis.dof_fit.dof_table` of a DoF run (its folder, its run table, or the table
+    itself), or None."""
+    from fluidbench.analysis.dof_fit import dof_runs, dof_table
+
+    if dof is None:
+        return None
+    if isinstance(dof, pd.DataFrame) and "growth_rate" in dof.columns:
+        return dof
+    return dof_table(dof_runs(dof), n_boot=n_boot, seed=seed)
+
+
+def _strongest_by_share(table: pd.DataFrame, presets: Sequence[str]) -> str:
+    """The preset with the highest valid share pooled over every n (ties: lower median of the per-n median times
+    of valid runs, then name)."""
+    def key(preset: str) -> tuple[float, float, str]:
+        g = table[table["preset"] == preset]
+        times = g["time_s_median"].dropna()
+        return (-g["valid"].sum() / g["runs"].sum(), float(times.median()) if len(times) else math.inf, preset)
+
+    return min(presets, key=key)
+
+
+def _share_text(r: Any) -> str:
+    return f"{int(r['valid'])}/{int(r['runs'])} [{r['valid_lo']:.2f}, {r['valid_hi']:.2f}]"
+
+
+def _rate_of(g: pd.DataFrame) -> tuple[float, float, float]:
+    return tuple(float(g[c].iloc[0]) for c in ("growth_rate", "growth_lo", "growth_hi"))  # type: ignore[return-value]
+
+
+def _dof(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EVIDENCE,
+         roles: dict[str, str] | None = None) -> dict[str, Any]:
+    """The "extends to higher DoF" row of ``preset`` from a :func:`fluidbench.analysis.dof_fit.dof_table` (rule:
+    registry, key "dof")."""
+    if table is None:
+        return _row("dof", preset, NOT_MEASURED, "no DoF run given (fluidbench dof)")
+    mine = table[table["preset"] == preset]
+    if mine.empty:
+        return _row("dof", preset, NOT_MEASURED, f"{preset} is not in the DoF run")
+    baselines = sorted(str(p) for p in table["preset"].unique()
+                       if p != preset and (roles or {}).get(str(p), "baseline") == "baseline")
+    if not baselines:
+        return _row("dof", preset, NOT_MEASURED, "no baseline in the DoF run")
+    base = _strongest_by_share(table, baselines)
+    theirs = table[table["preset"] == base]
+    dofs = sorted(set(mine["dof"]) & set(theirs["dof"]))
+    worse, shares = [], []
+    for n in dofs:
+        a, b = mine[mine["dof"] == n].iloc[0], theirs[theirs["dof"] == n].iloc[0]
+        shares.append(f"n = {n}: {_share_text(a)} vs {_share_text(b)}")
+        if a["valid_hi"] < b["valid_lo"]:
+            worse.append(n)
+    rate, rate_lo, rate_hi = _rate_of(mine)
+    b_rate, b_lo, b_hi = _rate_of(theirs)
+    rates = (f"growth of the median time per link: {preset} "
+             + (f"{rate:.2f} [{rate_lo:.2f}, {rate_hi:.2f}] over n = {mine['growth_dofs'].iloc[0]}"
+                if np.isfinite(rate) else "not measured (valid runs at fewer than two n)")
+             + f", {base} " + (f"{b_rate:.2f} [{b_lo:.2f}, {b_hi:.2f}]" if np.isfinite(b_rate) else "not measured"))
+    if worse:
+        verdict, lead = FAILS, f"less valid than {base} at n = {','.join(map(str, worse))}"
+    elif not np.isfinite(rate):
+        verdict, lead = CAVEATS, f"as valid as {base} at every n, growth not measured"
+    elif np.isfinite(b_rate) and rate_lo > b_hi:
+        verdict, lead = CAVEATS, f"as valid as {base} at every n, time grows faster with n"
+    else:
+        verdict, lead = HOLDS, f"as valid as {base} at every n" + (
+            ", time grows no faster with n" if np.isfinite(b_rate) else "")
+    parts = [lead, f"valid {preset} vs {base} (Wilson 95 %): " + "; ".join(shares), rates]
+    problems = sorted({f"links {n}" for n in dofs})
+    counts = [int(g["runs"]) for _, g in pd.concat([mine, theirs]).iterrows() if g["dof"] in dofs]
+    def valid(g: pd.DataFrame) -> str:
+        return ", ".join(f"{int(g.loc[g['dof'] == n, 'valid'].iloc[0])}/{int(g.loc[g['dof'] == n, 'runs'].iloc[0])}"
+                         for n in dofs)
+
+    headline = f"valid at n = {','.join(map(str, dofs))}: {valid(mine)} ({base}: {valid(theirs)})" if dofs else ""
+    return _row("dof", preset, verdict, "; ".join(parts), [base], problems, counts=counts, minimum=min_evidence,
+                headline=headline)
+
+
 # --------------------------------------------------------------------------------------------- dynamic environments
 def _rate_text(row: Any) -> str:
     """'k/n = rate [lo, hi]' of a summarise() row."""

@@ -149,6 +149,17 @@ CLAIM_REGISTRY: tuple[Claim, ...] = (
           "log-log slopes vs N (bootstrap 95 %) of time per query and per velocity evaluation, over all N and over "
           "N >= 8: any interval above 1 = super-linear (does not hold); the per-query interval over N >= 8 (else "
           "over all N) containing 1 = linear (holds); otherwise caveats"),
+    Claim("dof",
+          "extends to higher DoF",
+          "\"future work will focus on ... the extension to different manipulator topologies, particularly those "
+          "with higher degrees-of-freedoms\" (Sec. 6)",
+          "fluidbench dof (the same kind of walls scene with n links, total reach fixed): per n, the fluid preset's "
+          "valid share (Wilson 95 %) against the strongest baseline of the folder (the highest valid share pooled "
+          "over every n; ties: lower median time of valid runs, then name); does not hold if at any n its share is "
+          "separated-worse (its upper bound below the baseline's lower bound); caveats if never separated-worse but "
+          "its growth rate (slope of log median time of valid runs against n, bootstrap 95 %) is separated above "
+          "the baseline's or is not measured (valid runs at fewer than two n); holds otherwise; not measured "
+          "without a DoF run, without the preset in it or without a baseline"),
 )
 """Every claim, in table order: the absolute claims and the comparison claims generated from (metric, rival kind,
 setup share)."""

@@ -95,6 +95,7 @@ def write_claims(result_dir: str | Path, scaling: str | Path | pd.DataFrame | No
         header = ("# The paper's claims, measured\n\nFrom the " + ("episodes" if alone else "run") + " in this folder"
                   + (f" and the scaling run {scaling}" if isinstance(scaling, (str, Path)) else "")
                   + (f" and the dynamic run {dynamic}" if isinstance(dynamic, (str, Path)) else "")
+                  + (f" and the DoF run {options['dof']}" if isinstance(options.get("dof"), (str, Path)) else "")
                   + ". Verdicts: holds / holds with caveats / does not hold / not measured.\n\n")
         (result_dir / "claims.md").write_text(header + text + "\n", encoding="utf-8")
         table.to_csv(result_dir / "claims.csv", index=False)

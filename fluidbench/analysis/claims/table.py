@@ -21,6 +21,8 @@ from fluidbench.analysis.claims.baselines import (
 from fluidbench.analysis.claims.judges import (
     _as_configured,
     _collision_free,
+    _dof,
+    _dof_frame,
     _dynamic,
     _efficient,
     _real_time,
@@ -60,16 +62,18 @@ def dynamic_claims_table(dynamic: str | Path | pd.DataFrame, *, fluid_presets: S
 
 # --------------------------------------------------------------------------------------------- the table
 def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.DataFrame | None = None, *,
-                 dynamic: str | Path | pd.DataFrame | None = None, fluid_presets: Sequence[str] | None = None,
-                 n_boot: int = 2000, seed: int = 0, real_time_s: float = REAL_TIME_S,
-                 min_runs: int = MIN_RUNS, min_evidence: int = MIN_EVIDENCE,
+                 dynamic: str | Path | pd.DataFrame | None = None, dof: str | Path | pd.DataFrame | None = None,
+                 fluid_presets: Sequence[str] | None = None, n_boot: int = 2000, seed: int = 0,
+                 real_time_s: float = REAL_TIME_S, min_runs: int = MIN_RUNS, min_evidence: int = MIN_EVIDENCE,
                  roles: dict[str, str] | None = None) -> pd.DataFrame:
     """The claims table of a run: one row per (claim, subject preset), columns COLUMNS.
 
     source: a result folder (DIR/runs.parquet), a runs.parquet/.csv file or the run DataFrame (docs/results.md columns).
     scaling: the scaling run (its folder, its run table, or the :func:`fluidbench.analysis.scaling_fit.scaling_table`), or None
-    (the last claim is then "not measured"). dynamic: a dynamic folder (``fluidbench dynamic``), its episodes table
-    or None (the "dynamic environments" claim is then "not measured"). fluid_presets: the presets judged, each as
+    (the scaling claim is then "not measured"). dynamic: a dynamic folder (``fluidbench dynamic``), its episodes table
+    or None (the "dynamic environments" claim is then "not measured"). dof: a DoF run (``fluidbench dof``: its folder,
+    its run table or its :func:`fluidbench.analysis.dof_fit.dof_table`) or None ("extends to higher DoF" is then
+    "not measured"). fluid_presets: the presets judged, each as
     it is (default: every subject of the run, role = "subject" (:func:`preset_roles`: the fluid presets and any
     other Python planner that does not say otherwise), with its resolution variants NAME@RES as configurations:
     each comparison claim and the real-time claim judge the strongest configuration on the claim's metric,
@@ -90,6 +94,8 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
     ctx = _Ctx(runs, kinds, n_boot, seed, min_runs, min_evidence)
     table = _scaling_frame(scaling, n_boot, seed)
     scaling_roles = None if table is None else {**preset_roles(table, _folder_presets(scaling)), **given}
+    dof_frame = _dof_frame(dof, n_boot, seed)
+    dof_roles = None if dof_frame is None else {**preset_roles(dof_frame, _folder_presets(dof)), **given}
     episodes, episode_roles = None, None
     if dynamic is not None:
         from fluidbench.analysis.episode_report import load_episodes
@@ -106,10 +112,11 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
         configs = [c for c in families[preset] if c in kinds]
         if not configs:
             for key in CLAIMS:
-                if key not in ("scaling", "dynamic"):
+                if key not in ("scaling", "dynamic", "dof"):
                     rows.append(_row(key, preset, NOT_MEASURED, f"{preset} is not in the run"))
             rows += [_dynamic(episodes, preset, n_boot, seed, min_evidence, episode_roles),
-                 _scaling(table, preset, min_evidence, scaling_roles)]
+                 _scaling(table, preset, min_evidence, scaling_roles),
+                 _dof(dof_frame, preset, min_evidence, dof_roles)]
             continue
         rows.append(_worst_of([_collision_free(ctx, c) for c in configs], preset))
         for claim in CLAIM_REGISTRY:  # the comparison claims, each on its strongest configuration
@@ -123,7 +130,8 @@ def claims_table(source: str | Path | pd.DataFrame, scaling: str | Path | pd.Dat
         rows += [_as_configured(ctx, preset, configs, lambda f: _with_setup(f, "time_s", None), TIME_FLOOR_S,
                                 lambda c: _real_time(ctx, c, real_time_s)),
                  _dynamic(episodes, preset, n_boot, seed, min_evidence, episode_roles),
-                 _scaling(table, preset, min_evidence, scaling_roles)]
+                 _scaling(table, preset, min_evidence, scaling_roles),
+                 _dof(dof_frame, preset, min_evidence, dof_roles)]
     order = {k: i for i, k in enumerate(CLAIMS)}
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["_o"] = frame["key"].map(order)
