@@ -10,7 +10,8 @@ import pytest
 from tests import ROOT
 
 README = ROOT / "README.md"
-CLAIMS_COMMAND = ["results/suite", "--scaling", "results/scaling", "--dynamic", "results/dynamic"]
+CLAIMS_COMMAND = ["results/suite", "--scaling", "results/scaling", "--dynamic", "results/dynamic",
+                  "--dof", "results/dof"]
 DIARY = re.compile(r"\b(UTC|today|tonight|yesterday|this (morning|evening|afternoon|session)|earlier today|"
                    r"issue \d+|session \d+|turn \d+|commit [0-9a-f]{7,})\b|\b\d{1,2}:\d{2}\b|\b20\d\d-\d\d-\d\d\b",
                    flags=re.IGNORECASE)
@@ -37,7 +38,8 @@ def test_the_claims_table_is_generated_from_the_committed_folders():
                       _text(), flags=re.DOTALL)
     assert block, "README.md has no generated claims block"
     assert block.group(1).split() == [*CLAIMS_COMMAND, "--format", "summary"]
-    table = claims_table(ROOT / "results/suite", ROOT / "results/scaling", dynamic=ROOT / "results/dynamic")
+    table = claims_table(ROOT / "results/suite", ROOT / "results/scaling", dynamic=ROOT / "results/dynamic",
+                         dof=ROOT / "results/dof")
     assert block.group(2) == render_claims(table, "summary")
 
 
