@@ -14,7 +14,8 @@ interpolated" (v_k = (goal_k - q_k) |v| / |goal - q| over the first n_i angles),
 inward normal component removed. Integration: unit-speed midpoint steps of clamp(GAIN d_min, STEP_RAD, MAX_STEP_RAD).
 It stops within TOL_RAD of the goal (then a straight hop); on a stall (the best goal distance not improved by
 STALL_GAIN_RAD over STALL_STEPS steps; within HOP_RAD of the goal a straight hop the exact checker accepts ends it);
-on entering a model; on leaving the bounds; or after MAX_LENGTH_RAD.
+on entering a model (after HALVINGS retries at half the step); on leaving the bounds; or after MAX_LENGTH_RAD.
+A valid start or goal inside a model's inflation band leaves it by a radial hop of at most ESCAPE_RAD.
 Every path is checked by the exact checker at RESOLUTION_RAD before it counts (`plan` reports it).
 """
 
@@ -47,6 +48,9 @@ STEP_RAD = 0.01
 MAX_STEP_RAD = 0.1
 TOL_RAD = 0.02
 HOP_RAD = 0.1
+HALVINGS = 6  # a step entering a model is retried this many times, each at half the length
+ESCAPE_RAD = 0.2  # the longest radial hop out of a model for a valid start or goal inside its inflation band
+ESCAPE_PAD_RAD = 1e-3  # how far outside the model's surface the hop lands
 STALL_STEPS = 400
 STALL_GAIN_RAD = 1e-3
 MAX_LENGTH_RAD = 200.0
@@ -251,6 +255,7 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
     auxs = np.zeros((m, AUX_SLOTS * n + AUX_SCALARS))
     work = np.zeros((4, n))
     f = np.zeros(n)
+    f0 = np.zeros(n)
     mid = np.zeros(n)
     q = q0.copy()
     path[0] = q
@@ -278,22 +283,58 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
         speed = np.sqrt(np.sum(f ** 2))
         if not speed > 1e-14:
             return count, STAGNATION
-        mid[:] = q + 0.5 * h * f / speed
-        field(mid, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, d4, skipped, svals, auxs,
-                      work)
-        speed = np.sqrt(np.sum(f ** 2))
-        if not speed > 1e-14:
-            return count, STAGNATION
-        q = q + h * f / speed
+        f0[:] = f / speed
+        entered = True
+        for _ in range(HALVINGS + 1):  # a step that enters a model is retried at half the length
+            mid[:] = q + 0.5 * h * f0
+            field(mid, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, d4, skipped, svals, auxs,
+                  work)
+            speed = np.sqrt(np.sum(f ** 2))
+            if not speed > 1e-14:
+                return count, STAGNATION
+            new = q + h * f / speed
+            if np.any(new < lower) or np.any(new > upper):
+                return count, LEFT_BOUNDS
+            entered = False
+            for i in range(m):  # rho <= R: only a model whose bound is not positive can hold q
+                if lower_bound(kinds[i], rows[i], dims[i], n, new) <= 0.0 and model_state(
+                        kinds[i], rows[i], dims[i], n, new, svals[i], auxs[i]) < 0.0:
+                    entered = True
+                    break
+            if not entered:
+                break
+            h *= 0.5
+        if entered:
+            return count, ENTERED_MODEL
+        q = new
         length += h
-        if np.any(q < lower) or np.any(q > upper):
-            return count, LEFT_BOUNDS
-        for i in range(m):  # rho <= R: only a model whose bound is not positive can hold q
-            if lower_bound(kinds[i], rows[i], dims[i], n, q) <= 0.0 and model_state(
-                    kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i]) < 0.0:
-                return count, ENTERED_MODEL
         path[count] = q
         count += 1
+
+
+def _escape(models: NdModels, q: np.ndarray, world: np.ndarray, label: str) -> np.ndarray:
+    """q itself if it lies outside every model, else the end of the radial hops (at most ESCAPE_RAD each, landing
+    ESCAPE_PAD_RAD outside) that take a valid q out of the models whose inflation band holds it, each hop accepted
+    by the exact checker; ValueError "model not applicable" where none applies."""
+    n = len(q)
+    aux, s = np.zeros(aux_size(n)), np.zeros(n)
+    out = q
+    for _ in range(len(models.names)):
+        for i in range(len(models.names)):
+            kind, row, dim = int(models.kinds[i]), models.rows[i], int(models.dims[i])
+            aux[:] = 0.0
+            d = model_state(kind, row, dim, n, out, s, aux)
+            if d < 0.0:
+                break
+        else:
+            return out
+        hop = out.copy()
+        hop[:dim] = row[:dim] + (aux[AUX_SLOTS * dim + 3] + ESCAPE_PAD_RAD) * aux[:dim]  # c + (rho + pad) u
+        if kind != WALL or -d + ESCAPE_PAD_RAD > ESCAPE_RAD or not state_free(out, world) or path_checks(
+                np.stack([out, hop]), RESOLUTION_RAD, world)[0] >= 0:
+            raise ValueError(f"model not applicable: the {label} lies inside {models.names[i]}")
+        out = hop
+    raise ValueError(f"model not applicable: the {label} lies inside the models' overlap")
 
 
 @dataclass(frozen=True)
@@ -325,17 +366,17 @@ def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray
     m = len(models.names)
     sources, sinks = np.zeros((m, n)), np.zeros((m, n))
     images = np.zeros((m, 2), dtype=np.bool_)
+    world = pack_world(arm, walls)
+    first = _escape(models, start, world, "start")
+    last = _escape(models, goal, world, "goal")
     aux = np.zeros(aux_size(n))
     s0, sg = np.zeros(n), np.zeros(n)
     for i in range(m):
         kind, row, dim = int(models.kinds[i]), models.rows[i], int(models.dims[i])
-        d0 = model_state(kind, row, dim, n, start, s0, aux)
+        model_state(kind, row, dim, n, first, s0, aux)
         aux[:] = 0.0
-        dg = model_state(kind, row, dim, n, goal, sg, aux)
+        model_state(kind, row, dim, n, last, sg, aux)
         aux[:] = 0.0
-        if d0 < 0.0 or dg < 0.0:
-            raise ValueError(f"model not applicable: the {'start' if d0 < 0.0 else 'goal'} lies inside "
-                             f"{models.names[i]}")
         direction = sg[:dim] - s0[:dim]
         sources[i, :dim] = s0[:dim] - OFFSET_RAD * direction / max(np.linalg.norm(direction), 1e-12)
         sinks[i, :dim] = sg[:dim]
@@ -344,13 +385,16 @@ def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray
     setup = time.perf_counter() - t0
     t1 = time.perf_counter()
     path = np.zeros((int(MAX_LENGTH_RAD / STEP_RAD) + 2, n))
-    count, code = integrate(start, goal, lower, upper, models.kinds, models.rows, models.dims, sources, sinks, images,
+    count, code = integrate(first, last, lower, upper, models.kinds, models.rows, models.dims, sources, sinks, images,
                             path)
     path = path[:count].copy()
-    world = pack_world(arm, walls)
-    if code == STALLED and np.linalg.norm(path[-1] - goal) < HOP_RAD and path_checks(
-            np.stack([path[-1], goal]), RESOLUTION_RAD, world)[0] < 0:
-        path, code = np.vstack([path, goal]), REACHED  # a stall next to the goal: the checked straight hop
+    if code == STALLED and np.linalg.norm(path[-1] - last) < HOP_RAD and path_checks(
+            np.stack([path[-1], last]), RESOLUTION_RAD, world)[0] < 0:
+        path, code = np.vstack([path, last]), REACHED  # a stall next to the goal: the checked straight hop
+    if first is not start:
+        path = np.vstack([start, path])
+    if code == REACHED and last is not goal:
+        path = np.vstack([path, goal])
     valid = bool(state_free(path[-1], world)) and path_checks(path, RESOLUTION_RAD, world)[0] < 0
     return NdResult(path, code, MESSAGES[code], valid, m, setup, time.perf_counter() - t1)
 

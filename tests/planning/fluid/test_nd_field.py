@@ -99,3 +99,15 @@ def test_a_loaded_problem_plans_and_boxes_are_refused():
     boxed = load_problem(boxes)
     with pytest.raises(ValueError, match="nd_field models walls only"):
         nd_field.plan_problem(boxed, boxed.queries[0].start, boxed.queries[0].goal)
+
+
+def test_a_valid_start_in_the_inflation_band_leaves_it_by_a_checked_hop():
+    """All links at a = acos(1.227 / 3): the tip 2 mm inside the 5 mm band of the paper's wall, the arm valid."""
+    arm = PlanarArm((1.0, 1.0, 1.0), 0.04)
+    start = np.full(3, np.arccos(1.227 / 3.0))
+    world = pack_world(arm, PAPER_WALLS)
+    assert state_free(start, world)
+    result = nd_field.plan(arm, PAPER_WALLS, *_box(3), start, np.full(3, np.pi / 2) + [1e-3, 0.0, 0.0])
+    assert result.solved and Scene(arm, PAPER_WALLS).path_valid(result.path)
+    np.testing.assert_array_equal(result.path[0], start)
+    assert 0.0 < np.linalg.norm(result.path[1] - start) <= nd_field.ESCAPE_RAD
