@@ -20,7 +20,8 @@ def test_run_dof_writes_the_table_files_and_figure(tmp_path):
     assert tuple(pd.read_csv(tmp_path / "dof.csv").columns) == D.COLUMNS
     for n in (2, 4):  # the scene of n links: n joints, the 3-link arm's reach, labelled solvable queries
         problem = load_problem(tmp_path / f"problems/walls-dof{n}-1-000.toml")
-        assert problem.arm.dof == n and 3 * 0.6 - 0.01 <= sum(problem.arm.links) <= 3 * 1.2 + 0.01  # 3 links in [0.6, 1.2] m (rounded)
+        reach = sum(problem.arm.links)  # the 3-link arm's: 3 lengths in [0.6, 1.2] m (links rounded to 1 mm)
+        assert problem.arm.dof == n and 3 * 0.6 - 0.01 <= reach <= 3 * 1.2 + 0.01
         assert [q.solvable for q in problem.queries] == [True]
     assert sorted(table["dof"]) == [2, 2, 4, 4] and set(table["preset"]) == {"fluid", "rrtconnect_exact"}
     assert (table["runs"] == 2).all()  # 1 query x 2 runs per (preset, n)
