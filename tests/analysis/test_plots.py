@@ -317,3 +317,28 @@ def test_every_obstacle_kind_draws_its_patch(tmp_path):
         to_display = ax.transData.transform
         assert patch.contains_point(to_display(p)) and not patch.contains_point(to_display(q)), patch
     plt.close(fig)
+
+
+def test_arm_frames_of_a_six_link_arm_among_disks_and_polygons(tmp_path, monkeypatch):
+    """plot_arm_frames for n = 6 links: every frame drawn with its 7 joint markers, every obstacle's patch."""
+    from fluidbench.world.problem import parse_problem
+
+    problem = parse_problem({"name": "six", "arm": {"links": [0.5] * 6},
+                             "obstacles": [{"type": "disk", "center": [1.6, 0.4], "radius": 0.3},
+                                           {"type": "polygon", "vertices": [[-1.8, 0.8], [-0.9, 0.8], [-0.9, 1.6],
+                                                                            [-1.3, 1.1], [-1.8, 1.6]]}],
+                             "queries": [{"name": "q", "start": [-math.pi / 2] * 6, "goal": [math.pi / 2] * 6}]})
+    path = np.array([[-math.pi / 2] * 6, [0.0, 0.3, 0.6, 0.9, 1.2, 1.5], [math.pi / 2] * 6])
+    drawn = {}
+    real_savefig = plots.Figure.savefig
+
+    def spy(fig, *args, **kwargs):
+        ax = fig.axes[0]
+        drawn["patches"] = len(ax.patches)
+        drawn["arms"] = [len(line.get_xdata()) for line in ax.get_lines() if str(line.get_label()).startswith("t")]
+        return real_savefig(fig, *args, **kwargs)
+
+    monkeypatch.setattr(plots.Figure, "savefig", spy)
+    out = plots.plot_arm_frames(problem, path, tmp_path / "six.png", frames=5)
+    assert out.stat().st_size > 0
+    assert drawn["patches"] == 2 and drawn["arms"] == [7] * 5
