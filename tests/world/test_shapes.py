@@ -401,3 +401,18 @@ def test_the_strict_recheck_screen_agrees_with_fcl_on_disks_and_polygons():
             assert screened == fcl
             verdicts.append(screened[0])
     assert 0 < sum(verdicts) < len(verdicts)  # valid and invalid paths both met
+
+
+def test_scenes_with_disks_and_polygons_pickle():
+    """The executor's workers receive problems by pickle: a rebuilt scene gives the same verdicts and distances."""
+    import pickle
+
+    rng = np.random.default_rng(67)
+    obstacles = _random_shapes(rng)
+    scene = Scene(ARM, obstacles)
+    again = pickle.loads(pickle.dumps(scene))
+    assert again.obstacles == scene.obstacles
+    assert [o.pieces for o in again.obstacles if isinstance(o, Polygon)] == \
+        [o.pieces for o in obstacles if isinstance(o, Polygon)]
+    for q in rng.uniform(-math.pi, math.pi, (300, 3)):
+        assert again.is_valid(q) == scene.is_valid(q) and again.distance(q) == scene.distance(q)
