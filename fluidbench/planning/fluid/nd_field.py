@@ -423,7 +423,7 @@ def two_walls(n: int, offset_m: float | None = None, reach_m: float = 3.0,
 
 def study(dims: range = range(2, 8), offset_m: float | None = None, queries: int = 40, seed: int = 0) -> list[dict]:
     """Per n: `queries` random valid start/goal pairs in [-pi, pi]^n whose straight line the exact checker rejects
-    (pairs with the start or goal inside a model's inflation band are counted and skipped), planned on
+    (pairs whose start or goal no escape hop takes out of a model are counted and skipped), planned on
     :func:`two_walls`; each path re-checked with FCL (Scene.path_valid). Returns one summary row per n."""
     from fluidbench.world.scene import Scene
 
@@ -460,6 +460,37 @@ def study(dims: range = range(2, 8), offset_m: float | None = None, queries: int
     return out
 
 
+def dof_scenes(seeds: tuple[int, ...] = (1, 2, 3), queries: int = 8) -> list[dict]:
+    """:func:`plan_problem` on the walls scenes of ``fluidbench dof`` (fluidbench.studies.dof.write_dof_problems,
+    n = 2..7, one scene per scene seed, written to a temporary folder): per n, queries solved and FCL-valid
+    (problem.scene.path_valid), the failures' messages and the median setup + solve time (ms)."""
+    import tempfile
+
+    from fluidbench.studies.dof import write_dof_problems
+    from fluidbench.world.problem import load_problem
+
+    rows: dict[int, dict] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        for seed in seeds:
+            for path in write_dof_problems(f"{folder}/{seed}", queries=queries, scene_seed=seed):
+                problem = load_problem(path)
+                row = rows.setdefault(problem.dof, {"n": problem.dof, "solved": 0, "queries": 0, "ms": [],
+                                                    "failures": set()})
+                for query in problem.queries:
+                    row["queries"] += 1
+                    try:
+                        result = plan_problem(problem, query.start, query.goal)
+                    except ValueError as error:
+                        row["failures"].add(str(error))
+                        continue
+                    row["ms"].append(1e3 * (result.setup_s + result.solve_s))
+                    if result.solved and problem.scene.path_valid(result.path):
+                        row["solved"] += 1
+                    else:
+                        row["failures"].add(result.message)
+    return [rows[n] for n in sorted(rows)]
+
+
 if __name__ == "__main__":
     for title, dims, offset in (("walls where no set wraps (eq. W1)", range(2, 8), None),
                                 ("the paper's walls at x = +-1.25 m (wrapping sets: eq. W2)", range(3, 8), 1.25)):
@@ -470,3 +501,9 @@ if __name__ == "__main__":
         for r in study(dims, offset):
             print(f"| {r['n']} | {r['models']} | {r['solved']}/{r['queries']} | {r['inside_band']} | "
                   f"{r['median_solve_ms']:.1f} | {r['us_per_step']:.0f} | {r['median_length_ratio']:.2f} |")
+    print("\nthe walls scenes of fluidbench dof (scene seeds 1-3, 8 queries each)\n")
+    print("| n | solved (FCL-valid) | median setup + solve ms | failures |")
+    print("|--:|--:|--:|:--|")
+    for r in dof_scenes():
+        print(f"| {r['n']} | {r['solved']}/{r['queries']} | {np.median(r['ms']):.1f} | "
+              f"{'; '.join(sorted(r['failures'])) or '-'} |")
