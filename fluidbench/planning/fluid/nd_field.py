@@ -495,7 +495,7 @@ if __name__ == "__main__":
     for title, dims, offset in (("walls where no set wraps (eq. W1)", range(2, 8), None),
                                 ("the paper's walls at x = +-1.25 m (wrapping sets: eq. W2)", range(3, 8), 1.25)):
         print(f"\n{title}\n")
-        print("| n | models | solved (FCL-valid) | start/goal in a model's band | median solve ms | us a step | "
+        print("| n | models | solved (FCL-valid) | start/goal refused | median solve ms | us a step | "
               "length / straight |")
         print("|--:|--:|--:|--:|--:|--:|--:|")
         for r in study(dims, offset):
