@@ -416,3 +416,24 @@ def test_scenes_with_disks_and_polygons_pickle():
         [o.pieces for o in obstacles if isinstance(o, Polygon)]
     for q in rng.uniform(-math.pi, math.pi, (300, 3)):
         assert again.is_valid(q) == scene.is_valid(q) and again.distance(q) == scene.distance(q)
+
+
+def test_grid_synthesis_models_disks_and_polygons_through_the_protocol():
+    """build_models(box_model="grid") synthesises S-space star models of a disk and a non-convex polygon from their
+    kinds' clearance and bounding circles (the fluid preset's ray-cast models refuse them); every FCL collision of
+    1500 uniform states lies inside a model."""
+    from fluidbench.planning.fluid.obstacles import build_models
+
+    problem = parse_problem({"name": "x", "arm": {"links": [1.0, 1.0, 1.0]},
+                             "obstacles": [{"type": "disk", "center": [1.9, 0.6], "radius": 0.3},
+                                           {"type": "polygon", "vertices": [[-2.2, 1.0], [-1.4, 1.0], [-1.4, 1.8],
+                                                                            [-1.8, 1.3], [-2.2, 1.8]]}],
+                             "queries": [{"name": "q", "start": [-math.pi / 2] * 3, "goal": [-math.pi / 2 + 0.1] * 3}]})
+    models = build_models(problem, "exact", box_model="grid")
+    assert any(name.startswith("disk[0]") for name in models.names)
+    assert any(name.startswith("polygon[1]") for name in models.names)
+    rng = np.random.default_rng(71)
+    q = rng.uniform(problem.bounds.lower, problem.bounds.upper, size=(1500, 3))
+    invalid = np.array([not problem.scene.is_valid(x) for x in q])
+    inside = np.array([min(models.map(i).distance(x) for i in range(len(models))) < 0 for x in q[invalid]])
+    assert invalid.sum() > 20 and inside.all()

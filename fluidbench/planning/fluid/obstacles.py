@@ -296,9 +296,12 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
             names.append(model.name)
 
     for w_index, obstacle in enumerate(problem.obstacles):
-        if not isinstance(obstacle, (Wall, Box)):  # disks and polygons: no S-space model yet
-            raise ModelNotApplicable(f"obstacles[{w_index}] is a {obstacle.TYPE}: the fluid planner models walls "
-                                     f"and boxes only")
+        if not isinstance(obstacle, (Wall, Box)):  # disks and polygons: grid synthesis only (through the protocol)
+            if box_model != "grid":
+                raise ModelNotApplicable(f"obstacles[{w_index}] is a {obstacle.TYPE}: the fluid planner models walls "
+                                         f"and boxes only")
+            synthesise(obstacle, w_index)
+            continue
         if isinstance(obstacle, Box):
             if kind == "paper":
                 raise ModelNotApplicable(f"obstacles[{w_index}] is a box: the paper has no box model")

@@ -26,7 +26,7 @@ from scipy import ndimage
 
 from fluidbench.planning.fluid import maps
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.geometry import box_clearance, link_frames, wall_clearance
+from fluidbench.world.geometry import link_frames, wall_clearance
 from fluidbench.world.scene import Obstacle, Wall
 
 
@@ -93,12 +93,12 @@ def occupancy(arm: PlanarArm, obstacle: Obstacle, link: int, lower: np.ndarray, 
     occupied = np.zeros(len(mesh), dtype=bool)
     if isinstance(obstacle, Wall):
         occupied[:] = wall_clearance(arm, obstacle, q)[:, link - 1] < slack
-    else:
+    else:  # any bounded kind: its parts' bounding circles screen, its exact planar clearance decides
         centres, _, half = link_frames(arm, q)
-        reach = float(np.hypot(*half[link - 1])) + 0.5 * float(np.hypot(*obstacle.size))
-        gap = np.linalg.norm(centres[:, link - 1] - np.asarray(obstacle.center), axis=1) - reach
+        gap = np.min([np.linalg.norm(centres[:, link - 1] - np.array([c.cx, c.cy]), axis=1) - c.radius
+                      for c in obstacle.broad_phase()], axis=0) - float(np.hypot(*half[link - 1]))
         candidates = np.nonzero(gap < slack)[0]
-        occupied[candidates] = box_clearance(arm, obstacle, q[candidates])[:, link - 1] < slack
+        occupied[candidates] = obstacle.clearance(arm, q[candidates])[:, link - 1] < slack
     return occupied.reshape((cells,) * link), axes, width
 
 
@@ -183,7 +183,7 @@ def obstacle_models(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.nd
     """Every synthesised model of one obstacle (obstacles[index]); raises SynthesisNotApplicable for link 1."""
     if arm.dof not in (2, 3):
         raise SynthesisNotApplicable(f"grid synthesis needs a 2- or 3-link arm, not {arm.dof}")
-    kind = "wall" if isinstance(obstacle, Wall) else "box"
+    kind = obstacle.TYPE
     link1, _, _ = occupancy(arm, obstacle, 1, lower, upper, opts.grid_2d, margin_m)
     if link1.any():
         raise SynthesisNotApplicable(f"obstacles[{index}]: link 1 can reach the {kind} (an interval of theta_1)")
