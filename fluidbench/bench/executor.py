@@ -46,8 +46,9 @@ PIN_ENV = {
 """Set in every worker server's environment before its first import (threads pinned: --jobs timings stay honest)."""
 
 SERVER_START_TIMEOUT_S = 1800.0
-"""How long a worker server may take to preload, s: on a fresh checkout it compiles every numba kernel (minutes of CPU
-for the fluid planner's inlined kernels, more on a loaded machine); after that numba's cache makes it ~1 s."""
+"""How long a worker server may take to preload, s: on a fresh checkout it compiles every numba kernel (~50 s of CPU
+for the fluid planner's, docs/profile.md, several times that in wall time on a loaded machine); after that numba's
+cache makes it ~1 s."""
 _BOOT = ("import json, os, sys; sys.path[:] = json.loads(os.environ['FLUIDBENCH_SYS_PATH']); "
          "from fluidbench.bench.worker import server_main; server_main()")
 

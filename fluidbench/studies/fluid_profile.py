@@ -111,9 +111,9 @@ def profile_query(problem: Problem, preset: str, query: str, repeats: int, setup
     """The numbers of one (problem, query): medians over warm setups and `repeats` warm solves (seconds)."""
     (chosen,) = resolve_presets([preset])
     planner = chosen.build()
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     planner.setup(problem)
-    first_setup = time.perf_counter() - began
+    first_setup, first_cpu = time.perf_counter() - began, time.process_time() - cpu
     setups = []
     for _ in range(setup_repeats):
         began = time.perf_counter()
@@ -130,7 +130,7 @@ def profile_query(problem: Problem, preset: str, query: str, repeats: int, setup
     info = result.info
     evals = max(info.get("field_evals", 0.0), 1.0)
     out = {
-        "setup_first_s": first_setup, "setup_s": statistics.median(setups), "solve_s": statistics.median(solves),
+        "setup_first_s": first_setup, "setup_first_cpu_s": first_cpu, "setup_s": statistics.median(setups), "solve_s": statistics.median(solves),
         "solve_min_s": min(solves), "solved": float(result.solved), "models": info.get("models", 0.0),
         "steps": info.get("steps", 0.0), "evals": info.get("field_evals", 0.0),
         "states_per_eval": info.get("model_states", 0.0) / evals, "flows_per_eval": info.get("model_flows", 0.0) / evals,
@@ -250,7 +250,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(rows) > 1:
         keys = rows[0].keys()
         print(_row("median over queries", {k: statistics.median(r[k] for r in rows) for k in keys}))
-        print(f"first setup in this process (numba load): {rows[0]['setup_first_s'] * 1e3:.1f} ms")
+        print(f"first setup in this process (numba's cache load, or the kernels' compile with an empty "
+              f"NUMBA_CACHE_DIR): {rows[0]['setup_first_s'] * 1e3:.1f} ms, {rows[0]['setup_first_cpu_s']:.2f} s CPU")
     return 0
 
 

@@ -100,32 +100,33 @@ def field(
                 r2 += (qq[k] - rows[i, k]) ** 2
             bound = np.sqrt(r2) - rows[i, 7]
         bounds[i] = bound
+        skipped[i] = False
         if bound == -np.inf:
             if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:  # aux's constants: on the first call
                 if auxs[i, 6] == 0.0:
                     identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
                 dists[i] = identity_distance(kinds[i], rows[i], qq, auxs[i])
-            else:
-                dists[i] = model_distance(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
-            states += 1
-            reference = min(reference, dists[i])
+                states += 1
+                reference = min(reference, dists[i])
         elif nearest < 0 or bound < bounds[nearest]:
             nearest = i
-    if nearest >= 0:
-        dists[nearest] = model_distance(kinds[nearest], rows[nearest], dims[nearest], qq, svals[nearest],
-                                        auxs[nearest], table)
-        states += 1
-        reference = min(reference, dists[nearest])
-    for i in range(m):
-        if bounds[i] == -np.inf or i == nearest:
-            skipped[i] = False
-        elif bounds[i] > FAR * max(reference, 0.0) and bounds[i] > band:
-            skipped[i] = True
-            dists[i] = bounds[i]
-        else:
-            skipped[i] = False
+    # the exact d_i (one call site: model_distance is inlined once): first the models without a bound and the
+    # nearest ball model (the reference), then the other ball models the cull keeps
+    for sweep in range(2):
+        for i in range(m):
+            if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:
+                continue
+            first = bounds[i] == -np.inf or i == nearest
+            if first != (sweep == 0):
+                continue
+            if sweep == 1 and bounds[i] > FAR * max(reference, 0.0) and bounds[i] > band:
+                skipped[i] = True
+                dists[i] = bounds[i]
+                continue
             dists[i] = model_distance(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
             states += 1
+            if sweep == 0:
+                reference = min(reference, dists[i])
     for i in range(m):  # d_i^4 of eq. 5, clamped
         bounds[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
     top = 0.0
