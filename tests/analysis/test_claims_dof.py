@@ -80,3 +80,11 @@ def test_the_claims_table_row_with_and_without_a_dof_run(given):
     fluid_row = rows[rows["preset"] == "fluid"].iloc[0]
     assert (fluid_row["verdict"] == NOT_MEASURED) != given
     assert "**extends to higher DoF**" in rules_markdown()
+
+
+def test_claims_dof_flag_names_a_folder_that_is_not_a_result(tmp_path, capsys):
+    from fluidbench.cli import main
+
+    assert main(["claims", str(ROOT / "results/suite"), "--dof", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--dof" in err and "fluidbench dof --out DIR" in err
