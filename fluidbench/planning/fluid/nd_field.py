@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba as nb
 import numpy as np
@@ -312,10 +312,11 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
         count += 1
 
 
-def _escape(models: NdModels, q: np.ndarray, world: np.ndarray, label: str) -> np.ndarray:
+def _escape(models: NdModels, q: np.ndarray, world: np.ndarray, label: str,
+            resolution_rad: float = RESOLUTION_RAD) -> np.ndarray:
     """q itself if it lies outside every model, else the end of the radial hops (at most ESCAPE_RAD each, landing
     ESCAPE_PAD_RAD outside) that take a valid q out of the models whose inflation band holds it, each hop accepted
-    by the exact checker; ValueError "model not applicable" where none applies."""
+    by the exact checker at resolution_rad; ValueError "model not applicable" where none applies."""
     n = len(q)
     aux, s = np.zeros(aux_size(n)), np.zeros(n)
     out = q
@@ -331,7 +332,7 @@ def _escape(models: NdModels, q: np.ndarray, world: np.ndarray, label: str) -> n
         hop = out.copy()
         hop[:dim] = row[:dim] + (aux[AUX_SLOTS * dim + 3] + ESCAPE_PAD_RAD) * aux[:dim]  # c + (rho + pad) u
         if kind != WALL or -d + ESCAPE_PAD_RAD > ESCAPE_RAD or not state_free(out, world) or path_checks(
-                np.stack([out, hop]), RESOLUTION_RAD, world)[0] >= 0:
+                np.stack([out, hop]), resolution_rad, world)[0] >= 0:
             raise ValueError(f"model not applicable: the {label} lies inside {models.names[i]}")
         out = hop
     raise ValueError(f"model not applicable: the {label} lies inside the models' overlap")
@@ -356,19 +357,31 @@ class NdResult:
 
 
 def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
-         goal: np.ndarray) -> NdResult:
-    """Plan start -> goal (rad) among walls for an n-link arm; raises ValueError where a model does not apply."""
+         goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD) -> NdResult:
+    """Plan start -> goal (rad) among walls for an n-link arm, motions certified at resolution_rad; raises ValueError
+    where a model does not apply. Its setup_s counts the models' build (:func:`build_models`) too."""
     t0 = time.perf_counter()
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
-    n = arm.dof
     models = build_models(arm.links, arm.width, walls, lower, upper)
+    world = pack_world(arm, walls)
+    built = time.perf_counter() - t0
+    result = plan_among(models, world, lower, upper, start, goal, resolution_rad)
+    return replace(result, setup_s=result.setup_s + built)
+
+
+def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
+               goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD) -> NdResult:
+    """Plan start -> goal (rad) among built models (their world packed by exact_checker.pack_world), motions
+    certified at resolution_rad; raises ValueError "model not applicable" where a start or goal lies inside a model
+    no hop leaves. setup_s: placing the sources and sinks (s); solve_s: the integration and its checks (s)."""
+    t0 = time.perf_counter()
+    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    n = len(start)
     m = len(models.names)
     sources, sinks = np.zeros((m, n)), np.zeros((m, n))
     images = np.zeros((m, 2), dtype=np.bool_)
-    world = pack_world(arm, walls)
-    first = _escape(models, start, world, "start")
-    last = _escape(models, goal, world, "goal")
+    first = _escape(models, start, world, "start", resolution_rad)
+    last = _escape(models, goal, world, "goal", resolution_rad)
     aux = np.zeros(aux_size(n))
     s0, sg = np.zeros(n), np.zeros(n)
     for i in range(m):
@@ -389,13 +402,13 @@ def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray
                             path)
     path = path[:count].copy()
     if code == STALLED and np.linalg.norm(path[-1] - last) < HOP_RAD and path_checks(
-            np.stack([path[-1], last]), RESOLUTION_RAD, world)[0] < 0:
+            np.stack([path[-1], last]), resolution_rad, world)[0] < 0:
         path, code = np.vstack([path, last]), REACHED  # a stall next to the goal: the checked straight hop
     if first is not start:
         path = np.vstack([start, path])
     if code == REACHED and last is not goal:
         path = np.vstack([path, goal])
-    valid = bool(state_free(path[-1], world)) and path_checks(path, RESOLUTION_RAD, world)[0] < 0
+    valid = bool(state_free(path[-1], world)) and path_checks(path, resolution_rad, world)[0] < 0
     return NdResult(path, code, MESSAGES[code], valid, m, setup, time.perf_counter() - t1)
 
 
@@ -460,37 +473,6 @@ def study(dims: range = range(2, 8), offset_m: float | None = None, queries: int
     return out
 
 
-def dof_scenes(seeds: tuple[int, ...] = (1, 2, 3), queries: int = 8) -> list[dict]:
-    """:func:`plan_problem` on the walls scenes of ``fluidbench dof`` (fluidbench.studies.dof.write_dof_problems,
-    n = 2..7, one scene per scene seed, written to a temporary folder): per n, queries solved and FCL-valid
-    (problem.scene.path_valid), the failures' messages and the median setup + solve time (ms)."""
-    import tempfile
-
-    from fluidbench.studies.dof import write_dof_problems
-    from fluidbench.world.problem import load_problem
-
-    rows: dict[int, dict] = {}
-    with tempfile.TemporaryDirectory() as folder:
-        for seed in seeds:
-            for path in write_dof_problems(f"{folder}/{seed}", queries=queries, scene_seed=seed):
-                problem = load_problem(path)
-                row = rows.setdefault(problem.dof, {"n": problem.dof, "solved": 0, "queries": 0, "ms": [],
-                                                    "failures": set()})
-                for query in problem.queries:
-                    row["queries"] += 1
-                    try:
-                        result = plan_problem(problem, query.start, query.goal)
-                    except ValueError as error:
-                        row["failures"].add(str(error))
-                        continue
-                    row["ms"].append(1e3 * (result.setup_s + result.solve_s))
-                    if result.solved and problem.scene.path_valid(result.path):
-                        row["solved"] += 1
-                    else:
-                        row["failures"].add(result.message)
-    return [rows[n] for n in sorted(rows)]
-
-
 if __name__ == "__main__":
     for title, dims, offset in (("walls where no set wraps (eq. W1)", range(2, 8), None),
                                 ("the paper's walls at x = +-1.25 m (wrapping sets: eq. W2)", range(3, 8), 1.25)):
@@ -501,9 +483,3 @@ if __name__ == "__main__":
         for r in study(dims, offset):
             print(f"| {r['n']} | {r['models']} | {r['solved']}/{r['queries']} | {r['inside_band']} | "
                   f"{r['median_solve_ms']:.1f} | {r['us_per_step']:.0f} | {r['median_length_ratio']:.2f} |")
-    print("\nthe walls scenes of fluidbench dof (scene seeds 1-3, 8 queries each)\n")
-    print("| n | solved (FCL-valid) | median setup + solve ms | failures |")
-    print("|--:|--:|--:|:--|")
-    for r in dof_scenes():
-        print(f"| {r['n']} | {r['solved']}/{r['queries']} | {np.median(r['ms']):.1f} | "
-              f"{'; '.join(sorted(r['failures'])) or '-'} |")
