@@ -24,6 +24,7 @@ from fluidbench.planning.contract import PlanResult, Status
 from fluidbench.planning.fluid import maps, streamline
 from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination
+from fluidbench.planning.fluid.nd_planner import NdFluidPlanner
 from fluidbench.planning.fluid.obstacles import (
     MODEL_KINDS,
     WALL_RHO,
@@ -200,6 +201,7 @@ class FluidPlanner:
         # fluidbench.planning.ompl.space.motion_resolution (this package cannot import it: that package imports this)
         self.resolution_rule: Callable[[Problem, float | str], float] | None = None
         self._inputs_key: tuple[Any, ...] | None = None
+        self._nd: NdFluidPlanner | None = None  # arms of more than 3 links: the n-link planner (walls only)
 
     @classmethod
     def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
@@ -227,6 +229,15 @@ class FluidPlanner:
                                  f"planner through the registry (NAME@{OMPL_DEFAULT})")
             else:
                 self.resolution_rad = float(opts.resolution_rad)
+        self._nd = None
+        if problem.arm.dof > 3:  # flows in 2-D and 3-D above; more links: the n-D flow of nd_planner
+            if opts.model == "paper":
+                self.models, self.not_applicable = None, (f"the paper's models are 2-D and 3-D; this arm has "
+                                                          f"{problem.arm.dof} links")
+                return
+            self._nd = NdFluidPlanner(self.resolution_rad, self.name)
+            self._nd.setup(problem)
+            return
         self._exact = ExactChecker(problem) if opts.checker == "exact" else None
         dof = problem.arm.dof
         self._ends = np.zeros((streamline.ENDS, dof))
@@ -432,6 +443,8 @@ class FluidPlanner:
         """Integrate the fluid field from query.start to query.goal within budget_s seconds."""
         if self.problem is None:
             raise RuntimeError("setup(problem) must be called before solve")
+        if self._nd is not None:
+            return self._nd.solve(query, budget_s, seed)
         began = time.perf_counter()
         opts = self.options
         start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)

@@ -93,3 +93,32 @@ def test_invalid_ends_and_the_budget(tmp_path):
 def test_a_bad_resolution_is_refused():
     with pytest.raises(ValueError, match="resolution_rad: must be a positive number"):
         NdFluidPlanner(0.0)
+
+
+@pytest.mark.parametrize("preset", ["fluid", "fluid@ompl"])
+def test_the_fluid_presets_plan_more_links_through_it(tmp_path, preset):
+    from fluidbench import make_planner
+
+    problem = _problem(tmp_path, WALLS)
+    planner = make_planner(preset)
+    planner.setup(problem)
+    query = _blocked_queries(problem, 1)[0]
+    result = planner.solve(query, budget_s=5.0, seed=1)
+    assert result.status == Status.EXACT_SOLUTION and problem.scene.path_valid(result.path)
+    expected = 0.01 if preset == "fluid" else 2 * np.pi * 5 ** 0.5 / 100  # OMPL's 1 % of the space's extent
+    assert planner._nd.resolution_rad == pytest.approx(expected)
+
+
+def test_the_paper_preset_and_boxes_are_refused_not_crashed(tmp_path):
+    from fluidbench import make_planner
+
+    walls = _problem(tmp_path, WALLS)
+    paper = make_planner("fluid_paper")
+    paper.setup(walls)
+    result = paper.solve(walls.queries[0], 1.0, 1)
+    assert (result.status, result.message) == (
+        Status.INFEASIBLE, "model not applicable: the paper's models are 2-D and 3-D; this arm has 5 links")
+    boxes = _problem(tmp_path, WALLS + BOX)
+    fluid = make_planner("fluid")
+    fluid.setup(boxes)
+    assert fluid.solve(boxes.queries[0], 1.0, 1).status == Status.INFEASIBLE
