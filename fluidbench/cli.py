@@ -209,8 +209,8 @@ def cmd_report(args: argparse.Namespace) -> int:
                                                      f"{', '.join(EPISODE_GROUPINGS)}, not {args.by!r}")
         print(write_episode_report(Path(args.dir), args.format, by=args.by or "all"))
         return 0
-    if args.format == "tiers":
-        return _print_tier_table(args)
+    if args.format in ("tiers", "links"):
+        return _print_level_table(args)
     metrics = None
     if args.metrics is not None:
         metrics = tuple(_names(args.metrics, "--metrics"))
@@ -221,23 +221,33 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_tier_table(args: argparse.Namespace) -> int:
-    """report --format tiers: valid share and median time per preset and difficulty tier (--by family: per family)."""
+def _print_level_table(args: argparse.Namespace) -> int:
+    """report --format tiers|links: valid share and median time per preset and difficulty tier (--by family: per
+    family) or number of links (a `fluidbench dof` folder)."""
     import pandas as pd
 
-    from fluidbench.analysis.tier_table import render_tier_table, tier_table
+    from fluidbench.analysis import tier_table as T
 
-    if args.by not in (None, "family", "tier"):
-        raise InputError("command line", "--by", f"--format tiers groups by tier, per family with --by family; "
-                                                 f"not --by {args.by}")
+    grouping = "--by family" if args.format == "tiers" else "no --by"
+    if args.by not in ((None, "family", "tier") if args.format == "tiers" else (None,)):
+        raise InputError("command line", "--by", f"--format {args.format} takes {grouping}, not --by {args.by}")
     if args.metrics is not None:
-        raise InputError("command line", "--metrics", "--format tiers shows valid share and median time only")
+        raise InputError("command line", "--metrics", f"--format {args.format} shows valid share and median time only")
     path = _result_dir(args.dir) / "runs.parquet"
     runs = pd.read_parquet(path)
+    if args.format == "links":
+        from fluidbench.analysis.dof_fit import dof_runs
+
+        runs = dof_runs(runs)
+        if runs.empty:
+            raise InputError(str(path), "family", "no run of a generated family (FAMILY or FAMILY-dofN): a folder "
+                                                  "written by `fluidbench dof`")
+        print(T.render_level_table(T.links_table(runs), label=lambda n: f"{n} links"))
+        return 0
     if "tier" not in runs.columns or not runs["tier"].notna().any():
         raise InputError(str(path), "tier", "no run has a difficulty tier (label the problems: fluidbench problems "
                                             "label)")
-    print(render_tier_table(tier_table(runs, by_family=args.by == "family")))
+    print(T.render_tier_table(T.tier_table(runs, by_family=args.by == "family")))
     return 0
 
 
@@ -739,9 +749,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser("report", help="result tables: rates with Wilson intervals, medians with bootstrap CIs")
     report.add_argument("dir", help="a folder written by `fluidbench run` or `fluidbench dynamic`")
-    report.add_argument("--format", choices=("md", "latex", "csv", "tiers"), default="md",
+    report.add_argument("--format", choices=("md", "latex", "csv", "tiers", "links"), default="md",
                         help="output format (default md); tiers: valid share and median time per preset and "
-                             "difficulty tier, pooled over families (per family with --by family)")
+                             "difficulty tier, pooled over families (per family with --by family); links: the same "
+                             "per number of links (a `fluidbench dof` folder)")
     report.add_argument("--by", choices=tuple(GROUPINGS), default=None,
                         help="one row per family, problem (default for runs), query or (family, difficulty tier), and "
                              "preset; a dynamic folder pools its problems by default")

@@ -102,7 +102,17 @@ def test_report_tiers_of_the_committed_family_sweep(capsys):
     assert main(["report", str(families), "--format", "tiers", "--by", "family"]) == 0
     assert capsys.readouterr().out.splitlines()[0] == "| family | preset | easy | medium | hard |"
     assert main(["report", str(families), "--format", "tiers", "--by", "query"]) == 2
-    assert "--by: --format tiers groups by tier" in capsys.readouterr().err
+    assert "--by: --format tiers takes --by family, not --by query" in capsys.readouterr().err
+
+
+def test_report_links_of_the_committed_dof_study(capsys):
+    dof = ROOT / "results" / "dof"
+    assert main(["report", str(dof), "--format", "links"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("| preset | 2 links (n = ") and "| 7 links (n = " in lines[0]
+    assert {line.split("|")[1].strip() for line in lines[2:]} >= {"`fluid`", "`rrtconnect_exact`"}
+    assert main(["report", str(dof), "--format", "links", "--by", "family"]) == 2
+    assert "--by: --format links takes no --by, not --by family" in capsys.readouterr().err
 
 
 def test_report_tiers_needs_tiers(result_dir, capsys):

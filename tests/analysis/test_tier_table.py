@@ -77,3 +77,17 @@ def test_bad_tables_are_named():
         tier_table(RUNS.drop(columns="family"), by_family=True)
     with pytest.raises(ValueError, match="label the problems"):
         tier_table(RUNS.assign(tier=None))
+
+
+def test_a_links_table_has_a_column_per_arm_size_fewest_first():
+    from fluidbench.analysis.tier_table import links_table, render_level_table
+
+    runs = RUNS.assign(dof=[7, 7, 7, 2, 2, 7, 7, 7, 2, 2, None])  # the unsolvable query's run has no arm size here
+    table = links_table(runs)
+    assert table.attrs["levels"] == [2, 7]
+    assert table.set_index("preset").loc["a", "2_time_ms"] == pytest.approx(10.0)  # 1 s timeout: no time
+    text = render_level_table(table, label=lambda n: f"{n} links").splitlines()
+    assert text[0] == "| preset | 2 links (n = 2) | 7 links (n = 3) |"
+    assert text[2] == "| `a` | 50 % · 10 ms | 67 % · 2 ms |"
+    with pytest.raises(ValueError, match="no dof column"):
+        links_table(RUNS)
