@@ -206,9 +206,9 @@ def _generated_blocks() -> list[tuple[str, str, str]]:
     return [(page.name, m.group(2), m.group(3)) for page in pages for m in GENERATED.finditer(page.read_text("utf-8"))]
 
 
-def test_the_tier_tables_are_generated():
+def test_the_tier_and_links_tables_are_generated():
     assert {(page, command) for page, command, _ in _generated_blocks()} >= {
-        ("README.md", "report results/families --format tiers"),
+        ("README.md", "report results/families --format tiers"), ("README.md", "report results/dof --format links"),
         ("findings.md", "report results/families --format tiers --by family")}
 
 

@@ -1,6 +1,9 @@
 """The "extends to higher DoF" claim (registry key "dof"): both directions, caveats, the strongest baseline, too little
 evidence, not measured; and its row in the claims table of the committed suite."""
 
+import math
+import re
+
 import pandas as pd
 import pytest
 
@@ -43,6 +46,9 @@ def test_caveats_when_time_grows_faster_or_growth_is_unmeasured():
     faster = judge(table_of(fluid(0.8, {n: 20 for n in DOFS}), synthetic_runs(0.0, {n: 20 for n in DOFS},
                                                                               preset="rrt")))
     assert faster["verdict"] == CAVEATS and "grows faster" in faster["evidence"]
+    factor = re.search(r"; time x(\d+\.\d+) per link \(rrt: x(\d+\.\d+)\)$", faster["headline"])
+    assert factor and float(factor[1]) == pytest.approx(math.exp(0.8), rel=0.1)  # the synthetic rates 0.8 and 0
+    assert float(factor[2]) == pytest.approx(1.0, abs=0.1)
     # no valid run beyond n = 2 on either side: never separated-worse, but the subject's growth has no fit
     sparse = judge(table_of(fluid(0.1, {2: 20, 3: 0}), synthetic_runs(0.1, {2: 20, 3: 0}, preset="rrt")))
     assert sparse["verdict"] == CAVEATS and "growth not measured" in sparse["evidence"]

@@ -531,6 +531,8 @@ def _dof(table: pd.DataFrame | None, preset: str, min_evidence: int = MIN_EVIDEN
                          for n in dofs)
 
     headline = f"valid at n = {','.join(map(str, dofs))}: {valid(mine)} ({base}: {valid(theirs)})" if dofs else ""
+    if headline and np.isfinite(rate) and np.isfinite(b_rate):  # exp(rate): the median time's factor per link
+        headline += f"; time x{math.exp(rate):.2f} per link ({base}: x{math.exp(b_rate):.2f})"
     return _row("dof", preset, verdict, "; ".join(parts), [base], problems, counts=counts, minimum=min_evidence,
                 headline=headline)
 
