@@ -174,7 +174,7 @@ def model_rho(
     if kind == RAY_LINK:
         rho = ray_rho(row[0:3], u, dim, table, int(row[3]), guess, grad)
     elif kind == WALL_TABLE:
-        rho = table_rho(row, dim, u, grad, table, int(row[9]))
+        rho = _table_rho_one(row, dim, u, grad, table)
     elif kind == STAR_TABLE:
         first, count, kappa, b = int(row[3]), int(row[4]), row[5], row[6]
         top = -np.inf
@@ -260,18 +260,63 @@ def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.nd
 
 
 @nb.njit(cache=True, inline='always')
-def identity_distance(kind: int, row: np.ndarray, q: np.ndarray, aux: np.ndarray) -> float:
-    """identity_state's d and normal (aux[9 + axis]) alone, for an aux that identity_state filled once for this model
-    (every other entry it writes is a constant of the model): the superposition kernel's per-evaluation plane."""
+def identity_distance(kind: int, rows: np.ndarray, i: int, q: np.ndarray, auxs: np.ndarray) -> float:
+    """identity_state's d and normal (auxs[i, 9 + axis]) of model i alone, for an auxs[i] that identity_state filled
+    once for this model (every other entry it writes is a constant of the model): the superposition kernel's
+    per-evaluation plane (rows and an index, not row views: the field's loop makes no array view)."""
     if kind == FREE:
         return np.inf
-    axis = int(row[3])
+    axis = int(rows[i, 3])
     if kind == SLAB:
-        below = row[5] - q[axis]
-        above = q[axis] - row[6]
-        aux[9 + axis] = -1.0 if below >= above else 1.0
+        below = rows[i, 5] - q[axis]
+        above = q[axis] - rows[i, 6]
+        auxs[i, 9 + axis] = -1.0 if below >= above else 1.0
         return max(below, above)
-    return row[4] * (q[axis] - row[5])
+    return rows[i, 4] * (q[axis] - rows[i, 5])
+
+
+@nb.njit(cache=True, inline='always')
+def table_distance(rows: np.ndarray, i: int, dim: int, q: np.ndarray, auxs: np.ndarray, table: np.ndarray) -> float:
+    """:func:`model_distance` of a WALL_TABLE model i: d, and auxs[i] (u, g, the normal, rho), from rows and an index
+    (the field's loop makes no array view; model_distance calls it on one-row views)."""
+    rq = 0.0
+    for k in range(dim):
+        rq += (q[k] - rows[i, k]) ** 2
+    rq = np.sqrt(rq)
+    if rq == 0.0:
+        return -np.inf
+    for k in range(dim):
+        auxs[i, k] = (q[k] - rows[i, k]) / rq
+    rho = table_rho(rows, i, dim, auxs, table)
+    radial = 0.0  # the tangential part of grad_u rho, as model_rho gives it
+    for k in range(dim):
+        radial += auxs[i, 3 + k] * auxs[i, k]
+    for k in range(dim):
+        auxs[i, 3 + k] -= radial * auxs[i, k]
+    auxs[i, 12] = rho
+    for k in range(dim):
+        auxs[i, 9 + k] = auxs[i, k] - auxs[i, 3 + k] / rq
+    return rq - rho
+
+
+@nb.njit(cache=True)
+def _table_distance_one(row: np.ndarray, dim: int, q: np.ndarray, aux: np.ndarray, table: np.ndarray) -> float:
+    """:func:`table_distance` on one model's row and aux (model_distance's WALL_TABLE case, off the field's loop).
+    Not inlined: the field and model_state share this one compile of it (the field calls table_distance itself)."""
+    return table_distance(row.reshape(1, row.shape[0]), 0, dim, q, aux.reshape(1, aux.shape[0]), table)
+
+
+@nb.njit(cache=True)
+def _table_rho_one(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray) -> float:
+    """table_rho on one model's row, u and grad (model_rho's WALL_TABLE case: the Python views, the setup code),
+    through a one-model copy of aux. Not inlined, like :func:`_table_distance_one`."""
+    one = np.zeros((1, AUX))
+    for i in range(dim):
+        one[0, i] = u[i]
+    rho = table_rho(row.reshape(1, row.shape[0]), 0, dim, one, table)
+    for i in range(dim):
+        grad[i] = one[0, 3 + i]
+    return rho
 
 
 @nb.njit(cache=True)
@@ -300,6 +345,8 @@ def model_distance(
     the projection read: the shell's inversion (:func:`model_shell`) is needed only where the model's flow is."""
     if kind == FREE or kind == PLANE or kind == SLAB:
         return identity_state(kind, row, dim, q, s, aux)
+    if kind == WALL_TABLE:
+        return _table_distance_one(row, dim, q, aux, table)
     rq = 0.0
     for i in range(dim):
         rq += (q[i] - row[i]) ** 2

@@ -31,6 +31,7 @@ from fluidbench.planning.fluid.maps import (
     model_distance,
     model_shell,
     model_state,
+    table_distance,
 )
 
 D_FLOOR = 1e-9  # rad: keeps alpha defined where two models touch (both weights -> 1/2)
@@ -38,6 +39,16 @@ D_CEIL = 1e6  # rad: the identity model's infinite distance stays finite in eq. 
 CULL = 1e-4  # relative weight below which a model's term is not evaluated (direction error <= ~1e-4)
 FAR = CULL ** -0.25  # a model this many times farther than the nearest has alpha <= CULL
 GUARD_SWEEPS = 3  # passes of the guard over the models within the band (one pass is exact for a single model)
+
+
+@nb.njit(cache=True, inline='always')
+def _distance(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, i: int, q: np.ndarray, svals: np.ndarray,
+              auxs: np.ndarray, table: np.ndarray) -> float:
+    """model_distance of model i, a tabulated wall set's from rows and an index (no array view: each view made in
+    the field's loop costs a reference-count increment and decrement, docs/profile.md)."""
+    if kinds[i] == WALL_TABLE:
+        return table_distance(rows, i, dims[i], q, auxs, table)
+    return model_distance(kinds[i], rows[i], dims[i], q, svals[i], auxs[i], table)
 
 
 @nb.njit(cache=True)
@@ -105,7 +116,7 @@ def field(
             if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:  # aux's constants: on the first call
                 if auxs[i, 6] == 0.0:
                     identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
-                dists[i] = identity_distance(kinds[i], rows[i], qq, auxs[i])
+                dists[i] = identity_distance(kinds[i], rows, i, qq, auxs)
                 states += 1
                 reference = min(reference, dists[i])
         elif nearest < 0 or bound < bounds[nearest]:
@@ -123,7 +134,7 @@ def field(
                 skipped[i] = True
                 dists[i] = bounds[i]
                 continue
-            dists[i] = model_distance(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i], table)
+            dists[i] = _distance(kinds, rows, dims, i, qq, svals, auxs, table)
             states += 1
             if sweep == 0:
                 reference = min(reference, dists[i])

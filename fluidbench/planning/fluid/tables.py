@@ -205,29 +205,31 @@ def build(links: np.ndarray, k: float, dim: int, cells: int, table: np.ndarray, 
 
 
 @nb.njit(cache=True, inline='always')
-def table_rho(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, first: int) -> float:
-    """rho of the tabulated set along the unit direction u (the table lookup, one Newton step, + K; module doc) and,
-    in grad[:dim], the implicit-function gradient of maps.RADIAL_WALL (not yet projected) with the sines at the
-    step's end taken to first order from those at its start."""
+def table_rho(rows: np.ndarray, i: int, dim: int, auxs: np.ndarray, table: np.ndarray) -> float:
+    """rho of model i's tabulated set (its params row rows[i], its table block from row rows[i, 9]) along the unit
+    direction u = auxs[i, 0:3] (the table lookup, one Newton step, + K; module doc) and, into auxs[i, 3:6], the
+    implicit-function gradient of maps.RADIAL_WALL (not yet projected) with the sines at the step's end taken to
+    first order from those at its start. Rows and an index, not row views: the field's loop makes no array view."""
+    first = int(rows[i, 9])
     cells = int(table[first, 0])
     n1 = cells + 1
-    i = 0
-    big_u = abs(u[0])
+    face = 0
+    big_u = abs(auxs[i, 0])
     for m in range(1, dim):
-        if abs(u[m]) > big_u:
-            big_u = abs(u[m])
-            i = m
+        if abs(auxs[i, m]) > big_u:
+            big_u = abs(auxs[i, m])
+            face = m
     inv = 1.0 / big_u
-    j, kk = _others(i, dim)
-    fa = abs(u[j]) * inv * cells
+    j, kk = _others(face, dim)
+    fa = abs(auxs[i, j]) * inv * cells
     ia = min(int(fa), cells - 1)
     fa -= ia
     if dim == 3:
         nodes = n1 * n1
-        fb = abs(u[kk]) * inv * cells
+        fb = abs(auxs[i, kk]) * inv * cells
         ib = min(int(fb), cells - 1)
         fb -= ib
-        v00 = 2 * (i * nodes + ia * n1 + ib)
+        v00 = 2 * (face * nodes + ia * n1 + ib)
         v10 = v00 + 2 * n1
         w00, w10, w01, w11 = (1.0 - fa) * (1.0 - fb), fa * (1.0 - fb), (1.0 - fa) * fb, fa * fb
         t0 = (w00 * _get(table, first, v00) + w10 * _get(table, first, v10) + w01 * _get(table, first, v00 + 2)
@@ -235,25 +237,31 @@ def table_rho(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table:
         inflate = (w00 * _get(table, first, v00 + 1) + w10 * _get(table, first, v10 + 1)
                    + w01 * _get(table, first, v00 + 3) + w11 * _get(table, first, v10 + 3))
     else:
-        v0 = 2 * (i * n1 + ia)
+        v0 = 2 * (face * n1 + ia)
         t0 = (1.0 - fa) * _get(table, first, v0) + fa * _get(table, first, v0 + 2)
         inflate = (1.0 - fa) * _get(table, first, v0 + 1) + fa * _get(table, first, v0 + 3)
     rho0 = t0 * inv
-    g = -row[6]
+    g = -rows[i, 6]
     den = 0.0
-    cosines = np.zeros(3)
+    c0 = c1 = c2 = 0.0  # the cosines, in scalars
     for m in range(dim):
-        x = rho0 * u[m]
-        cosines[m] = np.cos(x)
-        g += row[3 + m] * cosines[m]
-        grad[m] = row[3 + m] * np.sin(x)
-        den += grad[m] * u[m]
+        x = rho0 * auxs[i, m]
+        c = np.cos(x)
+        if m == 0:
+            c0 = c
+        elif m == 1:
+            c1 = c
+        else:
+            c2 = c
+        g += rows[i, 3 + m] * c
+        auxs[i, 3 + m] = rows[i, 3 + m] * np.sin(x)
+        den += auxs[i, 3 + m] * auxs[i, m]
     step = g / den  # Newton: rho0 - g / g', g' = -den
     rho = rho0 + step + inflate
     den = 0.0
     for m in range(dim):  # l_m sin(rho1 u_m) to first order from rho0 (its error ~ step^2)
-        grad[m] += step * u[m] * row[3 + m] * cosines[m]
-        den += grad[m] * u[m]
+        auxs[i, 3 + m] += step * auxs[i, m] * rows[i, 3 + m] * (c0 if m == 0 else (c1 if m == 1 else c2))
+        den += auxs[i, 3 + m] * auxs[i, m]
     for m in range(dim):
-        grad[m] *= -rho / den
+        auxs[i, 3 + m] *= -rho / den
     return rho
