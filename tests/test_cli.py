@@ -42,7 +42,7 @@ def test_list_groups_problems_by_family(capsys, monkeypatch):
     families = {line.split()[0]: int(line.split()[1]) for line in problems}
     assert families["paper"] == 3 and families["walls"] == 50 and len(problems) == len(families) < 10
     assert main(["list", "--problems"]) == 0
-    assert sum("family=walls" in line for line in capsys.readouterr().out.splitlines()) == 50
+    assert sum("family=walls " in line for line in capsys.readouterr().out.splitlines()) == 50  # not walls-dof4
 
 
 def test_run_takes_planner_and_keeps_summary_per_problem(result_dir):
