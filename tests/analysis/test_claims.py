@@ -461,3 +461,17 @@ def test_the_comparison_claims_are_generated_from_metric_rival_and_setup_share()
     table = C.claims_table(_runs({"fluid": {}, "rrtconnect": {}, "rrtstar": {"first_solution_s": (0.05, 0.1)}}))
     assert list(table["key"]) == [c.key for c in C.CLAIM_REGISTRY]
     assert list(table["rule"]) == [c.rule for c in C.CLAIM_REGISTRY]
+
+
+def test_the_evidence_of_a_comparison_is_also_given_per_difficulty_tier():
+    queries = (("p", "q1"), ("p", "q2"), ("p", "q3"))
+    runs = _runs({"fluid": {"time_s": (0.001, 0.05)}, "rrtconnect": {"time_s": (0.01, 0.05)}}, problems=queries)
+    runs["tier"] = runs["query"].map({"q1": "easy", "q2": "hard", "q3": "hard"})
+    row = C.claims_table(runs)
+    evidence = row.loc[row["key"] == "efficient_first", "evidence"].iloc[0]
+    assert "by tier: easy: vs rrtconnect: faster on 1 of 1 queries / hard: vs rrtconnect: faster on 2 of 2 queries" \
+        in evidence
+    smooth = row.loc[row["key"] == "smooth_first", "evidence"].iloc[0]
+    assert "by tier: easy: vs rrtconnect: " in smooth and " / hard: " in smooth
+    untiered = C.claims_table(runs.drop(columns="tier"))
+    assert "by tier" not in untiered.loc[untiered["key"] == "efficient_first", "evidence"].iloc[0]

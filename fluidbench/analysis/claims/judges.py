@@ -34,10 +34,12 @@ from fluidbench.analysis.claims.registry import (
     NOT_MEASURED,
     RULES,
     Claim,
+    Comparison,
     _kind_label,
 )
 from fluidbench.analysis.stats import EVIDENCE_RULE, MIN_EVIDENCE, Stat, evidence_verdict, flag, wilson_interval
 from fluidbench.analysis.stats import number_text as _fmt
+from fluidbench.world.difficulty import TIERS
 
 
 # --------------------------------------------------------------------------------------------- statistics
@@ -265,13 +267,28 @@ def _smooth(ctx: _Ctx, preset: str, claim: Claim) -> dict[str, Any]:
         return _row(key, preset, NOT_MEASURED, baseline.note, others)
     cmps = _comparisons(ctx, preset, [baseline.preset], pick, pick, floor=how.floor)
     verdict = _verdict(cmps)
-    parts = [baseline.note] + _summary(cmps, preset, how.words, how.scale, how.unit)
+    parts = [baseline.note] + _summary(cmps, preset, how.words, how.scale, how.unit) + _by_tier(ctx, cmps, preset, how)
     if verdict == NOT_MEASURED:
         parts.insert(0, f"no comparison with >= {ctx.min_runs} solved runs on both sides")
     return _row(key, preset, verdict, "; ".join(parts), [baseline.preset],
                 sorted({f"{c.problem}/{c.query}" for c in cmps}),
                 counts=ctx.counts([preset, baseline.preset], ctx.groups(preset)), minimum=ctx.min_evidence,
                 headline=_headline(cmps, how.words))
+
+
+def _by_tier(ctx: _Ctx, cmps: Sequence[_Cmp], preset: str, how: Comparison) -> list[str]:
+    """The comparisons regrouped by the queries' difficulty tier (the run table's ``tier`` column), easiest first:
+    ["by tier: easy: vs X: faster on 2 of 3 queries; hard: ..."], or [] when no compared query has a tier."""
+    if "tier" not in ctx.runs or not len(cmps):
+        return []
+    tiers = ctx.runs.dropna(subset=["tier"]).groupby(["problem", "query"], sort=False)["tier"].first().to_dict()
+    groups = []
+    for tier in TIERS:
+        here = [c for c in cmps if tiers.get((c.problem, c.query)) == tier]
+        if here:
+            groups.append(f"{tier}: " + "; ".join(_summary(here, preset, how.words, how.scale, how.unit,
+                                                           details=False)))
+    return ["by tier: " + " / ".join(groups)] if groups else []
 
 
 def _with_setup(frame: pd.DataFrame, column: str, queries: int | None) -> pd.Series:
@@ -301,7 +318,8 @@ def _efficient(ctx: _Ctx, preset: str, claim: Claim) -> dict[str, Any]:
     what = {None: "time_s", 10: "time_s + setup_s / 10", 1: "time_s + setup_s"}.get(queries, f"setup / {queries}")
     if kind == "anytime":
         what = f"{preset} {what} vs their {what.replace('time_s', 'first_solution_s')}"
-    parts = [baseline.note, f"on {what}: " + "; ".join(_summary(plain, preset, how.words, how.scale, how.unit))]
+    parts = [baseline.note, f"on {what}: " + "; ".join(_summary(plain, preset, how.words, how.scale, how.unit)
+                                                       + _by_tier(ctx, plain, preset, how))]
     if queries is None:
         mine_v = lambda f: _valid(f)["time_s"] + _valid(f)["recheck_s"]
         theirs_v = lambda f: _valid(f)[theirs_col] + _valid(f)["recheck_s"]
