@@ -29,7 +29,8 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid.nd_flow import obstacle_flow_nd, plane_flow_nd
-from fluidbench.planning.fluid.nd_maps import AUX_SCALARS, AUX_SLOTS, RadialWallMap, aux_size, wall_sets, wall_state
+from fluidbench.planning.fluid.nd_maps import (AUX_SCALARS, AUX_SLOTS, RadialWallMap, apply_wall_jacobian, aux_size,
+                                                wall_sets, wall_state)
 from fluidbench.world.arm import PlanarArm
 from fluidbench.world.exact_checker import pack_world, path_checks, state_free
 from fluidbench.world.problem import Problem
@@ -205,15 +206,7 @@ def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, 
         else:
             obstacle_flow_nd(svals[i], rows[i, 0:dim], rows[i, 2 * n + 1], dim, sources[i], 1.0, images[i, 0],
                              sinks[i], 1.0, images[i, 1], v, work[2:4])
-            aux = auxs[i]
-            last = AUX_SLOTS * dim
-            uv = 0.0
-            gv = 0.0
-            for k in range(dim):
-                uv += aux[k] * v[k]
-                gv += aux[dim + k] * v[k]
-            for k in range(dim):
-                w[k] = aux[last] * uv * aux[k] + aux[last + 1] * (v[k] - uv * aux[k]) + aux[last + 2] * gv * aux[k]
+            apply_wall_jacobian(auxs[i], dim, v, w)  # w[:dim] = J_i v (the map's Jacobian at s_i)
         speed = 0.0
         gap = 0.0
         for k in range(dim):
