@@ -51,9 +51,11 @@ def _random_obstacles(rng: np.random.Generator, kind: str) -> list:
     return obstacles
 
 
-def _near_boundary(rng: np.random.Generator, obstacles: list, n: int) -> np.ndarray:
-    """States 1e-9 .. 1e-6 m (in clearance, roughly) either side of the boundary: bisect the clearance's sign
-    change on segments from a free to a colliding state, then step off along the segment."""
+def _near_boundary(rng: np.random.Generator, obstacles: list, n: int,
+                   offsets: tuple[float, ...] = (1e-9, 1e-8, 1e-7, 1e-6)) -> np.ndarray:
+    """States `offsets` (1e-9 .. 1e-6 m by default; in clearance, roughly) either side of the boundary of ARM's
+    C-obstacles: bisect the clearance's sign change on segments from a free to a colliding state, then step off
+    along the segment."""
     Q = rng.uniform(-math.pi, math.pi, (20 * n, 3))
     c = G.clearance(ARM, obstacles, Q)
     a, b = Q[c > 0][:n], Q[c <= 0][:n]
@@ -66,7 +68,7 @@ def _near_boundary(rng: np.random.Generator, obstacles: list, n: int) -> np.ndar
         lo, hi = np.where(free, mid, lo), np.where(free, hi, mid)
     d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
     edge = a + lo[:, None] * (b - a)
-    return np.vstack([edge + s * eps * d for eps in (1e-9, 1e-8, 1e-7, 1e-6) for s in (-1.0, 1.0)])
+    return np.vstack([edge + s * eps * d for eps in offsets for s in (-1.0, 1.0)])
 
 
 @pytest.mark.parametrize("kind", ["walls", "boxes", "mixed"])

@@ -22,8 +22,8 @@ from fluidbench.world.obstacles.convex import convex_pieces, signed_area
 from fluidbench.world.problem import ProblemError, parse_problem
 from fluidbench.world.scene import Scene
 from tests import ROOT
+from tests.world.test_exact_checker import ARM, _near_boundary  # states either side of contact, for ARM
 
-ARM = PlanarArm((1.0, 0.8, 0.6), width=0.04)
 BAND_M = 1e-10
 """Polygons: verdicts compared outside this band of the boundary (as for walls and boxes)."""
 DISK_BAND_M = 2e-6
@@ -117,23 +117,6 @@ def test_bad_disks_are_value_errors():
 
 
 # ---------------------------------------------------------------------------------------- verdicts and distances
-def _near_boundary(rng: np.random.Generator, obstacles: list, n: int) -> np.ndarray:
-    """States 1e-9 .. 1e-6 m (in clearance, roughly) either side of the boundary (bisection on G.clearance)."""
-    Q = rng.uniform(-math.pi, math.pi, (20 * n, 3))
-    c = G.clearance(ARM, obstacles, Q)
-    a, b = Q[c > 0][:n], Q[c <= 0][:n]
-    m = min(len(a), len(b))
-    a, b = a[:m], b[:m]
-    lo, hi = np.zeros(m), np.ones(m)
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        free = G.clearance(ARM, obstacles, a + mid[:, None] * (b - a)) > 0
-        lo, hi = np.where(free, mid, lo), np.where(free, hi, mid)
-    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
-    edge = a + lo[:, None] * (b - a)
-    return np.vstack([edge + s * eps * d for eps in (1e-9, 1e-8, 1e-7, 1e-6, 1e-4) for s in (-1.0, 1.0)])
-
-
 def test_exact_checker_matches_fcl_and_geometry_on_disks_and_polygons():
     """100,000 uniform states (and 1000 next to the boundary) on 20 random scenes of 2 disks and 2 polygons: the
     compiled kernel, FCL (with and without its broad phase) and geometry.collides agree outside the band."""
@@ -143,7 +126,8 @@ def test_exact_checker_matches_fcl_and_geometry_on_disks_and_polygons():
     worst_fcl = 0.0
     for _ in range(20):
         obstacles = _random_shapes(rng)
-        Q = np.vstack([rng.uniform(-math.pi, math.pi, (5_000, 3)), _near_boundary(rng, obstacles, 50)])
+        Q = np.vstack([rng.uniform(-math.pi, math.pi, (5_000, 3)),
+                       _near_boundary(rng, obstacles, 50, (1e-9, 1e-8, 1e-7, 1e-6, 1e-4))])
         world = pack_world(ARM, obstacles)
         exact = np.array([free(q, world) for q in map(tuple, Q.tolist())])
         clearance = G.clearance(ARM, obstacles, Q)
