@@ -31,7 +31,9 @@ OMPL's console output is silenced on import (``ompl.util.setLogLevel(LOG_NONE)``
 
 from __future__ import annotations
 
+import atexit
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -58,6 +60,7 @@ __all__ = [
     "from_path_geometric",
     "unwrap_path",
     "path_length_objective",
+    "simplifier_space",
     "make_problem_definition",
     "simplify_path",
 ]
@@ -369,6 +372,34 @@ def make_problem_definition(
 
 
 # ------------------------------------------------------------------------------------------------ simplify
+SIMPLIFIER_SPACES_KEPT = 8
+"""How many problems' simplifier spaces :func:`simplifier_space` keeps per process (the least recently used goes)."""
+
+_simplifier_spaces: OrderedDict[tuple[int, str], tuple[Problem, ob.SpaceInformation]] = OrderedDict()
+atexit.register(_simplifier_spaces.clear)  # freed before the interpreter tears nanobind down (else it reports leaks)
+
+
+def simplifier_space(problem: Problem, checker: str = "exact") -> ob.SpaceInformation:
+    """The SpaceInformation :func:`simplify_path` works in for ``problem`` (``make_space_information(problem,
+    checker=checker)``), built once per problem and checker in this process and reused: a suite simplifies every
+    run's path of a problem in the same space, so building it per run (~0.06 ms) is waste.
+
+    Reuse changes no result: the space holds no random state (the simplifier and its samplers draw their seeds when
+    they are created, after :func:`simplify_path` re-seeds OMPL), and its checker reads what a space built for the
+    call would read (the exact checker the problem's obstacles, packed once; "fcl" the scene, live). The entry holds
+    the problem, so its id cannot be reused while it is kept."""
+    key = (id(problem), checker)
+    entry = _simplifier_spaces.get(key)
+    if entry is None:
+        entry = (problem, make_space_information(problem, checker=checker))
+        _simplifier_spaces[key] = entry
+        while len(_simplifier_spaces) > SIMPLIFIER_SPACES_KEPT:
+            _simplifier_spaces.popitem(last=False)
+    else:
+        _simplifier_spaces.move_to_end(key)
+    return entry[1]
+
+
 def simplify_path(
     problem: Problem,
     path: np.ndarray,
@@ -381,7 +412,8 @@ def simplify_path(
     """``path`` simplified by OMPL's PathSimplifier (shortcutting, B-spline smoothing, vertex reduction), rad.
 
     checker: the validity checker of the simplifier's space (default "exact": the compiled planar checker, FCL's
-    verdict outside a 1e-10 m band; "fcl": the Scene, ~20x dearer a state). Ignored when ``si`` is given.
+    verdict outside a 1e-10 m band; "fcl": the Scene, ~20x dearer a state), in the problem's
+    :func:`simplifier_space`. Ignored when ``si`` is given.
     With "exact" on R^n, motions are checked by :class:`ExactMotionValidator`: one compiled call per motion
     instead of one Python validity callback per state (a 50-waypoint line, seeds 1-3: ~11 000 callbacks -> ~200
     motion calls and 30-200 state callbacks; ``python -m fluidbench.studies.overhead``), with the states, order,
@@ -404,7 +436,7 @@ def simplify_path(
     p = np.asarray(path, dtype=float)
     if len(p) < 3:
         return p.copy()
-    si = make_space_information(problem, checker=checker) if si is None else si
+    si = simplifier_space(problem, checker) if si is None else si
     if seed is not None:
         ou.RNG.setSeed(int(seed))
     pg = to_path_geometric(si, p)

@@ -17,6 +17,8 @@ from fluidbench.planning.ompl.space import (
     from_path_geometric,
     make_problem_definition,
     make_space_information,
+    SIMPLIFIER_SPACES_KEPT,
+    simplifier_space,
     simplify_path,
     state_to_array,
     to_path_geometric,
@@ -270,3 +272,42 @@ def test_compiled_motions_repair_as_ompl_s_own_validator(seed) -> None:
     np.testing.assert_array_equal(compiled, per_state)
     assert checks == per_state_checks
     assert PAPER.scene.path_valid(compiled)  # repaired
+
+
+def test_the_simplifier_space_is_built_once_per_problem_and_checker() -> None:
+    """simplifier_space reuses one SpaceInformation per problem and checker, whose verdicts stay those of a space
+    built anew (also after the scene is re-posed); at most SIMPLIFIER_SPACES_KEPT are kept."""
+    problem = load_problem(ROOT / "problems" / "paper_walls.toml")  # its own scene: re-posed below
+    first = simplifier_space(problem)
+    assert simplifier_space(problem) is first
+    assert simplifier_space(problem, "fcl") is not first
+    assert simplifier_space(FREE) is not first
+    q = np.array([0.0, 0.0, 0.0])  # straight along +x: the tip at x = 3 m, through the wall at x = 1.25 m
+    moved = [type(w)(point=(-3.5 * w.unit_normal[0], 0.0), normal=w.normal) for w in problem.scene.obstacles]
+    for re_posed in (False, True):
+        if re_posed:
+            problem.scene.set_obstacles(moved)  # the scene's walls at x = +-3.5 m: q is free in the scene
+        for checker in ("exact", "fcl"):
+            cached = simplifier_space(problem, checker)
+            fresh = make_space_information(problem, checker=checker)
+            expected = re_posed and checker == "fcl"  # the exact checker reads the problem's obstacles
+            assert cached.isValid(array_to_state(cached, q)) is fresh.isValid(array_to_state(fresh, q)) is expected
+    for _ in range(SIMPLIFIER_SPACES_KEPT):
+        simplifier_space(load_problem(ROOT / "problems" / "free_space.toml"))
+    assert simplifier_space(problem) is not first  # pushed out by the newer ones, built anew
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_reused_simplifier_space_simplifies_as_a_fresh_one(seed) -> None:
+    """The reused space holds no random state: the same seeded simplification, run twice in it (with another
+    problem's in between), gives the waypoints and state checks a space built for the call gives."""
+    path = _rrtconnect_path(PAPER, "paper", seed)
+    fresh = make_space_information(PAPER, checker="exact")
+    got = []
+    for si in (None, None, fresh):
+        simplify_path(BOXES_0, _rrtconnect_path(BOXES_0, "random-000", seed), 1.0, seed=seed)
+        PAPER.scene.reset_checks()
+        got.append((simplify_path(PAPER, path, 1.0, seed=seed, si=si), PAPER.scene.checks))
+    for out, checks in got[:2]:
+        np.testing.assert_array_equal(out, got[2][0])
+        assert checks == got[2][1] > 1000
