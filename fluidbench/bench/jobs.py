@@ -5,7 +5,7 @@ on one query), a row (one run's result, the §8 columns), its key, and the order
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -113,7 +113,3 @@ def row_key(row: Row) -> Key:
     """The KEY_COLUMNS of a row."""
     return (str(row["suite"]), str(row["problem"]), str(row["query"]), str(row["preset"]), int(row["run"]))
 
-
-def non_timing(rows: Iterable[Row]) -> list[Row]:
-    """Rows without the TIMING_COLUMNS (what must be identical between two runs of the same command)."""
-    return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
