@@ -16,7 +16,8 @@ import numpy as np
 import pandas as pd
 
 from fluidbench.analysis.scaling_fit import _count_ticks, fit_log_slope
-from fluidbench.analysis.stats import bootstrap_median_ci, valid_mask, wilson_interval
+from fluidbench.analysis.render import render_table
+from fluidbench.analysis.stats import bootstrap_median_ci, interval_text, valid_mask, wilson_interval
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -82,34 +83,26 @@ def dof_table(runs: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> pd.DataF
     return table.sort_values(["preset", "dof"]).reset_index(drop=True)
 
 
-def _num(v: float, scale: float = 1.0) -> str:
-    if not np.isfinite(v):
-        return "-"
-    x = v * scale
-    return f"{x:.3g}" if abs(x) < 1000 else f"{x:.0f}"
-
-
 def render_dof(table: pd.DataFrame) -> str:
     """The DoF table as markdown: valid runs and share [Wilson 95 %], median time of valid runs in ms [bootstrap
     95 %]; then the fitted growth per preset (rate per link and the factor per link)."""
-    lines = ["| preset | links | valid | valid share [95 %] | median time, valid runs (ms) [95 %] |",
-             "|:--|--:|--:|--:|--:|"]
-    for _, r in table.iterrows():
-        time = ("-" if not np.isfinite(r["time_s_median"]) else
-                f"{_num(r['time_s_median'], 1e3)} [{_num(r['time_s_lo'], 1e3)}, {_num(r['time_s_hi'], 1e3)}]")
-        lines.append(f"| {r['preset']} | {r['dof']} | {r['valid']}/{r['runs']} | {r['valid_share']:.2f} "
-                     f"[{r['valid_lo']:.2f}, {r['valid_hi']:.2f}] | {time} |")
-    lines += ["", "Growth of the median time with the number of links n (numpy.polyfit of log median on n; stratified "
-                  "bootstrap 95 % interval; factor per link = exp(rate)):", "",
-              "| preset | rate per link [95 %] | factor per link | links fitted |", "|:--|--:|--:|:--|"]
+    rows = [[r["preset"], r["dof"], f"{r['valid']}/{r['runs']}",
+             f"{r['valid_share']:.2f} [{r['valid_lo']:.2f}, {r['valid_hi']:.2f}]",
+             interval_text(r["time_s_median"], r["time_s_lo"], r["time_s_hi"], 1e3)]
+            for _, r in table.iterrows()]
+    growth = []
     for preset, g in table.groupby("preset", sort=True):
         r = g.iloc[0]
-        if np.isfinite(r["growth_rate"]):
-            lines.append(f"| {preset} | {r['growth_rate']:.2f} [{r['growth_lo']:.2f}, {r['growth_hi']:.2f}] | "
-                         f"{math.exp(r['growth_rate']):.2f} | {r['growth_dofs']} |")
-        else:
-            lines.append(f"| {preset} | - | - | {r['growth_dofs'] or '-'} |")
-    return "\n".join(lines)
+        growth.append([preset, f"{r['growth_rate']:.2f} [{r['growth_lo']:.2f}, {r['growth_hi']:.2f}]",
+                       f"{math.exp(r['growth_rate']):.2f}", r["growth_dofs"]] if np.isfinite(r["growth_rate"])
+                      else [preset, "-", "-", r["growth_dofs"] or "-"])
+    return "\n".join([
+        render_table(pd.DataFrame(rows, columns=["preset", "links", "valid", "valid share [95 %]",
+                                                 "median time, valid runs (ms) [95 %]"]), "md", "lrrrr"),
+        "", "Growth of the median time with the number of links n (numpy.polyfit of log median on n; stratified "
+            "bootstrap 95 % interval; factor per link = exp(rate)):", "",
+        render_table(pd.DataFrame(growth, columns=["preset", "rate per link [95 %]", "factor per link",
+                                                   "links fitted"]), "md", "lrrl")])
 
 
 # ------------------------------------------------------------------------------------------------ figure

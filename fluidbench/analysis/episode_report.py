@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.report import _num, latex_escape
+from fluidbench.analysis.render import fixed_text as _num
+from fluidbench.analysis.render import render_table
 from fluidbench.analysis.stats import bootstrap_median_ci, censored_times, wilson_interval
 from fluidbench.bench.results import read_table
 from fluidbench.bench.store import resume_hint
@@ -264,30 +265,15 @@ def render_episodes(table: pd.DataFrame, fmt: str = "md") -> str:
     95 % interval; medians with bootstrap 95 % intervals), time to goal in s, compute and dt in ms, '-' where there is
     no value; latex: the same cells as a booktabs tabular in a \\resizebox (needs booktabs and graphicx), a \\midrule
     between presets; csv: the tidy table at full precision (seconds)."""
-    if fmt == "csv":
-        return table.to_csv(index=False)
+    if fmt not in ("md", "latex"):
+        return render_table(table, fmt)  # csv (another format: the renderer's ValueError)
+    shown = _display(table, "-" if fmt == "md" else "--")
+    n_keys = sum(c in table.columns for c in (*GROUPINGS["query"], *GROUP_KEYS))
+    align = "l" * n_keys + "r" * (shown.shape[1] - n_keys)
     if fmt == "md":
-        shown = _display(table)
-        n_keys = sum(c in table.columns for c in (*GROUPINGS["query"], *GROUP_KEYS))
-        align = ["left"] * n_keys + ["right"] * (shown.shape[1] - n_keys)
-        if shown.empty:
-            return "(no episodes)"
-        return shown.to_markdown(index=False, disable_numparse=True, colalign=align)
-    if fmt == "latex":
-        shown = _display(table, "--")
-        n_keys = sum(c in table.columns for c in (*GROUPINGS["query"], *GROUP_KEYS))
-        lines = ["% needs \\usepackage{booktabs,graphicx}; scaled to the width of the column or page it is put in",
-                 r"\resizebox{\linewidth}{!}{%",
-                 r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
-                 " & ".join(latex_escape(c) for c in shown.columns) + r" \\", r"\midrule"]
-        presets = list(table["preset"].astype(str)) if "preset" in table else []
-        for pos, (_, row) in enumerate(shown.iterrows()):
-            if pos and presets[pos] != presets[pos - 1]:
-                lines.append(r"\midrule")
-            lines.append(" & ".join(latex_escape(str(v)) for v in row) + r" \\")
-        lines += [r"\bottomrule", r"\end{tabular}}"]
-        return "\n".join(lines) + "\n"
-    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+        return render_table(shown, "md", align, padded=True) if not shown.empty else "(no episodes)"
+    return render_table(shown, "latex", align, resize=True,
+                        groups=list(table["preset"].astype(str)) if "preset" in table else None)
 
 
 SUMMARY_HEADER = """\

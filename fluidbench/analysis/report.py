@@ -14,6 +14,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from fluidbench.analysis.render import decimals as _decimals
+from fluidbench.analysis.render import fixed_text as _num
+from fluidbench.analysis.render import latex_escape, render_table
 from fluidbench.analysis.stats import as_float as _as_float
 from fluidbench.analysis.stats import CENSORED_RULE, VALID_TIME_RULE, bootstrap_median_ci, censored_times, solved_mask, valid_mask, wilson_interval
 from fluidbench.bench.metrics import METRIC_REGISTRY
@@ -207,22 +210,6 @@ def best_marks(table: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
 # --------------------------------------------------------------------------------------------- rendering
 
 
-def _decimals(v: float) -> int:
-    """Decimals that give v 3 significant digits (none from 100 up), at most 6."""
-    if not np.isfinite(v) or v == 0:
-        return 0
-    return int(min(6, max(0, 2 - math.floor(math.log10(abs(v))))))
-
-
-def _num(v: float, decimals: int | None = None) -> str:
-    """v with 3 significant digits (or the given decimals), no exponent; '' for NaN (the caller picks a placeholder)."""
-    if not np.isfinite(v):
-        return ""
-    d = _decimals(v) if decimals is None else decimals
-    text = f"{v:.{d}f}"
-    return "0" if float(text) == 0 and d == 0 else text
-
-
 def _rate(v: float) -> str:
     return f"{v:.2f}" if np.isfinite(v) else ""
 
@@ -272,15 +259,6 @@ def _display(table: pd.DataFrame, marks: pd.DataFrame, bold, missing: str, metri
     return out
 
 
-_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "_": r"\_", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
-                  "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}"}
-
-
-def latex_escape(text: str) -> str:
-    """Escape LaTeX's special characters (underscores included)."""
-    return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
-
-
 def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] | None = None, iqr: bool | None = None) -> str:
     """The report table as text.
 
@@ -292,34 +270,21 @@ def render(table: pd.DataFrame, fmt: str = "md", metrics: Sequence[str] | None =
     ``metrics`` picks the metric columns shown in md/latex (default: every METRICS column for md, LATEX_METRICS for
     latex); ``iqr`` the IQR columns (default: md yes, latex no).
     """
-    if fmt == "csv":
-        return table.to_csv(index=False)
+    if fmt not in ("md", "latex"):
+        return render_table(table, fmt)  # csv (another format: the renderer's ValueError)
     metrics = (LATEX_METRICS if fmt == "latex" else METRICS) if metrics is None else metrics
     iqr = fmt != "latex" if iqr is None else iqr
     unknown = [m for m in metrics if m not in METRICS]
     if unknown:
         raise ValueError(f"unknown metrics {unknown}; known: {list(METRICS)}")
     marks = best_marks(table)
+    n_keys = sum(c in table.columns for c in ("family", "tier", "problem", "query", "preset"))
     if fmt == "md":
         shown = _display(table, marks, lambda s: f"**{s}**", "-", metrics, iqr)
-        n_keys = sum(c in table.columns for c in ("family", "tier", "problem", "query", "preset"))
-        align = ["left"] * n_keys + ["right"] * (shown.shape[1] - n_keys)
-        return shown.to_markdown(index=False, disable_numparse=True, colalign=align)
-    if fmt == "latex":
-        shown = _display(table, marks, lambda s: rf"\textbf{{{s}}}", "--", metrics, iqr, escape=latex_escape)
-        n_keys = sum(c in table.columns for c in ("family", "tier", "problem", "query", "preset"))
-        lines = ["% needs \\usepackage{booktabs,graphicx}; scaled to the width of the column or page it is put in",
-                 r"\resizebox{\linewidth}{!}{%",
-                 r"\begin{tabular}{" + "l" * n_keys + "r" * (shown.shape[1] - n_keys) + "}", r"\toprule",
-                 " & ".join(shown.columns) + r" \\", r"\midrule"]
-        groups = list(table[_group_keys(table)].itertuples(index=False, name=None))
-        for pos, (_, row) in enumerate(shown.iterrows()):
-            if pos and groups[pos] != groups[pos - 1]:
-                lines.append(r"\midrule")
-            lines.append(" & ".join(row) + r" \\")
-        lines += [r"\bottomrule", r"\end{tabular}}"]
-        return "\n".join(lines) + "\n"
-    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+        return render_table(shown, "md", "l" * n_keys + "r" * (shown.shape[1] - n_keys), padded=True)
+    shown = _display(table, marks, lambda s: rf"\textbf{{{s}}}", "--", metrics, iqr, escape=latex_escape)
+    return render_table(shown, "latex", "l" * n_keys + "r" * (shown.shape[1] - n_keys), escape=False, resize=True,
+                        groups=list(table[_group_keys(table)].itertuples(index=False, name=None)))
 
 
 SUMMARY_HEADER = """\

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.stats import bootstrap_median_ci, valid_mask, wilson_interval
+from fluidbench.analysis.render import render_table
+from fluidbench.analysis.stats import bootstrap_median_ci, interval_text, number_text, valid_mask, wilson_interval
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -173,37 +174,28 @@ def slopes(table: pd.DataFrame) -> pd.DataFrame:
                                       "tail_hi"])
 
 
-def _fmt(v: float, scale: float = 1.0) -> str:
-    if not np.isfinite(v):
-        return "-"
-    x = v * scale
-    return f"{x:.3g}" if abs(x) < 1000 else f"{x:.0f}"
-
-
 def render_scaling(table: pd.DataFrame) -> str:
     """The scaling table as markdown: medians with intervals (time per query ms, per evaluation / check us),
     then the fitted slopes."""
-    lines = ["| preset | obstacles | models | solved | time per query (ms) | per velocity evaluation (us) | "
-             "per FCL check (us) |", "|:--|--:|--:|--:|--:|--:|--:|"]
-    for _, r in table.iterrows():
-        cells = []
-        for metric, scale in (("time_s", 1e3), ("eval_s", 1e6), ("check_s", 1e6)):
-            med = r[f"{metric}_median"]
-            cells.append("-" if not np.isfinite(med) else
-                         f"{_fmt(med, scale)} [{_fmt(r[f'{metric}_lo'], scale)}, {_fmt(r[f'{metric}_hi'], scale)}]")
-        lines.append(f"| {r['preset']} | {r['obstacles']} | {_fmt(r['models_median'])} | {r['solved']}/{r['runs']} | "
-                     + " | ".join(cells) + " |")
+    rows = [[r["preset"], r["obstacles"], number_text(r["models_median"]), f"{r['solved']}/{r['runs']}",
+             *(interval_text(r[f"{metric}_median"], r[f"{metric}_lo"], r[f"{metric}_hi"], scale)
+               for metric, scale in (("time_s", 1e3), ("eval_s", 1e6), ("check_s", 1e6)))]
+            for _, r in table.iterrows()]
+    text = render_table(pd.DataFrame(rows, columns=["preset", "obstacles", "models", "solved", "time per query (ms)",
+                                                    "per velocity evaluation (us)", "per FCL check (us)"]),
+                        "md", "lrrrrrr")
     fits = slopes(table)
-    if not fits.empty:
-        lines += ["", "Log-log slopes (numpy.polyfit of log median on log N; stratified bootstrap 95 % interval):", "",
-                  f"| preset | metric | slope [95 % interval] | counts fitted | slope over N >= {TAIL_MIN} |",
-                  "|:--|:--|--:|:--|--:|"]
-        for _, f in fits.iterrows():
-            tail = (f"{f['tail_slope']:.2f} [{f['tail_lo']:.2f}, {f['tail_hi']:.2f}]"
-                    if np.isfinite(f["tail_slope"]) else "-")
-            lines.append(f"| {f['preset']} | {METRICS[f['metric']]} | {f['slope']:.2f} [{f['lo']:.2f}, {f['hi']:.2f}] "
-                         f"| {f['counts']} | {tail} |")
-    return "\n".join(lines)
+    if fits.empty:
+        return text
+    shown = pd.DataFrame({
+        "preset": fits["preset"], "metric": fits["metric"].map(METRICS),
+        "slope [95 % interval]": [f"{s:.2f} [{lo:.2f}, {hi:.2f}]" for s, lo, hi in zip(fits["slope"], fits["lo"],
+                                                                                         fits["hi"])],
+        "counts fitted": fits["counts"],
+        f"slope over N >= {TAIL_MIN}": [f"{s:.2f} [{lo:.2f}, {hi:.2f}]" if np.isfinite(s) else "-"
+                                        for s, lo, hi in zip(fits["tail_slope"], fits["tail_lo"], fits["tail_hi"])]})
+    return "\n".join([text, "", "Log-log slopes (numpy.polyfit of log median on log N; stratified bootstrap 95 % "
+                                 "interval):", "", render_table(shown, "md", "llrlr")])
 
 
 # ------------------------------------------------------------------------------------------------ figure

@@ -39,6 +39,7 @@ __all__ = [
     "evidence_verdict",
     "flag",
     "inconclusive",
+    "interval_text",
     "number_text",
     "solved_mask",
     "valid_mask",
@@ -169,7 +170,7 @@ class Stat:
         """'median [lo, hi]' (times scale, with unit), '-' without a value."""
         if self.n == 0:
             return "-"
-        return f"{number_text(self.median * scale)} [{number_text(self.lo * scale)}, {number_text(self.hi * scale)}]{unit}"
+        return interval_text(self.median, self.lo, self.hi, scale) + unit
 
 
 def number_text(v: float) -> str:
@@ -184,6 +185,16 @@ def number_text(v: float) -> str:
     if a >= 1e-3:
         return f"{v:.3g}"
     return f"{v:.2e}"
+
+
+def interval_text(median: float, lo: float, hi: float, scale: float = 1.0) -> str:
+    """'median [lo, hi]' times scale (:func:`number_text`); the median alone without a finite interval; '-' without
+    a finite median."""
+    if median is None or not np.isfinite(median):
+        return "-"
+    if lo is None or hi is None or not (np.isfinite(lo) and np.isfinite(hi)):
+        return number_text(median * scale)
+    return f"{number_text(median * scale)} [{number_text(lo * scale)}, {number_text(hi * scale)}]"
 
 
 # ------------------------------------------------------------------------------------------------ evidence

@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pandas as pd
 
+from fluidbench.analysis.render import render_table
 from fluidbench.analysis.stats import as_float, number_text, valid_mask
 from fluidbench.world.difficulty import TIERS
 
@@ -90,13 +91,10 @@ def render_level_table(table: pd.DataFrame, label: Callable[[object], str] = str
     for level in levels:
         counts = set(table[f"{level}_runs"].astype(int))
         headers.append(f"{label(level)} (n = {counts.pop()})" if len(counts) == 1 else label(level))
-    lines = ["| " + " | ".join(headers) + " |",
-             "|" + "|".join([":--"] * len(keys) + ["--:"] * len(levels)) + "|"]
-    for _, row in table.iterrows():
-        cells = [f"`{row[k]}`" if k == "preset" else str(row[k]) for k in keys]
-        cells += [_cell(int(row[f"{v}_runs"]), row[f"{v}_valid"], row[f"{v}_time_ms"]) for v in levels]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    cells = [[f"`{row[k]}`" if k == "preset" else str(row[k]) for k in keys]
+             + [_cell(int(row[f"{v}_runs"]), row[f"{v}_valid"], row[f"{v}_time_ms"]) for v in levels]
+             for _, row in table.iterrows()]
+    return render_table(pd.DataFrame(cells, columns=headers), "md", "l" * len(keys) + "r" * len(levels))
 
 
 def render_tier_table(table: pd.DataFrame) -> str:

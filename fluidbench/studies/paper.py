@@ -46,7 +46,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.stats import bootstrap_median_ci, solved_mask, valid_mask, wilson_interval
+from fluidbench.analysis.render import render_table
+from fluidbench.analysis.stats import Stat, interval_text, solved_mask, valid_mask, wilson_interval
 
 __all__ = [
     "CASES",
@@ -361,15 +362,6 @@ def plot_cube_demo(demo: CubeDemo, out: str | Path, formats: Sequence[str] = FOR
 
 
 # --------------------------------------------------------------------------------------------- the table
-def _stat(values: Any, n_boot: int, seed: int) -> tuple[float, float, float]:
-    x = pd.to_numeric(pd.Series(values), errors="coerce").to_numpy(dtype=float, na_value=np.nan)
-    x = x[np.isfinite(x)]
-    if not len(x):
-        return (math.nan, math.nan, math.nan)
-    lo, hi = bootstrap_median_ci(x, n_boot=n_boot, seed=seed)
-    return (float(np.median(x)), lo, hi)
-
-
 def paper_table(runs: pd.DataFrame, demo: CubeDemo | None = None, cases: Sequence[PaperCase] = CASES,
                 n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
     """One row per (case, preset): runs, solved and valid (Wilson 95 %), and median [bootstrap 95 %] of time_s and
@@ -392,7 +384,8 @@ def paper_table(runs: pd.DataFrame, demo: CubeDemo | None = None, cases: Sequenc
                        "path_length_simplified": g["path_length_simplified"][solved],
                        "smoothness": g["smoothness"][solved], "checks": g["checks"]}
             for name, values in columns.items():
-                row[f"{name}_median"], row[f"{name}_lo"], row[f"{name}_hi"] = _stat(values, n_boot, seed)
+                stat = Stat.of(values, n_boot=n_boot, seed=seed)
+                row[f"{name}_median"], row[f"{name}_lo"], row[f"{name}_hi"] = stat.median, stat.lo, stat.hi
             messages = g.loc[~solved, "message"].dropna().astype(str)
             row["note"] = (f"unsolved: {messages.iloc[0]}" if len(messages) and messages.iloc[0] else "")
             rows.append(row)
@@ -415,17 +408,8 @@ def paper_table(runs: pd.DataFrame, demo: CubeDemo | None = None, cases: Sequenc
 
 
 def _cell(r: pd.Series, name: str, scale: float = 1.0) -> str:
-    med = r.get(f"{name}_median", math.nan)
-    if med is None or not np.isfinite(med):
-        return "-"
-    lo, hi = r.get(f"{name}_lo", math.nan), r.get(f"{name}_hi", math.nan)
-
-    def f(v: float) -> str:
-        v = v * scale
-        return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
-    if lo is None or not np.isfinite(lo) or not np.isfinite(hi):
-        return f(med)
-    return f"{f(med)} [{f(lo)}, {f(hi)}]"
+    return interval_text(r.get(f"{name}_median", math.nan), r.get(f"{name}_lo", math.nan),
+                         r.get(f"{name}_hi", math.nan), scale)
 
 
 def _rate(r: pd.Series, name: str) -> str:
@@ -457,24 +441,15 @@ def _display_rows(table: pd.DataFrame) -> list[list[str]]:
 
 def render_paper_table(table: pd.DataFrame, fmt: str = "md") -> str:
     """The reproduction table: md (pipe table + notes), latex (booktabs tabular) or csv (raw)."""
-    if fmt == "csv":
-        return table.to_csv(index=False)
-    rows = _display_rows(table)
+    if fmt not in ("md", "latex"):
+        return render_table(table, fmt)  # csv (another format: the renderer's ValueError)
+    shown = pd.DataFrame(_display_rows(table), columns=list(HEADERS))
+    align = "lll" + "r" * (len(HEADERS) - 3)
+    if fmt == "latex":
+        return render_table(shown, "latex", align)
     notes = [f"- {r['figure']} {r['case']} / {r['preset']}: {r['note']}" for _, r in table.iterrows()
              if isinstance(r.get("note"), str) and r["note"]]
-    if fmt == "md":
-        lines = ["| " + " | ".join(HEADERS) + " |", "|" + "|".join([":--"] * 3 + ["--:"] * (len(HEADERS) - 3)) + "|"]
-        lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
-        return "\n".join(lines + ([""] + notes if notes else []))
-    if fmt == "latex":
-        from fluidbench.analysis.report import latex_escape
-
-        lines = [r"\begin{tabular}{lll" + "r" * (len(HEADERS) - 3) + "}", r"\toprule",
-                 " & ".join(latex_escape(h) for h in HEADERS) + r" \\", r"\midrule"]
-        lines += [" & ".join(latex_escape(c) for c in row) + r" \\" for row in rows]
-        lines += [r"\bottomrule", r"\end{tabular}"]
-        return "\n".join(lines) + "\n"
-    raise ValueError(f"unknown format {fmt!r}; use md, latex or csv")
+    return "\n".join([render_table(shown, "md", align)] + ([""] + notes if notes else []))
 
 
 TABLE_HEADER = """\

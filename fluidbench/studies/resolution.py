@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fluidbench.analysis.report import wilson_interval
+from fluidbench.analysis.render import render_table
+from fluidbench.analysis.stats import wilson_interval
 from fluidbench.bench.jobs import SuiteConfig
 from fluidbench.bench.suite import SuiteRun
 from fluidbench.planning.registry import OMPL_DEFAULT_RESOLUTION, Preset
@@ -79,13 +80,12 @@ def resolution_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def render_resolution(table: pd.DataFrame) -> str:
     """The table as markdown: valid rate with its interval, time in ms; the strongest valid configuration bold."""
-    lines = ["| configuration | planner | checker | resolution (rad) | runs | valid [Wilson 95 %] | time (ms) | checks |",
-             "|:--|:--|:--|--:|--:|:--|--:|--:|"]
-    for r in table.itertuples():
-        name = f"**{r.preset}**" if r.strongest else r.preset
-        lines.append(f"| {name} | {r.planner} | {r.checker} | {r.resolution_rad:.3g} | {r.runs} | "
-                     f"{r.valid_rate:.3f} [{r.valid_lo:.3f}, {r.valid_hi:.3f}] | {r.time_s_median * 1e3:.3g} | "
-                     f"{r.checks_median:.0f} |")
+    rows = [[f"**{r.preset}**" if r.strongest else r.preset, r.planner, r.checker, f"{r.resolution_rad:.3g}", r.runs,
+             f"{r.valid_rate:.3f} [{r.valid_lo:.3f}, {r.valid_hi:.3f}]", f"{r.time_s_median * 1e3:.3g}",
+             f"{r.checks_median:.0f}"] for r in table.itertuples()]
+    lines = [render_table(pd.DataFrame(rows, columns=["configuration", "planner", "checker", "resolution (rad)", "runs",
+                                                      "valid [Wilson 95 %]", "time (ms)", "checks"]), "md",
+                          "lllrrlrr")]
     lines += ["", "valid = solved and passing the strict FCL re-check (the problem's resolution / 10, the same for every "
               "configuration); time and checks: medians over valid runs; **bold**: per planner and checker, the fastest "
               "configuration among those with the highest valid rate."]

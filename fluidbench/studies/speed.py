@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from fluidbench.analysis.claims import MIN_RATIO
+from fluidbench.analysis.render import render_table
 from fluidbench.analysis.stats import censored_times
 from fluidbench.bench.grading import recheck
 from fluidbench.bench.harness import seed_ompl, solve_timed
@@ -214,17 +215,17 @@ def render(result: BenchResult) -> str:
     machine = (f"{meta.get('cpu')} ({meta.get('cpu_count')} CPUs), load average before "
                f"{meta.get('load_average_before')}, after {meta.get('load_average_after')}")
     text = (f"query {meta['query']}, {meta['runs']} interleaved rounds, seed {meta['seed']}; {machine}\n\n"
-            + presets.to_markdown(index=False, floatfmt=".4g")
+            + render_table(presets, "md", padded=True, floatfmt=".4g")
             + f"\n\nratio = baseline median / {meta['fluid']} median (> 1: {meta['fluid']} faster), paired bootstrap "
               f"95 %; strongest baseline: {meta['strongest_baseline']}\n\n"
-            + ratios.to_markdown(index=False))
+            + render_table(ratios, "md", padded=True, floatfmt="g"))
     if len(result.floor):
         text += (f"\n\nthe OMPL presets' floor (exact checker; fluidbench/studies/ompl_floor.py): a check crosses "
                  f"from C++ into Python ({meta['state_crossing_ns']:.0f} ns a state callback, "
                  f"{meta['motion_crossing_ns']:.0f} ns a motion call, against {meta['compiled_state_ns']:.0f} ns a "
                  f"state in compiled code; the bindings take no compiled checker); hop = a {HOP_RAD} rad query "
                  f"(the fixed cost); floor = solve - crossings; times in us, medians of {FLOOR_SEEDS} seeds\n\n"
-                 + result.floor.to_markdown(index=False, floatfmt=".4g"))
+                 + render_table(result.floor, "md", padded=True, floatfmt=".4g"))
     return text
 
 

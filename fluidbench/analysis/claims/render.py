@@ -10,68 +10,61 @@ import pandas as pd
 
 from fluidbench.analysis.claims.registry import GENERAL_RULES
 from fluidbench.analysis.claims.table import claims_table, dynamic_claims_table
+from fluidbench.analysis.render import render_table
 
 
 # --------------------------------------------------------------------------------------------- rendering
-def _md_cell(text: Any) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+FORMATS: tuple[str, ...] = ("md", "summary", "latex", "csv")
+"""The formats of :func:`render_claims`."""
+_COLUMNS = ["claim", "preset", "verdict", "evidence"]
+_LATEX_COLUMNS = "p{3.2cm}p{1.8cm}p{2.2cm}p{8.5cm}"
 
 
 def render_claims(table: pd.DataFrame, fmt: str = "md") -> str:
     """The claims table as text. md: a pipe table (claim, preset, verdict, evidence) followed by the rules and the
     paper's words per claim; summary: one row per claim, a column per preset with its verdict and headline;
     latex: a booktabs longtable-free tabular with wrapped columns (needs booktabs); csv: every column."""
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown format {fmt!r}; use md, summary, latex or csv")
     if fmt == "csv":
-        return table.to_csv(index=False)
+        return render_table(table, "csv")
     if fmt == "summary":
         return _render_summary(table)
-    if fmt == "md":
-        lines = ["| claim | preset | verdict | evidence |", "|:--|:--|:--|:--|"]
-        for _, r in table.iterrows():
-            verdict = f"**{r['verdict']}**"
-            lines.append(f"| {_md_cell(r['claim'])} | {_md_cell(r['preset'])} | {verdict} | {_md_cell(r['evidence'])} |")
-        lines += ["", "Rules (each comparison is against the strongest baseline named in the evidence):", ""]
-        lines += [f"- **{name}**: {text}." for name, text in GENERAL_RULES if name in ("evidence", "times")
-                  or not set(table["key"]) <= {"dynamic"}]
-        seen = set()
-        for _, r in table.iterrows():
-            if r["key"] in seen:
-                continue
-            seen.add(r["key"])
-            lines.append(f"- **{r['claim']}** — the paper: {r['paper']}. Rule: {r['rule']}.")
-        return "\n".join(lines)
     if fmt == "latex":
-        from fluidbench.analysis.report import latex_escape
-
-        lines = [r"\begin{tabular}{p{3.2cm}p{1.8cm}p{2.2cm}p{8.5cm}}", r"\toprule",
-                 r"claim & preset & verdict & evidence \\", r"\midrule"]
-        for _, r in table.iterrows():
-            lines.append(" & ".join(latex_escape(str(r[c])) for c in ("claim", "preset", "verdict", "evidence"))
-                         + r" \\")
-        lines += [r"\bottomrule", r"\end{tabular}"]
-        return "\n".join(lines) + "\n"
-    raise ValueError(f"unknown format {fmt!r}; use md, summary, latex or csv")
+        return render_table(table[_COLUMNS].astype(str), "latex", latex_columns=_LATEX_COLUMNS)
+    shown = table[_COLUMNS].astype(str).assign(verdict=[f"**{v}**" for v in table["verdict"]])
+    lines = [render_table(shown, "md"), "", "Rules (each comparison is against the strongest baseline named in the "
+             "evidence):", ""]
+    lines += [f"- **{name}**: {text}." for name, text in GENERAL_RULES if name in ("evidence", "times")
+              or not set(table["key"]) <= {"dynamic"}]
+    seen = set()
+    for _, r in table.iterrows():
+        if r["key"] in seen:
+            continue
+        seen.add(r["key"])
+        lines.append(f"- **{r['claim']}** — the paper: {r['paper']}. Rule: {r['rule']}.")
+    return "\n".join(lines)
 
 
 def _render_summary(table: pd.DataFrame) -> str:
     """One markdown row per claim, one column per judged preset (``**verdict**: headline``) and the baselines
     the first preset was judged against: the claims at a glance (the README's table)."""
     presets = list(dict.fromkeys(table["preset"].astype(str)))
-    lines = ["| claim of the paper | " + " | ".join(f"`{p}`" for p in presets) + " | judged against |",
-             "|:--|" + ":--|" * len(presets) + ":--|"]
+    rows = []
     for key in dict.fromkeys(table["key"]):
-        rows = table[table["key"] == key].set_index("preset")
+        judged = table[table["key"] == key].set_index("preset")
         cells = []
         for p in presets:
-            if p not in rows.index:
+            if p not in judged.index:
                 cells.append("-")
                 continue
-            r = rows.loc[p]
+            r = judged.loc[p]
             cells.append(f"**{r['verdict']}**" + (f": {r['headline']}" if r["headline"] else ""))
-        against = next((rows.loc[p, "compared"] for p in presets if p in rows.index and rows.loc[p, "compared"]), "")
-        lines.append(f"| {_md_cell(rows['claim'].iloc[0])} | " + " | ".join(_md_cell(c) for c in cells)
-                     + f" | {_md_cell(against) or '-'} |")
-    return "\n".join(lines)
+        against = next((judged.loc[p, "compared"] for p in presets if p in judged.index and judged.loc[p, "compared"]),
+                       "")
+        rows.append([judged["claim"].iloc[0], *cells, against or "-"])
+    columns = ["claim of the paper", *(f"`{p}`" for p in presets), "judged against"]
+    return render_table(pd.DataFrame(rows, columns=columns), "md")
 
 
 def write_claims(result_dir: str | Path, scaling: str | Path | pd.DataFrame | None = None, fmt: str = "md",
