@@ -326,15 +326,17 @@ def test_dynamic_growth_of_disks_and_polygons():
 # ------------------------------------------------------------------------------------ the fluid planner's refusal
 @pytest.mark.parametrize("obstacle", [{"type": "disk", "center": [1.5, 1.5], "radius": 0.3},
                                       {"type": "polygon", "vertices": [[1.0, 1.0], [2.0, 1.0], [1.5, 2.0]]}])
-def test_the_fluid_planner_refuses_disks_and_polygons_with_a_status(obstacle):
-    problem = parse_problem({"name": "x", "arm": {"links": [1.0, 1.0, 1.0]},
+def test_the_fluid_planner_refuses_disks_and_polygons_beyond_3_links_with_a_status(obstacle):
+    """3 links: ray-cast models (tests/planning/fluid/test_raycast_shapes.py); more: the n-link planner models walls
+    only and says so."""
+    problem = parse_problem({"name": "x", "arm": {"links": [0.75] * 4},
                              "obstacles": [{"type": "wall", "point": [2.5, 0.0], "normal": [-1.0, 0.0]}, obstacle],
-                             "queries": [{"name": "q", "start": [-math.pi / 2] * 3, "goal": [0.0, -0.5, -1.0]}]})
+                             "queries": [{"name": "q", "start": [-math.pi / 2] * 4, "goal": [0.0, -0.5, -1.0, -1.0]}]})
     planner = load_preset(ROOT / "planners" / "fluid.toml").build()
     planner.setup(problem)
     result = planner.solve(problem.queries[0], 1.0, 1)
     assert result.status == Status.INFEASIBLE
-    assert f"obstacles[1] is a {obstacle['type']}: the fluid planner models walls and boxes only" in result.message
+    assert f"obstacles[1] is a {obstacle['type']}: the fluid planner models walls only for 4 links" in result.message
 
 
 # ------------------------------------------------------------------------------------------- OMPL on the new shapes

@@ -7,12 +7,17 @@ joint to joint, half width h) along the ray c + t u (scan outward by `step` rad 
 safeguarded Newton on the bracket). A ray that does not leave the set within `cap` rad ends at the cap (the piece is
 the set intersected with the ball of radius cap).
 
-Piece parameters live in TABLE_ROWS rows of the models' shared (T, 4) table, from row `first`:
+Piece parameters live in TABLE_ROWS rows (a convex piece: TABLE_ROWS + its vertex count) of the models' shared
+(T, 4) table, from row `first`:
   [first + 0] = l_1, l_2, l_3, margin           (link lengths, m; clearance margin, m)
-  [first + 1] = obstacle kind (0 box, 1 wall), lo, hi (1-based links checked), cap (rad)
-  [first + 2] = box: cx, cy, cos yaw, sin yaw;  wall: n_x, n_y, k (free where n . x + k > 0), 0
-  [first + 3] = box: half x, half y, step (rad, the shortest scan step), half diagonal;  wall: 0, 0, step, 0
+  [first + 1] = obstacle kind (0 box, 1 wall, 2 disk, 3 convex polygon), lo, hi (1-based links checked), cap (rad)
+  [first + 2] = box: cx, cy, cos yaw, sin yaw;  wall: n_x, n_y, k (free where n . x + k > 0), 0;
+                disk: cx, cy, radius, 0;  convex: bx, by (its bounding circle's centre), vertex count m, 0
+  [first + 3] = box: half x, half y, step (rad, the shortest scan step), half diagonal;  wall: 0, 0, step, 0;
+                disk and convex: 0, 0, step, bounding radius (m: the obstacle lies within it of (row 2's x, y))
   [first + 4] = h (the links' half width, m), 0, 0, 0
+  [first + 5 + i] (convex, i < m) = x_i, y_i, n_x, n_y: vertex i (counter-clockwise) and the unit outward normal of
+                the edge from vertex i to vertex i + 1 (the piece lies where n_i . x <= n_i . x_i for every i)
 Angles are absolute link angles (fluidbench.arm), so link m's material point a_m + s u(q_m) + t u(q_m)^perp (a_m its
 start joint, 0 <= s <= l_m, |t| <= h) has d / d q_i = l_i u(q_i)^perp for i < m and s u(q_m)^perp - t u(q_m) for
 i = m: no point moves faster than hypot(l_i, h) per rad of q_i.
@@ -25,10 +30,12 @@ import numpy as np
 
 BOX = 0
 WALL = 1
+DISK = 2
+CONVEX = 3
 TABLE_ROWS = 5
 ROOT_TOL = 1e-12
 WARM_STEP = 0.05  # rad: the longest Newton move of a warm start before the root is bracketed
-FAR_M = 0.1  # m beyond the margin: a link this far from the box (by a bounding-circle test) skips the exact distance
+FAR_M = 0.1  # m beyond the margin: a link this far from a box or convex piece (bounding circles) skips the exact distance
 
 
 @nb.njit(cache=True)
@@ -96,20 +103,108 @@ def _rect_box(ax: float, ay: float, ex: float, ey: float, length: float, h: floa
 
 
 @nb.njit(cache=True)
+def _rect_disk(ax: float, ay: float, ex: float, ey: float, length: float, h: float, cx: float, cy: float,
+               radius: float) -> tuple[float, float, float, float, float]:
+    """Signed clearance between the link rectangle {a + s e + t e^perp : 0 <= s <= length, |t| <= h} and the disc of
+    centre (cx, cy) and radius (world frame, m): the signed distance of the centre from the rectangle minus the
+    radius (geometry.disk_clearance, the independent numpy version: exact on both sides). With the centre outside
+    the rectangle, also the material coordinates (s, t) of the link's closest point and the unit normal (disc ->
+    link) there; (0, 0, 0, 0) with the centre inside."""
+    dx, dy = cx - ax, cy - ay
+    along = dx * ex + dy * ey  # the centre in the link frame
+    across = -dx * ey + dy * ex
+    s = min(max(along, 0.0), length)
+    t = min(max(across, -h), h)
+    if s == along and t == across:  # inside: minus the distance to the nearest side
+        return max(-along, along - length, abs(across) - h) - radius, 0.0, 0.0, 0.0, 0.0
+    px = ax + s * ex - t * ey - cx  # the link's closest point, from the centre
+    py = ay + s * ey + t * ex - cy
+    d = np.sqrt(px * px + py * py)
+    return d - radius, s, t, px / d, py / d
+
+
+@nb.njit(cache=True)
+def _rect_convex(ax: float, ay: float, ex: float, ey: float, length: float, h: float, table: np.ndarray,
+                 first: int) -> tuple[float, float, float, float, float]:
+    """Signed clearance between the link rectangle and the convex piece of the table block (world frame, m): the
+    distance when apart, minus the penetration depth when they meet, with (s, t) and the normal as _rect_box.
+
+    Meeting: the smallest support of the Minkowski difference P - R on its edge normals (P's outward normals n_i:
+    n_i . x_i - min_R n_i . x; the link's +-e, +-e^perp: max_P - min_R), exact for two convex polygons
+    (geometry.convex_overlaps, the independent numpy version). Apart: attained at a vertex of one of them, the
+    link's 4 corners against P (a point outside a convex polygon is nearest its boundary: the least point-edge
+    distance) and P's vertices against the link."""
+    m = int(table[first + 2, 2])
+    v0 = first + TABLE_ROWS
+    px, py = -ey, ex  # e^perp
+    cx = ax + 0.5 * length * ex  # the link's centre
+    cy = ay + 0.5 * length * ey
+    depth = np.inf
+    for i in range(m):  # P's edge normals: h_i - (c . n_i - the link's half extent along n_i)
+        nx, ny = table[v0 + i, 2], table[v0 + i, 3]
+        extent = 0.5 * length * abs(ex * nx + ey * ny) + h * abs(px * nx + py * ny)
+        depth = min(depth, table[v0 + i, 0] * nx + table[v0 + i, 1] * ny - (cx * nx + cy * ny - extent))
+    lo_e = np.inf
+    hi_e = -np.inf
+    lo_p = np.inf
+    hi_p = -np.inf
+    for i in range(m):  # the link's axes: P's vertices relative to the link centre
+        rx, ry = table[v0 + i, 0] - cx, table[v0 + i, 1] - cy
+        pe, pp = rx * ex + ry * ey, rx * px + ry * py
+        lo_e, hi_e, lo_p, hi_p = min(lo_e, pe), max(hi_e, pe), min(lo_p, pp), max(hi_p, pp)
+    depth = min(depth, hi_e + 0.5 * length, 0.5 * length - lo_e, hi_p + h, h - lo_p)
+    if depth >= 0.0:
+        return -depth, 0.0, 0.0, 0.0, 0.0
+    best = np.inf
+    best_s = 0.0
+    best_t = 0.0
+    best_nx = 0.0
+    best_ny = 0.0
+    for corner in range(4):  # the link's corners against P's edges
+        s = length if corner == 1 or corner == 2 else 0.0
+        t = h if corner >= 2 else -h
+        kx, ky = ax + s * ex + t * px, ay + s * ey + t * py
+        for i in range(m):
+            j = i + 1 if i + 1 < m else 0
+            x0, y0 = table[v0 + i, 0], table[v0 + i, 1]
+            gx, gy = table[v0 + j, 0] - x0, table[v0 + j, 1] - y0
+            f = min(max(((kx - x0) * gx + (ky - y0) * gy) / (gx * gx + gy * gy), 0.0), 1.0)
+            dx, dy = kx - x0 - f * gx, ky - y0 - f * gy
+            d = np.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best, best_s, best_t, best_nx, best_ny = d, s, t, dx / d, dy / d
+    for i in range(m):  # P's vertices against the link
+        kx, ky = table[v0 + i, 0], table[v0 + i, 1]
+        s = min(max((kx - ax) * ex + (ky - ay) * ey, 0.0), length)
+        t = min(max((kx - ax) * px + (ky - ay) * py, -h), h)
+        dx = ax + s * ex + t * px - kx
+        dy = ay + s * ey + t * py - ky
+        d = np.sqrt(dx * dx + dy * dy)
+        if d < best:
+            best, best_s, best_t, best_nx, best_ny = d, s, t, dx / d, dy / d
+    return best, best_s, best_t, best_nx, best_ny
+
+
+@nb.njit(cache=True)
 def link_clearance(ax: float, ay: float, ex: float, ey: float, length: float, table: np.ndarray, first: int
                    ) -> tuple[float, float, float, float, float]:
     """Signed clearance (m) of one link rectangle (start joint (ax, ay), unit direction (ex, ey), length m) from the
     piece's obstacle, with the material coordinates (s, t) of its closest point and the unit normal there (world
-    frame). A box farther than FAR_M beyond the margin by the bounding-circle test gives that lower bound instead
-    (outside either way); a wall is least at a corner (geometry.wall_clearance)."""
+    frame). A box or convex piece farther than FAR_M beyond the margin by the bounding-circle test gives that lower
+    bound instead (outside either way); a wall is least at a corner (geometry.wall_clearance)."""
     h = table[first + 4, 0]
+    kind = int(table[first + 1, 0])
     ox, oy, oc, osn = table[first + 2, 0], table[first + 2, 1], table[first + 2, 2], table[first + 2, 3]
-    if int(table[first + 1, 0]) == BOX:
+    if kind == DISK:
+        return _rect_disk(ax, ay, ex, ey, length, h, ox, oy, oc)
+    if kind == BOX or kind == CONVEX:
         mx, my = ax + 0.5 * length * ex - ox, ay + 0.5 * length * ey - oy
         far = np.sqrt(mx * mx + my * my)
         bound = far - np.sqrt(0.25 * length * length + h * h) - table[first + 3, 3]  # <= the clearance
         if bound > table[first, 3] + FAR_M:
             return bound, 0.5 * length, 0.0, mx / far, my / far
+        if kind == CONVEX:
+            return _rect_convex(ax, ay, ex, ey, length, h, table, first)
         # into the box frame
         axl = (ax - ox) * oc + (ay - oy) * osn
         ayl = -(ax - ox) * osn + (ay - oy) * oc
@@ -139,7 +234,8 @@ def link_start(q: np.ndarray, table: np.ndarray, first: int) -> tuple[float, flo
 @nb.njit(cache=True)
 def link_gap(q: np.ndarray, table: np.ndarray, first: int, grad: np.ndarray) -> float:
     """G(q) = min over the piece's links of (signed clearance of the link rectangle from the obstacle) - margin, m:
-    < 0 inside the set; grad[:3] receives grad_q G where it exists (0 where a link meets a box)."""
+    < 0 inside the set; grad[:3] receives grad_q G where it exists (0 where a link meets a box or convex piece,
+    or holds a disc's centre)."""
     lo = int(table[first + 1, 1])
     hi = int(table[first + 1, 2])
     margin = table[first, 3]

@@ -6,10 +6,10 @@ k' = k - width/2 - margin the wall's distance from the base, inflated so the FCL
 Joint j's set lives in (theta_1..theta_j) and is extruded along the other angles: for a 3R arm the tip gives the 3-D
 set (the paper's "link 3" ellipsoid), joint 2 the column in (theta_1, theta_2). Each set is star-shaped about
 c = (beta, ..., beta) and repeats every 2 pi, so every periodic image whose ball meets the joint bounds gets a model.
-Boxes, and walls no radial map applies to (a joint set that wraps around an axis, or link 1 reaching the wall), get
-ray-cast models built from their pose (fluid.raycast: a SLAB for link 1's interval of theta_1, RAY_LINK star pieces
-for links 2 and 3); `box_model="grid"` keeps the older grid synthesis (fluid.synthesis) for comparison. Joint limits
-can be modelled as planes (maps.PLANE).
+Boxes, disks, polygons (each convex piece of its decomposition), and walls no radial map applies to (a joint set that
+wraps around an axis, or link 1 reaching the wall), get ray-cast models built from their pose (fluid.raycast: a SLAB
+for link 1's interval of theta_1, RAY_LINK star pieces for links 2 and 3); `box_model="grid"` keeps the older grid
+synthesis (fluid.synthesis) for comparison. Joint limits can be modelled as planes (maps.PLANE).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from fluidbench.planning.fluid import maps, tables
 from fluidbench.planning.fluid.raycast import obstacle_pieces
 from fluidbench.planning.fluid.synthesis import SynthesisNotApplicable, obstacle_models, unit_directions
 from fluidbench.world.problem import Problem
-from fluidbench.world.scene import Box, Obstacle, Wall
+from fluidbench.world.scene import Obstacle, Wall
 
 MODEL_KINDS = ("exact", "paper")
 BOX_MODELS = ("ray", "grid")
@@ -268,8 +268,7 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
             kinds.append(maps.SLAB)
             rows.append(row)
             dims.append(dof)
-            names.append(f"{'box' if isinstance(obstacle, Box) else 'wall'}[{index}] link 1 slab "
-                         f"[{a:.4g}, {b:.4g}] rad of theta_1")
+            names.append(f"{obstacle.TYPE}[{index}] link 1 slab [{a:.4g}, {b:.4g}] rad of theta_1")
         for piece in pieces:
             row = piece.row.copy()
             row[3] = blocks.add(piece.table)
@@ -296,15 +295,10 @@ def build_models(problem: Problem, kind: str = "exact", margin_m: float = 0.005,
             names.append(model.name)
 
     for w_index, obstacle in enumerate(problem.obstacles):
-        if not isinstance(obstacle, (Wall, Box)):  # disks and polygons: grid synthesis only (through the protocol)
-            if box_model != "grid":
-                raise ModelNotApplicable(f"obstacles[{w_index}] is a {obstacle.TYPE}: the fluid planner models walls "
-                                         f"and boxes only")
-            synthesise(obstacle, w_index)
-            continue
-        if isinstance(obstacle, Box):
+        if not isinstance(obstacle, Wall):  # boxes, disks, polygons (their convex pieces): ray-cast or grid models
             if kind == "paper":
-                raise ModelNotApplicable(f"obstacles[{w_index}] is a box: the paper has no box model")
+                raise ModelNotApplicable(f"obstacles[{w_index}] is a {obstacle.TYPE}: the paper has no "
+                                         f"{obstacle.TYPE} model")
             synthesise(obstacle, w_index)
             continue
         assert isinstance(obstacle, Wall)

@@ -1,6 +1,8 @@
 """Ray-cast star models of an obstacle built from its pose (docs/design.md, item 8): no C-space grid hull.
 
-For a box (or a wall no radial wall map applies to) and a planar arm with absolute link angles:
+For a convex obstacle part -- a box, a disk, a convex piece of a polygon (a polygon is the union of the pieces of its
+convex decomposition, each modelled on its own: world.obstacles.convex), or a wall no radial wall map applies to --
+and a planar arm with absolute link angles:
 - link 1: the set of theta_1 whose link-1 rectangle comes within the margin of the obstacle is one interval of
   directions (a convex set seen from the base) -> a SLAB model (maps.SLAB), endpoints found by bisection on the
   exact rectangle clearance after a Lipschitz-safe scan (an interval narrower than the scan step is still found);
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Union
 
 import numba as nb
 import numpy as np
@@ -29,6 +32,8 @@ import numpy as np
 from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.linkset import (
     BOX,
+    CONVEX,
+    DISK,
     TABLE_ROWS,
     WALL,
     _gap_at,
@@ -39,7 +44,11 @@ from fluidbench.planning.fluid.linkset import (
     ray_rho,
 )
 from fluidbench.world.arm import PlanarArm
-from fluidbench.world.scene import Box, Obstacle
+from fluidbench.world.scene import Box, Disk, Obstacle, Polygon, Wall
+
+Part = Union[Wall, Box, Disk, np.ndarray]
+"""A convex obstacle part one table block describes: a wall, a box, a disk, or a convex polygon piece (its vertices
+counter-clockwise, (m, 2) in m)."""
 
 # fractions of a lattice interval whose points an earlier piece must see for the interval to add no piece, besides
 # its exact ends END_INSET inside (an end at a joint limit is checked at the limit itself; the ends proper are not:
@@ -76,25 +85,54 @@ class RayPiece:
     table: np.ndarray
 
 
-def _table_block(arm: PlanarArm, obstacle: Obstacle, lo: int, hi: int, margin: float, opts: RayOptions
-                 ) -> np.ndarray:
-    """The piece parameters of fluid.linkset for links lo..hi, clearance margin (m)."""
-    block = np.zeros((TABLE_ROWS, 4))
+def convex_parts(obstacle: Obstacle) -> list[tuple[str, Part]]:
+    """The obstacle's convex parts with their labels ("" for a single part, else " piece k/n"): a polygon's pieces
+    of its convex decomposition (Polygon.rings, as the FCL scene and the exact checker use), any other kind itself."""
+    if isinstance(obstacle, Polygon):
+        rings = obstacle.rings
+        return [("" if len(rings) == 1 else f" piece {k + 1}/{len(rings)}", ring) for k, ring in enumerate(rings)]
+    return [("", obstacle)]
+
+
+def _table_block(arm: PlanarArm, part: Part, lo: int, hi: int, margin: float, opts: RayOptions) -> np.ndarray:
+    """The piece parameters of fluid.linkset for links lo..hi of one convex part, clearance margin (m)."""
+    ring = np.asarray(part, dtype=float) if isinstance(part, np.ndarray) else None
+    block = np.zeros((TABLE_ROWS + (0 if ring is None else len(ring)), 4))
     block[0, : arm.dof] = arm.links
     block[0, 3] = margin
     block[4, 0] = 0.5 * arm.width
-    if isinstance(obstacle, Box):
+    if isinstance(part, Box):
         block[1, 0] = BOX
-        block[2] = [obstacle.center[0], obstacle.center[1], np.cos(obstacle.yaw), np.sin(obstacle.yaw)]
-        block[3, :2] = 0.5 * np.asarray(obstacle.size, dtype=float)
+        block[2] = [part.center[0], part.center[1], np.cos(part.yaw), np.sin(part.yaw)]
+        block[3, :2] = 0.5 * np.asarray(part.size, dtype=float)
         block[3, 3] = float(np.hypot(*block[3, :2]))
+    elif isinstance(part, Disk):
+        block[1, 0] = DISK
+        block[2, :3] = [part.center[0], part.center[1], part.radius]
+        block[3, 3] = part.radius
+    elif ring is not None:  # a convex piece: the bounding circle about the vertex mean (Polygon.broad_phase's)
+        mid = ring.mean(axis=0)
+        edge = np.roll(ring, -1, axis=0) - ring
+        normal = np.stack([edge[:, 1], -edge[:, 0]], axis=-1) / np.hypot(edge[:, 0], edge[:, 1])[:, None]
+        block[1, 0] = CONVEX
+        block[2, :3] = [mid[0], mid[1], len(ring)]
+        block[3, 3] = float(np.max(np.hypot(*(ring - mid).T)))
+        block[TABLE_ROWS:] = np.column_stack([ring, normal])
     else:
-        n = obstacle.unit_normal
+        n = part.unit_normal
         block[1, 0] = WALL
-        block[2, :3] = [n[0], n[1], obstacle.offset]
+        block[2, :3] = [n[0], n[1], part.offset]
     block[1, 1], block[1, 2], block[1, 3] = lo, hi, opts.cap_rad
     block[3, 2] = opts.step_rad
     return block
+
+
+def _near(points: np.ndarray, table: np.ndarray, reach: float) -> np.ndarray:
+    """Whether a link of ``reach`` m (its length + half width + margin) from each joint position (..., 2) can reach
+    the table block's part: a wall within reach of its line, any other part by its bounding circle (table rows 2-3)."""
+    if int(table[1, 0]) == WALL:
+        return points @ table[2, :2] + table[2, 2] <= reach
+    return np.hypot(points[..., 0] - table[2, 0], points[..., 1] - table[2, 1]) <= reach + table[3, 3]
 
 
 @nb.njit(cache=True)
@@ -298,13 +336,13 @@ def _runs(inside: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
 
 
-def link1_intervals(arm: PlanarArm, obstacle: Obstacle, lower: float, upper: float, margin: float,
+def link1_intervals(arm: PlanarArm, part: Part, lower: float, upper: float, margin: float,
                     opts: RayOptions) -> list[tuple[float, float]]:
     """Intervals [a, b] of theta_1 (within [lower, upper]) in which link 1's FCL rectangle comes within `margin` (m)
-    of the obstacle (the exact rectangle clearance, linkset.link_gap of link 1): cells
+    of the part (the exact rectangle clearance, linkset.link_gap of link 1): cells
     flagged with the Lipschitz slack l_1 * a cell (none is missed), endpoints refined by bisection."""
     q1 = np.linspace(lower, upper, opts.slab_cells + 1)
-    table = _table_block(arm, obstacle, 1, 1, margin, opts)
+    table = _table_block(arm, part, 1, 1, margin, opts)
 
     def gaps(t: np.ndarray) -> np.ndarray:
         q = np.zeros((len(t), 3))
@@ -388,24 +426,20 @@ def _fibonacci(dim: int, count: int) -> np.ndarray:
     return out
 
 
-def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, margin: float,
+def _pieces_2d(arm: PlanarArm, part: Part, lower: np.ndarray, upper: np.ndarray, margin: float,
                opts: RayOptions, slabs: Sequence[tuple[float, float]] = ()
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres of link 2's pieces, their credited reach and the table block (link 2 alone, in (theta_1, theta_2)).
     Beside a link-1 slab (its edges in `slabs`) link 2's set changes fastest, the elbow being next to the obstacle:
     the theta_1 lattice gets extra points just outside each edge."""
-    table = _table_block(arm, obstacle, 2, 2, margin, opts)
+    table = _table_block(arm, part, 2, 2, margin, opts)
     n = opts.lattice_2d
     q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
     beside = [edge + side * gap for a, b in slabs for edge, side in ((a, -1.0), (b, 1.0)) for gap in SLAB_SIDE]
     q1 = np.unique(np.clip(np.concatenate([q1, beside]), lower[0], upper[0]))
     links = np.asarray(arm.links, dtype=float)
     p1 = links[0] * np.stack([np.cos(q1), np.sin(q1)], -1)
-    reach = links[1] + 0.5 * arm.width + margin + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
-    if isinstance(obstacle, Box):
-        q1 = q1[np.linalg.norm(p1 - np.asarray(obstacle.center), axis=-1) <= reach]
-    else:
-        q1 = q1[p1 @ obstacle.unit_normal + obstacle.offset <= reach]
+    q1 = q1[_near(p1, table, links[1] + 0.5 * arm.width + margin)]
     n = len(q1)
     q2 = np.linspace(lower[1], upper[1], 4 * opts.lattice_2d + 1)
     rows = np.zeros((n, 3))
@@ -419,12 +453,12 @@ def _pieces_2d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     return (*_choose_centres(cands, checks, 2, table), table)
 
 
-def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.ndarray, margin: float,
+def _pieces_3d(arm: PlanarArm, part: Part, lower: np.ndarray, upper: np.ndarray, margin: float,
                opts: RayOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres of link 3's pieces (the set of links 2 or 3 in (theta_1..theta_3)), their credited reach (_greedy)
     and the table block."""
-    table = _table_block(arm, obstacle, 2, 3, margin, opts)
-    link3 = _table_block(arm, obstacle, 3, 3, margin, opts)
+    table = _table_block(arm, part, 2, 3, margin, opts)
+    link3 = _table_block(arm, part, 3, 3, margin, opts)
     n = opts.lattice_3d
     q1 = np.linspace(lower[0], upper[0], n)  # bounds included: the set often runs into a joint limit
     q2 = np.linspace(lower[1], upper[1], n)
@@ -435,13 +469,9 @@ def _pieces_3d(arm: PlanarArm, obstacle: Obstacle, lower: np.ndarray, upper: np.
     links = np.asarray(arm.links, dtype=float)
     p2 = links[0] * np.stack([np.cos(base[:, :, 0]), np.sin(base[:, :, 0])], -1) + links[1] * np.stack(
         [np.cos(base[:, :, 1]), np.sin(base[:, :, 1])], -1)
-    reach = links[2] + 0.5 * arm.width + margin + (table[3, 3] if isinstance(obstacle, Box) else 0.0)
-    if isinstance(obstacle, Box):
-        near = np.linalg.norm(p2 - np.asarray(obstacle.center), axis=-1) <= reach
-    else:
-        near = p2 @ obstacle.unit_normal + obstacle.offset <= reach
+    near = _near(p2, table, links[2] + 0.5 * arm.width + margin)
     # columns where link 2 is clear, or in link 2's set but next to a clear one (its pieces' edge)
-    link2 = _table_block(arm, obstacle, 2, 2, margin, opts)
+    link2 = _table_block(arm, part, 2, 2, margin, opts)
     clear2 = _row_gaps(np.ascontiguousarray(base[:, 0, :]), q2, link2) >= 0.0
     padded = np.pad(clear2, 1, mode="edge")
     edge = np.zeros_like(clear2)
@@ -490,19 +520,22 @@ def _piece(centre: np.ndarray, reach: float, dim: int, table: np.ndarray, shell_
 def obstacle_pieces(arm: PlanarArm, obstacle: Obstacle, index: int, lower: np.ndarray, upper: np.ndarray,
                     margin_m: float, shell_rad: float, opts: RayOptions = RayOptions()
                     ) -> tuple[list[tuple[float, float]], list[RayPiece]]:
-    """The link-1 slabs (theta_1 intervals) and the RAY_LINK pieces of links 2 (and 3) of one obstacle."""
+    """The link-1 slabs (theta_1 intervals) and the RAY_LINK pieces of links 2 (and 3) of one obstacle, part by
+    convex part (:func:`convex_parts`)."""
     margin = margin_m + opts.extra_margin_m
-    kind = "box" if isinstance(obstacle, Box) else "wall"
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    slabs = link1_intervals(arm, obstacle, float(lower[0]), float(upper[0]), margin, opts)
-    pieces = []
-    centres, reach, table = _pieces_2d(arm, obstacle, lower, upper, margin, opts, slabs)
-    for p, (c, far) in enumerate(zip(centres, reach)):
-        name = f"{kind}[{index}] link 2 piece {p + 1}/{len(centres)} (ray)"
-        pieces.append(_piece(c, far, 2, table, shell_rad, name, opts))
-    if arm.dof == 3:
-        centres, reach, table = _pieces_3d(arm, obstacle, lower, upper, margin, opts)
+    slabs, pieces = [], []
+    for label, part in convex_parts(obstacle):
+        kind = f"{obstacle.TYPE}[{index}]{label}"
+        own = link1_intervals(arm, part, float(lower[0]), float(upper[0]), margin, opts)
+        slabs += own
+        centres, reach, table = _pieces_2d(arm, part, lower, upper, margin, opts, own)
         for p, (c, far) in enumerate(zip(centres, reach)):
-            pieces.append(_piece(c, far, 3, table, shell_rad,
-                                 f"{kind}[{index}] links 2-3 piece {p + 1}/{len(centres)} (ray)", opts))
+            pieces.append(_piece(c, far, 2, table, shell_rad, f"{kind} link 2 piece {p + 1}/{len(centres)} (ray)",
+                                 opts))
+        if arm.dof == 3:
+            centres, reach, table = _pieces_3d(arm, part, lower, upper, margin, opts)
+            for p, (c, far) in enumerate(zip(centres, reach)):
+                pieces.append(_piece(c, far, 3, table, shell_rad,
+                                     f"{kind} links 2-3 piece {p + 1}/{len(centres)} (ray)", opts))
     return slabs, pieces

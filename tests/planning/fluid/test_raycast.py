@@ -1,5 +1,5 @@
 """Ray-cast obstacle models (fluid.raycast, fluid.linkset, maps.RAY_LINK / maps.SLAB) against independent truth:
-FCL on >= 10 000 uniform states per scene (every collision inside a model, little free space inside), the exact
+FCL on >= 10 000 uniform states per scene (boxes, walls, disks, polygons) (every collision inside a model, little free space inside), the exact
 rectangle clearance of fluidbench.world.geometry, finite differences of the radius and of the map, and link 1's slab
 endpoints."""
 
@@ -49,6 +49,15 @@ SCENES = {
         '[[obstacles]]\ntype = "wall"\npoint = [1.0, 0.0]\nnormal = [-1.0, 0.0]\n'
         '[[obstacles]]\ntype = "box"\ncenter = [-1.2, 1.4]\nsize = [0.5, 0.2]\nyaw = -0.3\n',
         links="[0.7, 1.2, 1.1]"),
+    # disks: one link 1 reaches (a slab), one only links 2-3 reach
+    "disks": lambda: _problem(
+        '[[obstacles]]\ntype = "disk"\ncenter = [0.7, -0.6]\nradius = 0.2\n'
+        '[[obstacles]]\ntype = "disk"\ncenter = [-1.1, 1.5]\nradius = 0.35\n', start=1.6),
+    # a non-convex L (2 convex pieces, each its own models) and a triangle link 1 reaches
+    "polygons": lambda: _problem(
+        '[[obstacles]]\ntype = "polygon"\nvertices = [[1.0, 0.8], [2.0, 0.8], [2.0, 1.8], [1.6, 1.8], [1.6, 1.2], '
+        '[1.0, 1.2]]\n[[obstacles]]\ntype = "polygon"\nvertices = [[-0.5, -0.9], [-1.2, -0.7], [-0.8, -0.3]]\n',
+        start=0.0),
 }
 
 
