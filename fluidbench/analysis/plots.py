@@ -53,7 +53,7 @@ from fluidbench.analysis.style import (
     styled,
     suptitle,
 )
-from fluidbench.bench.metrics import resample
+from fluidbench.bench.metrics import METRIC_REGISTRY, resample
 from fluidbench.world.geometry import collides
 from fluidbench.world.problem import Problem, Query, load_problem
 from fluidbench.world.obstacles import Obstacle
@@ -92,14 +92,10 @@ KINDS = ("rates", "metrics", "cost-vs-time", "arm-frames", "cspace")
 """The figure kinds of ``fluidbench plot --kinds`` (``all``: every one)."""
 GROUPINGS = ("family", "problem", "query")
 """``--by``: summary figures per family, per problem, or per problem plus the per-query figures of every query."""
-METRICS: tuple[tuple[str, str, str], ...] = (
-    # (column, axis label with unit, the runs it is drawn over: "valid" (times: stats.VALID_TIME_RULE) or "solved")
-    ("time_s", "solve time (s, valid runs)", "valid"),
-    ("path_length", "path length (rad)", "solved"),
-    ("path_length_simplified", "simplified path length (rad)", "solved"),
-    ("smoothness", "smoothness (1/rad², lower = smoother)", "solved"),
-    ("clearance_min", "min clearance (m)", "solved"),
-)
+METRICS: tuple[tuple[str, str, str], ...] = tuple(
+    (m.name, m.plot_label, m.summary) for m in METRIC_REGISTRY if m.plot_label is not None)
+"""The metrics figure's panels, from the metric registry (a ``Metric`` with a ``plot_label``): (column, axis label
+with unit, the runs it is drawn over: "valid" (times: stats.VALID_TIME_RULE) or "solved")."""
 _OBSTACLE_COLORS = ("dimgray", "sienna", "darkkhaki", "rosybrown", "slategray", "tan")  # not preset colours
 
 
@@ -233,8 +229,8 @@ def _panels(fig: Figure, count: int, rows: int, cols: int, sharex: bool = False,
 @styled
 def metrics_figure(group: pd.DataFrame, title: str, styles: Mapping[str, PresetStyle]) -> Figure:
     """A panel per METRICS column with a horizontal box per preset (presets top to bottom in name order) and every
-    run as a dot. Solve time is over valid runs only (a failed run has no time: stats.VALID_TIME_RULE), log scale;
-    the path metrics over solved runs (a path failing the strict FCL re-check is a red x). Each box's run count is
+    run as a dot, over the runs its registry entry's ``summary`` names. Solve time is over valid runs only (a failed
+    run has no time: stats.VALID_TIME_RULE), log scale; the path metrics over solved runs (a path failing the strict FCL re-check is a red x). Each box's run count is
     right of its panel."""
     presets = _presets(group)
     solved, valid = solved_mask(group), valid_mask(group)
@@ -243,11 +239,12 @@ def metrics_figure(group: pd.DataFrame, title: str, styles: Mapping[str, PresetS
                                   max_width_in=1.1 * PAGE_WIDTH_IN)
     fig = new_figure(*size)
     axes = _panels(fig, len(METRICS), rows, cols, sharey=True)
+    runs_of = {"valid": valid, "solved": solved, "all": np.ones(len(group), dtype=bool)}  # a Metric's summary
     rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
     positions = np.arange(len(presets))
     for ax, (column, label, over) in zip(axes, METRICS):
         values = pd.to_numeric(group[column], errors="coerce").to_numpy(dtype=float)
-        drawn = (valid if over == "valid" else solved) & np.isfinite(values)
+        drawn = runs_of[over] & np.isfinite(values)
         counts = []
         for i, preset in enumerate(presets):
             mask = drawn & (names == preset)

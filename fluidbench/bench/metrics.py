@@ -188,6 +188,8 @@ class Metric:
     "valid" (times: stats.VALID_TIME_RULE), "solved" (path metrics), "all" (work spent, censored times) or None (not
     summarised). marked: best-marked in the report. per_checker: compared only between presets with the same
     checker. censored_from: a derived time: that column over every run, a failed one counted as its budget.
+    plot_label: the axis label (unit included) of its panel in the metrics figure (fluidbench.analysis.plots), drawn
+    over the runs ``summary`` names; None: no panel.
     """
 
     name: str
@@ -204,6 +206,7 @@ class Metric:
     marked: bool = True
     per_checker: bool = False
     censored_from: str | None = None
+    plot_label: str | None = None
 
     @property
     def derived(self) -> bool:
@@ -214,7 +217,7 @@ class Metric:
 METRIC_REGISTRY: tuple[Metric, ...] = (
     # the report's metric columns, in table order
     Metric("time_s", "s", "time (ms)", "wall time of solve (perf_counter), s", scale=1e3,
-           ompl_property=("time", "REAL"), summary="valid"),
+           ompl_property=("time", "REAL"), summary="valid", plot_label="solve time (s, valid runs)"),
     Metric("time_censored_s", "s", "time to valid (ms, fail = budget)",
            "time_s over every run, a failed or invalid run counted as its budget_s, s", scale=1e3, summary="all",
            censored_from="time_s"),
@@ -223,10 +226,12 @@ METRIC_REGISTRY: tuple[Metric, ...] = (
     Metric("setup_s", "s", "setup (ms)", "per-problem setup of the planner, s", scale=1e3,
            ompl_property=("setup time", "REAL"), summary="valid"),
     Metric("path_length", "rad", "path length (rad)", "C-space length of the returned path, rad",
-           lambda p: path_length(p.path, p.wrap), ompl_property=("solution length", "REAL"), summary="solved"),
+           lambda p: path_length(p.path, p.wrap), ompl_property=("solution length", "REAL"), summary="solved",
+           plot_label="path length (rad)"),
     Metric("path_length_simplified", "rad", "simplified length (rad)",
            "C-space length after the shared OMPL PathSimplifier stage, rad",
-           ompl_property=("simplified solution length", "REAL"), summary="solved"),
+           ompl_property=("simplified solution length", "REAL"), summary="solved",
+           plot_label="simplified path length (rad)"),
     Metric("ee_path_length", "m", "EE path length (m)",
            "end-effector path length on the path resampled every 0.05 rad, m",
            lambda p: float(np.sum(np.linalg.norm(np.diff(p.problem.arm.end_effector(p.fine), axis=0), axis=1))),
@@ -234,11 +239,12 @@ METRIC_REGISTRY: tuple[Metric, ...] = (
     Metric("smoothness", "1/rad^2", "smoothness",
            "OMPL's PathGeometric::smoothness formula on the resampled path (lower is smoother)",
            lambda p: smoothness(p.fine), tolerance=SMOOTHNESS_FLOOR,
-           ompl_property=("solution smoothness resampled", "REAL"), summary="solved"),
+           ompl_property=("solution smoothness resampled", "REAL"), summary="solved",
+           plot_label="smoothness (1/rad², lower = smoother)"),
     Metric("clearance_min", "m", "min clearance (m)",
            "minimum FCL distance between arm and obstacles along the resampled path, m",
            lambda p: states_clearance_min(p.problem.scene, p.fine), higher_is_better=True,
-           ompl_property=("solution clearance", "REAL"), summary="solved"),
+           ompl_property=("solution clearance", "REAL"), summary="solved", plot_label="min clearance (m)"),
     Metric("checks", "", "checks",
            "validity-checker calls made by the planner during solve (compare only within one checker kind)",
            ompl_property=("checks", "INTEGER"), dtype="int", summary="all", per_checker=True),

@@ -15,6 +15,7 @@ import pytest
 
 from fluidbench.analysis import plots, style
 from fluidbench.analysis.stats import valid_mask
+from fluidbench.bench.metrics import METRIC_REGISTRY
 from fluidbench.bench.results import paths_frame, to_frame
 from fluidbench.world.problem import load_problem
 from tests import ROOT
@@ -181,6 +182,23 @@ def test_relative_costs_divide_by_the_best_found_on_each_query(result_dir):
     best = original["path_length"][valid_mask(original)].min()
     assert paper["path_length"].to_numpy(float) == pytest.approx(original["path_length"].to_numpy(float) / best,
                                                                  nan_ok=True)
+
+
+def test_metric_panels_come_from_the_registry_and_draw_its_runs(result_dir):
+    """One panel per registry metric with a plot label, labelled with it, in registry order, its run counts those of
+    the metric's summary (time: valid runs; path metrics: solved runs, NaN clearances dropped)."""
+    labelled = [m for m in METRIC_REGISTRY if m.plot_label is not None]
+    assert [c for c, _, _ in plots.METRICS] == [m.name for m in labelled]
+    runs = pd.read_parquet(result_dir / "runs.parquet")
+    group = runs[runs["query"] == "paper"]
+    fig = plots.metrics_figure(group, "t", style.preset_styles(runs["preset"]))
+    axes = [ax for ax in fig.axes if ax.get_xlabel()]
+    assert [ax.get_xlabel() for ax in axes] == [m.plot_label for m in labelled]
+    # by hand from _rows: on query paper rrtconnect run 1 failed and run 2 is invalid; rrtstar runs 0, 1 valid
+    expected = {"valid": ["1", "2"], "solved": ["2", "3"]}
+    for ax, m in zip(axes, labelled):
+        counts = [t.get_text() for t in ax.child_axes[0].get_yticklabels()]
+        assert counts == expected[m.summary], m.name
 
 
 # -------------------------------------------------------------------------------------------- the figure style
