@@ -182,12 +182,12 @@ def test_bad_values_found_by_the_library_are_one_line_errors(args, expected, cap
 def test_only_the_projects_input_errors_are_bad_input(monkeypatch):
     """A KeyError or ValueError that is not an InputError is a bug: main lets it through (a traceback, exit 1 from the
     console script) instead of reporting it as bad input."""
-    import fluidbench.cli as cli
+    import fluidbench.cli.problems as commands  # the module whose parser dispatches `list`
 
     for error in (KeyError("not an input error"), ValueError("not an input error")):
         def broken(args, error=error):
             raise error
 
-        monkeypatch.setattr(cli, "cmd_list", broken)
+        monkeypatch.setattr(commands, "cmd_list", broken)
         with pytest.raises(type(error), match="not an input error"):
             main(["list"])

@@ -10,7 +10,7 @@ from tests import ROOT
 
 PACKAGE = ROOT / "fluidbench"
 FLOORS = {"world": 1, "planning": 2, "bench": 3, "analysis": 4, "studies": 5}
-TOP = 6  # fluidbench/__init__.py and fluidbench/cli.py
+TOP = 6  # fluidbench/__init__.py and the fluidbench/cli/ package
 
 
 def _module_name(path) -> str:
@@ -52,7 +52,8 @@ def floor(module: str) -> int:
 
 def test_the_package_is_laid_out_in_floors():
     # fluidbench.planner: the contract's first module path, kept as an alias (docs/planners.md)
-    stray = [m for m in MODULES if floor(m) == TOP and m not in ("fluidbench", "fluidbench.cli", "fluidbench.planner")]
+    stray = [m for m in MODULES if floor(m) == TOP and m not in ("fluidbench", "fluidbench.planner")
+             and m.split(".")[:2] != ["fluidbench", "cli"]]
     assert not stray, f"modules outside the floors: {stray}"
 
 
