@@ -52,6 +52,20 @@ MESSAGES = {
 SPEED_FLOOR = 1e-14
 PROJECT_RAD = 1e-3  # rad outside the surface a projected step lands
 MAX_PROJECT_RAD = 0.1  # rad: a longer projection is refused (ENTERED_MODEL), it would jump through the model
+VECTORS = 6  # the integrators' n-vectors in a workspace: k1, k2, k3, k4, x (bs23; integrate uses the first two)
+# and q
+
+
+@nb.njit(cache=True)
+def workspace(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray, np.ndarray, np.ndarray]:
+    """Zeroed work arrays of an integration over m models in n joints: (dists, alphas, svals, auxs, bounds, skipped,
+    work) of :func:`~fluidbench.planning.fluid.superposition.field`, the integrator's (VECTORS, n) vectors and its
+    int64 counters (3). The caller allocates them once per piece: the integrators and the field run without numba's
+    reference counting (``_nrt=False``: no allocation inside, and no atomic reference-count update for every array
+    passed or viewed in their loops, a quarter of a solve's time before, docs/profile.md)."""
+    return (np.zeros(m), np.zeros(m), np.zeros((m, 3)), np.zeros((m, AUX)), np.zeros(m), np.zeros(m, dtype=np.bool_),
+            np.zeros((5, 3)), np.zeros((VECTORS, n)), np.zeros(3, dtype=np.int64))
 
 
 @nb.njit(cache=True, inline='always')
@@ -68,7 +82,22 @@ def _speed(f: np.ndarray, n: int) -> tuple[float, int]:
     return speed, -1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline='always')
+def _smallest(a: np.ndarray) -> float:
+    """a.min() of a non-empty float array, NaN if any entry is (numpy's and numba's rule), without numba's
+    array reduction (which needs its reference counting)."""
+    out = a[0]
+    if np.isnan(out):
+        return out
+    for i in range(1, a.shape[0]):
+        if np.isnan(a[i]):
+            return a[i]
+        if a[i] < out:
+            out = a[i]
+    return out
+
+
+@nb.njit(cache=True, _nrt=False)
 def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarray, move: bool) -> int:
     """0 if q is outside every model, else 1; with move, q is pushed along grad d_i of each model it is inside to
     PROJECT_RAD outside its surface (first order: d + (PROJECT_RAD - d) = PROJECT_RAD), unless that push would be
@@ -97,7 +126,7 @@ def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarra
     return inside
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def integrate(
     start: np.ndarray,
     goal: np.ndarray,
@@ -112,10 +141,12 @@ def integrate(
     settings: np.ndarray,
     max_steps: int,
     path: np.ndarray,
+    ws: tuple,
 ) -> tuple[int, int, int, int, int]:
     """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations,
     model inversions, model flow terms): the last two summed over the field evaluations (superposition.field).
-    settings: the fluid.settings slots (its STEP, MAX_STEP, GAIN, TOL, WINDOW, MAX_PROJECTIONS, bounds, flow).
+    settings: the fluid.settings slots (its STEP, MAX_STEP, GAIN, TOL, WINDOW, MAX_PROJECTIONS, bounds, flow);
+    ws: a fresh :func:`workspace` (start itself is not modified).
 
     A step that ends inside a model (d_i < 0: the blend of several models is not tangent to their union) is
     projected back along grad d_i to PROJECT_RAD outside, at most max_projections times per step; past that (or
@@ -127,17 +158,12 @@ def integrate(
     q_source, q_sink, moving_offset, band = settings[S.Q_SOURCE], settings[S.Q_SINK], settings[S.MOVING], settings[S.BAND]
     step, max_step, gain, tol = settings[S.STEP], settings[S.MAX_STEP], settings[S.GAIN], settings[S.TOL]
     window, max_projections = int(settings[S.WINDOW]), int(settings[S.MAX_PROJECTIONS])
-    dists = np.zeros(m)
-    alphas = np.zeros(m)
-    svals = np.zeros((m, 3))
-    auxs = np.zeros((m, AUX))
-    bounds = np.zeros(m)
-    skipped = np.zeros(m, dtype=np.bool_)
-    work = np.zeros((5, 3))
-    f = np.zeros(n)
-    mid = np.zeros(n)
-    q = start.copy()
+    dists, alphas, svals, auxs, bounds, skipped, work, vectors, _ = ws
+    f = vectors[0]
+    mid = vectors[1]
+    q = vectors[VECTORS - 1]
     for k in range(n):
+        q[k] = start[k]
         path[0, k] = q[k]
     count = 1
     evals = 0
@@ -230,7 +256,7 @@ def _unit_field(x: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.nda
     return code
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def integrate_bs23(
     start: np.ndarray,
     goal: np.ndarray,
@@ -245,8 +271,9 @@ def integrate_bs23(
     settings: np.ndarray,
     max_steps: int,
     path: np.ndarray,
+    ws: tuple,
 ) -> tuple[int, int, int, int, int]:
-    """integrate() with adaptive Bogacki-Shampine 3(2) steps on the unit-speed field; same outputs and codes.
+    """integrate() with adaptive Bogacki-Shampine 3(2) steps on the unit-speed field; same arguments, outputs and codes.
 
     A step of length h from q is accepted when (a) its local error estimate is <= settings[ERROR_TOL] rad, (b) its
     end q1 is outside every model and (c) the chord q -> q1 stays within the clearance: its sag from the arc,
@@ -264,21 +291,15 @@ def integrate_bs23(
     step, max_step, error_tol, tol = settings[S.STEP], settings[S.MAX_STEP], settings[S.ERROR_TOL], settings[S.TOL]
     max_length, sag_fraction = settings[S.MAX_LENGTH], settings[S.SAG]
     window, max_projections = int(settings[S.WINDOW]), int(settings[S.MAX_PROJECTIONS])
-    dists = np.zeros(m)
-    alphas = np.zeros(m)
-    svals = np.zeros((m, 3))
-    auxs = np.zeros((m, AUX))
-    bounds = np.zeros(m)
-    skipped = np.zeros(m, dtype=np.bool_)
-    work = np.zeros((5, 3))
-    counters = np.zeros(3, dtype=np.int64)
-    k1 = np.zeros(n)
-    k2 = np.zeros(n)
-    k3 = np.zeros(n)
-    k4 = np.zeros(n)
-    x = np.zeros(n)
-    q = start.copy()
+    dists, alphas, svals, auxs, bounds, skipped, work, vectors, counters = ws
+    k1 = vectors[0]
+    k2 = vectors[1]
+    k3 = vectors[2]
+    k4 = vectors[3]
+    x = vectors[4]
+    q = vectors[VECTORS - 1]
     for k in range(n):
+        q[k] = start[k]
         path[0, k] = q[k]
     count = 1
     projections = 0
@@ -302,7 +323,7 @@ def integrate_bs23(
             projections = 0
             if code >= 0:
                 return count, code, counters[0], counters[1], counters[2]
-            d0 = dists.min()
+            d0 = _smallest(dists)
             fresh = True
         gap = 0.0
         for k in range(n):
@@ -330,7 +351,7 @@ def integrate_bs23(
             x[k] = q[k] + hh * (2.0 / 9.0 * k1[k] + 1.0 / 3.0 * k2[k] + 4.0 / 9.0 * k3[k])
         code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
                            moving_offset, band, k4, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
-        d1 = dists.min()
+        d1 = _smallest(dists)
         err = 0.0
         turn = 0.0
         for k in range(n):

@@ -28,7 +28,7 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid import settings as S
-from fluidbench.planning.fluid.integrate import integrate, integrate_bs23
+from fluidbench.planning.fluid.integrate import integrate, integrate_bs23, workspace
 from fluidbench.planning.fluid.maps import AUX
 from fluidbench.planning.fluid.superposition import invert_all, invert_one, place
 from fluidbench.world.exact_checker import path_checks
@@ -124,13 +124,14 @@ def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarr
     source_images = np.zeros(m, dtype=np.bool_)
     sink_images = np.zeros(m, dtype=np.bool_)
     place(kinds, rows, dims, s0, sg, settings[S.OFFSET], sources, sinks, source_images, sink_images)
+    ws = workspace(m, n)
     if settings[S.BS23] > 0.0:
-        count, code, evals, states, flows = integrate_bs23(q0.copy(), target.copy(), kinds, rows, dims, table, sources,
+        count, code, evals, states, flows = integrate_bs23(q0, target, kinds, rows, dims, table, sources,
                                                            source_images, sinks, sink_images, settings, max_steps,
-                                                           path[1:])
+                                                           path[1:], ws)
     else:
-        count, code, evals, states, flows = integrate(q0.copy(), target.copy(), kinds, rows, dims, table, sources,
-                                                      source_images, sinks, sink_images, settings, max_steps, path[1:])
+        count, code, evals, states, flows = integrate(q0, target, kinds, rows, dims, table, sources, source_images,
+                                                      sinks, sink_images, settings, max_steps, path[1:], ws)
     stats[RAW] = count
     stats[KEEP_FROM] = 1
     stats[COUNT] = count

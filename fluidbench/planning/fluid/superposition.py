@@ -51,7 +51,7 @@ def _distance(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, i: int, q: 
     return model_distance(kinds[i], rows[i], dims[i], q, svals[i], auxs[i], table)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def field(
     q: np.ndarray,
     goal: np.ndarray,
