@@ -4,6 +4,9 @@
 figures and animations, served pages, and the few single tests that take seconds each (``--durations`` of a full
 run); ``make test`` (plain ``python -m pytest``) still runs every test."""
 
+from collections.abc import Sequence
+from pathlib import Path
+
 import pytest
 
 from fluidbench.world.problem import load_problem
@@ -51,8 +54,8 @@ SLOW_TESTS = (
 )
 """Single slow tests (every parametrization of each) in otherwise fast files."""
 
-SLOW_FIXTURES = ("dynamic_dir",)
-"""Fixtures that make a real result folder (tests/analysis/conftest.py): every test using one is slow."""
+SLOW_FIXTURES = ("dynamic_dir", "dynamic_folder")
+"""Fixtures that make a real result folder (here and in tests/analysis/conftest.py): every test using one is slow."""
 
 
 def is_slow(nodeid: str, fixtures: tuple[str, ...] | list[str] = ()) -> bool:
@@ -72,3 +75,30 @@ def pytest_collection_modifyitems(config, items):
 def walls():
     """problems/paper_walls.toml, the paper's scene (one load per test module, as each module had its own)."""
     return load_problem(ROOT / "problems" / "paper_walls.toml")
+
+
+def moving_scene(obstacles: str, horizon: float, start: Sequence[float], goal: Sequence[float],
+                 name: str = "tiny_moving", query: str = "q", family: str = "dynamic-test") -> str:
+    """The TOML of a moving scene of a test's own: the paper's arm (three 1 m links), ``obstacles`` (their
+    [[obstacles]] tables, motions included), [dynamics] horizon (s) and one query from start to goal (rad)."""
+    return (f'name = "{name}"\nfamily = "{family}"\n[arm]\nlinks = [1.0, 1.0, 1.0]\n{obstacles.strip()}\n'
+            f'[dynamics]\nhorizon = {horizon}\n[[queries]]\nname = "{query}"\nstart = {list(start)}\n'
+            f'goal = {list(goal)}\n')
+
+
+@pytest.fixture(scope="session")
+def dynamic_folder(tmp_path_factory):
+    """`fluidbench dynamic` on a scene of the test's own: ``dynamic_folder(scene, *flags)`` writes the scene (TOML
+    text, :func:`moving_scene`) into a fresh folder, runs the command with ``--problems SCENE *flags --out OUT``,
+    asserts exit 0 and returns (the scene file, OUT, the command's arguments)."""
+    from fluidbench.cli import main
+
+    def run(scene: str, *flags: str) -> tuple[Path, Path, list[str]]:
+        root = tmp_path_factory.mktemp("dynamic")
+        path = root / "scene.toml"
+        path.write_text(scene)
+        args = ["dynamic", "--problems", str(path), *flags, "--out", str(root / "out")]
+        assert main(args) == 0
+        return path, root / "out", args
+
+    return run

@@ -11,12 +11,9 @@ from PIL import Image
 from fluidbench.analysis.animate import MAX_FRAMES, animate_episode, episode_figure, load_episode, select_episode
 from fluidbench.cli import main
 from fluidbench.world.errors import InputError
+from tests.conftest import moving_scene
 
-SCENE = """
-name = "slide"
-family = "dynamic-test"
-[arm]
-links = [1.0, 1.0, 1.0]
+BOX = """
 [[obstacles]]
 type = "box"
 center = [1.6, 0.0]
@@ -24,23 +21,14 @@ size = [0.3, 0.3]
 [obstacles.motion]
 type = "linear"
 velocity = [0.0, 0.5]
-[dynamics]
-horizon = 0.3
-[[queries]]
-name = "q"
-start = [-1.5707963267948966, -1.5707963267948966, -1.5707963267948966]
-goal = [-1.4, -1.4, -1.4]
 """
+"""A box sliding past the arm."""
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    root = tmp_path_factory.mktemp("anim")
-    (root / "slide.toml").write_text(SCENE)
-    out = root / "out"
-    assert main(["dynamic", "--problems", str(root / "slide.toml"), "--planners", "rrtconnect_exact",
-                 "--policies", "on-invalid", "--latency", "none", "--out", str(out)]) == 0
-    return out
+def folder(dynamic_folder):
+    scene = moving_scene(BOX, 0.3, [-1.5707963267948966] * 3, [-1.4] * 3, name="slide")
+    return dynamic_folder(scene, "--planners", "rrtconnect_exact", "--policies", "on-invalid", "--latency", "none")[1]
 
 
 def test_a_frame_per_tick_with_the_moving_box(folder, tmp_path):

@@ -13,12 +13,9 @@ from fluidbench.bench.dynamic import recheck_trajectory
 from fluidbench.bench.episodes import EPISODE_COLUMNS, EPISODE_KEY
 from fluidbench.cli import main
 from fluidbench.world.problem import load_problem
+from tests.conftest import moving_scene
 
-SCENE = """
-name = "tiny_moving"
-family = "dynamic-test"
-[arm]
-links = [1.0, 1.0, 1.0]
+WALLS = """
 [[obstacles]]
 type = "wall"
 point = [1.6, 0.0]
@@ -36,25 +33,15 @@ normal = [1.0, 0.0]
 type = "linear"
 velocity = [0.1, 0.0]
 yaw_rate = 0.05
-[dynamics]
-horizon = 0.6
-[[queries]]
-name = "short"
-start = [-1.5707963267948966, -1.5707963267948966, -1.5707963267948966]
-goal = [-1.3, -1.3, -1.3]
 """
+"""Two moving walls: one oscillating in front of the arm, one behind it closing in at 0.1 m/s and turning."""
+SCENE = moving_scene(WALLS, 0.6, [-1.5707963267948966] * 3, [-1.3] * 3, query="short")
 
 
 @pytest.fixture(scope="module")
-def result(tmp_path_factory):
-    root = tmp_path_factory.mktemp("dyn")
-    problem = root / "tiny.toml"
-    problem.write_text(SCENE)
-    out = root / "out"
-    args = ["dynamic", "--problems", str(problem), "--planners", "fluid,rrtconnect_exact,rrtconnect",
-            "--latency", "none", "--speed-scale", "1,2", "--out", str(out)]
-    assert main(args) == 0
-    return problem, out, args
+def result(dynamic_folder):
+    return dynamic_folder(SCENE, "--planners", "fluid,rrtconnect_exact,rrtconnect", "--latency", "none",
+                          "--speed-scale", "1,2")
 
 
 def test_tables_have_the_documented_columns(result):
@@ -96,15 +83,13 @@ def test_resume_runs_nothing_twice(result):
     assert len(pd.read_parquet(out / "episodes.parquet")) == 10
 
 
-def test_a_failing_episode_is_a_row(tmp_path):
+def test_a_failing_episode_is_a_row(dynamic_folder):
     # the wall closes in until link 1 reaches it: the paper preset's model fails (the fluid preset models link 1's
     # reach as a slab of theta_1 since issue 9, and reaches the goal here)
-    scene = tmp_path / "closing.toml"
-    scene.write_text(SCENE.replace('type = "oscillate"\naxis = [1.0, 0.0]\namplitude = 0.2\nperiod = 2.0',
-                                   'type = "waypoints"\ntimes = [0.0, 0.2]\npoints = [[1.6, 0.0], [0.9, 0.0]]'))
-    out = tmp_path / "out"
-    assert main(["dynamic", "--problems", str(scene), "--planners", "fluid_paper", "--latency", "none", "--out",
-                 str(out)]) == 0
+    closing = SCENE.replace('type = "oscillate"\naxis = [1.0, 0.0]\namplitude = 0.2\nperiod = 2.0',
+                            'type = "waypoints"\ntimes = [0.0, 0.2]\npoints = [[1.6, 0.0], [0.9, 0.0]]')
+    assert closing != SCENE
+    _, out, _ = dynamic_folder(closing, "--planners", "fluid_paper", "--latency", "none")
     row = pd.read_parquet(out / "episodes.parquet").iloc[0]
     assert row.outcome == "error" and row.message.startswith("model not applicable: ")
 

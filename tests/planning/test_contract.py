@@ -10,12 +10,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fluidbench.cli import main
 from fluidbench.planning.contract import Planner, Reactive, Reposable
 from fluidbench.planning.registry import resolve_presets
 from fluidbench.world.problem import load_problem
 from fluidbench.world.scene import Scene
 from tests import ROOT
+from tests.conftest import moving_scene
 
 
 def _built(name, problem):
@@ -72,11 +72,7 @@ def test_a_class_has_an_ability_by_its_methods_alone():
     assert "from_params" in Planner.__dict__  # the contract names the constructor the registry calls
 
 
-SCENE = """
-name = "tiny_moving"
-family = "contract-test"
-[arm]
-links = [1.0, 1.0, 1.0]
+WALL = """
 [[obstacles]]
 type = "wall"
 point = [1.6, 0.0]
@@ -84,23 +80,15 @@ normal = [-1.0, 0.0]
 [obstacles.motion]
 type = "linear"
 velocity = [0.05, 0.0]
-[dynamics]
-horizon = 0.3
-[[queries]]
-name = "q"
-start = [-1.5, -1.5, -1.5]
-goal = [-1.2, -1.5, -1.7]
 """
+"""A wall drifting away from the arm."""
 
 
-def test_the_dynamic_runner_refuses_a_planner_without_the_reactive_ability(tmp_path):
+def test_the_dynamic_runner_refuses_a_planner_without_the_reactive_ability(dynamic_folder):
     """The straight preset is not Reactive: its episode is an error row naming the protocol; the fluid preset runs
     (an outcome other than error)."""
-    scene = tmp_path / "moving.toml"
-    scene.write_text(SCENE)
-    out = tmp_path / "out"
-    assert main(["dynamic", "--problems", str(scene), "--planners", "straight,fluid", "--latency", "none",
-                 "--out", str(out)]) == 0
+    scene = moving_scene(WALL, 0.3, [-1.5, -1.5, -1.5], [-1.2, -1.5, -1.7], family="contract-test")
+    _, out, _ = dynamic_folder(scene, "--planners", "straight,fluid", "--latency", "none")
     rows = pd.read_parquet(out / "episodes.parquet").set_index("preset")
     assert rows.loc["straight", "outcome"] == "error"
     assert "fluidbench.planning.contract.Reactive" in rows.loc["straight", "message"]
