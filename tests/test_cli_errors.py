@@ -179,6 +179,23 @@ def test_bad_values_found_by_the_library_are_one_line_errors(args, expected, cap
     assert err.startswith(f"fluidbench: {expected}") and err.count("\n") == 1 and "Traceback" not in err, err
 
 
+@pytest.mark.parametrize("args, expected", [
+    (["scaling", "--counts", "1,x"], "--counts: expected comma-separated integers, got '1,x'"),
+    (["scaling", "--counts", "0,2"], "--counts: every count must be >= 1, got '0,2'"),
+    (["resolution", "--resolutions", "0.01,abc"], "--resolutions: expected comma-separated numbers or ompl, got "
+                                                  "'0.01,abc'"),
+    (["dof", "--dofs", "2,x"], "--dofs: expected comma-separated integers, got '2,x'"),
+    (["dynamic", "--speed-scale", "1,fast"], "--speed-scale: expected comma-separated numbers, got '1,fast'"),
+])
+def test_bad_number_lists_are_one_line_errors(args, expected, capsys, tmp_path):
+    """Every comma-separated list of numbers is parsed by one rule: a word that is not a number is bad input naming
+    the flag (not a ValueError's traceback), before anything is written."""
+    out = tmp_path / "out"
+    assert main([*args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"fluidbench: command line: {expected}\n" and not out.exists(), err
+
+
 def test_only_the_projects_input_errors_are_bad_input(monkeypatch):
     """A KeyError or ValueError that is not an InputError is a bug: main lets it through (a traceback, exit 1 from the
     console script) instead of reporting it as bad input."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from fluidbench.planning.registry import PROJECT_ROOT
@@ -16,6 +17,17 @@ def _names(text: str, flag: str) -> list[str]:
     if not any(names) or not all(names):
         raise InputError("command line", flag, f"expected comma-separated names, got {text!r}")
     return names
+
+
+def _numbers(text: str, flag: str, kind: type[int] | type[float] = float,
+             words: Sequence[str] = ()) -> list[int | float | str]:
+    """A comma-separated list of numbers of one kind (int or float), any of ``words`` kept as it is; anything else is
+    bad input naming the flag."""
+    try:
+        return [n if n in words else kind(n) for n in _names(text, flag)]
+    except ValueError:
+        what = ("integers" if kind is int else "numbers") + "".join(f" or {w}" for w in words)
+        raise InputError("command line", flag, f"expected comma-separated {what}, got {text!r}") from None
 
 
 def _default_problem_paths() -> list[Path]:

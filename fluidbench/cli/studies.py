@@ -8,7 +8,7 @@ from pathlib import Path
 
 from fluidbench.bench.jobs import SuiteConfig
 from fluidbench.bench.progress import progress_bar
-from fluidbench.cli.common import _default_problem_paths, _names
+from fluidbench.cli.common import _default_problem_paths, _names, _numbers
 from fluidbench.planning.registry import PROJECT_ROOT, resolve_presets
 from fluidbench.studies.speed import DEFAULT_PRESETS as DEFAULT_BENCH_PRESETS
 from fluidbench.studies.speed import SPEED_PROBLEM
@@ -38,7 +38,7 @@ def cmd_resolution(args: argparse.Namespace) -> int:
     problems = load_problems(args.problems or _default_problem_paths())
     presets = resolve_presets(_names(args.planners, "--planners") if args.planners is not None
                               else list(DEFAULT_PRESETS))
-    resolutions = [r if r == "ompl" else float(r) for r in _names(args.resolutions, "--resolutions")]
+    resolutions = _numbers(args.resolutions, "--resolutions", words=("ompl",))
     command = shlex.join(["fluidbench", "resolution", "--problems", *[str(p.source) for p in problems],
                           "--planners", ",".join(p.name for p in presets), "--resolutions", args.resolutions,
                           "--runs", str(args.runs), "--budget", repr(args.budget), "--seed", str(args.seed),
@@ -66,15 +66,11 @@ def cmd_dof(args: argparse.Namespace) -> int:
     from fluidbench.studies.dof import run_dof
     from fluidbench.studies.families import DOFS
 
-    try:
-        dofs = [int(n) for n in _names(args.dofs, "--dofs")]
-    except ValueError:
-        raise InputError("command line", "--dofs", f"expected comma-separated integers, got {args.dofs!r}") from None
+    dofs = _numbers(args.dofs, "--dofs", int)
     if any(n not in DOFS for n in dofs):
         raise InputError("command line", "--dofs", f"links must be in {DOFS.start}..{DOFS.stop - 1}, got {args.dofs}")
-    for flag, value in (("--queries", args.queries), ("--runs", args.runs)):
-        if value < 1:
-            raise InputError("command line", flag, f"must be >= 1, got {value}")
+    if args.queries < 1:  # --runs: main's numeric-flag checks
+        raise InputError("command line", "--queries", f"must be >= 1, got {args.queries}")
     table = run_dof(Path(args.out), dofs=dofs, queries=args.queries, runs=args.runs,
                     presets=_names(args.planners, "--planners"), budget_s=args.budget, seed=args.seed,
                     scene_seed=args.scene_seed, resume=args.resume, force=args.force)
@@ -89,7 +85,9 @@ def cmd_scaling(args: argparse.Namespace) -> int:
     """fluidbench scaling: fluid and RRTConnect time against the number of obstacles (1..64), with log-log slopes."""
     from fluidbench.studies.scaling import run_scaling
 
-    counts = tuple(int(c) for c in args.counts.split(","))
+    counts = tuple(_numbers(args.counts, "--counts", int))
+    if any(c < 1 for c in counts):
+        raise InputError("command line", "--counts", f"every count must be >= 1, got {args.counts!r}")
     table = run_scaling(Path(args.out), counts=counts, runs=args.runs, seed=args.seed, resume=args.resume,
                         force=args.force)
     print(table.to_markdown(index=False, floatfmt=".4g"))
@@ -99,10 +97,7 @@ def cmd_scaling(args: argparse.Namespace) -> int:
 
 def _scales(text: str) -> tuple[float, ...]:
     """--speed-scale: comma-separated numbers > 0."""
-    try:
-        scales = tuple(float(x) for x in _names(text, "--speed-scale"))
-    except ValueError:
-        raise InputError("command line", "--speed-scale", f"expected comma-separated numbers, got {text!r}") from None
+    scales = tuple(_numbers(text, "--speed-scale"))
     if not all(0 < s < float("inf") for s in scales):
         raise InputError("command line", "--speed-scale", f"every scale must be a finite number > 0, got {text!r}")
     return scales
@@ -115,12 +110,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     from fluidbench.bench.dynamic import OMPL_POLICIES
     from fluidbench.bench.episodes import DynamicConfig, DynamicRun
 
-    where = "command line"
-    for flag, value, ok, need in (("--runs", args.runs, args.runs >= 1, "an integer >= 1"),
-                                  ("--seed", args.seed, args.seed >= 1, "an integer >= 1"),
-                                  ("--jobs", args.jobs, args.jobs >= 1, "an integer >= 1")):
-        if not ok:
-            raise InputError(where, flag, f"must be {need}, got {value!r}")
+    where = "command line"  # --runs, --seed, --jobs: main's numeric-flag checks
     if args.executor == "inline" and args.jobs != 1:
         raise InputError(where, "--jobs", "the inline executor runs one episode at a time (no --jobs)")
     policies = _names(args.policies, "--policies")
