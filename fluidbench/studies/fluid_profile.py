@@ -168,7 +168,8 @@ def table_report(problem: Problem, repeats: int) -> dict[str, Any]:
     sets = []
     for i in np.flatnonzero((models.kinds == maps.WALL_TABLE) | (models.kinds == maps.RADIAL_WALL)):
         row = models.rows[i]
-        key = (int(models.dims[i]), float(row[6]), int(row[9]) if models.kinds[i] == maps.WALL_TABLE else -1)
+        key = (int(models.dims[i]), float(row[maps.ROW_K]),
+               int(row[maps.ROW_TABLE]) if models.kinds[i] == maps.WALL_TABLE else -1)
         if key in {s[:3] for s in sets}:
             continue  # another image of a set already listed
         first = key[2]

@@ -17,7 +17,7 @@ import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid import settings as S
-from fluidbench.planning.fluid.maps import AUX
+from fluidbench.planning.fluid.maps import AUX, AUX_NORMAL
 from fluidbench.planning.fluid.superposition import field
 
 REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS, NUMERICAL = range(7)  # kernel codes
@@ -110,7 +110,7 @@ def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarra
             inside = 1
             nn = 0.0
             for k in range(dims[i]):
-                nn += auxs[i, 9 + k] ** 2
+                nn += auxs[i, AUX_NORMAL + k] ** 2
             total += (PROJECT_RAD - dists[i]) / np.sqrt(max(nn, 1e-12))
     if inside == 0 or not move:
         return inside
@@ -120,9 +120,9 @@ def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarra
         if dists[i] < 0.0:
             nn = 0.0
             for k in range(dims[i]):
-                nn += auxs[i, 9 + k] ** 2
+                nn += auxs[i, AUX_NORMAL + k] ** 2
             for k in range(dims[i]):
-                q[k] += (PROJECT_RAD - dists[i]) * auxs[i, 9 + k] / max(nn, 1e-12)
+                q[k] += (PROJECT_RAD - dists[i]) * auxs[i, AUX_NORMAL + k] / max(nn, 1e-12)
     return inside
 
 

@@ -59,7 +59,16 @@ WALL_TABLE = 7
 IDENTITY_KINDS = (FREE, PLANE, SLAB)
 
 ROW = 10
+# slots of a model's params row (the layout above): the ball's radius R and the shell's outer radius R_out; the wall
+# sets' link lengths l (an ellipsoid's radii r) from ROW_LINKS and k; a WALL_TABLE's table block; the first table row
+# of a RAY_LINK's or STAR_TABLE's block; an identity kind's axis a, side sign and plane b (a slab: low, high)
+ROW_LINKS, ROW_K, ROW_RADIUS, ROW_OUTER, ROW_TABLE = 3, 6, 7, 8, 9
+ROW_BLOCK = 3
+ROW_AXIS, ROW_SIGN, ROW_VALUE, ROW_HIGH = 3, 4, 5, 6
 AUX = 13
+# slots of a model's aux (model_state): u from AUX_U and g from AUX_G (dim entries each), h', h / r, beta / r, the
+# normal grad_q d from AUX_NORMAL (dim entries), rho
+AUX_U, AUX_G, AUX_DH, AUX_HR, AUX_BR, AUX_NORMAL, AUX_RHO = 0, 3, 6, 7, 8, 9, 12
 RHO_TOL = 1e-13
 LSE_CUT = 30.0
 
@@ -129,8 +138,8 @@ def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, 
     best = rhos[order[0]]
     row = np.zeros(ROW)
     for i in range(dim):
-        row[3 + i] = links[i]
-    row[6] = k
+        row[ROW_LINKS + i] = links[i]
+    row[ROW_K] = k
     u = np.zeros(3)
     trial = np.zeros(3)
     g = np.zeros(3)
@@ -172,7 +181,7 @@ def model_rho(
     if kind == FREE:
         return 0.0
     if kind == RAY_LINK:
-        rho = ray_rho(row[0:3], u, dim, table, int(row[3]), guess, grad)
+        rho = ray_rho(row[0:3], u, dim, table, int(row[ROW_BLOCK]), guess, grad)
     elif kind == WALL_TABLE:
         rho = _table_rho_one(row, dim, u, grad, table)
     elif kind == STAR_TABLE:
@@ -200,19 +209,19 @@ def model_rho(
     elif kind == ELLIPSOID:
         acc = 0.0
         for i in range(dim):
-            acc += u[i] ** 2 / row[3 + i] ** 2
+            acc += u[i] ** 2 / row[ROW_LINKS + i] ** 2
         rho = 1.0 / np.sqrt(acc)
         for i in range(dim):
-            grad[i] = -(rho**3) * u[i] / row[3 + i] ** 2
+            grad[i] = -(rho**3) * u[i] / row[ROW_LINKS + i] ** 2
     else:
-        rho = wall_rho(u, row[3:6], row[6], dim, guess if guess > 0.0 else 0.5 * np.pi)
+        rho = wall_rho(u, row[ROW_LINKS : ROW_LINKS + 3], row[ROW_K], dim, guess if guess > 0.0 else 0.5 * np.pi)
         if rho < 0.0:
             return rho
         den = 0.0
         for j in range(dim):
-            den += row[3 + j] * u[j] * np.sin(rho * u[j])
+            den += row[ROW_LINKS + j] * u[j] * np.sin(rho * u[j])
         for i in range(dim):
-            grad[i] = -rho * row[3 + i] * np.sin(rho * u[i]) / den
+            grad[i] = -rho * row[ROW_LINKS + i] * np.sin(rho * u[i]) / den
     radial = 0.0
     for i in range(dim):
         radial += grad[i] * u[i]
@@ -241,22 +250,22 @@ def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.nd
     signed distance. The superposition kernel calls it once per model and work array, then identity_distance."""
     for i in range(dim):
         s[i] = q[i]
-    aux[6] = 1.0
-    aux[7] = 1.0
-    aux[8] = 0.0
-    for i in range(12):
-        if i < 6 or i >= 9:
+    aux[AUX_DH] = 1.0
+    aux[AUX_HR] = 1.0
+    aux[AUX_BR] = 0.0
+    for i in range(AUX_RHO):
+        if i < AUX_DH or i >= AUX_NORMAL:
             aux[i] = 0.0
     if kind == FREE:
         return np.inf
-    axis = int(row[3])
+    axis = int(row[ROW_AXIS])
     if kind == SLAB:  # signed distance to the slab row[5] <= q_a <= row[6], from the side q is on
-        below = row[5] - q[axis]
-        above = q[axis] - row[6]
-        aux[9 + axis] = -1.0 if below >= above else 1.0
+        below = row[ROW_VALUE] - q[axis]
+        above = q[axis] - row[ROW_HIGH]
+        aux[AUX_NORMAL + axis] = -1.0 if below >= above else 1.0
         return max(below, above)
-    aux[9 + axis] = row[4]
-    return row[4] * (q[axis] - row[5])
+    aux[AUX_NORMAL + axis] = row[ROW_SIGN]
+    return row[ROW_SIGN] * (q[axis] - row[ROW_VALUE])
 
 
 @nb.njit(cache=True, inline='always')
@@ -266,13 +275,13 @@ def identity_distance(kind: int, rows: np.ndarray, i: int, q: np.ndarray, auxs: 
     per-evaluation plane (rows and an index, not row views: the field's loop makes no array view)."""
     if kind == FREE:
         return np.inf
-    axis = int(rows[i, 3])
+    axis = int(rows[i, ROW_AXIS])
     if kind == SLAB:
-        below = rows[i, 5] - q[axis]
-        above = q[axis] - rows[i, 6]
-        auxs[i, 9 + axis] = -1.0 if below >= above else 1.0
+        below = rows[i, ROW_VALUE] - q[axis]
+        above = q[axis] - rows[i, ROW_HIGH]
+        auxs[i, AUX_NORMAL + axis] = -1.0 if below >= above else 1.0
         return max(below, above)
-    return rows[i, 4] * (q[axis] - rows[i, 5])
+    return rows[i, ROW_SIGN] * (q[axis] - rows[i, ROW_VALUE])
 
 
 @nb.njit(cache=True, inline='always')
@@ -286,16 +295,16 @@ def table_distance(rows: np.ndarray, i: int, dim: int, q: np.ndarray, auxs: np.n
     if rq == 0.0:
         return -np.inf
     for k in range(dim):
-        auxs[i, k] = (q[k] - rows[i, k]) / rq
+        auxs[i, AUX_U + k] = (q[k] - rows[i, k]) / rq
     rho = table_rho(rows, i, dim, auxs, table)
     radial = 0.0  # the tangential part of grad_u rho, as model_rho gives it
     for k in range(dim):
-        radial += auxs[i, 3 + k] * auxs[i, k]
+        radial += auxs[i, AUX_G + k] * auxs[i, AUX_U + k]
     for k in range(dim):
-        auxs[i, 3 + k] -= radial * auxs[i, k]
-    auxs[i, 12] = rho
+        auxs[i, AUX_G + k] -= radial * auxs[i, AUX_U + k]
+    auxs[i, AUX_RHO] = rho
     for k in range(dim):
-        auxs[i, 9 + k] = auxs[i, k] - auxs[i, 3 + k] / rq
+        auxs[i, AUX_NORMAL + k] = auxs[i, AUX_U + k] - auxs[i, AUX_G + k] / rq
     return rq - rho
 
 
@@ -351,28 +360,28 @@ def model_distance(
     for i in range(dim):
         rq += (q[i] - row[i]) ** 2
     rq = np.sqrt(rq)
-    u = aux[0:3]
-    g = aux[3:6]
+    u = aux[AUX_U : AUX_U + 3]
+    g = aux[AUX_G : AUX_G + 3]
     if rq == 0.0:
         return -np.inf
     for i in range(dim):
         u[i] = (q[i] - row[i]) / rq
-    rho = model_rho(kind, row, dim, u, g, table, aux[12])
+    rho = model_rho(kind, row, dim, u, g, table, aux[AUX_RHO])
     if rho < 0.0:
         return -np.inf
-    aux[12] = rho
+    aux[AUX_RHO] = rho
     for i in range(dim):
-        aux[9 + i] = u[i] - g[i] / rq
+        aux[AUX_NORMAL + i] = u[i] - g[i] / rq
     d = rq - rho
     if kind == RAY_LINK:  # the radial distance over |grad d|: a first-order Euclidean distance to the surface
         nn = 0.0  # (a ray-cast piece is often met obliquely, where |q - c| - rho overstates the clearance)
         for i in range(dim):
-            nn += aux[9 + i] ** 2
+            nn += aux[AUX_NORMAL + i] ** 2
         nn = np.sqrt(nn)
         if nn > 1.0:
             d /= nn
             for i in range(dim):
-                aux[9 + i] /= nn
+                aux[AUX_NORMAL + i] /= nn
     return d
 
 
@@ -388,14 +397,14 @@ def model_shell(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
     for i in range(dim):
         rq += (q[i] - row[i]) ** 2
     rq = np.sqrt(rq)
-    rho = aux[12]
-    u = aux[0:3]
-    big_r = row[7]
+    rho = aux[AUX_RHO]
+    u = aux[AUX_U : AUX_U + 3]
+    big_r = row[ROW_RADIUS]
     if kind == ELLIPSOID:
         for i in range(dim):
-            s[i] = row[i] + big_r * (q[i] - row[i]) / row[3 + i]
+            s[i] = row[i] + big_r * (q[i] - row[i]) / row[ROW_LINKS + i]
         return
-    r_out = row[8]
+    r_out = row[ROW_OUTER]
     # solve h(r) = rq for r, h(r) = r + (rho - R) beta(r), monotone with h' >= 1
     if rq <= rho:
         r = rq - rho + big_r
@@ -424,9 +433,9 @@ def model_shell(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarr
     beta, dbeta = _blend(r, big_r, r_out)
     for i in range(dim):
         s[i] = row[i] + r * u[i]
-    aux[6] = 1.0 + (rho - big_r) * dbeta
-    aux[7] = rq / r if r > 0.0 else 1.0
-    aux[8] = beta / r if r > 0.0 else 0.0
+    aux[AUX_DH] = 1.0 + (rho - big_r) * dbeta
+    aux[AUX_HR] = rq / r if r > 0.0 else 1.0
+    aux[AUX_BR] = beta / r if r > 0.0 else 0.0
 
 
 @nb.njit(cache=True, inline='always')
@@ -438,15 +447,16 @@ def apply_jacobian(kind: int, row: np.ndarray, dim: int, aux: np.ndarray, v: np.
         return
     if kind == ELLIPSOID:
         for i in range(dim):
-            out[i] = row[3 + i] / row[7] * v[i]
+            out[i] = row[ROW_LINKS + i] / row[ROW_RADIUS] * v[i]
         return
     uv = 0.0
     gv = 0.0
     for i in range(dim):
-        uv += aux[i] * v[i]
-        gv += aux[3 + i] * v[i]
+        uv += aux[AUX_U + i] * v[i]
+        gv += aux[AUX_G + i] * v[i]
     for i in range(dim):
-        out[i] = aux[6] * uv * aux[i] + aux[7] * (v[i] - uv * aux[i]) + aux[8] * gv * aux[i]
+        out[i] = (aux[AUX_DH] * uv * aux[AUX_U + i] + aux[AUX_HR] * (v[i] - uv * aux[AUX_U + i])
+                  + aux[AUX_BR] * gv * aux[AUX_U + i])
 
 
 @nb.njit(cache=True)
@@ -458,7 +468,7 @@ def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray, 
         return
     if kind == ELLIPSOID:
         for i in range(dim):
-            q[i] = row[i] + row[3 + i] / row[7] * (s[i] - row[i])
+            q[i] = row[i] + row[ROW_LINKS + i] / row[ROW_RADIUS] * (s[i] - row[i])
         return
     r = 0.0
     for i in range(dim):
@@ -469,8 +479,8 @@ def forward(kind: int, row: np.ndarray, dim: int, s: np.ndarray, q: np.ndarray, 
     for i in range(dim):
         u[i] = (s[i] - row[i]) / r
     rho = model_rho(kind, row, dim, u, g, table)
-    beta, _ = _blend(r, row[7], row[8])
-    h = r + (rho - row[7]) * beta
+    beta, _ = _blend(r, row[ROW_RADIUS], row[ROW_OUTER])
+    h = r + (rho - row[ROW_RADIUS]) * beta
     for i in range(dim):
         q[i] = row[i] + h * u[i]
 
@@ -508,7 +518,7 @@ class ModelMap:
         """grad_q d: the outward normal direction of the model's level sets at q (not unit length in general)."""
         s, aux = np.zeros(3), np.zeros(AUX)
         model_state(self.kind, self.row, self.dim, self._pad(q), s, aux, self.table)
-        return aux[9 : 9 + self.dim].copy()
+        return aux[AUX_NORMAL : AUX_NORMAL + self.dim].copy()
 
     def rho(self, u: np.ndarray) -> float:
         """Radius of the model's surface along the unit direction u, radians (-1 if the ray never leaves it)."""

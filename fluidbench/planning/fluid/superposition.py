@@ -18,6 +18,12 @@ import numpy as np
 from fluidbench.planning.fluid.flow import obstacle_flow, plane_flow
 from fluidbench.planning.fluid.maps import (
     AUX,
+    AUX_DH,
+    AUX_NORMAL,
+    ROW_AXIS,
+    ROW_HIGH,
+    ROW_RADIUS,
+    ROW_VALUE,
     FREE,
     PLANE,
     RADIAL_WALL,
@@ -76,7 +82,8 @@ def field(
     skipped: np.ndarray,
     work: np.ndarray,
 ) -> tuple[int, int]:
-    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight.
+    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight (scaled to a
+    largest of 1; where it is below CULL, an upper bound of it below CULL).
     Returns (models whose map was inverted for an exact d_i, models whose flow term was evaluated): the cost counters.
 
     sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
@@ -109,12 +116,12 @@ def field(
             r2 = 0.0
             for k in range(dims[i]):
                 r2 += (qq[k] - rows[i, k]) ** 2
-            bound = np.sqrt(r2) - rows[i, 7]
+            bound = np.sqrt(r2) - rows[i, ROW_RADIUS]
         bounds[i] = bound
         skipped[i] = False
         if bound == -np.inf:
             if kinds[i] == PLANE or kinds[i] == FREE or kinds[i] == SLAB:  # aux's constants: on the first call
-                if auxs[i, 6] == 0.0:
+                if auxs[i, AUX_DH] == 0.0:
                     identity_state(kinds[i], rows[i], dims[i], qq, svals[i], auxs[i])
                 dists[i] = identity_distance(kinds[i], rows, i, qq, auxs)
                 states += 1
@@ -193,18 +200,18 @@ def field(
             for k in range(dim):
                 src[k] = s[k] - moving_offset * (sinks[i, k] - s[k]) / gap
                 r2 += (src[k] - row[k]) ** 2
-            image = kinds[i] != 0 and r2 > row[7] ** 2
+            image = kinds[i] != FREE and r2 > row[ROW_RADIUS] ** 2
         else:
             for k in range(dim):
                 src[k] = sources[i, k]
         if kinds[i] == PLANE:
-            plane_flow(s, int(row[3]), row[5], dim, src, q_source, sinks[i], q_sink, v, scratch)
+            plane_flow(s, int(row[ROW_AXIS]), row[ROW_VALUE], dim, src, q_source, sinks[i], q_sink, v, scratch)
         elif kinds[i] == SLAB:  # the face on q's side of the slab
-            axis = int(row[3])
-            face = row[5] if row[5] - qq[axis] >= qq[axis] - row[6] else row[6]
+            axis = int(row[ROW_AXIS])
+            face = row[ROW_VALUE] if row[ROW_VALUE] - qq[axis] >= qq[axis] - row[ROW_HIGH] else row[ROW_HIGH]
             plane_flow(s, axis, face, dim, src, q_source, sinks[i], q_sink, v, scratch)
         else:
-            obstacle_flow(s, row[0:3], row[7], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v,
+            obstacle_flow(s, row[0:3], row[ROW_RADIUS], dim, src, q_source, image, sinks[i], q_sink, sink_images[i], v,
                           scratch)
         apply_jacobian(kinds[i], row, dim, auxs[i], v, w)
         speed = 0.0
@@ -223,16 +230,16 @@ def field(
                 if not skipped[i] and 0.0 <= dists[i] < band:
                     nn = 0.0
                     for k in range(dims[i]):
-                        nn += auxs[i, 9 + k] ** 2
+                        nn += auxs[i, AUX_NORMAL + k] ** 2
                     nn = np.sqrt(nn)
                     if nn == 0.0:
                         continue
                     dot = 0.0
                     for k in range(dims[i]):
-                        dot += out[k] * auxs[i, 9 + k] / nn
+                        dot += out[k] * auxs[i, AUX_NORMAL + k] / nn
                     if dot < 0.0:
                         for k in range(dims[i]):
-                            out[k] -= dot * auxs[i, 9 + k] / nn
+                            out[k] -= dot * auxs[i, AUX_NORMAL + k] / nn
     return states, flows
 
 
@@ -248,7 +255,7 @@ def invert_one(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.
         aux[k] = 0.0
     dists[i] = model_state(kinds[i], rows[i], dims[i], x, svals[i], aux, table)
     for k in range(3):
-        grads[i, k] = aux[9 + k] if k < dims[i] else 0.0
+        grads[i, k] = aux[AUX_NORMAL + k] if k < dims[i] else 0.0
 
 
 @nb.njit(cache=True)
@@ -275,7 +282,7 @@ def place(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, s0: np.ndarray,
             sinks[i, k] = sg[i, k]
         outside = sources[i, :dim] - rows[i, :dim]
         has_ball = kinds[i] != FREE
-        source_images[i] = has_ball and np.sqrt(np.dot(outside, outside)) > rows[i, 7]
+        source_images[i] = has_ball and np.sqrt(np.dot(outside, outside)) > rows[i, ROW_RADIUS]
         sink_images[i] = has_ball
 
 

@@ -85,7 +85,11 @@ def test_weights_are_eq5_of_the_distances_scaled_to_a_largest_of_one(q: np.ndarr
     np.testing.assert_allclose(dists[~skipped], exact[~skipped], rtol=0, atol=1e-9)  # d_i exact where evaluated
     assert (dists[skipped] <= exact[skipped] + 1e-12).all()  # a culled model keeps a lower bound of d_i
     weights = eq5(dists)
-    np.testing.assert_allclose(alphas[~skipped], weights[~skipped], rtol=1e-12, atol=1e-300)
+    kept = ~skipped & (alphas >= CULL)
+    np.testing.assert_allclose(alphas[kept], weights[kept], rtol=1e-12, atol=1e-300)
+    culled = ~skipped & ~kept  # culled by a single factor of eq. 5: an upper bound of the weight, below CULL
+    assert (weights[culled] <= alphas[culled] * (1 + 1e-12)).all() and (alphas[culled] < CULL).all()
+    assert (weights[culled] < CULL).all()
     assert (alphas[skipped] == 0.0).all() and (weights[skipped] <= CULL).all()  # culled: weight not computed
     assert alphas.max() == 1.0 and alphas[np.argmin(dists)] == 1.0  # the nearest model has the largest weight
 
