@@ -18,8 +18,9 @@ why each rule is what it is: docs/design.md, "Verdicts".
 
 The package, by job: :mod:`~fluidbench.analysis.claims.registry` (the claims as data, the rules' texts),
 :mod:`~fluidbench.analysis.claims.baselines` (roles, kinds, the strongest configurations),
-:mod:`~fluidbench.analysis.claims.judges` (one judge per claim), :mod:`~fluidbench.analysis.claims.table` (the
-table) and :mod:`~fluidbench.analysis.claims.render` (text and files). Every name is imported from here.
+:mod:`~fluidbench.analysis.claims.judges` (one judge per claim; a package by kind of claim),
+:mod:`~fluidbench.analysis.claims.table` (the table) and :mod:`~fluidbench.analysis.claims.render` (text and files).
+Every name is imported from here.
 """
 
 from __future__ import annotations
