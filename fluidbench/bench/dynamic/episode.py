@@ -65,8 +65,8 @@ class Snapshot:
 @dataclass(frozen=True)
 class Command:
     """A policy's command: ``path`` (n, dof) waypoints, rad, followed at the speed limit from the arm's position
-    (towards the waypoints after the segment nearest to it, :func:`remaining`); or ``step`` (dof,), rad, a joint step per tick repeated until the next command. ``replanned``: this call
-    planned anew (counted in `replans`)."""
+    (towards the waypoints after the segment nearest to it, :func:`remaining`); or ``step`` (dof,), rad, a joint
+    step per tick repeated until the next command. ``replanned``: this call planned anew (counted in `replans`)."""
 
     path: np.ndarray | None = None
     step: np.ndarray | None = None
@@ -78,7 +78,7 @@ class Command:
 
 
 class Policy(Protocol):
-    """A closed-loop controller: ``act`` is called at the ticks where it is free (see the module doc)."""
+    """A closed-loop controller: ``act`` is called at the ticks where it is free (the package doc, "Clock")."""
 
     name: str
 
@@ -118,7 +118,7 @@ class Episode:
 
 
 class Follower:
-    """The arm's execution of the active command (module doc): one tick's next state from q."""
+    """The arm's execution of the active command (the package doc, "Clock"): one tick's next state from q."""
 
     def __init__(self, dof: int) -> None:
         self.path: list[np.ndarray] = []

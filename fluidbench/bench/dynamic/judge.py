@@ -17,7 +17,7 @@ SCREEN_BAND_M = 1e-4
 harness's strict re-check: 100x the band in which geometry and FCL are tested to agree)."""
 
 def _arm_sweep_m(problem: Problem, q0: np.ndarray, q1: np.ndarray) -> float:
-    """Bound on how far any arm point moves along the linear joint motion q0 -> q1, m (module doc)."""
+    """Bound on how far any arm point moves along the linear joint motion q0 -> q1, m (the package doc, "Collision")."""
     arm = problem.arm
     radii = np.hypot(np.asarray(arm.links), 0.5 * arm.width)
     return float(np.sum(radii * np.abs(q1 - q0)))

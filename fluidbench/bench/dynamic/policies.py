@@ -57,11 +57,12 @@ class FluidPolicy:
        from the snapshot with every wall moved towards the arm by how far it may come within the delay + one tick,
        its speed estimated from the previous snapshot (:func:`inflated`); boxes as seen (growing them slows their
        grid synthesis, which lengthens the delay and the growth);
-    3. from the predicted state takes one step per tick for twice the ticks until the next command is expected
-       (2 delay steps: a call can take longer than the previous one; one step with latency none), each along the field's direction (source behind the episode's start, moved by the preset's
-       symmetry_break_rad in theta_1, as solve does; sink at the goal), a max-norm step of max_joint_speed * dt
-       (straight to the goal once within one step), and commands that polyline as a path (the arm holds at its
-       end if the next command is late: a step command would repeat blindly);
+    3. from the predicted state takes one step per tick for twice the ticks until the next command is expected (2 delay
+       steps: a call can take longer than the previous one; one step with latency none), each along the field's
+       direction (source behind the episode's start, moved by the preset's symmetry_break_rad in theta_1, as solve does;
+       sink at the goal), a max-norm step of max_joint_speed * dt (straight to the goal once within one step), and
+       commands that polyline as a path (the arm holds at its end if the next command is late: a step command would
+       repeat blindly);
     4. filters each step (BARRIER_RATE): the approach to each model is capped (a projection onto the half-spaces
        grad d_i . s >= -rate d_i), and the capped step is verified on the models themselves (d_i at the step's end
        >= (1 - rate) d_i); a step that fails is halved, up to four times, else the arm holds. Models that contain
@@ -186,11 +187,11 @@ OMPL_MARGIN_M = 0.005
 class OmplPolicy:
     """An OMPL preset under a replanning policy on the snapshot (its own checker, re-posed every call).
 
-    In a moving scene every call re-poses the planner's obstacles at the snapshot with each wall moved towards the
-    arm by ``margin_m`` (default the fluid preset's model margin, 5 mm) + how far it may come within the delay +
-    one tick (:func:`inflated`, as the fluid policy grows its models), or by the largest of 1/2, 1/4, 1/8 of that
-    which leaves q free (else as seen); ``grow=False``: as seen. Boxes are re-posed as seen (Scene.set_obstacles keeps a box's FCL geometry,
-    its size). Without it a shortcut path that grazes a wall in the snapshot (the checker's resolution leaves
+    In a moving scene every call re-poses the planner's obstacles at the snapshot with each wall moved towards the arm
+    by ``margin_m`` (default the fluid preset's model margin, 5 mm) + how far it may come within the delay + one tick
+    (:func:`inflated`, as the fluid policy grows its models), or by the largest of 1/2, 1/4, 1/8 of that which leaves q
+    free (else as seen); ``grow=False``: as seen. Boxes are re-posed as seen (Scene.set_obstacles keeps a box's FCL
+    geometry, its size). Without it a shortcut path that grazes a wall in the snapshot (the checker's resolution leaves
     sub-mm dips) is crossed by the wall before the arm has passed.
 
     every-tick: plan from scratch from q and follow the result. on-invalid: keep the current path while its

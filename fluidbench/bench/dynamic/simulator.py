@@ -33,7 +33,8 @@ def snapshot(problem: Problem, t: float, scale: float) -> Snapshot:
 
 def simulate(problem: Problem, query: Query, policy: Policy, options: EpisodeOptions = EpisodeOptions(),
              dynamics: Dynamics | None = None) -> Episode:
-    """Run one episode of ``policy`` from query.start to query.goal (module doc); never raises for a policy error."""
+    """Run one episode of ``policy`` from query.start to query.goal (the package doc); never raises for a policy
+    error."""
     dyn = dynamics or problem.dynamics
     dt, max_step, scale = dyn.period, dyn.max_step, options.speed_scale
     lower, upper = np.asarray(problem.bounds.lower), np.asarray(problem.bounds.upper)

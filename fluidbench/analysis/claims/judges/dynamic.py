@@ -1,5 +1,6 @@
 """The dynamic-environments claim's judge: closed-loop episodes of a subject preset against the strongest OMPL
-(preset, policy) configuration, and the share of its episodes in real time (:func:`dynamic_verdict`, :func:`_dynamic`)."""
+(preset, policy) configuration, and the share of its episodes in real time (:func:`dynamic_verdict`,
+:func:`_dynamic`)."""
 
 from __future__ import annotations
 
