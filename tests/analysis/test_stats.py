@@ -142,3 +142,14 @@ def test_a_run_without_solved_or_status_is_not_solved():
     f = pd.DataFrame({"solved": pd.array([None, None], dtype="boolean"), "status": pd.array([None, "EXACT_SOLUTION"],
                                                                                           dtype="string")})
     assert S.solved_mask(f).tolist() == [False, True]
+
+
+def test_interval_text_is_the_one_median_and_interval_cell():
+    assert S.interval_text(0.00123, 0.001, 0.0015, 1e3) == "1.23 [1, 1.5]"
+    assert S.interval_text(2.0, math.nan, math.nan) == "2"  # a median without an interval (a single measurement)
+    assert S.interval_text(math.nan, 1.0, 2.0) == "-"
+    assert S.interval_text(None, None, None) == "-"
+    # Stat.text is the same cell for a measured median, '-' without values
+    stat = S.Stat.of([0.004, 0.005, 0.006], n_boot=200, seed=0)
+    assert stat.text(1e3, " ms") == S.interval_text(stat.median, stat.lo, stat.hi, 1e3) + " ms"
+    assert S.Stat.of([]).text() == "-"
