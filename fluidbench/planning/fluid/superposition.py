@@ -148,10 +148,11 @@ def field(
     for i in range(m):  # d_i^4 of eq. 5, clamped
         bounds[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
     # eq. 5; a skipped model's own weight is never used (nor the largest: the nearest model's). The weight of the
-    # nearest model kept, `near`, first: every factor b_j / (b_i + b_j) is <= 1 (also in floating point), so a weight
-    # is at most any one of its factors, here b_near / (b_i + b_near); where that is below CULL / 2 times alpha_near
-    # (<= the largest weight), model i is culled below whatever its other factors are, and its product is not
-    # formed (alphas[i] holds the bound). The weights kept and the largest are the same products as without it.
+    # nearest model kept, `near`, first: every factor b_j / (b_i + b_j) is <= 1 (also in floating point, where a
+    # product of such factors never grows either), so a weight is at most any one of its factors and any partial
+    # product. Where b_near / (b_i + b_near) or the partial product falls below cut = CULL / 2 times alpha_near (<=
+    # the largest weight), model i is culled whatever its other factors are, and its product is not completed
+    # (alphas[i] holds the bound). The weights kept and the largest are the same products as without it.
     near = -1
     for i in range(m):
         if not skipped[i] and (near < 0 or bounds[i] < bounds[near]):
@@ -160,6 +161,7 @@ def field(
     for j in range(m):
         if j != near:
             alpha_near *= bounds[j] / (bounds[near] + bounds[j])
+    cut = 0.5 * CULL * alpha_near
     top = 0.0
     for i in range(m):
         if skipped[i]:
@@ -169,14 +171,17 @@ def field(
         if i == near:
             alpha = alpha_near
         else:
-            bound = bounds[near] / (di4 + bounds[near])
-            if bound < 0.5 * CULL * alpha_near:
-                alphas[i] = bound
+            alpha = bounds[near] / (di4 + bounds[near])
+            if alpha >= cut:
+                alpha = 1.0
+                for j in range(m):
+                    if j != i:
+                        alpha *= bounds[j] / (di4 + bounds[j])
+                        if alpha < cut:
+                            break
+            if alpha < cut:
+                alphas[i] = alpha
                 continue
-            alpha = 1.0
-            for j in range(m):
-                if j != i:
-                    alpha *= bounds[j] / (di4 + bounds[j])
         alphas[i] = alpha
         top = max(top, alpha)
     for i in range(m):  # scale so the largest weight is 1: with m models every weight can be ~2^-(m-1)
