@@ -323,20 +323,25 @@ def test_dynamic_growth_of_disks_and_polygons():
     assert amount == pytest.approx(0.1 * 0.02) and g.vertices == p0.moved(0.001, 0.0, 0.0).vertices  # as seen
 
 
-# ------------------------------------------------------------------------------------ the fluid planner's refusal
+# ------------------------------------------------------------------------------------ the fluid planner on them
+@pytest.mark.parametrize("links", [[1.0, 1.0, 1.0], [0.75] * 4])
 @pytest.mark.parametrize("obstacle", [{"type": "disk", "center": [1.5, 1.5], "radius": 0.3},
                                       {"type": "polygon", "vertices": [[1.0, 1.0], [2.0, 1.0], [1.5, 2.0]]}])
-def test_the_fluid_planner_refuses_disks_and_polygons_beyond_3_links_with_a_status(obstacle):
-    """3 links: ray-cast models (tests/planning/fluid/test_raycast_shapes.py); more: the n-link planner models walls
-    only and says so."""
-    problem = parse_problem({"name": "x", "arm": {"links": [0.75] * 4},
+def test_the_fluid_planner_plans_around_disks_and_polygons(obstacle, links):
+    """3 links: ray-cast models, the query solved (tests/planning/fluid/test_raycast_shapes.py); 4: pieces per solve
+    (tests/planning/fluid/test_nd_pieces.py measures the solved share), solved or an approximate path with its
+    reason. A solved path FCL accepts."""
+    n = len(links)
+    problem = parse_problem({"name": "x", "arm": {"links": links},
                              "obstacles": [{"type": "wall", "point": [2.5, 0.0], "normal": [-1.0, 0.0]}, obstacle],
-                             "queries": [{"name": "q", "start": [-math.pi / 2] * 4, "goal": [0.0, -0.5, -1.0, -1.0]}]})
+                             "queries": [{"name": "q", "start": [-math.pi / 2] * n, "goal": [1.2] + [1.0] * (n - 1)}]})
+    assert not problem.scene.path_valid(np.stack([problem.queries[0].start, problem.queries[0].goal]))
     planner = load_preset(ROOT / "planners" / "fluid.toml").build()
     planner.setup(problem)
-    result = planner.solve(problem.queries[0], 1.0, 1)
-    assert result.status == Status.INFEASIBLE
-    assert f"obstacles[1] is a {obstacle['type']}: the fluid planner models walls only for 4 links" in result.message
+    result = planner.solve(problem.queries[0], 2.0, 1)
+    allowed = (Status.EXACT_SOLUTION,) if n == 3 else (Status.EXACT_SOLUTION, Status.APPROXIMATE_SOLUTION)
+    assert result.status in allowed and (result.status == Status.EXACT_SOLUTION or result.message), result.message
+    assert result.status != Status.EXACT_SOLUTION or problem.scene.path_valid(result.path)
 
 
 # ------------------------------------------------------------------------------------------- OMPL on the new shapes

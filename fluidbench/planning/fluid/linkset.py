@@ -35,7 +35,7 @@ CONVEX = 3
 TABLE_ROWS = 5
 ROOT_TOL = 1e-12
 WARM_STEP = 0.05  # rad: the longest Newton move of a warm start before the root is bracketed
-FAR_M = 0.1  # m beyond the margin: a link this far from a box or convex piece (bounding circles) skips the exact distance
+FAR_M = 0.1  # m beyond the margin: a link this far from a box or convex piece (bounding circles) skips the exact one
 
 
 @nb.njit(cache=True)

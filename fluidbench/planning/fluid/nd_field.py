@@ -1,11 +1,13 @@
-"""A walls-only fluid planner for n-link arms (n = 2..7), built from nd_flow and nd_maps: a measured prototype of
-what the `fluid` preset needs for more joints (not a preset: no boxes, no recovery).
+"""The fluid planner for n-link arms (n = 2..7), built from nd_flow, nd_maps and nd_pieces (fluid.nd_planner puts it
+behind the planner contract; no recovery strategies).
 
 Models (docs/design.md, "The flow in n dimensions"): for every wall, every joint j >= 2 that can reach the inflated
 line k' = k - width/2 - margin gets the exact radial map of its set in (theta_1..theta_j) (nd_maps), one per 2 pi
 image whose ball and cell meet the joint bounds (a set that wraps around an axis, L_j - 2 l_m >= k' for some
-m <= j, is modelled cell by cell: nd_maps eq. W2); every joint-limit face is a plane (mirrored flow). Refused
-(ValueError, "model not applicable"): link 1 reaching a wall (a slab, not a ball).
+m <= j, is modelled cell by cell: nd_maps eq. W2); every joint-limit face is a plane (mirrored flow); every interval
+of theta_1 in which link 1 comes within the margin of an obstacle is a slab (its face on q's side a plane). Boxes,
+disks and polygons (each convex part) get ray-cast star pieces per solve, where the path first meets them
+(nd_pieces; :func:`plan_among`): no lattice, so setup does not grow with the number of links.
 
 Field (the paper's eq. 5 in C-space, as fluid.superposition): q_dot = sum_i alpha_i J_i(s_i) v_i(s_i) with
 alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4) scaled to a largest weight of 1, v_i the n_i-D flow of nd_flow about
@@ -24,6 +26,7 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass, replace
+from dataclasses import field as dataclass_field
 
 import numba as nb
 import numpy as np
@@ -31,13 +34,17 @@ import numpy as np
 from fluidbench.planning.fluid.nd_flow import obstacle_flow_nd, plane_flow_nd
 from fluidbench.planning.fluid.nd_maps import (AUX_SCALARS, AUX_SLOTS, RadialWallMap, apply_wall_jacobian, aux_size,
                                                 wall_sets, wall_state)
+from fluidbench.planning.fluid.nd_pieces import piece_cap, piece_gap, piece_rho, piece_state
+from fluidbench.planning.fluid.raycast import RayOptions, _table_block, convex_parts, link1_intervals
 from fluidbench.world.arm import PlanarArm
 from fluidbench.world.exact_checker import pack_world, path_checks, state_free
 from fluidbench.world.problem import Problem
-from fluidbench.world.scene import Wall
+from fluidbench.world.scene import Obstacle, Wall
 
 WALL = 1
 PLANE = 2
+PIECE = 3
+SLAB = 4
 OFFSET_RAD = 0.1
 GUARD_RAD = 0.02
 D_FLOOR = 1e-9
@@ -56,36 +63,92 @@ STALL_STEPS = 400
 STALL_GAIN_RAD = 1e-3
 MAX_LENGTH_RAD = 200.0
 RESOLUTION_RAD = 0.01
+PIECE_ROUNDS = 40  # a solve adds at most this many pieces (one each time its path meets a bounded obstacle)
+PIECE_SCAN_RAD = 0.01  # the scan step of link m's interval of theta_m through a contact (a piece's centre)
+KICKS = 3  # stops (a stall, an exit from the bounds, a model entered elsewhere than a piece) a solve recovers from
+KICK_RAD = 0.3
+KICK_TRIES = 20
+PIECE_MARGIN_M = 0.03  # m: a piece holds the states with a link this close to the part (rounder, fewer contacts)
+PIECE_CAP_RAD = 1.6  # the longest piece radius (fluid.raycast's cap_rad)
 REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS = range(6)
 MESSAGES = ("reached the goal tolerance", "stalled (no progress over the stall window)", "flow speed vanished",
             "left the joint bounds", "entered an obstacle model", "path-length limit reached")
 
 
 def row_size(n: int) -> int:
-    """Floats in one model row for an n-joint arm: [0:n] centre, [n:2n] links, then k, R, R_out, axis, sign, value."""
+    """Floats in one model row for an n-joint arm: [0:n] centre, [n:2n] links, then k (a piece: its table block's
+    first row; a slab: its low end), R (a slab: its high end), R_out, axis, sign, value (a plane's: free where
+    sign (q_axis - value) > 0)."""
     return 2 * n + 6
 
 
 @dataclass(frozen=True)
 class NdModels:
-    """The models of one scene: kinds (m,) WALL or PLANE, rows (m, row_size(n)), dims (m,) angles each lives in."""
+    """The models of one scene: kinds (m,) WALL, PLANE, PIECE or SLAB, rows (m, row_size(n)), dims (m,) angles each
+    lives in, names; table: the pieces' fluid.linkset blocks (one dummy row first); parts: per convex part of a bounded
+    obstacle its label and block that a solve's pieces copy (fluid.nd_pieces); links: the arm's link lengths (m)."""
 
     kinds: np.ndarray
     rows: np.ndarray
     dims: np.ndarray
     names: tuple[str, ...]
+    table: np.ndarray = dataclass_field(default_factory=lambda: np.zeros((1, 4)))
+    parts: tuple[tuple[str, np.ndarray], ...] = ()
+    links: tuple[float, ...] = ()
+
+    def with_piece(self, row: np.ndarray, dim: int, name: str, block: np.ndarray) -> NdModels:
+        """These models and one more piece (its row's k slot set to where its block lands in the table)."""
+        n = (len(row) - 6) // 2
+        row = row.copy()
+        row[2 * n] = len(self.table)
+        return replace(self, kinds=np.append(self.kinds, PIECE), rows=np.vstack([self.rows, row]),
+                       dims=np.append(self.dims, dim), names=(*self.names, name),
+                       table=np.ascontiguousarray(np.vstack([self.table, block])))
 
 
-def build_models(links: tuple[float, ...], width: float, walls: list[Wall], lower: np.ndarray, upper: np.ndarray,
-                 margin_m: float = 0.005, shell_rad: float = 1.0) -> NdModels:
-    """Wall joint-set models with their periodic images, and the joint-limit planes (module docstring)."""
+    def with_cap(self, i: int, cap: float) -> NdModels:
+        """These models with piece i's cap (rad) lowered to `cap` (and its R, R_out with it)."""
+        n = len(self.links)
+        rows, table = self.rows.copy(), self.table.copy()
+        table[int(rows[i, 2 * n]) + 1, 3] = cap
+        shell = rows[i, 2 * n + 2] - rows[i, 2 * n + 1]
+        rows[i, 2 * n + 1] = cap + 1e-3  # rho <= cap
+        rows[i, 2 * n + 2] = rows[i, 2 * n + 1] + shell
+        return replace(self, rows=rows, table=table)
+
+
+def build_models(links: tuple[float, ...], width: float, obstacles: list[Obstacle], lower: np.ndarray,
+                 upper: np.ndarray, margin_m: float = 0.005, shell_rad: float = 1.0) -> NdModels:
+    """Wall joint-set models with their periodic images, the joint-limit planes, a slab for every interval of
+    theta_1 in which link 1 comes within the margin of an obstacle (fluid.raycast.link1_intervals), and the block of
+    every convex part of a bounded obstacle (its pieces come per solve: :func:`plan_among`)."""
     n = len(links)
+    arm = PlanarArm(tuple(links), width)
     kinds, rows, dims, names = [], [], [], []
-    for w, wall in enumerate(walls):
+    parts = []
+
+    def slab(name: str, part: object) -> None:  # link 1's intervals of theta_1 within the margin of the part
+        for low, high in link1_intervals(arm, part, float(lower[0]), float(upper[0]), margin_m, RayOptions()):
+            row = np.zeros(row_size(n))
+            row[2 * n], row[2 * n + 1], row[2 * n + 3] = low, high, 0
+            kinds.append(SLAB)
+            rows.append(row)
+            dims.append(n)
+            names.append(f"{name} link 1 slab [{low:.4g}, {high:.4g}] rad of theta_1")
+
+    for w, obstacle in enumerate(obstacles):
+        if not isinstance(obstacle, Wall):
+            for label, part in convex_parts(obstacle):
+                name = f"{obstacle.TYPE}[{w}]{label}"
+                slab(name, part)
+                parts.append((name, _table_block(arm, part, 2, n, margin_m, RayOptions())))
+            continue
+        wall = obstacle
         for wset in wall_sets(links, width, wall, margin_m):
             label = f"wall[{w}] joint {wset.joint}"
             if wset.joint == 1:
-                raise ValueError(f"model not applicable: {label}: link 1 reaches the wall (a slab, not a ball)")
+                slab(f"wall[{w}]", wall)
+                continue
             j = wset.joint
             proto = RadialWallMap(np.asarray(wset.links), wset.k, np.full(j, wset.beta), shell_rad)
             for shift in itertools.product((-1, 0, 1), repeat=j):
@@ -109,33 +172,54 @@ def build_models(links: tuple[float, ...], width: float, walls: list[Wall], lowe
             dims.append(n)
             names.append(f"joint {axis + 1} {'lower' if sign > 0 else 'upper'} limit")
     return NdModels(np.asarray(kinds, dtype=np.int64), np.asarray(rows, dtype=float), np.asarray(dims, dtype=np.int64),
-                    tuple(names))
+                    tuple(names), parts=tuple(parts), links=tuple(float(x) for x in links))
 
 
 @nb.njit(cache=True)
-def model_state(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray) -> float:
-    """d_i(q) (rad) and s_i = f_i^-1(q) into s[:dim]; aux: nd_maps' work array (a plane: its normal at [2n:3n])."""
-    if kind == PLANE:
+def model_state(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray,
+                table: np.ndarray) -> float:
+    """d_i(q) (rad) and s_i = f_i^-1(q) into s[:dim]; aux: nd_maps' work array (a plane: its normal at [2n:3n]);
+    table: the pieces' blocks."""
+    if kind == PLANE or kind == SLAB:
         axis = int(row[2 * n + 3])
+        sign, value = face(kind, row, n, q)
         for k in range(n):
             s[k] = q[k]
             aux[2 * n + k] = 0.0
-        aux[2 * n + axis] = row[2 * n + 4]
-        return row[2 * n + 4] * (q[axis] - row[2 * n + 5])
+        aux[2 * n + axis] = sign
+        return sign * (q[axis] - value)
     last = AUX_SLOTS * dim
     rho = aux[AUX_SLOTS * n + 3]  # the warm start lives at n's slot: the nd_maps layout is per dim
     aux[last + 3] = rho
-    d = wall_state(q, row[0:dim], row[n:n + dim], row[2 * n], row[2 * n + 1], row[2 * n + 2], dim, s, aux)
+    if kind == PIECE:
+        d = piece_state(q, row[0:dim], row[n:2 * n], table, int(row[2 * n]), row[2 * n + 1], row[2 * n + 2], dim, s,
+                        aux)
+    else:
+        d = wall_state(q, row[0:dim], row[n:n + dim], row[2 * n], row[2 * n + 1], row[2 * n + 2], dim, s, aux)
     aux[AUX_SLOTS * n + 3] = aux[last + 3]
     return d
 
 
 @nb.njit(cache=True)
-def lower_bound(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray) -> float:
-    """A lower bound of d_i(q) without the radius solve (rad): |q - c| - R for a wall model (rho <= R), the exact d
-    of a plane."""
+def face(kind: int, row: np.ndarray, n: int, q: np.ndarray) -> tuple[float, float]:
+    """(sign, value) of the face an identity model (PLANE, SLAB) shows q: a plane's own; a slab low <= q_axis <= high
+    (link 1 reaching an obstacle) shows the face on q's side, -1 at low (free below it) or +1 at high, so that
+    d = sign (q_axis - value) = max(low - q_axis, q_axis - high) is its signed distance."""
     if kind == PLANE:
-        return row[2 * n + 4] * (q[int(row[2 * n + 3])] - row[2 * n + 5])
+        return row[2 * n + 4], row[2 * n + 5]
+    x = q[int(row[2 * n + 3])]
+    if row[2 * n] - x >= x - row[2 * n + 1]:
+        return -1.0, row[2 * n]
+    return 1.0, row[2 * n + 1]
+
+
+@nb.njit(cache=True)
+def lower_bound(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray) -> float:
+    """A lower bound of d_i(q) without the radius solve (rad): |q - c| - R for a wall model or piece (rho <= R),
+    the exact d of a plane or slab."""
+    if kind == PLANE or kind == SLAB:
+        sign, value = face(kind, row, n, q)
+        return sign * (q[int(row[2 * n + 3])] - value)
     r2 = 0.0
     for k in range(dim):
         r2 += (q[k] - row[k]) ** 2
@@ -146,7 +230,7 @@ def lower_bound(kind: int, row: np.ndarray, dim: int, n: int, q: np.ndarray) -> 
 def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray,
           sources: np.ndarray, sinks: np.ndarray, images: np.ndarray, out: np.ndarray, dists: np.ndarray,
           weights: np.ndarray, d4: np.ndarray, skipped: np.ndarray, svals: np.ndarray, auxs: np.ndarray,
-          work: np.ndarray) -> float:
+          work: np.ndarray, table: np.ndarray) -> float:
     """C-space direction field at q into out[:n] (eq. 5, module docstring); returns min_i d_i (rad).
     images (m, 2) bool: source and sink imaged; dists, weights, d4 (m,), skipped (m,) bool, svals (m, n),
     auxs (m, aux_size(n)) and work (4, n): work arrays. A model whose lower bound exceeds FAR times the nearest
@@ -161,24 +245,24 @@ def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, 
     nearest = -1
     for i in range(m):
         dists[i] = lower_bound(kinds[i], rows[i], dims[i], n, q)
-        if kinds[i] == PLANE:
-            model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i])
+        if kinds[i] == PLANE or kinds[i] == SLAB:
+            model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i], table)
             reference = min(reference, dists[i])
         elif nearest < 0 or dists[i] < dists[nearest]:
             nearest = i
     if nearest >= 0:
         dists[nearest] = model_state(kinds[nearest], rows[nearest], dims[nearest], n, q, svals[nearest],
-                                     auxs[nearest])
+                                     auxs[nearest], table)
         reference = min(reference, dists[nearest])
     d_min = reference
     for i in range(m):
         skipped[i] = False
-        if kinds[i] == PLANE or i == nearest:
+        if kinds[i] == PLANE or kinds[i] == SLAB or i == nearest:
             continue
         if dists[i] > FAR * max(reference, 0.0) and dists[i] > GUARD_RAD:
             skipped[i] = True
             continue
-        dists[i] = model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i])
+        dists[i] = model_state(kinds[i], rows[i], dims[i], n, q, svals[i], auxs[i], table)
         d_min = min(d_min, dists[i])
     for i in range(m):  # d_i^4 of eq. 5, clamped
         d4[i] = min(max(dists[i], D_FLOOR), D_CEIL) ** 4
@@ -198,9 +282,9 @@ def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, 
         if weight < CULL:
             continue
         dim = dims[i]
-        if kinds[i] == PLANE:
-            plane_flow_nd(svals[i], int(rows[i, 2 * n + 3]), rows[i, 2 * n + 5], n, sources[i], 1.0, sinks[i], 1.0,
-                          v, w)
+        if kinds[i] == PLANE or kinds[i] == SLAB:
+            plane_flow_nd(svals[i], int(rows[i, 2 * n + 3]), face(kinds[i], rows[i], n, q)[1], n, sources[i], 1.0,
+                          sinks[i], 1.0, v, w)
             for k in range(n):
                 w[k] = v[k]
         else:
@@ -221,7 +305,7 @@ def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, 
         for i in range(m):
             if 0.0 <= dists[i] < GUARD_RAD:
                 dim = dims[i]
-                off = 2 * dim if kinds[i] == WALL else 2 * n
+                off = 2 * n if kinds[i] == PLANE or kinds[i] == SLAB else 2 * dim
                 nn = 0.0
                 dot = 0.0
                 for k in range(dim):
@@ -236,7 +320,7 @@ def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, 
 @nb.njit(cache=True)
 def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.ndarray, kinds: np.ndarray,
               rows: np.ndarray, dims: np.ndarray, sources: np.ndarray, sinks: np.ndarray, images: np.ndarray,
-              path: np.ndarray) -> tuple[int, int]:
+              path: np.ndarray, table: np.ndarray) -> tuple[int, int]:
     """Unit-speed midpoint steps from q0 (module docstring) into the rows of path; returns (rows written, code)."""
     n = q0.shape[0]
     m = kinds.shape[0]
@@ -271,7 +355,7 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
         if length > MAX_LENGTH_RAD or count >= path.shape[0] - 1:
             return count, MAX_STEPS
         d_min = field(q, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, d4, skipped, svals, auxs,
-                      work)
+                      work, table)
         h = min(max(GAIN * d_min, STEP_RAD), MAX_STEP_RAD, gap)
         speed = np.sqrt(np.sum(f ** 2))
         if not speed > 1e-14:
@@ -281,7 +365,7 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
         for _ in range(HALVINGS + 1):  # a step that enters a model is retried at half the length
             mid[:] = q + 0.5 * h * f0
             field(mid, goal, kinds, rows, dims, sources, sinks, images, f, dists, weights, d4, skipped, svals, auxs,
-                  work)
+                  work, table)
             speed = np.sqrt(np.sum(f ** 2))
             if not speed > 1e-14:
                 return count, STAGNATION
@@ -291,7 +375,7 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
             entered = False
             for i in range(m):  # rho <= R: only a model whose bound is not positive can hold q
                 if lower_bound(kinds[i], rows[i], dims[i], n, new) <= 0.0 and model_state(
-                        kinds[i], rows[i], dims[i], n, new, svals[i], auxs[i]) < 0.0:
+                        kinds[i], rows[i], dims[i], n, new, svals[i], auxs[i], table) < 0.0:
                     entered = True
                     break
             if not entered:
@@ -306,26 +390,31 @@ def integrate(q0: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.nda
 
 
 def _escape(models: NdModels, q: np.ndarray, world: np.ndarray, label: str,
-            resolution_rad: float = RESOLUTION_RAD) -> np.ndarray:
+            resolution_rad: float = RESOLUTION_RAD) -> tuple[np.ndarray, int]:
     """q itself if it lies outside every model, else the end of the radial hops (at most ESCAPE_RAD each, landing
     ESCAPE_PAD_RAD outside) that take a valid q out of the models whose inflation band holds it, each hop accepted
-    by the exact checker at resolution_rad; ValueError "model not applicable" where none applies."""
+    by the exact checker at resolution_rad; ValueError "model not applicable" where none applies. Also the exact
+    checker's state checks made."""
     n = len(q)
     aux, s = np.zeros(aux_size(n)), np.zeros(n)
     out = q
+    checks = 0
     for _ in range(len(models.names)):
         for i in range(len(models.names)):
             kind, row, dim = int(models.kinds[i]), models.rows[i], int(models.dims[i])
             aux[:] = 0.0
-            d = model_state(kind, row, dim, n, out, s, aux)
+            d = model_state(kind, row, dim, n, out, s, aux, models.table)
             if d < 0.0:
                 break
         else:
-            return out
+            return out, checks
         hop = out.copy()
         hop[:dim] = row[:dim] + (aux[AUX_SLOTS * dim + 3] + ESCAPE_PAD_RAD) * aux[:dim]  # c + (rho + pad) u
-        if kind != WALL or -d + ESCAPE_PAD_RAD > ESCAPE_RAD or not state_free(out, world) or path_checks(
-                np.stack([out, hop]), resolution_rad, world)[0] >= 0:
+        if kind == PLANE or kind == SLAB or -d + ESCAPE_PAD_RAD > ESCAPE_RAD:
+            raise ValueError(f"model not applicable: the {label} lies inside {models.names[i]}")
+        bad, k = path_checks(np.stack([out, hop]), resolution_rad, world)
+        checks += 1 + k
+        if not state_free(out, world) or bad >= 0:
             raise ValueError(f"model not applicable: the {label} lies inside {models.names[i]}")
         out = hop
     raise ValueError(f"model not applicable: the {label} lies inside the models' overlap")
@@ -334,7 +423,8 @@ def _escape(models: NdModels, q: np.ndarray, world: np.ndarray, label: str,
 @dataclass(frozen=True)
 class NdResult:
     """One query: the path (rows, rad), the termination code and message, whether the exact checker accepts every
-    motion at RESOLUTION_RAD, the models' count, and setup / solve times (s)."""
+    motion at RESOLUTION_RAD, the models' count (pieces included), setup / solve times (s), the exact checker's
+    state checks and the pieces added."""
 
     path: np.ndarray
     code: int
@@ -343,75 +433,244 @@ class NdResult:
     models: int
     setup_s: float
     solve_s: float
+    checks: int = 0
+    pieces: int = 0
 
     @property
     def solved(self) -> bool:
         return self.code == REACHED and self.valid
 
 
-def plan(arm: PlanarArm, walls: list[Wall], lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
+def plan(arm: PlanarArm, obstacles: list[Obstacle], lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
          goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD) -> NdResult:
-    """Plan start -> goal (rad) among walls for an n-link arm, motions certified at resolution_rad; raises ValueError
-    where a model does not apply. Its setup_s counts the models' build (:func:`build_models`) too."""
+    """Plan start -> goal (rad) among obstacles for an n-link arm, motions certified at resolution_rad; raises
+    ValueError where a model does not apply. Its setup_s counts the models' build (:func:`build_models`) too."""
     t0 = time.perf_counter()
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    models = build_models(arm.links, arm.width, walls, lower, upper)
-    world = pack_world(arm, walls)
+    models = build_models(arm.links, arm.width, obstacles, lower, upper)
+    world = pack_world(arm, obstacles)
     built = time.perf_counter() - t0
     result = plan_among(models, world, lower, upper, start, goal, resolution_rad)
     return replace(result, setup_s=result.setup_s + built)
 
 
-def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
-               goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD) -> NdResult:
-    """Plan start -> goal (rad) among built models (their world packed by exact_checker.pack_world), motions
-    certified at resolution_rad; raises ValueError "model not applicable" where a start or goal lies inside a model
-    no hop leaves. setup_s: placing the sources and sinks (s); solve_s: the integration and its checks (s)."""
-    t0 = time.perf_counter()
-    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
-    n = len(start)
+def _place(models: NdModels, first: np.ndarray, last: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each model's source (OFFSET_RAD behind f^-1(first), away from f^-1(last)) and sink (f^-1(last)), and whether
+    each is imaged in its ball (module docstring)."""
+    n = len(first)
     m = len(models.names)
     sources, sinks = np.zeros((m, n)), np.zeros((m, n))
     images = np.zeros((m, 2), dtype=np.bool_)
-    first = _escape(models, start, world, "start", resolution_rad)
-    last = _escape(models, goal, world, "goal", resolution_rad)
     aux = np.zeros(aux_size(n))
     s0, sg = np.zeros(n), np.zeros(n)
     for i in range(m):
         kind, row, dim = int(models.kinds[i]), models.rows[i], int(models.dims[i])
-        model_state(kind, row, dim, n, first, s0, aux)
+        model_state(kind, row, dim, n, first, s0, aux, models.table)
         aux[:] = 0.0
-        model_state(kind, row, dim, n, last, sg, aux)
+        model_state(kind, row, dim, n, last, sg, aux, models.table)
         aux[:] = 0.0
         direction = sg[:dim] - s0[:dim]
         sources[i, :dim] = s0[:dim] - OFFSET_RAD * direction / max(np.linalg.norm(direction), 1e-12)
         sinks[i, :dim] = sg[:dim]
-        if kind == WALL:
+        if kind == WALL or kind == PIECE:
             images[i] = np.linalg.norm(sources[i, :dim] - row[:dim]) > row[2 * n + 1], True
-    setup = time.perf_counter() - t0
+    return sources, sinks, images
+
+
+def _first_collision(a: np.ndarray, b: np.ndarray, resolution_rad: float, world: np.ndarray
+                     ) -> tuple[np.ndarray | None, int]:
+    """The first state in collision on a -> b sampled every resolution_rad (or None), and the states checked."""
+    steps = max(int(np.ceil(np.linalg.norm(b - a) / resolution_rad)), 1)
+    for j in range(1, steps + 1):
+        q = a + (b - a) * (j / steps)
+        if not state_free(q, world):
+            return q, j
+    return None, steps
+
+
+def _new_piece(models: NdModels, hit: np.ndarray, keep_out: tuple[np.ndarray, ...] = (), shell_rad: float = 1.0
+               ) -> tuple[np.ndarray, int, str, np.ndarray] | None:
+    """The piece (row, dim, name, table block) covering the contact `hit` (rad; fluid.nd_pieces): the lowest link m
+    >= 2 that meets a bounded part there within PIECE_MARGIN_M, centred at the middle of link m's interval of
+    theta_m through hit, its cap lowered below every point of keep_out it would hold (the start and goal: valid
+    states the flow must start from or reach; where that uncovers hit, the piece of the models' own margin instead).
+    None where no bounded part's link meets hit (a wall, whose models are exact, or the margin)."""
+    n = len(hit)
+    links = np.asarray(models.links, dtype=float)
+    best = None
+    grad = np.zeros(n)
+    for name, template in models.parts:
+        block = template.copy()
+        for m in range(2, n + 1):
+            block[1, 1] = block[1, 2] = m
+            if piece_gap(hit, links, block, 0, grad) < 0.0:
+                if best is None or m < best[0]:
+                    best = (m, name, template)
+                break
+    if best is None:
+        return None
+    m, name, template = best
+    for margin in (PIECE_MARGIN_M, float(template[0, 3])):  # the model's own margin where the wider one holds an end
+        block = template.copy()
+        block[0, 3] = margin
+        block[1, 1] = block[1, 2] = m
+        centre = hit[:m].copy()
+        ends = []
+        for sign in (-1.0, 1.0):  # link m's interval of theta_m through the contact, by the exact clearance
+            t = 0.0
+            probe = hit.copy()
+            while t < np.pi:
+                probe[m - 1] = hit[m - 1] + sign * (t + PIECE_SCAN_RAD)
+                if piece_gap(probe, links, block, 0, grad) >= 0.0:
+                    break
+                t += PIECE_SCAN_RAD
+            ends.append(hit[m - 1] + sign * t)
+        centre[m - 1] = 0.5 * (ends[0] + ends[1])
+        block[1, 1], block[1, 2], block[1, 3] = 2, m, PIECE_CAP_RAD
+        block[1, 3] = piece_cap(centre, links, block, PIECE_CAP_RAD, seed=len(models.names))
+        for point in keep_out:
+            gap = float(np.linalg.norm(point[:m] - centre))
+            if gap < block[1, 3] and piece_rho(centre, (point[:m] - centre) / gap, m, links, block, 0, 0.0,
+                                               grad[:m]) > gap:
+                block[1, 3] = 0.98 * gap
+        if block[1, 3] > np.linalg.norm(hit[:m] - centre):
+            row = np.zeros(row_size(n))
+            row[:m] = centre
+            row[n:2 * n] = links
+            big_r = float(block[1, 3]) + 1e-3  # rho <= cap
+            row[2 * n + 1], row[2 * n + 2] = big_r, big_r + shell_rad
+            return row, m, f"{name} links 2-{m} piece at {np.round(centre, 3).tolist()} (ray)", block
+    return None
+
+
+def _kick(models: NdModels, world: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+          rng: np.random.Generator, resolution_rad: float) -> tuple[np.ndarray | None, int]:
+    """A point KICK_RAD from a stalled q in a random direction (up to KICK_TRIES draws) that lies in the bounds and
+    outside every model, reached by a motion the exact checker accepts (the 3-link planner's "kick" recovery), or
+    None; and the states checked."""
+    n = len(q)
+    aux, s = np.zeros(aux_size(n)), np.zeros(n)
+    checks = 0
+    for _ in range(KICK_TRIES):
+        u = rng.normal(size=n)
+        new = q + KICK_RAD * u / np.linalg.norm(u)
+        if np.any(new < lower) or np.any(new > upper):
+            continue
+        outside = True
+        for i in range(len(models.names)):
+            aux[:] = 0.0
+            if model_state(int(models.kinds[i]), models.rows[i], int(models.dims[i]), n, new, s, aux,
+                           models.table) < 0.0:
+                outside = False
+                break
+        if not outside:
+            continue
+        bad, k = path_checks(np.stack([q, new]), resolution_rad, world)
+        checks += k
+        if bad < 0:
+            return new, checks
+    return None, checks
+
+
+def _entered_piece(models: NdModels, q: np.ndarray, prev: np.ndarray) -> tuple[int, float] | None:
+    """The piece a stopped integration was about to enter from q (its last step prev -> q continued by up to
+    MAX_STEP_RAD) across a jump of its radius, and the radius (rad) along q's direction, to cap it at; None if none."""
+    n = len(q)
+    step = q - prev
+    norm = np.linalg.norm(step)
+    if norm == 0.0:
+        return None
+    aux, s = np.zeros(aux_size(n)), np.zeros(n)
+    for t in (0.25 * STEP_RAD, 0.5 * STEP_RAD, STEP_RAD, 2.0 * STEP_RAD, 0.5 * MAX_STEP_RAD, MAX_STEP_RAD):
+        ahead = q + t * step / norm
+        for i in np.flatnonzero(models.kinds == PIECE):
+            dim = int(models.dims[i])
+            aux[:] = 0.0
+            if model_state(PIECE, models.rows[i], dim, n, ahead, s, aux, models.table) < 0.0:
+                aux[:] = 0.0
+                d = model_state(PIECE, models.rows[i], dim, n, q, s, aux, models.table)
+                rho = aux[AUX_SLOTS * dim + 3]
+                return (int(i), float(rho)) if d > 0.0 else None
+    return None
+
+
+def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
+               goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD, rounds: int = PIECE_ROUNDS) -> NdResult:
+    """Plan start -> goal (rad) among built models (their world packed by exact_checker.pack_world), motions
+    certified at resolution_rad; raises ValueError "model not applicable" where a start or goal lies inside a model
+    no hop leaves. Where the path meets a bounded obstacle, a piece covering the first contact joins the models and
+    the field is integrated again (at most `rounds` pieces). setup_s: placing the sources and sinks (s); solve_s: the
+    integrations and their checks (s)."""
+    # writable copies: a problem's read-only arrays would compile the kernels again for their type
+    start, goal = np.array(start, dtype=float), np.array(goal, dtype=float)
+    lower, upper = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    n = len(start)
+    setup = 0.0
+    checks = 0
     t1 = time.perf_counter()
-    path = np.zeros((int(MAX_LENGTH_RAD / STEP_RAD) + 2, n))
-    count, code = integrate(first, last, lower, upper, models.kinds, models.rows, models.dims, sources, sinks, images,
-                            path)
-    path = path[:count].copy()
-    if code == STALLED and np.linalg.norm(path[-1] - last) < HOP_RAD and path_checks(
-            np.stack([path[-1], last]), resolution_rad, world)[0] < 0:
-        path, code = np.vstack([path, last]), REACHED  # a stall next to the goal: the checked straight hop
-    if first is not start:
-        path = np.vstack([start, path])
-    if code == REACHED and last is not goal:
-        path = np.vstack([path, goal])
-    valid = bool(state_free(path[-1], world)) and path_checks(path, resolution_rad, world)[0] < 0
-    return NdResult(path, code, MESSAGES[code], valid, m, setup, time.perf_counter() - t1)
+    kept = start[None, :]  # the certified prefix: the next integration starts at its last row
+    kicks = 0
+    for added in range(rounds + 1):
+        t0 = time.perf_counter()
+        try:
+            first, k_first = _escape(models, kept[-1], world, "start", resolution_rad)
+        except ValueError:
+            if len(kept) == 1:
+                raise
+            kept = start[None, :]  # the resumed point lies inside a new piece: from the start again
+            first, k_first = _escape(models, start, world, "start", resolution_rad)
+        last, k_last = _escape(models, goal, world, "goal", resolution_rad)
+        sources, sinks, images = _place(models, first, last)
+        setup += time.perf_counter() - t0
+        checks += k_first + k_last
+        path = np.zeros((int(MAX_LENGTH_RAD / STEP_RAD) + 2, n))
+        count, code = integrate(first, last, lower, upper, models.kinds, models.rows, models.dims, sources, sinks,
+                                images, path, models.table)
+        path = path[:count].copy()
+        if code == STALLED and np.linalg.norm(path[-1] - last) < HOP_RAD:
+            bad, k = path_checks(np.stack([path[-1], last]), resolution_rad, world)
+            checks += k
+            if bad < 0:
+                path, code = np.vstack([path, last]), REACHED  # a stall next to the goal: the checked straight hop
+        if first is not kept[-1]:
+            path = np.vstack([kept[-1], path])
+        if code == REACHED and last is not goal:
+            path = np.vstack([path, goal])
+        bad, k = path_checks(path, resolution_rad, world)  # the prefix before it is certified already
+        checks += k + 1
+        valid = bool(state_free(path[-1], world)) and bad < 0
+        whole = np.vstack([kept[:-1], path])
+        if added == rounds or not models.parts:
+            break
+        if bad < 0:
+            entered = _entered_piece(models, path[-1], path[-2]) if code == ENTERED_MODEL and len(path) > 1 else None
+            if entered is not None:
+                models = models.with_cap(*entered)  # below the radius jump the path met: on from where it stopped
+                kept = whole
+                continue
+            if code in (STALLED, LEFT_BOUNDS, ENTERED_MODEL) and kicks < KICKS:
+                kick, k = _kick(models, world, path[-1], lower, upper, np.random.default_rng(kicks), resolution_rad)
+                checks += k
+                if kick is not None:
+                    kicks += 1
+                    kept = np.vstack([whole, kick])
+                    continue
+            break
+        hit, k = _first_collision(path[bad], path[bad + 1], resolution_rad, world)
+        checks += k
+        piece = None if hit is None else _new_piece(models, hit, (start, goal))
+        if piece is None:
+            break
+        models = models.with_piece(*piece)
+        kept = np.vstack([kept[:-1], path[:bad + 1]])  # resume at the start of the motion that met the obstacle
+    solve = time.perf_counter() - t1 - setup
+    return NdResult(whole, code, MESSAGES[code], valid, len(models.names), setup, solve, checks,
+                    int(np.sum(models.kinds == PIECE)))
 
 
 def plan_problem(problem: Problem, start: np.ndarray, goal: np.ndarray) -> NdResult:
-    """:func:`plan` on a loaded problem (any number of joints): walls only and bounded joints, else ValueError
+    """:func:`plan` on a loaded problem (any number of joints and obstacle kinds): bounded joints, else ValueError
     "model not applicable: ..."."""
-    for i, obstacle in enumerate(problem.obstacles):
-        if not isinstance(obstacle, Wall):
-            raise ValueError(f"model not applicable: obstacles[{i}] is a {type(obstacle).__name__}: nd_field models "
-                             "walls only")
     if any(problem.bounds.wrap):
         raise ValueError("model not applicable: continuous (wrap) joints")
     return plan(problem.arm, list(problem.obstacles), problem.bounds.lower, problem.bounds.upper, start, goal)

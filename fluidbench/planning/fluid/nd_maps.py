@@ -152,18 +152,25 @@ def wall_state(q: np.ndarray, c: np.ndarray, links: np.ndarray, k: float, big_r:
     if rq == 0.0:
         return -np.inf
     u = aux[0:n]
-    g = aux[n:2 * n]
     for i in range(n):
         u[i] = (q[i] - c[i]) / rq
+    rho = wall_rho_grad(u, links, k, n, aux[AUX_SLOTS * n + 3], aux[n:2 * n])
+    return shell_state(rq, rho, c, big_r, r_out, n, s, aux)
+
+
+@nb.njit(cache=True)
+def shell_state(rq: float, rho: float, c: np.ndarray, big_r: float, r_out: float, n: int, s: np.ndarray,
+                aux: np.ndarray) -> float:
+    """The shell map's inverse at q = c + rq u for any star set (module docstring), given u in aux[0:n], rho(u) and
+    its tangential gradient g in aux[n:2n]: s = f^-1(q) into s[:n], the rest of aux; returns d = rq - rho (rad)."""
     last = AUX_SLOTS * n
-    rho = wall_rho_grad(u, links, k, n, aux[last + 3], g)
     aux[last + 3] = rho
     for i in range(n):
-        aux[2 * n + i] = u[i] - g[i] / rq
+        aux[2 * n + i] = aux[i] - aux[n + i] / rq
     r = shell_radius(rq, rho, big_r, r_out)
     beta, dbeta = _blend(r, big_r, r_out)
     for i in range(n):
-        s[i] = c[i] + r * u[i]
+        s[i] = c[i] + r * aux[i]
     aux[last] = 1.0 + (rho - big_r) * dbeta
     aux[last + 1] = rq / r if r > 0.0 else 1.0
     aux[last + 2] = beta / r if r > 0.0 else 0.0

@@ -1,11 +1,14 @@
 """The n-link fluid planner behind the planner contract: what the `fluid` presets plan arms of more than 3 links with.
 
-:mod:`fluidbench.planning.fluid.nd_field` (walls only, bounded joints; docs/design.md, "The flow in n dimensions")
-set up once per problem (the models of every wall's joint sets and their periodic images, timed as setup_s) and
-solved per query (sources and sinks placed, the field integrated, every motion certified by the exact checker at
-the preset's resolution). A problem the models do not cover (a box, disk or polygon; a continuous joint; link 1
-reaching a wall) is refused at setup and every solve returns INFEASIBLE "model not applicable: ...", as the 3-D
-planner does. The solve is deterministic: the seed is not used.
+:mod:`fluidbench.planning.fluid.nd_field` (bounded joints; docs/design.md, "The flow in n dimensions") set up once
+per problem (the models of every wall's joint sets and their periodic images, link 1's slabs, the table blocks of
+every convex part of a box, disk or polygon; timed as setup_s) and solved per query (sources and sinks placed, the
+field integrated, every motion certified by the exact checker at the preset's resolution; where the path meets a
+bounded obstacle a ray-cast piece covering the contact joins the models and the integration goes on from there:
+fluid.nd_pieces). A problem the models do not cover (a continuous joint) is refused at setup and every solve
+returns INFEASIBLE "model not applicable: ...", as the 3-D planner does. Every state the exact checker tests is
+counted in the problem's Scene.checks (the `checks` column), as the 3-link planner counts its own. The solve is
+deterministic: the seed is not used.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from fluidbench.planning.contract import PlanResult, Status
 from fluidbench.planning.fluid.nd_field import REACHED, NdModels, build_models, plan, plan_among, two_walls
 from fluidbench.world.exact_checker import pack_world, state_free
 from fluidbench.world.problem import Problem, Query
-from fluidbench.world.scene import Wall
+from fluidbench.world.scene import Disk
 
 __all__ = ["NdFluidPlanner"]
 
@@ -27,15 +30,17 @@ _warmed = [False]  # the kernels compiled (or loaded from numba's cache) in this
 
 def _warm_up() -> None:
     """Compile the n-D kernels once per process, in setup (timed as setup_s), not in the first solve: a short plan
-    on the 4-link two-walls scene (the kernels' types do not depend on the number of links)."""
+    on the 4-link two-walls scene with a disk in its way (a piece is added; the kernels' types do not depend on the
+    number of links)."""
     if not _warmed[0]:
         arm, walls = two_walls(4)
-        plan(arm, walls, np.full(4, -np.pi), np.full(4, np.pi), np.full(4, 1.5), np.full(4, 1.6))
+        plan(arm, [*walls, Disk((0.0, 2.2), 0.2)], np.full(4, -np.pi), np.full(4, np.pi), np.full(4, 1.2),
+             np.full(4, 1.9))
         _warmed[0] = True
 
 
 class NdFluidPlanner:
-    """Walls-only fluid planning for an n-link arm (any n >= 2), motions certified at ``resolution_rad`` (rad)."""
+    """Fluid planning for an n-link arm (any n >= 2), motions certified at ``resolution_rad`` (rad)."""
 
     checker = "exact"
 
@@ -49,14 +54,11 @@ class NdFluidPlanner:
         self.not_applicable = ""
 
     def setup(self, problem: Problem) -> None:
-        """Build the models of the problem's walls, or record why none applies."""
+        """Build the models of the problem's obstacles, or record why none applies."""
         self.problem = problem
         self.world = pack_world(problem.arm, list(problem.obstacles))
         self.models, self.not_applicable = None, ""
-        others = [f"obstacles[{i}] is a {o.TYPE}" for i, o in enumerate(problem.obstacles) if not isinstance(o, Wall)]
-        if others:
-            self.not_applicable = f"{others[0]}: the fluid planner models walls only for {problem.arm.dof} links"
-        elif any(problem.bounds.wrap):
+        if any(problem.bounds.wrap):
             self.not_applicable = "continuous (wrap) joints"
         else:
             try:
@@ -72,7 +74,8 @@ class NdFluidPlanner:
         if self.problem is None:
             raise RuntimeError("setup(problem) must be called before solve")
         began = time.perf_counter()
-        start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
+        start, goal = np.array(query.start, float), np.array(query.goal, float)  # writable: one kernel type
+        self.problem.scene.checks += 2  # the start and goal checks below
         if not state_free(start, self.world):
             return PlanResult(Status.INVALID_START, message="start is in collision")
         if not state_free(goal, self.world):
@@ -84,7 +87,8 @@ class NdFluidPlanner:
             result = plan_among(self.models, self.world, lower, upper, start, goal, self.resolution_rad)
         except ValueError as error:
             return PlanResult(Status.INFEASIBLE, message=str(error))
-        info = {"models": float(result.models), "steps": float(len(result.path))}
+        self.problem.scene.checks += result.checks
+        info = {"models": float(result.models), "steps": float(len(result.path)), "pieces": float(result.pieces)}
         if time.perf_counter() - began > budget_s:
             return PlanResult(Status.TIMEOUT, result.path, info=info, message=f"over the {budget_s:g} s budget")
         if result.solved:

@@ -98,7 +98,7 @@ def _table_block(arm: PlanarArm, part: Part, lo: int, hi: int, margin: float, op
     """The piece parameters of fluid.linkset for links lo..hi of one convex part, clearance margin (m)."""
     ring = np.asarray(part, dtype=float) if isinstance(part, np.ndarray) else None
     block = np.zeros((TABLE_ROWS + (0 if ring is None else len(ring)), 4))
-    block[0, : arm.dof] = arm.links
+    block[0, : min(arm.dof, 3)] = arm.links[:3]  # (fluid.nd_pieces reads more links from its model rows)
     block[0, 3] = margin
     block[4, 0] = 0.5 * arm.width
     if isinstance(part, Box):

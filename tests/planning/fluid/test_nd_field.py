@@ -1,4 +1,5 @@
-"""The walls-only n-link fluid prototype (fluid.nd_field): paths re-checked with FCL, its refusals, the guard."""
+"""The n-link fluid planner's field and models (fluid.nd_field): paths re-checked with FCL, link 1's slabs, its
+refusals, the guard. Bounded obstacles' pieces: tests/planning/fluid/test_nd_pieces.py."""
 
 import numpy as np
 import pytest
@@ -50,9 +51,21 @@ def test_random_blocked_queries_are_solved_and_fcl_valid(n, offset):
         assert scene.path_valid(result.path)
 
 
-def test_link_one_and_a_start_inside_a_model_are_refused():
-    with pytest.raises(ValueError, match="link 1 reaches the wall"):
-        nd_field.plan(PlanarArm((1.5, 0.5, 0.5), 0.04), PAPER_WALLS, *_box(3), np.zeros(3), np.ones(3))
+def test_link_one_reaching_a_wall_is_a_slab_and_a_start_inside_a_model_is_refused():
+    """Link 1 (1.5 m) reaches both walls at 1.25 m: each is a slab of theta_1 about its direction (0 and +-pi), whose
+    edges are where link 1's rectangle comes within the 5 mm margin, and a query on one side is planned validly."""
+    arm = PlanarArm((1.5, 0.5, 0.5), 0.04)
+    models = nd_field.build_models(arm.links, arm.width, PAPER_WALLS, *_box(3))
+    slabs = models.rows[models.kinds == nd_field.SLAB]
+    assert len(slabs) == 3  # [-a, a] about 0, and [-pi, -pi + a], [pi - a, pi] about pi
+    low, high = sorted(slabs[:, 6])[1], sorted(slabs[:, 7])[1]  # the slab about 0: row [2n] low, [2n + 1] high
+    # the tip corner of link 1 at angle a is 1.5 cos a + 0.02 sin a = 1.25 - 0.005 from the base along x
+    a = float(high)
+    assert 1.5 * np.cos(a) + 0.02 * np.sin(a) == pytest.approx(1.245, abs=1e-7) and low == pytest.approx(-a, abs=1e-7)
+    start, goal = np.array([1.2, 1.0, 1.5]), np.array([1.9, 2.0, 2.5])
+    result = nd_field.plan(arm, PAPER_WALLS, *_box(3), start, goal)
+    assert result.solved and Scene(arm, PAPER_WALLS).path_valid(result.path)
+    assert np.all((result.path[:, 0] > high) & (result.path[:, 0] < np.pi - a))  # never across a slab
     inside = np.array([0.0, 0.0, np.pi / 2 + 0.3])  # joint 2 at x = 2 > 1.225: inside wall[0]'s joint-2 set
     with pytest.raises(ValueError, match="the start lies inside wall\\[0\\] joint 2"):
         nd_field.plan(PlanarArm((1.0, 1.0, 1.0), 0.04), PAPER_WALLS, *_box(3), inside, np.full(3, np.pi / 2))
@@ -81,7 +94,8 @@ def test_the_guard_removes_the_inward_normal_component():
         u /= np.linalg.norm(u)
         q = row[:4] + (surface.rho(u) + 0.01) * u
         out = np.zeros(4)
-        nd_field.field(q, goal, models.kinds, models.rows, models.dims, sources, sinks, images, out, *work)
+        nd_field.field(q, goal, models.kinds, models.rows, models.dims, sources, sinks, images, out, *work,
+                       models.table)
         dists = work[0]
         if np.sum(dists < nd_field.GUARD_RAD) != 1 or not 0.0 <= dists[tip] < nd_field.GUARD_RAD:
             continue
@@ -90,15 +104,12 @@ def test_the_guard_removes_the_inward_normal_component():
         assert out @ normal >= -1e-12 * np.linalg.norm(out) * np.linalg.norm(normal)
 
 
-def test_a_loaded_problem_plans_and_boxes_are_refused():
+def test_a_loaded_problem_plans_and_continuous_joints_are_refused():
     problem = load_problem(ROOT / "problems" / "paper_walls.toml")
     query = problem.query("alt_goal")
     result = nd_field.plan_problem(problem, query.start + np.array([1e-3, 0.0, 0.0]), query.goal)
     assert result.solved and problem.scene.path_valid(result.path)
-    boxes = next(path for path in sorted((ROOT / "problems" / "boxes").glob("*.toml")))
-    boxed = load_problem(boxes)
-    with pytest.raises(ValueError, match="nd_field models walls only"):
-        nd_field.plan_problem(boxed, boxed.queries[0].start, boxed.queries[0].goal)
+    assert result.checks > len(result.path)  # every motion certified: at least a state per waypoint
 
 
 def test_a_valid_start_in_the_inflation_band_leaves_it_by_a_checked_hop():

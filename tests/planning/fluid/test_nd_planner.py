@@ -1,4 +1,4 @@
-"""fluidbench.planning.fluid.nd_planner: the n-link fluid planner behind the contract (walls only), graded by FCL."""
+"""fluidbench.planning.fluid.nd_planner: the n-link fluid planner behind the contract, graded by FCL."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pytest
 from fluidbench.planning.contract import Status
 from fluidbench.planning.fluid.nd_planner import NdFluidPlanner
 from fluidbench.world.problem import Query, load_problem
+from fluidbench.world.scene import Scene
 
 WALLS = """name = "walls5"
 [arm]
@@ -65,14 +66,31 @@ def test_plans_blocked_five_link_queries_with_paths_fcl_accepts(tmp_path):
     assert solved >= 5
 
 
-def test_boxes_and_wrapping_joints_are_refused_in_words(tmp_path):
-    problem = _problem(tmp_path, WALLS + BOX)
+def test_a_box_is_planned_around_and_the_checks_are_counted(tmp_path):
+    """The box below the arm: blocked queries solved with paths FCL accepts, pieces added where a path met it, and
+    every state the exact checker tested counted in Scene.checks (the `checks` column)."""
+    problem = _problem(tmp_path, WALLS + BOX.replace("[0.0, -2.5]", "[0.0, -1.9]").replace("[0.3, 0.3]", "[0.5, 0.5]"))
     planner = NdFluidPlanner(problem.resolution_rad)
     planner.setup(problem)
-    result = planner.solve(problem.queries[0], budget_s=1.0, seed=1)
-    assert result.status == Status.INFEASIBLE
-    assert result.message == "model not applicable: obstacles[2] is a box: the fluid planner models walls only for 5 links"
+    solved = pieces = 0
+    box_alone = Scene(problem.arm, [problem.obstacles[2]])
+    queries = [q for q in _blocked_queries(problem, 100, seed=5)
+               if not box_alone.motion_valid(q.start, q.goal, problem.resolution_rad)][:6]
+    assert len(queries) == 6
+    for query in queries:
+        before = problem.scene.checks
+        result = planner.solve(query, budget_s=5.0, seed=1)
+        if result.status == Status.EXACT_SOLUTION:
+            assert problem.scene.checks - before >= len(result.path) + 1  # the ends, then a state per motion at least
+            solved += 1
+            assert problem.scene.path_valid(result.path)
+            pieces += result.info["pieces"] > 0
+    assert solved >= 5 and pieces >= 1
+
+
+def test_wrapping_joints_are_refused_in_words(tmp_path):
     wrapping = _problem(tmp_path, WALLS.replace("[arm]", "[bounds]\nwrap = [true, false, false, false, false]\n[arm]"))
+    planner = NdFluidPlanner(wrapping.resolution_rad)
     planner.setup(wrapping)
     result = planner.solve(wrapping.queries[0], budget_s=1.0, seed=1)
     assert (result.status, result.message) == (Status.INFEASIBLE, "model not applicable: continuous (wrap) joints")
@@ -109,7 +127,7 @@ def test_the_fluid_presets_plan_more_links_through_it(tmp_path, preset):
     assert planner._nd.resolution_rad == pytest.approx(expected)
 
 
-def test_the_paper_preset_and_boxes_are_refused_not_crashed(tmp_path):
+def test_the_paper_preset_is_refused_not_crashed_and_fluid_plans_boxes(tmp_path):
     from fluidbench import make_planner
 
     walls = _problem(tmp_path, WALLS)
@@ -121,4 +139,5 @@ def test_the_paper_preset_and_boxes_are_refused_not_crashed(tmp_path):
     boxes = _problem(tmp_path, WALLS + BOX)
     fluid = make_planner("fluid")
     fluid.setup(boxes)
-    assert fluid.solve(boxes.queries[0], 1.0, 1).status == Status.INFEASIBLE
+    result = fluid.solve(boxes.queries[0], 1.0, 1)
+    assert result.status == Status.EXACT_SOLUTION and boxes.scene.path_valid(result.path)
