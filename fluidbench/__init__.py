@@ -50,12 +50,14 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'fluidbench' has no attribute {name!r}")
 
 
-def check_planner(planner: str | Path | type | Preset, *, budget_s: float = 0.3) -> Conformance:
+def check_planner(planner: str | Path | type | Preset, *, budget_s: float = 0.3,
+                  links: int | None = None) -> Conformance:
     """The conformance checks (fluidbench.bench.conformance, docs/planners.md "Checking a planner") on a preset name,
-    NAME@RES, a preset file or a planner class: ``.passed``, ``.lines()`` (one per failed check), ``.results``."""
+    NAME@RES, a preset file or a planner class (``links`` N: on the N-link scene): ``.passed``, ``.lines()`` (one per
+    failed check), ``.results``."""
     from fluidbench.bench.conformance import check_planner as check
 
-    return check(planner, budget_s=budget_s)
+    return check(planner, budget_s=budget_s, links=links)
 
 
 def load_problem(path: str | Path) -> Problem:

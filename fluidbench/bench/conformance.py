@@ -4,7 +4,8 @@ any preset, resolution variant, preset file or planner class; the test suite run
 committed preset (tests/planning/test_conformance.py). docs/planners.md, "Checking a planner", lists them.
 
 Every check runs the planner in this process on one fixed problem (problems/paper_walls.toml: a 3R arm between two
-walls), with the budget given (default 0.3 s) and seed 1. A solve that claims ``EXACT_SOLUTION`` must return a path
+walls; with ``links`` N in 2..7, :func:`link_scene`: N equal links between two walls, with a disk, a box and a
+non-convex polygon in reach), with the budget given (default 0.3 s) and seed 1. A solve that claims ``EXACT_SOLUTION`` must return a path
 the harness's strict re-check accepts (:func:`fluidbench.bench.grading.recheck`: start and goal, joint bounds, no
 collision at resolution_rad / 10); any other status must say why in its message. A planner that ignores its budget
 makes the checks wait for it.
@@ -24,7 +25,7 @@ import numpy as np
 from fluidbench.bench.grading import recheck
 from fluidbench.planning.contract import Planner, PlanResult, Status
 from fluidbench.planning.registry import PROJECT_ROOT, Preset, PresetError, resolve_presets
-from fluidbench.world.problem import Problem, Query, load_problem
+from fluidbench.world.problem import Problem, Query, load_problem, parse_problem
 
 PROBLEM = PROJECT_ROOT / "problems" / "paper_walls.toml"
 """The problem every check runs on (its straight start -> goal segment crosses a wall: the query needs planning)."""
@@ -32,6 +33,43 @@ BUDGET_S = 0.3
 SEED = 1
 STRICT_FACTOR = 10.0
 """The re-check's resolution is the problem's resolution_rad / STRICT_FACTOR, as in ``fluidbench run``."""
+LINKS = range(2, 8)
+"""The numbers of links :func:`link_scene` builds a problem for."""
+REACH_M = 3.0
+"""The n-link scenes' total reach (the paper arm's), m."""
+
+
+def link_scene(links: int) -> Problem:
+    """The n-link check problem: `links` equal links of REACH_M in all, two walls at x = +-k' (every joint set a
+    ball: k' = REACH_M max(n - 1.5, 1.25) / n + 2.5 cm, as nd_field.two_walls), a disk, a box and an L-shaped
+    polygon 2.1-2.6 m from the base (beyond link 1 for every n), and two queries found by seeded search with FCL:
+    "hard" (its straight segment collides) and "straight" (free at a tenth of the resolution)."""
+    if links not in LINKS:
+        raise ValueError(f"links: must be one of {LINKS.start}..{LINKS.stop - 1}, not {links!r}")
+    k = REACH_M * max(links - 1.5, 1.25) / links + 0.025
+    data = {"name": f"check-links{links}", "arm": {"links": [REACH_M / links] * links},
+            "obstacles": [{"type": "wall", "point": [k, 0.0], "normal": [-1.0, 0.0]},
+                          {"type": "wall", "point": [-k, 0.0], "normal": [1.0, 0.0]},
+                          {"type": "disk", "center": [0.0, 2.4], "radius": 0.2},
+                          {"type": "box", "center": [-0.6, -2.35], "size": [0.3, 0.25], "yaw": 0.3},
+                          {"type": "polygon", "vertices": [[0.3, -2.6], [0.9, -2.6], [0.9, -2.1], [0.7, -2.1],
+                                                           [0.7, -2.4], [0.3, -2.4]]}],
+            "queries": [{"name": "straight", "start": [-np.pi / 2] * links,
+                         "goal": [-np.pi / 2 + 0.1] * links}]}
+    problem = parse_problem(data)
+    rng = np.random.default_rng(links)
+    found: dict[str, np.ndarray] = {}
+    while len(found) < 2:
+        a, b = rng.uniform(-np.pi, np.pi, links), rng.uniform(-np.pi, np.pi, links)
+        if not (problem.scene.is_valid(a) and problem.scene.is_valid(b)):
+            continue
+        free = problem.scene.motion_valid(a, b, problem.resolution_rad / STRICT_FACTOR)
+        name = "straight" if free else "hard"
+        if name not in found and (free or not problem.scene.motion_valid(a, b, problem.resolution_rad)):
+            found[name] = np.stack([a, b])
+    data["queries"] = [{"name": name, "start": ends[0].tolist(), "goal": ends[1].tolist()}
+                       for name, ends in sorted(found.items())]
+    return parse_problem(data)
 
 
 @dataclass(frozen=True)
@@ -111,22 +149,25 @@ def honest(result: PlanResult, problem: Problem, query: Query) -> None:
 
 
 def _hard(problem: Problem) -> Query:
-    """The paper query: its straight segment crosses a wall."""
-    return problem.query("paper")
+    """The paper query (its straight segment crosses a wall), or an n-link scene's "hard" query."""
+    return next(q for q in problem.queries if q.name in ("paper", "hard"))
 
 
 def _straight(problem: Problem) -> Query:
-    """A query whose straight segment is free (FCL at a tenth of the resolution: tests/planning/test_conformance.py)."""
-    return Query("small", np.full(3, -1.5), np.array([-1.2, -1.5, -1.7]))
+    """A query whose straight segment is free (FCL at a tenth of the resolution: tests/planning/test_conformance.py),
+    or an n-link scene's "straight" query."""
+    named = [q for q in problem.queries if q.name == "straight"]
+    return named[0] if named else Query("small", np.full(3, -1.5), np.array([-1.2, -1.5, -1.7]))
 
 
 def _start_in_collision(problem: Problem) -> Query:
-    """The arm stretched along +x (reaching x = 3 m, through the wall at x = 1.25 m) as the start."""
-    return Query("bad_start", np.zeros(3), _hard(problem).goal)
+    """The arm stretched along +x (reaching x = 3 m, through the wall at x = 1.25 m; in an n-link scene at x = k'
+    < 3 m) as the start."""
+    return Query("bad_start", np.zeros(problem.dof), _hard(problem).goal)
 
 
 def _goal_in_collision(problem: Problem) -> Query:
-    return Query("bad_goal", _hard(problem).start, np.zeros(3))
+    return Query("bad_goal", _hard(problem).start, np.zeros(problem.dof))
 
 
 def _solves(status: Status | None) -> Callable[[PlanResult, Problem, Query], None]:
@@ -158,8 +199,9 @@ class Check:
 
 
 CHECKS: tuple[Check, ...] = (
-    Check("hard_query", "the paper query (its straight segment crosses a wall): a well-formed result; solved with a "
-                        "valid path, or a failure with a message", _hard, _solves(None)),
+    Check("hard_query", "the paper query (its straight segment crosses a wall; with --links, one whose segment "
+                        "collides): a well-formed result; solved with a valid path, or a failure with a message",
+          _hard, _solves(None)),
     Check("straight_query", "a query whose straight segment is free: EXACT_SOLUTION with a valid path", _straight,
           _solves(Status.EXACT_SOLUTION)),
     Check("invalid_start", "a start in collision: not solved, a failure with a message (INVALID_START by OMPL's "
@@ -187,17 +229,18 @@ def _preset(planner: str | Path | type | Preset) -> Preset:
         raise PresetError(error.file, "PRESET_OR_TOML", error.reason) from None
 
 
-def check_planner(planner: str | Path | type | Preset, *, budget_s: float = BUDGET_S) -> Conformance:
+def check_planner(planner: str | Path | type | Preset, *, budget_s: float = BUDGET_S,
+                  links: int | None = None) -> Conformance:
     """Run :data:`CHECKS` on a planner (a preset name, NAME@RES, a preset file, a planner class or a Preset): the
-    planner is built, set up once on :data:`PROBLEM` and solves every check's query with ``budget_s`` seconds and
-    seed 1. A bad preset raises its PresetError (bad input); an exception in setup or solve fails that check.
-    ``budget_s``: s, > 0."""
+    planner is built, set up once on :data:`PROBLEM` (``links`` N: on :func:`link_scene`) and solves every check's
+    query with ``budget_s`` seconds and seed 1. A bad preset raises its PresetError (bad input); an exception in
+    setup or solve fails that check. ``budget_s``: s, > 0; ``links``: None or 2..7."""
     if not (isinstance(budget_s, numbers.Real) and math.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"budget_s must be a finite number of seconds > 0, not {budget_s!r}")
     from fluidbench.bench.harness import seed_ompl
 
+    problem = load_problem(PROBLEM) if links is None else link_scene(links)
     preset = _preset(planner)
-    problem = load_problem(PROBLEM)
     seed_ompl(SEED)
     results: list[CheckResult] = []
     try:

@@ -87,7 +87,7 @@ def cmd_check_planner(args: argparse.Namespace) -> int:
     failed check, exit 1 if any failed."""
     from fluidbench.bench.conformance import check_planner
 
-    result = check_planner(args.preset_or_toml, budget_s=args.budget)
+    result = check_planner(args.preset_or_toml, budget_s=args.budget, links=args.links)
     print("\n".join(result.lines()))
     return 0 if result.passed else 1
 
@@ -188,4 +188,7 @@ def add_check_planner(sub: argparse._SubParsersAction) -> None:
                                                  "per failed check; exit 0 pass, 1 fail, 2 bad input")
     check.add_argument("preset_or_toml", metavar="PRESET_OR_TOML", help="a preset name, NAME@RES or a preset file")
     check.add_argument("--budget", type=float, default=0.3, help="seconds per solve (default 0.3)")
+    check.add_argument("--links", type=int, choices=range(2, 8), metavar="N",
+                       help="run the checks on the N-link scene (2-7: walls, a disk, a box, a polygon) instead of "
+                            "the paper's 3-link one")
     check.set_defaults(func=cmd_check_planner)

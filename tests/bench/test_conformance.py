@@ -4,6 +4,7 @@ type, an exception) fail with one line per failed check; exit 0 pass, 1 fail, 2 
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from fluidbench import check_planner
@@ -76,3 +77,40 @@ def test_a_planner_class_is_checked_as_given(monkeypatch):
 
     result = check_planner(DetourPlanner)
     assert result.passed and result.preset == "detour"
+
+
+@pytest.mark.parametrize("links", [2, 3, 4, 5, 6, 7])
+@pytest.mark.parametrize("preset", ["fluid", "rrtconnect_exact"])
+def test_every_check_passes_on_the_n_link_scenes(preset, links):
+    """The same checks on the n-link scene (walls, a disk, a box, a non-convex polygon): the fluid planner (the
+    3-link one at n = 3, the n-link one beyond) and RRTConnect keep the contract and solve its queries."""
+    result = check_planner(preset, links=links)
+    assert result.passed, result.lines()
+    by = {r.name: r.status for r in result.results}
+    assert by["hard_query"] == by["straight_query"] == Status.EXACT_SOLUTION
+    assert (by["invalid_start"], by["invalid_goal"]) == (Status.INVALID_START, Status.INVALID_GOAL)
+
+
+def test_the_n_link_scenes_are_what_they_say():
+    """Each scene's arm has n links of 3 m in all; its hard query's straight segment collides and its straight one is
+    free at a tenth of the resolution (FCL); the stretched arm (the invalid ends) collides; a bad n is refused."""
+    from fluidbench.bench.conformance import link_scene
+
+    for links in range(2, 8):
+        problem = link_scene(links)
+        assert problem.dof == links and sum(problem.arm.links) == pytest.approx(3.0)
+        assert {o.TYPE for o in problem.obstacles} == {"wall", "disk", "box", "polygon"}
+        hard, straight = problem.query("hard"), problem.query("straight")
+        assert not problem.scene.motion_valid(hard.start, hard.goal, problem.resolution_rad)
+        assert problem.scene.motion_valid(straight.start, straight.goal, problem.resolution_rad / 10)
+        assert not problem.scene.is_valid(np.zeros(links))
+    with pytest.raises(ValueError, match="links: must be one of 2..7"):
+        link_scene(8)
+
+
+def test_the_command_runs_the_n_link_scene(capsys):
+    assert main(["check-planner", str(EXAMPLES / "detour.toml"), "--links", "5"]) == 0
+    assert capsys.readouterr().out == "detour: all 6 checks pass\n"
+    with pytest.raises(SystemExit):
+        main(["check-planner", "fluid", "--links", "9"])
+    assert "--links: invalid choice: 9" in capsys.readouterr().err
