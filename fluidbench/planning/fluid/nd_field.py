@@ -595,12 +595,14 @@ def _entered_piece(models: NdModels, q: np.ndarray, prev: np.ndarray) -> tuple[i
 
 
 def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
-               goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD, rounds: int = PIECE_ROUNDS) -> NdResult:
+               goal: np.ndarray, resolution_rad: float = RESOLUTION_RAD, rounds: int = PIECE_ROUNDS,
+               deadline: float = np.inf) -> NdResult:
     """Plan start -> goal (rad) among built models (their world packed by exact_checker.pack_world), motions
     certified at resolution_rad; raises ValueError "model not applicable" where a start or goal lies inside a model
     no hop leaves. Where the path meets a bounded obstacle, a piece covering the first contact joins the models and
-    the field is integrated again (at most `rounds` pieces). setup_s: placing the sources and sinks (s); solve_s: the
-    integrations and their checks (s)."""
+    the integration goes on (at most `rounds` pieces and recoveries, and none begun after `deadline`, a
+    time.perf_counter() value). setup_s: placing the sources and sinks (s); solve_s: the integrations and their
+    checks (s)."""
     # writable copies: a problem's read-only arrays would compile the kernels again for their type
     start, goal = np.array(start, dtype=float), np.array(goal, dtype=float)
     lower, upper = np.array(lower, dtype=float), np.array(upper, dtype=float)
@@ -640,7 +642,7 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
         checks += k + 1
         valid = bool(state_free(path[-1], world)) and bad < 0
         whole = np.vstack([kept[:-1], path])
-        if added == rounds or not models.parts:
+        if added == rounds or not models.parts or time.perf_counter() > deadline:
             break
         if bad < 0:
             entered = _entered_piece(models, path[-1], path[-2]) if code == ENTERED_MODEL and len(path) > 1 else None

@@ -84,7 +84,8 @@ class NdFluidPlanner:
             return PlanResult(Status.INFEASIBLE, message=f"model not applicable: {self.not_applicable}")
         lower, upper = np.asarray(self.problem.bounds.lower, float), np.asarray(self.problem.bounds.upper, float)
         try:
-            result = plan_among(self.models, self.world, lower, upper, start, goal, self.resolution_rad)
+            result = plan_among(self.models, self.world, lower, upper, start, goal, self.resolution_rad,
+                                deadline=began + budget_s)
         except ValueError as error:
             return PlanResult(Status.INFEASIBLE, message=str(error))
         self.problem.scene.checks += result.checks
