@@ -171,6 +171,16 @@ def wall_rho_max(directions: np.ndarray, links: np.ndarray, k: float, dim: int, 
     return best
 
 
+@nb.njit(cache=True, _nrt=True)
+def _ray_rho(c: np.ndarray, u: np.ndarray, dim: int, table: np.ndarray, first: int, guess: float,
+             grad: np.ndarray) -> float:
+    """linkset.ray_rho, compiled with numba's runtime (it allocates). A kernel compiled without it
+    (superposition.field, ``_nrt=False``) passes that setting on to every callee compiled within its own compile that
+    does not set its own, so a callee that allocates must set it: calling ray_rho from model_rho directly would fail
+    to compile whenever the field is the first kernel of a process with an empty cache."""
+    return ray_rho(c, u, dim, table, first, guess, grad)
+
+
 @nb.njit(cache=True, inline='always')
 def model_rho(
     kind: int, row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray, guess: float = 0.0
@@ -181,7 +191,7 @@ def model_rho(
     if kind == FREE:
         return 0.0
     if kind == RAY_LINK:
-        rho = ray_rho(row[0:3], u, dim, table, int(row[ROW_BLOCK]), guess, grad)
+        rho = _ray_rho(row[0:3], u, dim, table, int(row[ROW_BLOCK]), guess, grad)
     elif kind == WALL_TABLE:
         rho = _table_rho_one(row, dim, u, grad, table)
     elif kind == STAR_TABLE:
@@ -315,10 +325,11 @@ def _table_distance_one(row: np.ndarray, dim: int, q: np.ndarray, aux: np.ndarra
     return table_distance(row.reshape(1, row.shape[0]), 0, dim, q, aux.reshape(1, aux.shape[0]), table)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=True)
 def _table_rho_one(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, table: np.ndarray) -> float:
     """table_rho on one model's row, u and grad (model_rho's WALL_TABLE case: the Python views, the setup code),
-    through a one-model copy of aux. Not inlined, like :func:`_table_distance_one`."""
+    through a one-model copy of aux. Not inlined, like :func:`_table_distance_one`. It allocates, so it is compiled
+    with numba's runtime whoever calls it first (see :func:`_ray_rho`)."""
     one = np.zeros((1, AUX))
     for i in range(dim):
         one[0, i] = u[i]
