@@ -318,7 +318,7 @@ def table_distance(rows: np.ndarray, i: int, dim: int, q: np.ndarray, auxs: np.n
     return rq - rho
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _table_distance_one(row: np.ndarray, dim: int, q: np.ndarray, aux: np.ndarray, table: np.ndarray) -> float:
     """:func:`table_distance` on one model's row and aux (model_distance's WALL_TABLE case, off the field's loop).
     Not inlined: the field and model_state share this one compile of it (the field calls table_distance itself)."""
@@ -339,7 +339,7 @@ def _table_rho_one(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, t
     return rho
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def model_state(
     kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.ndarray, aux: np.ndarray, table: np.ndarray
 ) -> float:
@@ -349,6 +349,7 @@ def model_state(
     aux[9:12] = grad_q d = u - g / |q - c| (the outward surface normal direction in C-space), and aux[12] = rho,
     which the next call on the same aux uses as a warm start (the integrator moves little between calls).
     It is :func:`model_distance` (d, u, g, the normal, rho) then :func:`model_shell` (s, h', h / r, beta / r).
+    Compiled without numba's reference counting (it allocates nothing), like the field (docs/profile.md).
     """
     d = model_distance(kind, row, dim, q, s, aux, table)
     if d != -np.inf:

@@ -248,7 +248,7 @@ def field(
     return states, flows
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def invert_one(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray, i: int,
                dists: np.ndarray, grads: np.ndarray, svals: np.ndarray, aux: np.ndarray, x: np.ndarray) -> None:
     """Model i's d_i(q), grad_q d_i and s_i = f_i^-1(q) into row i of dists, grads, svals (zero past its dims),
