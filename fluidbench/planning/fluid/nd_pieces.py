@@ -182,39 +182,3 @@ def piece_cap(centre: np.ndarray, links: np.ndarray, table: np.ndarray, cap_rad:
 
 __all__ = ["piece_gap", "piece_rho", "piece_state", "piece_cap"]
 
-
-def setup_growth(repeats: int = 5) -> list[dict]:
-    """Setup (median CPU ms of `repeats` warm builds) of one box beside two walls (nd_field.two_walls): the 3-link
-    ray-cast lattice (fluid.raycast.obstacle_pieces, the box only) at n = 2 and 3, and the n-link models
-    (nd_field.build_models: walls' images, planes, slabs, the box's block) at n = 2..7."""
-    import time
-
-    from fluidbench.planning.fluid import nd_field
-    from fluidbench.planning.fluid.raycast import obstacle_pieces
-    from fluidbench.world.scene import Box
-
-    box = Box((0.4, 1.9), (0.4, 0.3), 0.3)
-    out = []
-    for n in range(2, 8):
-        arm, walls = nd_field.two_walls(n)
-        lower, upper = np.full(n, -np.pi), np.full(n, np.pi)
-        builds = {"n-link models": lambda: nd_field.build_models(arm.links, arm.width, [*walls, box], lower, upper)}
-        if n <= 3:
-            builds["3-link lattice"] = lambda: obstacle_pieces(arm, box, 0, lower, upper, 0.005, 1.0)
-        for scheme, build in builds.items():
-            built = build()
-            times = []
-            for _ in range(repeats):
-                began = time.process_time()
-                build()
-                times.append(time.process_time() - began)
-            count = len(built[1]) if scheme == "3-link lattice" else len(built.names)
-            out.append({"scheme": scheme, "n": n, "ms": 1e3 * float(np.median(times)), "models": count})
-    return out
-
-
-if __name__ == "__main__":
-    print("| scheme | n | setup ms CPU | models (lattice: the box's pieces) |")
-    print("|:--|--:|--:|--:|")
-    for r in setup_growth():
-        print(f"| {r['scheme']} | {r['n']} | {r['ms']:.2f} | {r['models']} |")
