@@ -60,14 +60,13 @@ def cmd_problems_generate(args: argparse.Namespace) -> int:
 
     if args.queries < 1:
         raise InputError("command line", "--queries", f"must be an integer >= 1, got {args.queries!r}")
-    from fluidbench.studies.families import check_shapes
+    from fluidbench.studies.families import check_shapes, family_name
 
     try:
         shapes = check_shapes(args.family, tuple(args.shapes.split(",")))
     except ValueError as error:
         raise InputError("command line", "--shapes", str(error)) from None
-    tag = (f"-dof{args.dof}" if args.dof != 3 else "") + ("-" + "-".join(shapes[1:]) if shapes != ("wall", "box") else "")
-    out = Path(args.out) if args.out else Path("problems") / f"{args.family}{tag}"
+    out = Path(args.out) if args.out else Path("problems") / family_name(args.family, args.dof, shapes)
     bar = progress_bar(args.count, unit="scene")
     paths = generate_family(args.family, args.count, args.seed, out, queries=args.queries, reference=_reference(args),
                             dof=args.dof, shapes=shapes,

@@ -338,6 +338,12 @@ def _dof_tag(dof: int) -> str:
     return "" if dof == DEFAULT_DOF else f"-dof{dof}"
 
 
+def family_name(family: str, dof: int = DEFAULT_DOF, shapes: tuple[str, ...] = DEFAULT_SHAPES) -> str:
+    """The name of a generated family, its files' prefix and default folder (problems/NAME): FAMILY, then -dofN for
+    another dof than 3, then the bounded kinds (-box-disk, ...) for other shapes than the default."""
+    return f"{family}{_dof_tag(dof)}" + ("" if shapes == DEFAULT_SHAPES else "-" + "-".join(shapes[1:]))
+
+
 def generate_dynamic(count: int, seed: int, out: Path, progress: Callable[[str], None] | None = None,
                      dof: int = DEFAULT_DOF) -> list[Path]:
     """Write `count` moving scenes (module doc) into out/: scene i of kind DYNAMIC_KINDS[i % 5], drawn from
@@ -403,7 +409,7 @@ def generate_family(family: str, count: int, seed: int, out: Path, queries: int 
                  f"--label-seeds {reference.seeds}" + (" --keep-trivial" if keep_trivial else "")
                  + (f" --dof {dof}" if dof != DEFAULT_DOF else "")
                  + (f" --shapes {','.join(shapes)}" if shapes != DEFAULT_SHAPES else ""))
-    tagged = f"{family}{_dof_tag(dof)}" + ("" if shapes == DEFAULT_SHAPES else "-" + "-".join(shapes[1:]))
+    tagged = family_name(family, dof, shapes)
     written: list[Path] = []
     for i in range(count):
         rng = np.random.default_rng(seed + i)
