@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from pathlib import Path
 
 from fluidbench.cli.common import _result_dir
 from fluidbench.world.errors import InputError
@@ -37,36 +39,31 @@ def cmd_claims(args: argparse.Namespace) -> int:
             return _print_compared(both)
         print(write_claims(result_dir, fmt=args.format))
         return 0
+    from fluidbench.bench.store import finished_result_dir
+
     result_dir = _result_dir(args.dir)
-    dynamic = None
-    if args.dynamic:
-        try:
-            dynamic = finished_episodes_dir(args.dynamic)
-        except InputError as error:
-            raise InputError(error.file, "--dynamic", error.reason) from None
-    scaling = None
-    if args.scaling:
-        from fluidbench.bench.store import finished_result_dir
-
-        try:
-            scaling = finished_result_dir(args.scaling)
-        except InputError as error:
-            raise InputError(error.file, "--scaling", f"{error.reason.replace('fluidbench run', 'fluidbench scaling')}") \
-                from None
-    dof = None
-    if args.dof:
-        from fluidbench.bench.store import finished_result_dir
-
-        try:
-            dof = finished_result_dir(args.dof)
-        except InputError as error:
-            raise InputError(error.file, "--dof", error.reason.replace("fluidbench run", "fluidbench dof")) from None
+    dynamic = _flag_folder(args.dynamic, "--dynamic", finished_episodes_dir)
+    scaling = _flag_folder(args.scaling, "--scaling", finished_result_dir, "fluidbench scaling")
+    dof = _flag_folder(args.dof, "--dof", finished_result_dir, "fluidbench dof")
     if args.compare:
         both = compare_verdicts(claims_table(result_dir, scaling, dynamic=dynamic, dof=dof),
                                 claims_table(_result_dir(args.compare), scaling, dynamic=dynamic, dof=dof))
         return _print_compared(both)
     print(write_claims(result_dir, scaling=scaling, fmt=args.format, dynamic=dynamic, dof=dof))
     return 0
+
+
+def _flag_folder(value: str | None, flag: str, opener: Callable[[str], Path],
+                 writer: str | None = None) -> Path | None:
+    """The finished folder given by ``flag`` (None if not given), opened by ``opener``; its bad input names the flag,
+    and ``writer`` (the command that writes such a folder) where the reason names `fluidbench run`."""
+    if not value:
+        return None
+    try:
+        return opener(value)
+    except InputError as error:
+        reason = error.reason if writer is None else error.reason.replace("fluidbench run", writer)
+        raise InputError(error.file, flag, reason) from None
 
 
 def _claims_rules_help() -> str:
