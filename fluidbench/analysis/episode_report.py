@@ -36,6 +36,7 @@ __all__ = [
     "OUTCOMES",
     "SUMMARY_FILES",
     "configuration_label",
+    "console_summary",
     "episode_table",
     "finished_episodes_dir",
     "load_episodes",
@@ -309,3 +310,13 @@ def write_episode_report(directory: str | Path, fmt: str = "md", by: str = "all"
     if fmt == "md":
         return write_episode_summary(directory, table, by)
     return render_episodes(table, fmt)
+
+
+def console_summary(episodes: pd.DataFrame) -> str:
+    """What ``fluidbench dynamic`` prints when it ends: per preset, policy and speed scale the episodes, the share
+    that succeeded and the median over episodes of the compute p99 per tick (ms), as a padded markdown table."""
+    summary = (episodes.groupby(["preset", "policy", "speed_scale"], dropna=False)
+               .agg(episodes=("outcome", "size"), success=("success", "mean"),
+                    compute_p99_ms=("compute_p99_s", lambda x: 1e3 * x.median()))
+               .reset_index())
+    return render_table(summary, "md", padded=True, floatfmt=".3g")

@@ -78,7 +78,9 @@ def _claims_rules_help() -> str:
 
 def _print_compared(both) -> int:
     """Print two claims tables' verdicts side by side; 1 if any differs."""
-    print(both.to_markdown(index=False))
+    from fluidbench.analysis.render import render_table
+
+    print(render_table(both, "md", padded=True, floatfmt="g"))
     differ = int((~both["same"]).sum())
     print(f"\n{len(both) - differ} of {len(both)} verdicts identical" + (f"; {differ} differ" if differ else ""))
     return 1 if differ else 0

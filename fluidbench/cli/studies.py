@@ -83,6 +83,7 @@ def cmd_dof(args: argparse.Namespace) -> int:
 
 def cmd_scaling(args: argparse.Namespace) -> int:
     """fluidbench scaling: fluid and RRTConnect time against the number of obstacles (1..64), with log-log slopes."""
+    from fluidbench.analysis.render import render_table
     from fluidbench.studies.scaling import run_scaling
 
     counts = tuple(_numbers(args.counts, "--counts", int))
@@ -90,7 +91,7 @@ def cmd_scaling(args: argparse.Namespace) -> int:
         raise InputError("command line", "--counts", f"every count must be >= 1, got {args.counts!r}")
     table = run_scaling(Path(args.out), counts=counts, runs=args.runs, seed=args.seed, resume=args.resume,
                         force=args.force)
-    print(table.to_markdown(index=False, floatfmt=".4g"))
+    print(render_table(table, "md", padded=True, floatfmt=".4g"))
     print(f"written to {args.out}/")
     return 0
 
@@ -107,6 +108,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     """fluidbench dynamic: closed-loop episodes in moving scenes into --out (docs/dynamic.md)."""
     import shlex
 
+    from fluidbench.analysis.episode_report import console_summary
     from fluidbench.bench.dynamic import OMPL_POLICIES
     from fluidbench.bench.episodes import DynamicConfig, DynamicRun
 
@@ -140,11 +142,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
         return 130
     finally:
         bar.close()
-    summary = (episodes.groupby(["preset", "policy", "speed_scale"], dropna=False)
-               .agg(episodes=("outcome", "size"), success=("success", "mean"),
-                    compute_p99_ms=("compute_p99_s", lambda x: 1e3 * x.median()))
-               .reset_index())
-    print(summary.to_markdown(index=False, floatfmt=".3g"))
+    print(console_summary(episodes))
     print(f"\n{len(episodes)} episodes in {args.out}/ (episodes.parquet, episodes.csv, trajectories.parquet, "
           "episodes.jsonl, meta.json)")
     return 0

@@ -136,3 +136,15 @@ def test_time_to_goal_is_over_reached_episodes_and_censored_at_the_horizon():
     assert rows.loc["crasher", "time_to_goal_censored_s_median"] == 20.0
     text = E.render_episodes(E.episode_table(episodes))
     assert "time to goal (s, miss = horizon)" in text
+
+
+def test_the_console_summary_counts_successes_and_the_median_p99():
+    """fluidbench dynamic's closing table: one row per (preset, policy, speed scale), the episodes, the success
+    share and the median p99 per tick in ms."""
+    frame = table(config("fluid", "reactive", ["reached", "reached", "collision"], p99=[0.002, 0.004, 0.009]),
+                  config("rrtconnect_exact", "on-invalid", ["timeout"], p99=[0.03]))
+    lines = E.console_summary(frame).splitlines()
+    assert [c.strip() for c in lines[0].split("|")[1:-1]] == [
+        "preset", "policy", "speed_scale", "episodes", "success", "compute_p99_ms"]
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in lines[2:]]
+    assert rows == [["fluid", "reactive", "1", "3", "0.667", "4"], ["rrtconnect_exact", "on-invalid", "1", "1", "0", "30"]]
