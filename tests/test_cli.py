@@ -6,10 +6,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from fluidbench import __version__
+from fluidbench.bench.store import read_rows
 from fluidbench.cli import main
 from tests import ROOT
 
@@ -68,6 +70,19 @@ def test_run_prints_a_compact_summary_per_problem(tmp_path, capsys):
 def test_plan_takes_planners_too(capsys):
     assert main(["plan", str(PAPER), "--planners", "rrtconnect", "--query", "paper"]) == 0
     assert "paper_walls / paper / rrtconnect" in capsys.readouterr().out
+
+
+def test_plan_is_one_run_of_a_suite(tmp_path, capsys):
+    """plan --json prints the row fluidbench run stores for the same query, preset and seed: OMPL seeded, so the same
+    path, and graded (valid, simplified) the same way."""
+    assert main(["plan", str(PAPER), "--planner", "rrtconnect", "--query", "paper", "--seed", "3", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)
+    assert main(_quick_run(tmp_path / "r", "--planners", "rrtconnect", "--seed", "3")) == 0
+    rows, _ = read_rows(tmp_path / "r" / "runs.jsonl")
+    stored = next(r for r in rows if r["query"] == "paper")
+    assert row["seed"] == stored["seed"] == 3 and row["valid"] is stored["valid"] is True
+    np.testing.assert_array_equal(np.array(row["path"]), np.array(stored["path"]))
+    assert row["path_length_simplified"] == pytest.approx(stored["path_length_simplified"], rel=1e-12)
 
 
 def test_plan_refuses_two_presets(capsys):

@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 from fluidbench.analysis.report import render_compact, report_table, write_summary
-from fluidbench.bench.harness import evaluate, solve_timed
+from fluidbench.bench.harness import execute
 from fluidbench.bench.jobs import PROCESS_PER, Job, SuiteConfig
 from fluidbench.bench.progress import progress_bar
 from fluidbench.bench.results import to_frame
@@ -104,17 +103,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     except KeyError as error:
         raise InputError("command line", "--query", error.args[0]) from None
     config = SuiteConfig(runs=1, budget_s=args.budget, seed=args.seed, suite="plan")
-    planner = preset.build()
-    began = time.perf_counter()
-    planner.setup(problem)
-    setup_s = time.perf_counter() - began
-    job = Job(problem, query, preset, 0, args.seed)
-    result, timing = solve_timed(planner, job, config.budget_s)
-    row = evaluate(job, result, {**timing, "setup_s": setup_s}, config)
-    if args.plot and result.path is not None:
+    row = execute(Job(problem, query, preset, 0, args.seed), config)  # seeded, set up, solved and graded as in a suite
+    path = row["path"]
+    if args.plot and path is not None:
         from fluidbench.analysis.plots import plot_arm_frames
 
-        plot_arm_frames(problem, result.path, Path(args.plot), title=f"{problem.name} / {query.name} / {preset.name}")
+        plot_arm_frames(problem, path, Path(args.plot), title=f"{problem.name} / {query.name} / {preset.name}")
     if args.json:
         print(json.dumps(row, default=lambda v: None if v is None else str(v)))
     else:
@@ -124,9 +118,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"{problem.name} / {query.name} / {preset.name} ({preset.algorithm})")
         for col in shown:
             print(f"  {col:24s} {frame.at[0, col]}")
-        if args.plot and result.path is not None:
+        if args.plot and path is not None:
             print(f"  plot written to {args.plot}")
-    return 0 if result.solved else 1
+    return 0 if row["solved"] else 1
 
 
 def add_run(sub: argparse._SubParsersAction) -> None:
