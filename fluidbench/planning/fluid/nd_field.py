@@ -65,9 +65,9 @@ MAX_LENGTH_RAD = 200.0
 RESOLUTION_RAD = 0.01
 PIECE_ROUNDS = 40  # a solve adds at most this many pieces (one each time its path meets a bounded obstacle)
 PIECE_SCAN_RAD = 0.01  # the scan step of link m's interval of theta_m through a contact (a piece's centre)
-KICKS = 3  # stops (a stall, an exit from the bounds, a model entered elsewhere than a piece) a solve recovers from
-KICK_RAD = 0.3
-KICK_TRIES = 20
+RECOVERIES = 6  # stops (a stall, an exit from the bounds, a model entered elsewhere than a piece) a solve recovers
+SUBGOAL_RAD = 1.5  # from by a subgoal within this of where it stopped (the 3-link planner's subgoal_rad)
+SUBGOAL_TRIES = 20
 PIECE_MARGIN_M = 0.03  # m: a piece holds the states with a link this close to the part (rounder, fewer contacts)
 PIECE_CAP_RAD = 1.6  # the longest piece radius (fluid.raycast's cap_rad)
 REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS = range(6)
@@ -543,31 +543,24 @@ def _new_piece(models: NdModels, hit: np.ndarray, keep_out: tuple[np.ndarray, ..
     return None
 
 
-def _kick(models: NdModels, world: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-          rng: np.random.Generator, resolution_rad: float) -> tuple[np.ndarray | None, int]:
-    """A point KICK_RAD from a stalled q in a random direction (up to KICK_TRIES draws) that lies in the bounds and
-    outside every model, reached by a motion the exact checker accepts (the 3-link planner's "kick" recovery), or
-    None; and the states checked."""
+def _subgoal(models: NdModels, world: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+             rng: np.random.Generator) -> tuple[np.ndarray | None, int]:
+    """A random state uniform in the ball of SUBGOAL_RAD about q (up to SUBGOAL_TRIES draws), in the bounds, valid
+    and outside every model: the flow's next target (the 3-link planner's "subgoal" recovery), or None; and the
+    states checked."""
     n = len(q)
     aux, s = np.zeros(aux_size(n)), np.zeros(n)
     checks = 0
-    for _ in range(KICK_TRIES):
+    for _ in range(SUBGOAL_TRIES):
         u = rng.normal(size=n)
-        new = q + KICK_RAD * u / np.linalg.norm(u)
+        new = q + SUBGOAL_RAD * rng.uniform() ** (1.0 / n) * u / np.linalg.norm(u)
         if np.any(new < lower) or np.any(new > upper):
             continue
-        outside = True
-        for i in range(len(models.names)):
-            aux[:] = 0.0
-            if model_state(int(models.kinds[i]), models.rows[i], int(models.dims[i]), n, new, s, aux,
-                           models.table) < 0.0:
-                outside = False
-                break
-        if not outside:
+        checks += 1
+        if not state_free(new, world):
             continue
-        bad, k = path_checks(np.stack([q, new]), resolution_rad, world)
-        checks += k
-        if bad < 0:
+        if all(model_state(int(models.kinds[i]), models.rows[i], int(models.dims[i]), n, new, s, aux, models.table)
+               >= 0.0 for i in range(len(models.names))):
             return new, checks
     return None, checks
 
@@ -611,7 +604,8 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
     checks = 0
     t1 = time.perf_counter()
     kept = start[None, :]  # the certified prefix: the next integration starts at its last row
-    kicks = 0
+    recoveries = 0
+    target = goal  # or a recovery's subgoal
     for added in range(rounds + 1):
         t0 = time.perf_counter()
         try:
@@ -621,7 +615,7 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
                 raise
             kept = start[None, :]  # the resumed point lies inside a new piece: from the start again
             first, k_first = _escape(models, start, world, "start", resolution_rad)
-        last, k_last = _escape(models, goal, world, "goal", resolution_rad)
+        last, k_last = _escape(models, target, world, "goal", resolution_rad)
         sources, sinks, images = _place(models, first, last)
         setup += time.perf_counter() - t0
         checks += k_first + k_last
@@ -636,12 +630,18 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
                 path, code = np.vstack([path, last]), REACHED  # a stall next to the goal: the checked straight hop
         if first is not kept[-1]:
             path = np.vstack([kept[-1], path])
-        if code == REACHED and last is not goal:
-            path = np.vstack([path, goal])
+        if code == REACHED and last is not target:
+            path = np.vstack([path, target])
         bad, k = path_checks(path, resolution_rad, world)  # the prefix before it is certified already
         checks += k + 1
         valid = bool(state_free(path[-1], world)) and bad < 0
         whole = np.vstack([kept[:-1], path])
+        if target is not goal and code == REACHED:
+            code = STALLED  # at a subgoal, not the goal
+            if bad < 0:
+                target, kept = goal, whole  # on toward the goal from the subgoal
+                if added < rounds and time.perf_counter() <= deadline:
+                    continue
         if added == rounds or not models.parts or time.perf_counter() > deadline:
             break
         if bad < 0:
@@ -650,12 +650,12 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
                 models = models.with_cap(*entered)  # below the radius jump the path met: on from where it stopped
                 kept = whole
                 continue
-            if code in (STALLED, LEFT_BOUNDS, ENTERED_MODEL) and kicks < KICKS:
-                kick, k = _kick(models, world, path[-1], lower, upper, np.random.default_rng(kicks), resolution_rad)
+            if code in (STALLED, LEFT_BOUNDS, ENTERED_MODEL) and recoveries < RECOVERIES:
+                subgoal, k = _subgoal(models, world, path[-1], lower, upper, np.random.default_rng(recoveries))
                 checks += k
-                if kick is not None:
-                    kicks += 1
-                    kept = np.vstack([whole, kick])
+                if subgoal is not None:  # the flow to it, then on toward the goal
+                    recoveries += 1
+                    target, kept = subgoal, whole
                     continue
             break
         hit, k = _first_collision(path[bad], path[bad + 1], resolution_rad, world)
