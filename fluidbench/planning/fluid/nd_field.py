@@ -13,7 +13,7 @@ Field (the paper's eq. 5 in C-space, as fluid.superposition): q_dot = sum_i alph
 alpha_i = prod_{j != i} d_j^4 / (d_i^4 + d_j^4) scaled to a largest weight of 1, v_i the n_i-D flow of nd_flow about
 model i's ball (sink at f_i^-1(goal), source OFFSET_RAD behind f_i^-1(start)), the angles past n_i "linearly
 interpolated" (v_k = (goal_k - q_k) |v| / |goal - q| over the first n_i angles), and within GUARD_RAD of a model the
-inward normal component removed. Integration: unit-speed midpoint steps of clamp(GAIN d_min, STEP_RAD, MAX_STEP_RAD).
+inward normal component removed (the joint limits' and slabs' exactly: see field). Integration: unit-speed midpoint steps of clamp(GAIN d_min, STEP_RAD, MAX_STEP_RAD).
 It stops within TOL_RAD of the goal (then a straight hop); on a stall (the best goal distance not improved by
 STALL_GAIN_RAD over STALL_STEPS steps; within HOP_RAD of the goal a straight hop the exact checker accepts ends it);
 on entering a model (after HALVINGS retries at half the step); on leaving the bounds; or after MAX_LENGTH_RAD.
@@ -47,6 +47,7 @@ PIECE = 3
 SLAB = 4
 OFFSET_RAD = 0.1
 GUARD_RAD = 0.02
+GUARD_SWEEPS = 12  # the guard's cyclic projections: at most this many sweeps
 D_FLOOR = 1e-9
 D_CEIL = 1e6
 CULL = 1e-4
@@ -65,9 +66,10 @@ MAX_LENGTH_RAD = 200.0
 RESOLUTION_RAD = 0.01
 PIECE_ROUNDS = 40  # a solve adds at most this many pieces (one each time its path meets a bounded obstacle)
 PIECE_SCAN_RAD = 0.01  # the scan step of link m's interval of theta_m through a contact (a piece's centre)
-RECOVERIES = 6  # stops (a stall, an exit from the bounds, a model entered elsewhere than a piece) a solve recovers
+RECOVERIES = 6  # stops (a stall, a vanished speed, an exit from the bounds, a model entered elsewhere than a piece)
 SUBGOAL_RAD = 1.5  # from by a subgoal within this of where it stopped (the 3-link planner's subgoal_rad)
 SUBGOAL_TRIES = 20
+SUBGOAL_PICKS = 3  # valid draws a subgoal is chosen from (the one farthest from the earlier stops)
 PIECE_MARGIN_M = 0.03  # m: a piece holds the states with a link this close to the part (rounder, fewer contacts)
 PIECE_CAP_RAD = 1.6  # the longest piece radius (fluid.raycast's cap_rad)
 REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS = range(6)
@@ -301,19 +303,42 @@ def field(q: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, 
         gap = max(np.sqrt(gap), D_FLOOR)
         for k in range(dim, n):
             out[k] += weight * (goal[k] - q[k]) * speed / gap
-    for _ in range(3):  # the guard: drop the inward normal component near a surface (cyclic projections)
-        for i in range(m):
-            if 0.0 <= dists[i] < GUARD_RAD:
-                dim = dims[i]
-                off = 2 * n if kinds[i] == PLANE or kinds[i] == SLAB else 2 * dim
-                nn = 0.0
-                dot = 0.0
+    # The guard: within GUARD_RAD of a model drop the inward normal component (q_dot . n >= 0), by cyclic
+    # projections until a sweep changes nothing. The faces of planes and slabs have coordinate normals: one whose
+    # component points inward is set to 0 and that axis is held at 0 from then on (held[k] = 1), and the curved
+    # models are projected with their normals' held components dropped. For v with v_held = 0 that normal n' gives
+    # n' . v = n . v, so every projection keeps the faces' constraints exact and meets its own (an active set: at a
+    # joint limit beside a model the projection is the exact one onto both, and the field never points out of the
+    # bounds there).
+    held = work[2]
+    for k in range(n):
+        held[k] = 0.0
+    for _ in range(GUARD_SWEEPS):
+        moved = False
+        for i in range(m):  # the faces last in a sweep: at its end they hold whatever the curved ones did
+            if not 0.0 <= dists[i] < GUARD_RAD or kinds[i] == PLANE or kinds[i] == SLAB:
+                continue
+            dim = dims[i]
+            off = 2 * dim
+            nn = 0.0
+            dot = 0.0
+            for k in range(dim):
+                normal = auxs[i, off + k] * (1.0 - held[k])
+                nn += normal ** 2
+                dot += out[k] * normal
+            if nn > 0.0 and dot < 0.0:
+                moved = True
                 for k in range(dim):
-                    nn += auxs[i, off + k] ** 2
-                    dot += out[k] * auxs[i, off + k]
-                if nn > 0.0 and dot < 0.0:
-                    for k in range(dim):
-                        out[k] -= dot * auxs[i, off + k] / nn
+                    out[k] -= dot * auxs[i, off + k] * (1.0 - held[k]) / nn
+        for i in range(m):
+            if 0.0 <= dists[i] < GUARD_RAD and (kinds[i] == PLANE or kinds[i] == SLAB):
+                axis = int(rows[i, 2 * n + 3])
+                if out[axis] * auxs[i, 2 * n + axis] < 0.0:
+                    out[axis] = 0.0
+                    held[axis] = 1.0
+                    moved = True
+        if not moved:
+            break
     return d_min
 
 
@@ -544,13 +569,16 @@ def _new_piece(models: NdModels, hit: np.ndarray, keep_out: tuple[np.ndarray, ..
 
 
 def _subgoal(models: NdModels, world: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-             rng: np.random.Generator) -> tuple[np.ndarray | None, int]:
-    """A random state uniform in the ball of SUBGOAL_RAD about q (up to SUBGOAL_TRIES draws), in the bounds, valid
-    and outside every model: the flow's next target (the 3-link planner's "subgoal" recovery), or None; and the
-    states checked."""
+             rng: np.random.Generator, stops: np.ndarray) -> tuple[np.ndarray | None, int]:
+    """A random state in the ball of SUBGOAL_RAD about q (rad), in the bounds, valid and outside every model: the
+    flow's next target (the 3-link planner's "subgoal" recovery), or None; and the states checked. Of the first
+    SUBGOAL_PICKS such draws (of SUBGOAL_TRIES uniform ones) the one farthest from its nearest earlier stop
+    (`stops`, rows: q and where earlier recoveries began), so that a flow that keeps falling into one basin is sent
+    out of it rather than back in."""
     n = len(q)
     aux, s = np.zeros(aux_size(n)), np.zeros(n)
     checks = 0
+    best, best_gap, picks = None, -1.0, 0
     for _ in range(SUBGOAL_TRIES):
         u = rng.normal(size=n)
         new = q + SUBGOAL_RAD * rng.uniform() ** (1.0 / n) * u / np.linalg.norm(u)
@@ -561,8 +589,26 @@ def _subgoal(models: NdModels, world: np.ndarray, q: np.ndarray, lower: np.ndarr
             continue
         if all(model_state(int(models.kinds[i]), models.rows[i], int(models.dims[i]), n, new, s, aux, models.table)
                >= 0.0 for i in range(len(models.names))):
-            return new, checks
-    return None, checks
+            gap = float(np.min(np.linalg.norm(stops - new, axis=1)))
+            if gap > best_gap:
+                best, best_gap = new, gap
+            picks += 1
+            if picks == SUBGOAL_PICKS:
+                break
+    return best, checks
+
+
+def _last_outside(models: NdModels, kept: np.ndarray) -> int:
+    """The index of the last row of the certified prefix `kept` (rad) outside every model, or 0 (the start, which
+    :func:`_escape` takes out). Models are tested newest first: only a piece added after a row was
+    integrated can hold it (pieces are only added, caps only lowered)."""
+    n = kept.shape[1]
+    aux, s = np.zeros(aux_size(n)), np.zeros(n)
+    for j in range(len(kept) - 1, 0, -1):
+        if all(model_state(int(models.kinds[i]), models.rows[i], int(models.dims[i]), n, kept[j], s, aux,
+                           models.table) >= 0.0 for i in range(len(models.names) - 1, -1, -1)):
+            return j
+    return 0
 
 
 def _entered_piece(models: NdModels, q: np.ndarray, prev: np.ndarray) -> tuple[int, float] | None:
@@ -605,6 +651,7 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
     t1 = time.perf_counter()
     kept = start[None, :]  # the certified prefix: the next integration starts at its last row
     recoveries = 0
+    stops = np.zeros((0, n))  # where the recoveries began (rad)
     target = goal  # or a recovery's subgoal
     for added in range(rounds + 1):
         t0 = time.perf_counter()
@@ -613,8 +660,8 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
         except ValueError:
             if len(kept) == 1:
                 raise
-            kept = start[None, :]  # the resumed point lies inside a new piece: from the start again
-            first, k_first = _escape(models, start, world, "start", resolution_rad)
+            kept = kept[:_last_outside(models, kept) + 1]  # it lies inside a new piece: back to the latest
+            first, k_first = _escape(models, kept[-1], world, "start", resolution_rad)  # state outside the models
         last, k_last = _escape(models, target, world, "goal", resolution_rad)
         sources, sinks, images = _place(models, first, last)
         setup += time.perf_counter() - t0
@@ -650,8 +697,10 @@ def plan_among(models: NdModels, world: np.ndarray, lower: np.ndarray, upper: np
                 models = models.with_cap(*entered)  # below the radius jump the path met: on from where it stopped
                 kept = whole
                 continue
-            if code in (STALLED, LEFT_BOUNDS, ENTERED_MODEL) and recoveries < RECOVERIES:
-                subgoal, k = _subgoal(models, world, path[-1], lower, upper, np.random.default_rng(recoveries))
+            if code in (STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL) and recoveries < RECOVERIES:
+                stops = np.vstack([stops, path[-1]])
+                subgoal, k = _subgoal(models, world, path[-1], lower, upper, np.random.default_rng(recoveries),
+                                      stops)
                 checks += k
                 if subgoal is not None:  # the flow to it, then on toward the goal
                     recoveries += 1

@@ -104,6 +104,46 @@ def test_the_guard_removes_the_inward_normal_component():
         assert out @ normal >= -1e-12 * np.linalg.norm(out) * np.linalg.norm(normal)
 
 
+def test_at_a_joint_limit_beside_a_model_the_field_never_points_out_of_the_bounds():
+    """Within the guard band of joint 1's lower limit and of the 4-link tip model at once, with the goal beyond the
+    limit (the flow pushed out): q_dot_1 >= 0 after the guard (the joint limit projected last, exactly), so a unit
+    step cannot leave the bounds; the cyclic projections leave the tip model's inward component <= 1e-3 |q_dot|."""
+    arm, walls = nd_field.two_walls(4)
+    rng = np.random.default_rng(20121209)
+    tested = 0
+    while tested < 20:
+        lower, upper = _box(4)
+        models = nd_field.build_models(arm.links, arm.width, walls, lower, upper)
+        tip = next(i for i, name in enumerate(models.names)
+                   if name.startswith("wall[0] joint 4 at [0.0, 0.0, 0.0, 0.0]"))
+        row = models.rows[tip]
+        u = rng.normal(size=4)
+        u /= np.linalg.norm(u)
+        q = row[:4] + (RadialWallMap(row[4:8], row[8], row[:4]).rho(u) + 0.01) * u
+        if not -np.pi + 0.02 < q[0] < 0.0 or np.any(np.abs(q) > np.pi - 0.05):
+            continue
+        lower = np.array([q[0] - rng.uniform(0.0, nd_field.GUARD_RAD), -np.pi, -np.pi, -np.pi])
+        models = nd_field.build_models(arm.links, arm.width, walls, lower, upper)
+        plane = models.names.index("joint 1 lower limit")
+        m = len(models.names)
+        goal = q + rng.normal(size=4)
+        goal[0] = lower[0] - 1.0
+        sources, sinks = np.tile(2.0 * q - goal, (m, 1)), np.tile(goal, (m, 1))
+        work = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.bool_), np.zeros((m, 4)),
+                np.zeros((m, aux_size(4))), np.zeros((4, 4)))
+        out = np.zeros(4)
+        nd_field.field(q, goal, models.kinds, models.rows, models.dims, sources, sinks,
+                       np.zeros((m, 2), dtype=np.bool_), out, *work, models.table)
+        dists = work[0]
+        assert 0.0 <= dists[plane] < nd_field.GUARD_RAD
+        if not 0.0 <= dists[tip] < nd_field.GUARD_RAD:
+            continue
+        tested += 1
+        assert out[0] >= 0.0
+        normal = work[5][tip, 8:12]
+        assert out @ normal / np.linalg.norm(normal) >= -1e-3 * np.linalg.norm(out)
+
+
 def test_a_loaded_problem_plans_and_continuous_joints_are_refused():
     problem = load_problem(ROOT / "problems" / "paper_walls.toml")
     query = problem.query("alt_goal")

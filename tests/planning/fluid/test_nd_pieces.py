@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from fluidbench.planning.fluid import nd_field
+from fluidbench.planning.fluid.nd_maps import aux_size
 from fluidbench.planning.fluid.nd_pieces import piece_gap, piece_rho
 from fluidbench.planning.fluid.raycast import RayOptions, _table_block, convex_parts
 from fluidbench.world.arm import PlanarArm
@@ -87,15 +88,21 @@ def test_piece_rho_is_the_first_exit_warm_or_cold():
     assert tested > 30
 
 
+def _pieces_scene(n: int):
+    """Two walls, a disk, a box and a non-convex polygon that links 2..n reach (n equal links, reach 3 m), bounds
+    [-pi, pi]^n."""
+    arm, walls = nd_field.two_walls(n)
+    obstacles = [*walls, Disk((0.3, 2.0), 0.25), Box((-0.8, -1.9), (0.4, 0.3), 0.3),
+                 Polygon(((0.5, -2.0), (1.0, -2.2), (1.2, -1.7), (0.9, -1.9)))]
+    return arm, obstacles, np.full(n, -np.pi), np.full(n, np.pi)
+
+
 @pytest.mark.parametrize("n", [4, 6])
 def test_the_planner_solves_queries_among_boxes_disks_and_polygons_with_fcl_valid_paths(n):
     """Two walls and a disk, an L polygon and a box the arm can reach with links 2..n (reach 3 m): of 12 seeded
     random queries whose straight segment the exact checker rejects, >= 10 are solved, each path FCL-valid; some
     solve added pieces."""
-    arm, walls = nd_field.two_walls(n)
-    obstacles = [*walls, Disk((0.3, 2.0), 0.25), Box((-0.8, -1.9), (0.4, 0.3), 0.3),
-                 Polygon(((0.5, -2.0), (1.0, -2.2), (1.2, -1.7), (0.9, -1.9)))]
-    lower, upper = np.full(n, -np.pi), np.full(n, np.pi)
+    arm, obstacles, lower, upper = _pieces_scene(n)
     world, scene = pack_world(arm, obstacles), Scene(arm, obstacles)
     models = nd_field.build_models(arm.links, arm.width, obstacles, lower, upper)
     assert len(models.parts) == 2 + len(obstacles[4].rings)
@@ -117,3 +124,86 @@ def test_the_planner_solves_queries_among_boxes_disks_and_polygons_with_fcl_vali
             solved += 1
             pieces += result.pieces > 0
     assert solved >= 10 and pieces >= 1
+
+
+def test_a_six_link_query_once_lost_at_a_joint_limit_is_solved_and_passes_the_strict_recheck():
+    """The 11th seeded blocked query of the scene above at n = 6 (rng [11, 6]): before the guard held the joint-limit
+    axes, the prefix was kept past a new piece and the subgoals were spread, it ended in a motion the exact checker
+    rejects; now it is solved and FCL accepts it at the harness's strict resolution (1e-3 rad)."""
+    arm, obstacles, lower, upper = _pieces_scene(6)
+    world, scene = pack_world(arm, obstacles), Scene(arm, obstacles)
+    models = nd_field.build_models(arm.links, arm.width, obstacles, lower, upper)
+    rng = np.random.default_rng([11, 6])
+    done = 0
+    while True:
+        a, b = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        if not (state_free(a, world) and state_free(b, world)) or path_checks(np.stack([a, b]), 0.01, world)[0] < 0:
+            continue
+        if done == 10:
+            break
+        try:
+            nd_field.plan_among(models, world, lower, upper, a, b)
+        except ValueError:
+            continue
+        done += 1
+    result = nd_field.plan_among(models, world, lower, upper, a, b)
+    assert result.solved, result.message
+    assert scene.path_valid(result.path, 0.001)
+    np.testing.assert_allclose(result.path[[0, -1]], np.stack([a, b]))
+
+
+def _models_with_a_piece(n: int = 4):
+    """The scene above with one piece: the one covering the first contact on a seeded blocked segment."""
+    arm, obstacles, lower, upper = _pieces_scene(n)
+    world = pack_world(arm, obstacles)
+    models = nd_field.build_models(arm.links, arm.width, obstacles, lower, upper)
+    rng = np.random.default_rng([12, n])
+    while True:
+        a, b = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        if not (state_free(a, world) and state_free(b, world)):
+            continue
+        hit, _ = nd_field._first_collision(a, b, 0.01, world)
+        piece = None if hit is None else nd_field._new_piece(models, hit, (a, b))
+        if piece is not None:
+            return models.with_piece(*piece), world, lower, upper, a, b, hit
+
+
+def _outside(models, q: np.ndarray) -> bool:
+    aux, s = np.zeros(aux_size(len(q))), np.zeros(len(q))
+    return all(nd_field.model_state(int(models.kinds[i]), models.rows[i], int(models.dims[i]), len(q), q, s, aux,
+                                    models.table) >= 0.0 for i in range(len(models.names)))
+
+
+def test_a_prefix_ending_inside_a_new_piece_is_cut_back_to_its_last_state_outside_every_model():
+    """The rows of a->hit (rad) with the piece covering hit: _last_outside gives a row outside every model, every
+    later row lies inside one (so the resumed integration keeps the most of the certified prefix), and a prefix of
+    the start alone gives 0."""
+    models, _, _, _, a, _, hit = _models_with_a_piece()
+    kept = a + np.linspace(0.0, 1.0, 200)[:, None] * (hit - a)
+    assert not _outside(models, kept[-1])
+    j = nd_field._last_outside(models, kept)
+    assert 0 < j < len(kept) - 1
+    assert _outside(models, kept[j])
+    assert not any(_outside(models, row) for row in kept[j + 1:])
+    assert nd_field._last_outside(models, kept[:1]) == 0
+
+
+def test_a_subgoal_is_the_valid_draw_farthest_from_the_earlier_stops(monkeypatch):
+    """The subgoal is in the 1.5 rad ball, in the bounds, collision-free and outside every model; with the same
+    draws it is at least as far from its nearest stop as the first valid draw alone (SUBGOAL_PICKS = 1), and
+    strictly farther on some seeds."""
+    models, world, lower, upper, a, _, _ = _models_with_a_piece()
+    stops = np.stack([a, a + 0.5])
+    farther = 0
+    for seed in range(8):
+        picked, _ = nd_field._subgoal(models, world, a, lower, upper, np.random.default_rng(seed), stops)
+        assert picked is not None and np.linalg.norm(picked - a) <= nd_field.SUBGOAL_RAD
+        assert np.all(picked >= lower) and np.all(picked <= upper)
+        assert state_free(picked, world) and _outside(models, picked)
+        with monkeypatch.context() as patch:
+            patch.setattr(nd_field, "SUBGOAL_PICKS", 1)
+            first, _ = nd_field._subgoal(models, world, a, lower, upper, np.random.default_rng(seed), stops)
+        gap = [np.min(np.linalg.norm(stops - x, axis=1)) for x in (picked, first)]
+        assert gap[0] >= gap[1]
+        farther += gap[0] > gap[1]
+    assert farther >= 1
