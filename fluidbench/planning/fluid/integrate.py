@@ -12,13 +12,14 @@ steps.
 from __future__ import annotations
 
 import enum
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from fluidbench.planning.fluid import settings as S
-from fluidbench.planning.fluid.maps import AUX, AUX_NORMAL
-from fluidbench.planning.fluid.superposition import field
+from fluidbench.planning.fluid.maps import AUX_NORMAL
+from fluidbench.planning.fluid.superposition import FieldWork, Models, Placement, field, field_work
 
 REACHED, STALLED, STAGNATION, LEFT_BOUNDS, ENTERED_MODEL, MAX_STEPS, NUMERICAL = range(7)  # kernel codes
 CROSSED_OBSTACLE = 7  # never returned by the kernel: the planner's own check of the streamline rejected a step
@@ -56,16 +57,21 @@ VECTORS = 6  # the integrators' n-vectors in a workspace: k1, k2, k3, k4, x (bs2
 # and q
 
 
+class Workspace(NamedTuple):
+    """An integration's work arrays (one piece's; numba types it as a named tuple)."""
+
+    field: FieldWork  # superposition.field's
+    vectors: np.ndarray  # (VECTORS, n) the integrator's n-vectors
+    counters: np.ndarray  # (3,) int64: field evaluations, model inversions, model flow terms
+
+
 @nb.njit(cache=True)
-def workspace(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                       np.ndarray, np.ndarray, np.ndarray]:
-    """Zeroed work arrays of an integration over m models in n joints: (dists, alphas, svals, auxs, bounds, skipped,
-    work) of :func:`~fluidbench.planning.fluid.superposition.field`, the integrator's (VECTORS, n) vectors and its
-    int64 counters (3). The caller allocates them once per piece: the integrators and the field run without numba's
-    reference counting (``_nrt=False``: no allocation inside, and no atomic reference-count update for every array
-    passed or viewed in their loops, a quarter of a solve's time before, docs/profile.md)."""
-    return (np.zeros(m), np.zeros(m), np.zeros((m, 3)), np.zeros((m, AUX)), np.zeros(m), np.zeros(m, dtype=np.bool_),
-            np.zeros((5, 3)), np.zeros((VECTORS, n)), np.zeros(3, dtype=np.int64))
+def workspace(m: int, n: int) -> Workspace:
+    """Zeroed work arrays of an integration over m models in n joints. The caller allocates them once per piece: the
+    integrators and the field run without numba's reference counting (``_nrt=False``: no allocation inside, and no
+    atomic reference-count update for every array passed or viewed in their loops, a quarter of a solve's time
+    before, docs/profile.md)."""
+    return Workspace(field_work(m), np.zeros((VECTORS, n)), np.zeros(3, dtype=np.int64))
 
 
 @nb.njit(cache=True, inline='always')
@@ -127,38 +133,25 @@ def _project(q: np.ndarray, dists: np.ndarray, auxs: np.ndarray, dims: np.ndarra
 
 
 @nb.njit(cache=True, _nrt=False)
-def integrate(
-    start: np.ndarray,
-    goal: np.ndarray,
-    kinds: np.ndarray,
-    rows: np.ndarray,
-    dims: np.ndarray,
-    table: np.ndarray,
-    sources: np.ndarray,
-    source_images: np.ndarray,
-    sinks: np.ndarray,
-    sink_images: np.ndarray,
-    settings: np.ndarray,
-    max_steps: int,
-    path: np.ndarray,
-    ws: tuple,
-) -> tuple[int, int, int, int, int]:
+def integrate(start: np.ndarray, goal: np.ndarray, models: Models, placement: Placement, settings: np.ndarray,
+              max_steps: int, path: np.ndarray, ws: Workspace) -> tuple[int, int, int, int, int]:
     """Integrate from start; waypoints go to path[0:count]. Returns (count, Termination code, field evaluations,
     model inversions, model flow terms): the last two summed over the field evaluations (superposition.field).
-    settings: the fluid.settings slots (its STEP, MAX_STEP, GAIN, TOL, WINDOW, MAX_PROJECTIONS, bounds, flow);
-    ws: a fresh :func:`workspace` (start itself is not modified).
+    models, placement: the field's (superposition.field); settings: the fluid.settings slots (its STEP, MAX_STEP,
+    GAIN, TOL, WINDOW, MAX_PROJECTIONS, BAND, bounds); ws: a fresh :func:`workspace` (start itself is not modified).
 
     A step that ends inside a model (d_i < 0: the blend of several models is not tangent to their union) is
     projected back along grad d_i to PROJECT_RAD outside, at most max_projections times per step; past that (or
     with max_projections = 0) the run ends with ENTERED_MODEL and the inside point is dropped.
     """
     n = start.shape[0]
-    m = kinds.shape[0]
+    m = models.kinds.shape[0]
     lower, upper = settings[S.LOWER : S.LOWER + n], settings[S.UPPER : S.UPPER + n]
-    q_source, q_sink, moving_offset, band = settings[S.Q_SOURCE], settings[S.Q_SINK], settings[S.MOVING], settings[S.BAND]
+    band = settings[S.BAND]
     step, max_step, gain, tol = settings[S.STEP], settings[S.MAX_STEP], settings[S.GAIN], settings[S.TOL]
     window, max_projections = int(settings[S.WINDOW]), int(settings[S.MAX_PROJECTIONS])
-    dists, alphas, svals, auxs, bounds, skipped, work, vectors, _ = ws
+    fw, vectors = ws.field, ws.vectors
+    dists, auxs, dims = fw.dists, fw.auxs, models.dims
     f = vectors[0]
     mid = vectors[1]
     q = vectors[VECTORS - 1]
@@ -171,8 +164,7 @@ def integrate(
     flows = 0
     projections = 0
     for _ in range(max_steps):
-        used = field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped, work)
+        used = field(q, goal, models, placement, band, f, fw)
         evals += 1
         states += used[0]
         flows += used[1]
@@ -203,8 +195,7 @@ def integrate(
         h = min(max(step, gain * nearest), max_step, gap)
         for k in range(n):
             mid[k] = q[k] + 0.5 * h * f[k] / speed
-        used = field(mid, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                     moving_offset, band, f, dists, alphas, svals, auxs, table, bounds, skipped, work)
+        used = field(mid, goal, models, placement, band, f, fw)
         evals += 1
         states += used[0]
         flows += used[1]
@@ -237,15 +228,12 @@ GROW = 1.5
 
 
 @nb.njit(cache=True, inline='always')
-def _unit_field(x: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray,
-                sources: np.ndarray, source_images: np.ndarray, sinks: np.ndarray, sink_images: np.ndarray,
-                q_source: float, q_sink: float, moving_offset: float, band: float, out: np.ndarray,
-                dists: np.ndarray, alphas: np.ndarray, svals: np.ndarray, auxs: np.ndarray, table: np.ndarray,
-                bounds: np.ndarray, skipped: np.ndarray, work: np.ndarray, counters: np.ndarray) -> int:
-    """out = q_dot / |q_dot| at x (superposition.field); counters += (evaluations, inversions, flow terms).
+def _unit_field(x: np.ndarray, goal: np.ndarray, models: Models, placement: Placement, band: float, out: np.ndarray,
+                ws: Workspace) -> int:
+    """out = q_dot / |q_dot| at x (superposition.field); ws.counters += (evaluations, inversions, flow terms).
     Returns -1, or the termination code of a non-finite or vanishing speed (out is then left unnormalised)."""
-    used = field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                 moving_offset, band, out, dists, alphas, svals, auxs, table, bounds, skipped, work)
+    used = field(x, goal, models, placement, band, out, ws.field)
+    counters = ws.counters
     counters[0] += 1
     counters[1] += used[0]
     counters[2] += used[1]
@@ -257,22 +245,8 @@ def _unit_field(x: np.ndarray, goal: np.ndarray, kinds: np.ndarray, rows: np.nda
 
 
 @nb.njit(cache=True, _nrt=False)
-def integrate_bs23(
-    start: np.ndarray,
-    goal: np.ndarray,
-    kinds: np.ndarray,
-    rows: np.ndarray,
-    dims: np.ndarray,
-    table: np.ndarray,
-    sources: np.ndarray,
-    source_images: np.ndarray,
-    sinks: np.ndarray,
-    sink_images: np.ndarray,
-    settings: np.ndarray,
-    max_steps: int,
-    path: np.ndarray,
-    ws: tuple,
-) -> tuple[int, int, int, int, int]:
+def integrate_bs23(start: np.ndarray, goal: np.ndarray, models: Models, placement: Placement, settings: np.ndarray,
+                   max_steps: int, path: np.ndarray, ws: Workspace) -> tuple[int, int, int, int, int]:
     """integrate() with adaptive Bogacki-Shampine 3(2) steps on the unit-speed field; same arguments, outputs and codes.
 
     A step of length h from q is accepted when (a) its local error estimate is <= settings[ERROR_TOL] rad, (b) its
@@ -285,13 +259,13 @@ def integrate_bs23(
     projected) and max_length rad of path, else MAX_STEPS.
     """
     n = start.shape[0]
-    m = kinds.shape[0]
     lower, upper = settings[S.LOWER : S.LOWER + n], settings[S.UPPER : S.UPPER + n]
-    q_source, q_sink, moving_offset, band = settings[S.Q_SOURCE], settings[S.Q_SINK], settings[S.MOVING], settings[S.BAND]
+    band = settings[S.BAND]
     step, max_step, error_tol, tol = settings[S.STEP], settings[S.MAX_STEP], settings[S.ERROR_TOL], settings[S.TOL]
     max_length, sag_fraction = settings[S.MAX_LENGTH], settings[S.SAG]
     window, max_projections = int(settings[S.WINDOW]), int(settings[S.MAX_PROJECTIONS])
-    dists, alphas, svals, auxs, bounds, skipped, work, vectors, counters = ws
+    fw, vectors, counters = ws
+    dists, auxs, dims = fw.dists, fw.auxs, models.dims
     k1 = vectors[0]
     k2 = vectors[1]
     k3 = vectors[2]
@@ -309,9 +283,7 @@ def integrate_bs23(
     d0 = 0.0
     for _ in range(max_steps):
         if not fresh:
-            code = _unit_field(q, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source,
-                               q_sink, moving_offset, band, k1, dists, alphas, svals, auxs, table, bounds, skipped,
-                               work, counters)
+            code = _unit_field(q, goal, models, placement, band, k1, ws)
             inside = _project(q, dists, auxs, dims, projections < max_projections and count > 1)
             if inside:
                 if projections >= max_projections or count == 1 or inside == 2:
@@ -337,20 +309,17 @@ def integrate_bs23(
         floor = hh <= step
         for k in range(n):
             x[k] = q[k] + 0.5 * hh * k1[k]
-        code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                           moving_offset, band, k2, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
+        code = _unit_field(x, goal, models, placement, band, k2, ws)
         if code >= 0:
             return count, code, counters[0], counters[1], counters[2]
         for k in range(n):
             x[k] = q[k] + 0.75 * hh * k2[k]
-        code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                           moving_offset, band, k3, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
+        code = _unit_field(x, goal, models, placement, band, k3, ws)
         if code >= 0:
             return count, code, counters[0], counters[1], counters[2]
         for k in range(n):
             x[k] = q[k] + hh * (2.0 / 9.0 * k1[k] + 1.0 / 3.0 * k2[k] + 4.0 / 9.0 * k3[k])
-        code = _unit_field(x, goal, kinds, rows, dims, sources, source_images, sinks, sink_images, q_source, q_sink,
-                           moving_offset, band, k4, dists, alphas, svals, auxs, table, bounds, skipped, work, counters)
+        code = _unit_field(x, goal, models, placement, band, k4, ws)
         d1 = _smallest(dists)
         err = 0.0
         turn = 0.0

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from fluidbench.planning.contract import PlanResult, Status
-from fluidbench.planning.fluid import maps, streamline
+from fluidbench.planning.fluid import streamline
 from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination
 from fluidbench.planning.fluid.nd_planner import NdFluidPlanner
@@ -33,7 +33,7 @@ from fluidbench.planning.fluid.obstacles import (
     build_models,
     clear_model_cache,
 )
-from fluidbench.planning.fluid.superposition import field, model_distances, place_sources
+from fluidbench.planning.fluid.superposition import Models, Placement, field, field_work, model_distances, place_sources
 from fluidbench.world.exact_checker import ExactChecker
 from fluidbench.world.problem import Problem, Query
 from fluidbench.world.scene import Obstacle
@@ -201,6 +201,8 @@ class FluidPlanner:
         # fluidbench.planning.ompl.space.motion_resolution (this package cannot import it: that package imports this)
         self.resolution_rule: Callable[[Problem, float | str], float] | None = None
         self._inputs_key: tuple[Any, ...] | None = None
+        # (models, their kernel view, the same as a plain tuple for streamline.trace): rebuilt when models is replaced
+        self._kernel_models: tuple[ObstacleModels | None, Models | None, tuple[np.ndarray, ...]] = (None, None, ())
         self._nd: NdFluidPlanner | None = None  # arms of more than 3 links: the n-link planner (walls only)
 
     @classmethod
@@ -278,17 +280,29 @@ class FluidPlanner:
             self._inputs_key = key
         return self._inputs
 
-    def _placement(self, q0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(sources, source_images, sinks, sink_images): a sink at the goal and a source source_offset_rad behind q0
-        in every model's S-space (docs/design.md, "The fluid planner")."""
+    def _models(self) -> Models:
+        """The current models as the kernels take them (built once per models object: setup, set_obstacles)."""
+        assert self.models is not None
+        if self._kernel_models[0] is not self.models:
+            models = self.models
+            kernel = Models(models.kinds, models.rows, models.dims, models.table)
+            self._kernel_models = (models, kernel, tuple(kernel))
+        kernel = self._kernel_models[1]
+        assert kernel is not None
+        return kernel
+
+    def _placement(self, q0: np.ndarray, goal: np.ndarray) -> Placement:
+        """A sink at the goal and a source source_offset_rad behind q0 in every model's S-space (docs/design.md,
+        "The fluid planner"), with the options' strengths and a fixed source."""
         assert self.models is not None
         opts, models = self.options, self.models
         m = len(models)
-        sources, sinks = np.zeros((m, 3)), np.zeros((m, 3))
-        source_images, sink_images = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_)
+        placement = Placement(np.zeros((m, 3)), np.zeros(m, dtype=np.bool_), np.zeros((m, 3)),
+                              np.zeros(m, dtype=np.bool_), float(opts.source_strength), float(opts.sink_strength), 0.0)
         place_sources(models.kinds, models.rows, models.dims, models.table, _padded(q0), _padded(goal),
-                      opts.source_offset_rad, sources, sinks, source_images, sink_images)
-        return sources, source_images, sinks, sink_images
+                      opts.source_offset_rad, placement.sources, placement.sinks, placement.source_images,
+                      placement.sink_images)
+        return placement
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> float:
         """Rebuild the S-space models for new obstacle poses (a moving scene's snapshot); returns the time taken, s.
@@ -323,20 +337,14 @@ class FluidPlanner:
         """
         if self.models is None:
             raise ModelNotApplicable(self.not_applicable or "setup(problem) must be called before direction")
-        models, opts = self.models, self.options
         q = np.array(q, dtype=float)
         goal = np.array(goal, dtype=float)
-        sources, source_images, sinks, sink_images = self._placement(q if origin is None else
-                                                                     np.asarray(origin, dtype=float), goal)
-        m, n = len(models), len(q)
-        out, dists = np.zeros(n), np.zeros(m)
-        field(q, goal, models.kinds, models.rows, models.dims, sources, source_images, sinks, sink_images,
-              opts.source_strength, opts.sink_strength, 0.0, opts.guard_band_rad, out, dists, np.zeros(m),
-              np.zeros((m, 3)), np.zeros((m, maps.AUX)), models.table, np.zeros(m), np.zeros(m, dtype=np.bool_),
-              np.zeros((5, 3)))
+        placement = self._placement(q if origin is None else np.asarray(origin, dtype=float), goal)
+        out, work = np.zeros(len(q)), field_work(len(self.models))
+        field(q, goal, self._models(), placement, float(self.options.guard_band_rad), out, work)
         speed = float(np.linalg.norm(out))
-        unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(n)
-        return unit, float(dists.min())
+        unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(len(q))
+        return unit, float(work.dists.min())
 
     def distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every current model's distance d_i(q) (rad; < 0 inside) and grad_q d_i (rows of an (m, 3) array, zero past
@@ -354,15 +362,14 @@ class FluidPlanner:
         """One compiled call of :func:`fluidbench.planning.fluid.streamline.trace` from q0 towards target (rad);
         returns the stats array (streamline.STATS slots); the piece is in self._path, the escaped ends in
         self._ends. world: the exact world to certify with (default: the preset's, empty without certify)."""
-        assert self.models is not None
-        models, ends = self.models, self._ends
+        ends = self._ends
         settings, certify_with = self._kernel_inputs()
         ends[streamline.Q0] = q0
         ends[streamline.TARGET] = target
         ends[streamline.PREV] = prev
-        streamline.trace(models.kinds, models.rows, models.dims, models.table, settings, ends,
-                         certify_with if world is None else world, prepare, has_prev, cut_from, max_steps,
-                         self._path, self._stats)
+        self._models()  # the plain tuple: numba's dispatcher types it faster than the named one (streamline.trace)
+        streamline.trace(self._kernel_models[2], settings, ends, certify_with if world is None else world, prepare,
+                         has_prev, cut_from, max_steps, self._path, self._stats)
         return self._stats
 
     def _integrate(self, q0: np.ndarray, goal: np.ndarray,

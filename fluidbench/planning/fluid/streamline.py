@@ -30,7 +30,7 @@ import numpy as np
 from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.integrate import integrate, integrate_bs23, workspace
 from fluidbench.planning.fluid.maps import AUX
-from fluidbench.planning.fluid.superposition import invert_all, invert_one, place
+from fluidbench.planning.fluid.superposition import Models, Placement, invert_all, invert_one, place
 from fluidbench.world.exact_checker import path_checks
 
 # ends rows
@@ -77,19 +77,23 @@ def escape(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndar
 
 
 @nb.njit(cache=True)
-def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, settings: np.ndarray,
-          ends: np.ndarray, world: np.ndarray, prepare: bool, has_prev: bool, cut_from: int, max_steps: int,
-          path: np.ndarray, stats: np.ndarray) -> None:
+def trace(scene: tuple, settings: np.ndarray, ends: np.ndarray, world: np.ndarray, prepare: bool, has_prev: bool,
+          cut_from: int, max_steps: int, path: np.ndarray, stats: np.ndarray) -> None:
     """One piece of a solve (module doc): ends[Q0] -> ends[TARGET], waypoints into path[1:], counters into stats.
 
-    prepare: escape ends[Q0] and ends[TARGET] first (settings[S.ESCAPE] > 0) and stop before integrating if a model
-    still contains either (stats[CODE] = NOT_INTEGRATED); ends[PREV] is then the query's start, and has_prev and
-    cut_from are whether the (escaped) ends[Q0] differs from it. world: the packed exact world
-    (exact_checker.pack_world) to certify with at settings[S.RESOLUTION] rad, or an empty array (no certification
-    here). has_prev: ends[PREV] is the last certified point, prepended to the piece for the certification; cut_from:
-    the piece a rejected step leaves is the certified polyline's rows cut_from .. the rejected step's start
-    (FluidPlanner: 1 after an earlier piece, so the polyline's first row is not kept twice, else 0).
+    scene: the scene's models, a superposition.Models or a plain tuple in its field order (FluidPlanner passes the
+    plain tuple: numba's dispatcher types a plain tuple passed from Python in C, ~0.2 us, and a named tuple field by
+    field in Python, ~1.4 us). prepare: escape ends[Q0] and ends[TARGET]
+    first (settings[S.ESCAPE] > 0) and stop before integrating if a model still contains either (stats[CODE] =
+    NOT_INTEGRATED); ends[PREV] is then the query's start, and has_prev and cut_from are whether the (escaped)
+    ends[Q0] differs from it. world: the packed exact world (exact_checker.pack_world) to certify with at
+    settings[S.RESOLUTION] rad, or an empty array (no certification here). has_prev: ends[PREV] is the last
+    certified point, prepended to the piece for the certification; cut_from: the piece a rejected step leaves is the
+    certified polyline's rows cut_from .. the rejected step's start (FluidPlanner: 1 after an earlier piece, so the
+    polyline's first row is not kept twice, else 0). The piece's own arguments stay plain for the same reason.
     """
+    kinds, rows, dims, table = scene
+    models = Models(kinds, rows, dims, table)
     n = ends.shape[1]
     m = kinds.shape[0]
     for k in range(STATS):
@@ -119,19 +123,16 @@ def trace(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarr
     if prepare:
         has_prev = np.any(q0 != ends[PREV])
         cut_from = 1 if has_prev else 0
-    sources = np.zeros((m, 3))
-    sinks = np.zeros((m, 3))
-    source_images = np.zeros(m, dtype=np.bool_)
-    sink_images = np.zeros(m, dtype=np.bool_)
-    place(kinds, rows, dims, s0, sg, settings[S.OFFSET], sources, sinks, source_images, sink_images)
+    placement = Placement(np.zeros((m, 3)), np.zeros(m, dtype=np.bool_), np.zeros((m, 3)), np.zeros(m, dtype=np.bool_),
+                          settings[S.Q_SOURCE], settings[S.Q_SINK], settings[S.MOVING])
+    place(kinds, rows, dims, s0, sg, settings[S.OFFSET], placement.sources, placement.sinks, placement.source_images,
+          placement.sink_images)
     ws = workspace(m, n)
     if settings[S.BS23] > 0.0:
-        count, code, evals, states, flows = integrate_bs23(q0, target, kinds, rows, dims, table, sources,
-                                                           source_images, sinks, sink_images, settings, max_steps,
+        count, code, evals, states, flows = integrate_bs23(q0, target, models, placement, settings, max_steps,
                                                            path[1:], ws)
     else:
-        count, code, evals, states, flows = integrate(q0, target, kinds, rows, dims, table, sources, source_images,
-                                                      sinks, sink_images, settings, max_steps, path[1:], ws)
+        count, code, evals, states, flows = integrate(q0, target, models, placement, settings, max_steps, path[1:], ws)
     stats[RAW] = count
     stats[KEEP_FROM] = 1
     stats[COUNT] = count

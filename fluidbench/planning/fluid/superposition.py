@@ -12,6 +12,8 @@ Optional no-penetration guard: within `band` of a model's surface the inward nor
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
@@ -47,6 +49,46 @@ FAR = CULL ** -0.25  # a model this many times farther than the nearest has alph
 GUARD_SWEEPS = 3  # passes of the guard over the models within the band (one pass is exact for a single model)
 
 
+class Models(NamedTuple):
+    """The scene's models as the kernels take them, fixed at setup (maps module docstring: one row per model)."""
+
+    kinds: np.ndarray  # (m,) int64 maps kind codes
+    rows: np.ndarray  # (m, maps.ROW) float64 parameters, by the maps.ROW_* slots
+    dims: np.ndarray  # (m,) int64 S-space dimension of each model
+    table: np.ndarray  # the STAR_TABLE / WALL_TABLE / RAY_LINK rows the models index
+
+
+class Placement(NamedTuple):
+    """A query's flow in every model's S-space (eq. 1): fixed for one piece of a solve."""
+
+    sources: np.ndarray  # (m, 3) source positions, rad
+    source_images: np.ndarray  # (m,) bool: the source gets its image system
+    sinks: np.ndarray  # (m, 3) sink positions, rad
+    sink_images: np.ndarray  # (m,) bool
+    q_source: float  # source strength
+    q_sink: float  # sink strength (the flow kernels apply its sign)
+    moving_offset: float  # rad; > 0: the source sits that far behind the current point instead of at sources
+
+
+class FieldWork(NamedTuple):
+    """The field's work arrays for m models, kept between calls (svals, auxs carry each model's warm start for rho)."""
+
+    dists: np.ndarray  # (m,) receives d_i, rad
+    alphas: np.ndarray  # (m,) receives the eq. 5 weights
+    svals: np.ndarray  # (m, 3) s_i = f_i^-1(q)
+    auxs: np.ndarray  # (m, maps.AUX) the maps.AUX_* slots of each inversion
+    bounds: np.ndarray  # (m,) the far-model cull's lower bounds, then the clamped d_i^4 of eq. 5
+    skipped: np.ndarray  # (m,) bool: the cull skipped model i
+    work: np.ndarray  # (5, 3) scratch 3-vectors
+
+
+@nb.njit(cache=True)
+def field_work(m: int) -> FieldWork:
+    """Zeroed :class:`FieldWork` for m models."""
+    return FieldWork(np.zeros(m), np.zeros(m), np.zeros((m, 3)), np.zeros((m, AUX)), np.zeros(m),
+                     np.zeros(m, dtype=np.bool_), np.zeros((5, 3)))
+
+
 @nb.njit(cache=True, inline='always')
 def _distance(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, i: int, q: np.ndarray, svals: np.ndarray,
               auxs: np.ndarray, table: np.ndarray) -> float:
@@ -58,41 +100,20 @@ def _distance(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, i: int, q: 
 
 
 @nb.njit(cache=True, _nrt=False)
-def field(
-    q: np.ndarray,
-    goal: np.ndarray,
-    kinds: np.ndarray,
-    rows: np.ndarray,
-    dims: np.ndarray,
-    sources: np.ndarray,
-    source_images: np.ndarray,
-    sinks: np.ndarray,
-    sink_images: np.ndarray,
-    q_source: float,
-    q_sink: float,
-    moving_offset: float,
-    band: float,
-    out: np.ndarray,
-    dists: np.ndarray,
-    alphas: np.ndarray,
-    svals: np.ndarray,
-    auxs: np.ndarray,
-    table: np.ndarray,
-    bounds: np.ndarray,
-    skipped: np.ndarray,
-    work: np.ndarray,
-) -> tuple[int, int]:
-    """C-space velocity at q into out[:n]; dists[i] receives d_i (rad) and alphas[i] the eq. 5 weight (scaled to a
-    largest of 1; where it is below CULL, an upper bound of it below CULL).
+def field(q: np.ndarray, goal: np.ndarray, models: Models, placement: Placement, band: float, out: np.ndarray,
+          fw: FieldWork) -> tuple[int, int]:
+    """C-space velocity at q into out[:n]; fw.dists[i] receives d_i (rad) and fw.alphas[i] the eq. 5 weight (scaled to
+    a largest of 1; where it is below CULL, an upper bound of it below CULL).
     Returns (models whose map was inverted for an exact d_i, models whose flow term was evaluated): the cost counters.
 
-    sources/sinks: (m, 3) S-space positions per model (images flagged per model). moving_offset > 0 places the
-    source that far behind the current point instead (the "moving source" variant). svals, auxs: (m, 3) and
-    (m, maps.AUX) work arrays kept between calls (they carry each model's warm start for rho); table: the
-    STAR_TABLE rows (maps module docstring); bounds (m,) and skipped (m,) bool: work arrays of the far-model cull
-    (bounds then holds the clamped d_i^4 of eq. 5); work: a (5, 3) work array, so a call allocates nothing.
+    placement: the query's sources and sinks per model (images flagged per model); its moving_offset > 0 places the
+    source that far behind the current point instead (the "moving source" variant). band: the guard band, rad (0:
+    no guard). fw: the work arrays (:class:`FieldWork`), so a call allocates nothing.
     Models whose weight is below CULL times the largest are skipped: their term cannot change the direction.
     """
+    kinds, rows, dims, table = models
+    sources, source_images, sinks, sink_images, q_source, q_sink, moving_offset = placement
+    dists, alphas, svals, auxs, bounds, skipped, work = fw
     n = q.shape[0]
     m = kinds.shape[0]
     v = work[0]

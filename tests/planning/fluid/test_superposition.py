@@ -9,7 +9,7 @@ import pytest
 
 from fluidbench.planning.fluid import maps
 from fluidbench.planning.fluid.obstacles import ObstacleModels, build_models
-from fluidbench.planning.fluid.superposition import CULL, D_CEIL, D_FLOOR, field
+from fluidbench.planning.fluid.superposition import CULL, D_CEIL, D_FLOOR, Models, Placement, field, field_work
 from fluidbench.world.problem import load_problem
 from tests import ROOT
 
@@ -47,12 +47,10 @@ def evaluate(models: ObstacleModels, q: np.ndarray, keep: slice | None = None) -
     keep = keep or slice(None)
     kinds, rows, dims = models.kinds[keep], models.rows[keep], models.dims[keep]
     ends = [a[keep] for a in flow_ends(models, QUERY.start, QUERY.goal)]
-    m, n = len(kinds), len(q)
-    out, dists, alphas, bounds = np.zeros(n), np.zeros(m), np.zeros(m), np.zeros(m)
-    svals, auxs, skipped = np.zeros((m, 3)), np.zeros((m, maps.AUX)), np.zeros(m, dtype=np.bool_)
-    field(np.array(q, dtype=float), np.array(QUERY.goal, dtype=float), kinds, rows, dims, *ends, 1.0, 1.0, 0.0, 0.0,
-          out, dists, alphas, svals, auxs, models.table, bounds, skipped, np.zeros((5, 3)))
-    return out, dists, alphas, skipped
+    out, work = np.zeros(len(q)), field_work(len(kinds))
+    field(np.array(q, dtype=float), np.array(QUERY.goal, dtype=float), Models(kinds, rows, dims, models.table),
+          Placement(*ends, 1.0, 1.0, 0.0), 0.0, out, work)
+    return out, work.dists, work.alphas, work.skipped
 
 
 def planes(b: tuple[float, ...]) -> ObstacleModels:
