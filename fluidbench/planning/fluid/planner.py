@@ -24,6 +24,7 @@ from fluidbench.planning.contract import PlanResult, Status
 from fluidbench.planning.fluid import streamline
 from fluidbench.planning.fluid import settings as S
 from fluidbench.planning.fluid.integrate import MESSAGES, SPEED_FLOOR, Termination
+from fluidbench.planning.fluid.maps import AUX
 from fluidbench.planning.fluid.nd_planner import NdFluidPlanner
 from fluidbench.planning.fluid.obstacles import (
     MODEL_KINDS,
@@ -33,7 +34,13 @@ from fluidbench.planning.fluid.obstacles import (
     build_models,
     clear_model_cache,
 )
-from fluidbench.planning.fluid.superposition import Models, Placement, field, field_work, model_distances, place_sources
+from fluidbench.planning.fluid.superposition import (
+    Models,
+    Placement,
+    field_from_python,
+    model_distances,
+    place_sources,
+)
 from fluidbench.world.exact_checker import ExactChecker
 from fluidbench.world.problem import Problem, Query
 from fluidbench.world.scene import Obstacle
@@ -340,11 +347,18 @@ class FluidPlanner:
         q = np.array(q, dtype=float)
         goal = np.array(goal, dtype=float)
         placement = self._placement(q if origin is None else np.asarray(origin, dtype=float), goal)
-        out, work = np.zeros(len(q)), field_work(len(self.models))
-        field(q, goal, self._models(), placement, float(self.options.guard_band_rad), out, work)
+        m = len(self.models)
+        out, dists = np.zeros(len(q)), np.zeros(m)
+        # plain tuples, allocated here: numba's dispatcher types them faster than named ones (field_from_python), and
+        # a struct returned by a kernel (field_work) costs a boxing per array
+        work = (dists, np.zeros(m), np.zeros((m, 3)), np.zeros((m, AUX)), np.zeros(m), np.zeros(m, dtype=np.bool_),
+                np.zeros((5, 3)))
+        self._models()
+        field_from_python(q, goal, self._kernel_models[2], tuple(placement), float(self.options.guard_band_rad), out,
+                          work)
         speed = float(np.linalg.norm(out))
         unit = out / speed if math.isfinite(speed) and speed > SPEED_FLOOR else np.zeros(len(q))
-        return unit, float(work.dists.min())
+        return unit, float(dists.min())
 
     def distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every current model's distance d_i(q) (rad; < 0 inside) and grad_q d_i (rows of an (m, 3) array, zero past

@@ -269,6 +269,18 @@ def field(q: np.ndarray, goal: np.ndarray, models: Models, placement: Placement,
     return states, flows
 
 
+@nb.njit(cache=True)
+def field_from_python(q: np.ndarray, goal: np.ndarray, models: tuple, placement: tuple, band: float, out: np.ndarray,
+                      fw: tuple) -> tuple[int, int]:
+    """:func:`field` for a caller in Python, with models, placement and fw as plain tuples in the structs' field
+    order: numba's dispatcher types a plain tuple in C, a named tuple field by field in Python (~12 us a call for the
+    three). The same compiled field as the integrators' (the structs are rebuilt here)."""
+    return field(q, goal, Models(models[0], models[1], models[2], models[3]),
+                 Placement(placement[0], placement[1], placement[2], placement[3], placement[4], placement[5],
+                           placement[6]),
+                 band, out, FieldWork(fw[0], fw[1], fw[2], fw[3], fw[4], fw[5], fw[6]))
+
+
 @nb.njit(cache=True, _nrt=False)
 def invert_one(kinds: np.ndarray, rows: np.ndarray, dims: np.ndarray, table: np.ndarray, q: np.ndarray, i: int,
                dists: np.ndarray, grads: np.ndarray, svals: np.ndarray, aux: np.ndarray, x: np.ndarray) -> None:
