@@ -210,7 +210,7 @@ class FluidPlanner:
         self._inputs_key: tuple[Any, ...] | None = None
         # (models, their kernel view, the same as a plain tuple for streamline.trace): rebuilt when models is replaced
         self._kernel_models: tuple[ObstacleModels | None, Models | None, tuple[np.ndarray, ...]] = (None, None, ())
-        self._nd: NdFluidPlanner | None = None  # arms of more than 3 links: the n-link planner (walls only)
+        self._nd: NdFluidPlanner | None = None  # arms of more than 3 links: the n-link planner
 
     @classmethod
     def from_params(cls, name: str, params: dict[str, Any]) -> FluidPlanner:
