@@ -14,7 +14,7 @@ from pathlib import Path
 import numba
 
 KERNEL_MODULES = ("flow.py", "linkset.py", "maps.py", "superposition.py", "integrate.py", "raycast.py", "streamline.py",
-                  "settings.py", "tables.py", "nd_flow.py", "nd_maps.py", "nd_pieces.py",
+                  "settings.py", "layout.py", "tables.py", "nd_flow.py", "nd_maps.py", "nd_pieces.py",
                   "nd_field.py", "../../world/exact_checker.py")
 """Kernel sources, relative to this package: its own and the exact checker's, which streamline.py calls."""
 

@@ -45,6 +45,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from fluidbench.planning.fluid.layout import (  # noqa: F401 - the row layout, also read as maps.ROW_* / AUX_*
+    AUX, AUX_BR, AUX_DH, AUX_G, AUX_HR, AUX_NORMAL, AUX_RHO, AUX_U, ROW, ROW_AXIS, ROW_BLOCK, ROW_HIGH, ROW_K,
+    ROW_LINKS, ROW_OUTER, ROW_RADIUS, ROW_SIGN, ROW_TABLE, ROW_VALUE)
 from fluidbench.planning.fluid.linkset import ray_rho
 from fluidbench.planning.fluid.tables import table_rho
 
@@ -56,19 +59,6 @@ PLANE = 4
 RAY_LINK = 5
 SLAB = 6
 WALL_TABLE = 7
-IDENTITY_KINDS = (FREE, PLANE, SLAB)
-
-ROW = 10
-# slots of a model's params row (the layout above): the ball's radius R and the shell's outer radius R_out; the wall
-# sets' link lengths l (an ellipsoid's radii r) from ROW_LINKS and k; a WALL_TABLE's table block; the first table row
-# of a RAY_LINK's or STAR_TABLE's block; an identity kind's axis a, side sign and plane b (a slab: low, high)
-ROW_LINKS, ROW_K, ROW_RADIUS, ROW_OUTER, ROW_TABLE = 3, 6, 7, 8, 9
-ROW_BLOCK = 3
-ROW_AXIS, ROW_SIGN, ROW_VALUE, ROW_HIGH = 3, 4, 5, 6
-AUX = 13
-# slots of a model's aux (model_state): u from AUX_U and g from AUX_G (dim entries each), h', h / r, beta / r, the
-# normal grad_q d from AUX_NORMAL (dim entries), rho
-AUX_U, AUX_G, AUX_DH, AUX_HR, AUX_BR, AUX_NORMAL, AUX_RHO = 0, 3, 6, 7, 8, 9, 12
 RHO_TOL = 1e-13
 LSE_CUT = 30.0
 
@@ -280,7 +270,7 @@ def identity_state(kind: int, row: np.ndarray, dim: int, q: np.ndarray, s: np.nd
 
 @nb.njit(cache=True, inline='always')
 def identity_distance(kind: int, rows: np.ndarray, i: int, q: np.ndarray, auxs: np.ndarray) -> float:
-    """identity_state's d and normal (auxs[i, 9 + axis]) of model i alone, for an auxs[i] that identity_state filled
+    """identity_state's d and normal (auxs[i, AUX_NORMAL + axis]) of model i alone, for an auxs[i] that identity_state filled
     once for this model (every other entry it writes is a constant of the model): the superposition kernel's
     per-evaluation plane (rows and an index, not row views: the field's loop makes no array view)."""
     if kind == FREE:
@@ -335,7 +325,7 @@ def _table_rho_one(row: np.ndarray, dim: int, u: np.ndarray, grad: np.ndarray, t
         one[0, i] = u[i]
     rho = table_rho(row.reshape(1, row.shape[0]), 0, dim, one, table)
     for i in range(dim):
-        grad[i] = one[0, 3 + i]
+        grad[i] = one[0, AUX_G + i]
     return rho
 
 

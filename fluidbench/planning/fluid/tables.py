@@ -46,6 +46,8 @@ import math
 import numba as nb
 import numpy as np
 
+from fluidbench.planning.fluid.layout import AUX_G, AUX_U, ROW_K, ROW_LINKS, ROW_TABLE
+
 SQRT3 = math.sqrt(3.0)
 ROUNDING = 1e-12  # rad added to every E_C and K: the node roots' and the step's floating point
 STEP_TOL = 1e-8  # rad: a node's Newton solve stops after a step this small (quadratic convergence: error ~1e-16)
@@ -206,27 +208,28 @@ def build(links: np.ndarray, k: float, dim: int, cells: int, table: np.ndarray, 
 
 @nb.njit(cache=True, inline='always')
 def table_rho(rows: np.ndarray, i: int, dim: int, auxs: np.ndarray, table: np.ndarray) -> float:
-    """rho of model i's tabulated set (its params row rows[i], its table block from row rows[i, 9]) along the unit
-    direction u = auxs[i, 0:3] (the table lookup, one Newton step, + K; module doc) and, into auxs[i, 3:6], the
-    implicit-function gradient of maps.RADIAL_WALL (not yet projected) with the sines at the step's end taken to
-    first order from those at its start. Rows and an index, not row views: the field's loop makes no array view."""
-    first = int(rows[i, 9])
+    """rho of model i's tabulated set (its params row rows[i], its table block from row rows[i, ROW_TABLE]) along the
+    unit direction u = auxs[i, AUX_U:AUX_U + 3] (the table lookup, one Newton step, + K; module doc) and, into
+    auxs[i, AUX_G:AUX_G + 3], the implicit-function gradient of maps.RADIAL_WALL (not yet projected) with the sines
+    at the step's end taken to first order from those at its start. Rows and an index, not row views: the field's
+    loop makes no array view (slots: fluid.layout)."""
+    first = int(rows[i, ROW_TABLE])
     cells = int(table[first, 0])
     n1 = cells + 1
     face = 0
-    big_u = abs(auxs[i, 0])
+    big_u = abs(auxs[i, AUX_U])
     for m in range(1, dim):
-        if abs(auxs[i, m]) > big_u:
-            big_u = abs(auxs[i, m])
+        if abs(auxs[i, AUX_U + m]) > big_u:
+            big_u = abs(auxs[i, AUX_U + m])
             face = m
     inv = 1.0 / big_u
     j, kk = _others(face, dim)
-    fa = abs(auxs[i, j]) * inv * cells
+    fa = abs(auxs[i, AUX_U + j]) * inv * cells
     ia = min(int(fa), cells - 1)
     fa -= ia
     if dim == 3:
         nodes = n1 * n1
-        fb = abs(auxs[i, kk]) * inv * cells
+        fb = abs(auxs[i, AUX_U + kk]) * inv * cells
         ib = min(int(fb), cells - 1)
         fb -= ib
         v00 = 2 * (face * nodes + ia * n1 + ib)
@@ -241,11 +244,11 @@ def table_rho(rows: np.ndarray, i: int, dim: int, auxs: np.ndarray, table: np.nd
         t0 = (1.0 - fa) * _get(table, first, v0) + fa * _get(table, first, v0 + 2)
         inflate = (1.0 - fa) * _get(table, first, v0 + 1) + fa * _get(table, first, v0 + 3)
     rho0 = t0 * inv
-    g = -rows[i, 6]
+    g = -rows[i, ROW_K]
     den = 0.0
     c0 = c1 = c2 = 0.0  # the cosines, in scalars
     for m in range(dim):
-        x = rho0 * auxs[i, m]
+        x = rho0 * auxs[i, AUX_U + m]
         c = np.cos(x)
         if m == 0:
             c0 = c
@@ -253,15 +256,16 @@ def table_rho(rows: np.ndarray, i: int, dim: int, auxs: np.ndarray, table: np.nd
             c1 = c
         else:
             c2 = c
-        g += rows[i, 3 + m] * c
-        auxs[i, 3 + m] = rows[i, 3 + m] * np.sin(x)
-        den += auxs[i, 3 + m] * auxs[i, m]
+        g += rows[i, ROW_LINKS + m] * c
+        auxs[i, AUX_G + m] = rows[i, ROW_LINKS + m] * np.sin(x)
+        den += auxs[i, AUX_G + m] * auxs[i, AUX_U + m]
     step = g / den  # Newton: rho0 - g / g', g' = -den
     rho = rho0 + step + inflate
     den = 0.0
     for m in range(dim):  # l_m sin(rho1 u_m) to first order from rho0 (its error ~ step^2)
-        auxs[i, 3 + m] += step * auxs[i, m] * rows[i, 3 + m] * (c0 if m == 0 else (c1 if m == 1 else c2))
-        den += auxs[i, 3 + m] * auxs[i, m]
+        cos_m = c0 if m == 0 else (c1 if m == 1 else c2)
+        auxs[i, AUX_G + m] += step * auxs[i, AUX_U + m] * rows[i, ROW_LINKS + m] * cos_m
+        den += auxs[i, AUX_G + m] * auxs[i, AUX_U + m]
     for m in range(dim):
-        auxs[i, 3 + m] *= -rho / den
+        auxs[i, AUX_G + m] *= -rho / den
     return rho
