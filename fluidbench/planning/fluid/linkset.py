@@ -50,6 +50,19 @@ def _point_box(x: float, y: float, hx: float, hy: float) -> tuple[float, float, 
     return d, dx / d, dy / d
 
 
+@nb.njit(cache=True, inline='always')
+def _point_link(kx: float, ky: float, ax: float, ay: float, ex: float, ey: float, px: float, py: float,
+                length: float, h: float) -> tuple[float, float, float, float, float]:
+    """The link rectangle's point nearest the point (kx, ky) (m; the link from (ax, ay) along the unit (ex, ey),
+    its normal (px, py), length m, half width h m): (distance m, s, t: the nearest point's coordinates along and
+    across the link, dx, dy: from the point to it)."""
+    s = min(max((kx - ax) * ex + (ky - ay) * ey, 0.0), length)
+    t = min(max((kx - ax) * px + (ky - ay) * py, -h), h)
+    dx = ax + s * ex + t * px - kx
+    dy = ay + s * ey + t * py - ky
+    return np.sqrt(dx * dx + dy * dy), s, t, dx, dy
+
+
 @nb.njit(cache=True)
 def _rect_box(ax: float, ay: float, ex: float, ey: float, length: float, h: float, hx: float, hy: float
               ) -> tuple[float, float, float, float, float]:
@@ -92,11 +105,7 @@ def _rect_box(ax: float, ay: float, ex: float, ey: float, length: float, h: floa
     for corner in range(4):  # the box's corners against the link
         kx = hx if corner == 0 or corner == 3 else -hx
         ky = hy if corner < 2 else -hy
-        s = min(max((kx - ax) * ex + (ky - ay) * ey, 0.0), length)
-        t = min(max((kx - ax) * px + (ky - ay) * py, -h), h)
-        dx = ax + s * ex + t * px - kx
-        dy = ay + s * ey + t * py - ky
-        d = np.sqrt(dx * dx + dy * dy)
+        d, s, t, dx, dy = _point_link(kx, ky, ax, ay, ex, ey, px, py, length, h)
         if d < best:
             best, best_s, best_t, best_nx, best_ny = d, s, t, dx / d, dy / d
     return best, best_s, best_t, best_nx, best_ny
@@ -175,11 +184,7 @@ def _rect_convex(ax: float, ay: float, ex: float, ey: float, length: float, h: f
                 best, best_s, best_t, best_nx, best_ny = d, s, t, dx / d, dy / d
     for i in range(m):  # P's vertices against the link
         kx, ky = table[v0 + i, 0], table[v0 + i, 1]
-        s = min(max((kx - ax) * ex + (ky - ay) * ey, 0.0), length)
-        t = min(max((kx - ax) * px + (ky - ay) * py, -h), h)
-        dx = ax + s * ex + t * px - kx
-        dy = ay + s * ey + t * py - ky
-        d = np.sqrt(dx * dx + dy * dy)
+        d, s, t, dx, dy = _point_link(kx, ky, ax, ay, ex, ey, px, py, length, h)
         if d < best:
             best, best_s, best_t, best_nx, best_ny = d, s, t, dx / d, dy / d
     return best, best_s, best_t, best_nx, best_ny
